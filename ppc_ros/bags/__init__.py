@@ -1,0 +1,1 @@
+"""Bag reading, writing and analysis (rosbag2 layout, MCAP storage)."""

@@ -1,0 +1,1 @@
+"""Controllers: EP-tuned kinematic controller, torque controller with ESO, EP tuning."""

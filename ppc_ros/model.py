@@ -1,0 +1,176 @@
+"""Vehicle model shared by the plant, the planner and the controller (paper §II, eqs. 1–2).
+
+Frames and signs (REP-103/105): world frame ``odom`` with x forward, y left, θ counter-
+clockwise; body frame ``base_link`` at the midpoint of the driven axle, x forward.
+
+* Pose X = [x, y, θ] (m, m, rad) in ``odom``.
+* Wheel-derived velocity Ω = [v, ω] (m/s, rad/s): what encoders measure,
+  v = r(φ̇R + φ̇L)/2, ω = r(φ̇R − φ̇L)/(2b). ``b`` is the *half* track width.
+* Slip η = [η1, η2] (m/s, rad/s): the body moves with ν = Ω − η (eq. 1).
+* Lateral skid μ (m/s): body-frame lateral velocity of the axle midpoint,
+  ρ(X, μ) = μ·[−sin θ, cos θ, 0]ᵀ in ``odom``.
+* Wheel torques τ = [τR, τL] (N·m); body force/torque [F, T] = B τ with
+  B = (1/r)·[[1, 1], [b, −b]].
+
+Kinematics (eq. 1):  Ẋ = S(X)(Ω − η) + ρ(X, μ), S(X) = [[cos θ, 0], [sin θ, 0], [0, 1]].
+
+Dynamics (eq. 2) in body-frame form, derived in ``docs/model.md``:
+
+    M ν̇ + H1(θ̇) ν + h_skid = B (sat(τ) − τd),     ν = Ω − η, θ̇ = ν2,
+    M = diag(m_e, I_e),  H1 = [[0, −m d θ̇], [m d θ̇, 0]],
+    h_skid = [−m_s μ θ̇,  m d μ̇]ᵀ   (the body-frame form of H2 ρ̇ + H3 ρ).
+
+Effective mass and inertia (wheel spin and wheel mass included, COM of the body a distance
+``d`` ahead of the axle):
+
+    m_s = m + 2 m_w                                  (translating mass)
+    m_e = m_s + 2 J / r²                             (+ spin inertia of the two wheels)
+    I_a = J_c + m d² + 2 m_w b² + 2 J_m              (yaw inertia about the axle midpoint)
+    I_e = I_a + 2 J b² / r²                          (+ spin inertia of the two wheels)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    'VehicleParams',
+    'rotation_s',
+    'skid_rho',
+    'inertia_matrix',
+    'coriolis_h1',
+    'input_matrix',
+    'input_matrix_inverse',
+    'wheel_rates_to_velocity',
+    'velocity_to_wheel_rates',
+    'wheel_torques_to_wrench',
+    'wrench_to_wheel_torques',
+]
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Physical parameters of the UGV (paper §IV values as defaults; SI units).
+
+    Attributes:
+        b: half track width, axle midpoint to wheel contact (m).
+        r: wheel radius (m).
+        d: distance the centre of mass lies ahead of the driven axle (m).
+        m: body mass without the wheels (kg).
+        m_w: mass of one wheel (kg).
+        J_c: body yaw inertia about its centre of mass (kg·m²).
+        J: spin inertia of one wheel about its axle (kg·m²).
+        J_m: inertia of one wheel about the vertical axis (kg·m²).
+        tau_max: per-wheel torque saturation |τ| ≤ tau_max (N·m).
+
+    """
+
+    b: float = 0.76
+    r: float = 0.29
+    d: float = 0.59
+    m: float = 49.0
+    m_w: float = 1.9
+    J_c: float = 14.0
+    J: float = 0.008
+    J_m: float = 0.0034
+    tau_max: float = 10.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f'VehicleParams.{f.name}: expected a number, got {value!r}')
+            if not math.isfinite(value):
+                raise ValueError(f'VehicleParams.{f.name}: must be finite, got {value!r}')
+            if f.name == 'd':
+                if value < 0.0:
+                    raise ValueError(f'VehicleParams.d: must be >= 0 m, got {value!r}')
+            elif value <= 0.0:
+                raise ValueError(f'VehicleParams.{f.name}: must be > 0, got {value!r}')
+            object.__setattr__(self, f.name, float(value))
+
+    @property
+    def translating_mass(self) -> float:
+        """m_s = m + 2 m_w (kg): mass that translates with the body."""
+        return self.m + 2.0 * self.m_w
+
+    @property
+    def effective_mass(self) -> float:
+        """m_e = m + 2 m_w + 2 J / r² (kg): longitudinal inertia seen by the wheels."""
+        return self.translating_mass + 2.0 * self.J / self.r**2
+
+    @property
+    def axle_inertia(self) -> float:
+        """I_a = J_c + m d² + 2 m_w b² + 2 J_m (kg·m²): yaw inertia about the axle midpoint."""
+        return self.J_c + self.m * self.d**2 + 2.0 * self.m_w * self.b**2 + 2.0 * self.J_m
+
+    @property
+    def effective_inertia(self) -> float:
+        """I_e = I_a + 2 J b² / r² (kg·m²): yaw inertia seen by the wheels."""
+        return self.axle_inertia + 2.0 * self.J * self.b**2 / self.r**2
+
+    @property
+    def first_moment(self) -> float:
+        """m d (kg·m): first mass moment of the body about the axle, the H1 coefficient."""
+        return self.m * self.d
+
+
+def rotation_s(theta: float) -> NDArray[np.float64]:
+    """S(X) of eq. 1 (3×2): maps Ω = [v, ω] to Ẋ = [ẋ, ẏ, θ̇] in ``odom``."""
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]])
+
+
+def skid_rho(theta: float, mu: float) -> NDArray[np.float64]:
+    """ρ(X, μ) = μ·[−sin θ, cos θ, 0]ᵀ of eq. 1 (m/s, ``odom``)."""
+    return np.array([-mu * math.sin(theta), mu * math.cos(theta), 0.0])
+
+
+def inertia_matrix(p: VehicleParams) -> NDArray[np.float64]:
+    """M = diag(m_e, I_e) of eq. 2 (kg, kg·m²)."""
+    return np.diag([p.effective_mass, p.effective_inertia])
+
+
+def coriolis_h1(p: VehicleParams, theta_dot: float) -> NDArray[np.float64]:
+    """H1 = [[0, −m d θ̇], [m d θ̇, 0]] of eq. 2 (skew-symmetric, so it does no work)."""
+    k = p.first_moment * theta_dot
+    return np.array([[0.0, -k], [k, 0.0]])
+
+
+def input_matrix(p: VehicleParams) -> NDArray[np.float64]:
+    """B = (1/r)·[[1, 1], [b, −b]]: wheel torques [τR, τL] → body [F (N), T (N·m)]."""
+    return np.array([[1.0, 1.0], [p.b, -p.b]]) / p.r
+
+
+def input_matrix_inverse(p: VehicleParams) -> NDArray[np.float64]:
+    """B⁻¹ = (r/2)·[[1, 1/b], [1, −1/b]]: body [F, T] → wheel torques [τR, τL]."""
+    return 0.5 * p.r * np.array([[1.0, 1.0 / p.b], [1.0, -1.0 / p.b]])
+
+
+def wheel_rates_to_velocity(
+    p: VehicleParams, phi_dot_r: float, phi_dot_l: float
+) -> tuple[float, float]:
+    """Wheel angular rates (rad/s) → Ω = (v, ω): v = r(φ̇R+φ̇L)/2, ω = r(φ̇R−φ̇L)/(2b)."""
+    return (
+        0.5 * p.r * (phi_dot_r + phi_dot_l),
+        0.5 * p.r * (phi_dot_r - phi_dot_l) / p.b,
+    )
+
+
+def velocity_to_wheel_rates(p: VehicleParams, v: float, omega: float) -> tuple[float, float]:
+    """Ω = (v, ω) → wheel angular rates (φ̇R, φ̇L) = ((v + bω)/r, (v − bω)/r) in rad/s."""
+    return (v + p.b * omega) / p.r, (v - p.b * omega) / p.r
+
+
+def wheel_torques_to_wrench(p: VehicleParams, tau_r: float, tau_l: float) -> tuple[float, float]:
+    """[F, T] = B [τR, τL]: F = (τR+τL)/r (N), T = b(τR−τL)/r (N·m)."""
+    return (tau_r + tau_l) / p.r, p.b * (tau_r - tau_l) / p.r
+
+
+def wrench_to_wheel_torques(p: VehicleParams, force: float, torque: float) -> tuple[float, float]:
+    """[τR, τL] = B⁻¹ [F, T] = (r/2)(F ± T/b) (N·m)."""
+    return 0.5 * p.r * (force + torque / p.b), 0.5 * p.r * (force - torque / p.b)

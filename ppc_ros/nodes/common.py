@@ -1,0 +1,189 @@
+"""What every ppc_ros node shares: DDS locality, the ``main`` wrapper, declared parameters.
+
+Nodes are thin adapters: they declare parameters from a :class:`ParamSpec` table (so
+``--help`` and the README tables come from the same data), convert messages with
+``ppc_ros.conversions`` and call the algorithm objects. Node classes never spin themselves;
+:func:`run_node` owns rclpy's life cycle (SPEC §10).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+DDS_RANGE_VAR = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+
+
+def ensure_local_dds() -> None:
+    """Keep DDS discovery on this host unless the user chose otherwise (SPEC §10).
+
+    Must run before ``rclpy.init``: the RMW reads the variable when the context starts.
+    """
+    os.environ.setdefault(DDS_RANGE_VAR, 'LOCALHOST')
+    if 'ROS_LOG_DIR' not in os.environ and 'HOME' not in os.environ:
+        os.environ['ROS_LOG_DIR'] = os.path.join('/tmp', f'ppc_ros_log_{os.getuid()}')
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One declared ROS parameter.
+
+    Attributes:
+        name: parameter name.
+        default: default value; its Python type fixes the parameter type.
+        description: meaning, shown in ``--help`` and the descriptor.
+        unit: SI unit or '' (shown in the description).
+        low, high: inclusive numeric range enforced by rclpy (None = unbounded).
+        read_only: structural values (horizon length, memory sizes) cannot change at run time.
+        choices: allowed values for a string parameter.
+
+    """
+
+    name: str
+    default: Any
+    description: str
+    unit: str = ''
+    low: float | None = None
+    high: float | None = None
+    read_only: bool = False
+    choices: tuple[str, ...] = ()
+
+    def help_line(self) -> str:
+        """One line for ``--help``: name, type, default, unit, range, meaning."""
+        rng = ''
+        if self.low is not None or self.high is not None:
+            rng = f' [{self.low if self.low is not None else "-inf"}, '
+            rng += f'{self.high if self.high is not None else "inf"}]'
+        if self.choices:
+            rng = ' {' + ', '.join(self.choices) + '}'
+        unit = f' {self.unit}' if self.unit else ''
+        ro = ' (read-only)' if self.read_only else ''
+        return (
+            f'  {self.name} ({type(self.default).__name__}, default {self.default!r}{unit}'
+            f'{rng}){ro}: {self.description}'
+        )
+
+
+def descriptor_for(spec: ParamSpec):
+    """Build the rcl_interfaces ParameterDescriptor of a spec (ranges enforced by rclpy)."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    desc = ParameterDescriptor()
+    desc.description = spec.description + (f' [{spec.unit}]' if spec.unit else '')
+    desc.read_only = spec.read_only
+    if spec.choices:
+        desc.additional_constraints = 'one of: ' + ', '.join(spec.choices)
+    is_int = isinstance(spec.default, int) and not isinstance(spec.default, bool)
+    if spec.low is not None or spec.high is not None:
+        if is_int:
+            r = IntegerRange()
+            r.from_value = int(spec.low if spec.low is not None else -(2**62))
+            r.to_value = int(spec.high if spec.high is not None else 2**62)
+            r.step = 0
+            desc.integer_range = [r]
+        elif isinstance(spec.default, float):
+            r = FloatingPointRange()
+            r.from_value = float(spec.low if spec.low is not None else -1e300)
+            r.to_value = float(spec.high if spec.high is not None else 1e300)
+            r.step = 0.0
+            desc.floating_point_range = [r]
+    return desc
+
+
+class ParameterError(ValueError):
+    """A parameter value given at start-up was rejected; the message names it."""
+
+
+def declare_parameters(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+    """Declare every spec on ``node`` and return ``{name: value}``.
+
+    Raises:
+        ParameterError: an override is out of range, of the wrong type or not a choice.
+
+    """
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+    values: dict[str, Any] = {}
+    for spec in specs:
+        try:
+            param = node.declare_parameter(spec.name, spec.default, descriptor_for(spec))
+        except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+            raise ParameterError(f'parameter {spec.name!r}: {exc}') from None
+        value = param.value
+        if spec.choices and value not in spec.choices:
+            raise ParameterError(
+                f'parameter {spec.name!r}: {value!r} is not one of {", ".join(spec.choices)}'
+            )
+        values[spec.name] = value
+    return values
+
+
+def parse_help(argv: Sequence[str], name: str, summary: str, specs: Iterable[ParamSpec]) -> None:
+    """Handle ``--help``/``-h`` before rclpy starts: print usage and parameters, exit 0."""
+    user_args = list(argv[1:])
+    if '--ros-args' in user_args:
+        user_args = user_args[: user_args.index('--ros-args')]
+    if not any(a in ('-h', '--help') for a in user_args):
+        return
+    lines = [
+        f'usage: {name} [--ros-args -p NAME:=VALUE ... --params-file config/{name}.yaml]',
+        '',
+        summary,
+        '',
+        'parameters:',
+    ]
+    lines += [s.help_line() for s in specs]
+    print('\n'.join(lines))
+    raise SystemExit(0)
+
+
+def run_node(
+    make_node: Callable[[], Any],
+    argv: Sequence[str] | None = None,
+    executor: str = 'events',
+) -> int:
+    """Run one node until SIGINT/SIGTERM or shutdown; return the process exit code.
+
+    Args:
+        make_node: builds the node (after ``rclpy.init``); may raise ParameterError.
+        argv: command line including ``--ros-args``; ``sys.argv`` when None.
+        executor: ``'events'`` (rclpy.experimental.EventsExecutor, ≈4× cheaper per message)
+            or ``'single'`` (SingleThreadedExecutor).
+
+    """
+    ensure_local_dds()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    argv = list(sys.argv if argv is None else argv)
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        try:
+            node = make_node()
+        except ParameterError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
+        if executor == 'events':
+            from rclpy.experimental import EventsExecutor
+
+            ex = EventsExecutor()
+        else:
+            ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if callable(close):
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+

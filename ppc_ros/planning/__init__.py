@@ -1,0 +1,1 @@
+"""NMPC planner: the optimal control problem, PANOC and its numba kernels."""

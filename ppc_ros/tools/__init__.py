@@ -1,0 +1,1 @@
+"""Command-line tools: the graph script, the in-process simulation, gain tuning."""
