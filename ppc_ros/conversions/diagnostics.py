@@ -9,10 +9,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from ppc_ros.conversions.time import ns_to_stamp, stamp_to_ns
 
-OK = DiagnosticStatus.OK
-WARN = DiagnosticStatus.WARN
-ERROR = DiagnosticStatus.ERROR
-STALE = DiagnosticStatus.STALE
+# DiagnosticStatus levels as ints (the message constants are one-byte ``bytes``).
+OK = 0
+WARN = 1
+ERROR = 2
+STALE = 3
 
 
 def _format(value: Any) -> str:
