@@ -1,0 +1,382 @@
+"""Recorded messages → NumPy time series (:class:`BagData`) and the metrics' :class:`RunSeries`.
+
+Reads rosbags messages (the bag side's representation; ``ppc_ros.conversions`` handles the
+rclpy side) with the same value conversions the graph uses: headings through
+``geometry.quaternion_to_yaw``, wheel rates through ``model.wheel_rates_to_velocity``,
+wrenches through ``model.wrench_to_wheel_torques``, stamps as integer ns.
+
+Times are sim time in seconds from the header stamps. ``/cmd_vel`` (a Twist, no header) is
+placed at the stamp of the latest ``/odom`` logged before it.
+
+The tracked reference at each odom stamp t is, in order of preference: ``/reference_pose``
+(PoseStamped, if the controller publishes its sampled reference), otherwise the latest
+``/reference_trajectory`` with stamp ≤ t sampled like ``ReferenceTrajectory.sample``:
+stage k with t_k ≤ t < t_{k+1}, pose X_k + (t − t_k)·S(θ_k)Ω_k, velocity Ω_k + (t − t_k)·a_k,
+the last stage held after the end.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ppc_ros.bags.reader import bag_summary, read_messages
+from ppc_ros.geometry import quaternion_to_yaw
+from ppc_ros.metrics import RunSeries
+from ppc_ros.model import VehicleParams, wheel_rates_to_velocity, wrench_to_wheel_torques
+
+DEFAULT_ROBOT_RADIUS = 0.3
+
+# topic → expected type (SPEC §5 names)
+TOPIC_TYPES = {
+    '/odom': 'nav_msgs/msg/Odometry',
+    '/joint_states': 'sensor_msgs/msg/JointState',
+    '/wheel_torque': 'geometry_msgs/msg/WrenchStamped',
+    '/cmd_vel': 'geometry_msgs/msg/Twist',
+    '/disturbance': 'geometry_msgs/msg/WrenchStamped',
+    '/disturbance_estimate': 'geometry_msgs/msg/WrenchStamped',
+    '/reference_trajectory': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+    '/reference_pose': 'geometry_msgs/msg/PoseStamped',
+    '/obstacles': 'sensor_msgs/msg/PointCloud2',
+    '/goal_pose': 'geometry_msgs/msg/PoseStamped',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+METRIC_TOPICS = (
+    '/odom', '/joint_states', '/reference_trajectory', '/reference_pose', '/obstacles',
+    '/goal_pose', '/diagnostics',
+)
+WHEEL_JOINTS = ('right_wheel_joint', 'left_wheel_joint')
+_NS = 1_000_000_000
+# PointField datatype → numpy dtype
+_PF = {1: 'i1', 2: 'u1', 3: 'i2', 4: 'u2', 5: 'i4', 6: 'u4', 7: 'f4', 8: 'f8'}
+
+
+@dataclass
+class Plan:
+    """One received /reference_trajectory: stage times (s, absolute), poses, Ω, accelerations."""
+
+    t: float
+    times: NDArray[np.float64]
+    states: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    accelerations: NDArray[np.float64]
+
+
+@dataclass
+class BagData:
+    """Every series the plots, exports and metrics use (sim time s, SI units)."""
+
+    path: Path
+    custom: dict[str, str] = field(default_factory=dict)
+    odom_t: NDArray = field(default_factory=lambda: np.zeros(0))
+    odom_log_ns: NDArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    pose: NDArray = field(default_factory=lambda: np.zeros((0, 3)))
+    twist: NDArray = field(default_factory=lambda: np.zeros((0, 3)))
+    wheel_t: NDArray = field(default_factory=lambda: np.zeros(0))
+    wheel_velocity: NDArray = field(default_factory=lambda: np.zeros((0, 2)))
+    applied_torque: NDArray = field(default_factory=lambda: np.zeros((0, 2)))
+    torque_cmd_t: NDArray = field(default_factory=lambda: np.zeros(0))
+    torque_cmd: NDArray = field(default_factory=lambda: np.zeros((0, 2)))
+    cmd_vel_t: NDArray = field(default_factory=lambda: np.zeros(0))
+    cmd_vel: NDArray = field(default_factory=lambda: np.zeros((0, 2)))
+    dist_t: NDArray = field(default_factory=lambda: np.zeros(0))
+    dist: NDArray = field(default_factory=lambda: np.zeros((0, 2)))
+    dist_est_t: NDArray = field(default_factory=lambda: np.zeros(0))
+    dist_est: NDArray = field(default_factory=lambda: np.zeros((0, 2)))
+    plans: list[Plan] = field(default_factory=list)
+    ref_pose_t: NDArray = field(default_factory=lambda: np.zeros(0))
+    ref_pose_msgs: NDArray = field(default_factory=lambda: np.zeros((0, 3)))
+    obstacle_t: NDArray = field(default_factory=lambda: np.zeros(0))
+    obstacles: NDArray = field(default_factory=lambda: np.zeros((0, 0, 5)))
+    obstacle_ids: NDArray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    goal: NDArray | None = None
+    solve_t: NDArray = field(default_factory=lambda: np.zeros(0))
+    solve_time_s: NDArray = field(default_factory=lambda: np.zeros(0))
+
+    def reference_at(self, t: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+        """(K, 3) reference pose and (K, 2) reference Ω tracked at times ``t`` (NaN if none)."""
+        return sample_reference(self.plans, t)
+
+    def run_series(self, robot_radius: float | None = None) -> RunSeries:
+        """The metrics' input built from this recording."""
+        if self.ref_pose_t.shape[0]:
+            idx = np.searchsorted(self.ref_pose_t, self.odom_t, side='right') - 1
+            ref = np.where((idx >= 0)[:, None], self.ref_pose_msgs[np.maximum(idx, 0)], np.nan)
+        else:
+            ref, _ = self.reference_at(self.odom_t)
+        if robot_radius is None:
+            robot_radius = float(self.custom.get('ppc_ros.robot_radius', DEFAULT_ROBOT_RADIUS))
+        wall = None
+        if self.odom_log_ns.shape[0] > 1 and self.custom.get('ppc_ros.log_clock') != 'sim':
+            wall = float(self.odom_log_ns[-1] - self.odom_log_ns[0]) / _NS
+        return RunSeries(
+            t=self.odom_t,
+            pose=self.pose,
+            twist=self.twist,
+            ref_pose=ref,
+            robot_radius=robot_radius,
+            goal=self.goal,
+            obstacle_t=self.obstacle_t,
+            obstacles=self.obstacles,
+            torque_t=self.wheel_t,
+            torque=self.applied_torque,
+            solve_t=self.solve_t,
+            solve_time_s=self.solve_time_s,
+            scenario=self.custom.get('ppc_ros.scenario'),
+            wall_time_s=wall,
+            bag=str(self.path),
+        )
+
+
+def _ns(stamp) -> int:
+    return int(stamp.sec) * _NS + int(stamp.nanosec)
+
+
+def _yaw(q) -> float:
+    return quaternion_to_yaw(q.x, q.y, q.z, q.w)
+
+
+def parse_pointcloud(msg) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Obstacle PointCloud2 → ((M, 5) x, y, vx, vy, radius; (M,) ids), read by field offsets."""
+    fields = {f.name: f for f in msg.fields}
+    n = int(msg.width) * int(msg.height)
+    if n == 0:
+        return np.zeros((0, 5)), np.zeros(0, dtype=np.int64)
+    order = '>' if msg.is_bigendian else '<'
+    names, formats, offsets = [], [], []
+    for name in ('x', 'y', 'vx', 'vy', 'radius', 'id'):
+        f = fields.get(name)
+        if f is None:
+            if name == 'id':
+                continue
+            raise ValueError(f'PointCloud2 has no field {name!r}')
+        names.append(name)
+        formats.append(order + _PF[int(f.datatype)])
+        offsets.append(int(f.offset))
+    dt = np.dtype({'names': names, 'formats': formats, 'offsets': offsets,
+                   'itemsize': int(msg.point_step)})
+    rec = np.frombuffer(np.asarray(msg.data, dtype=np.uint8).tobytes(), dtype=dt, count=n)
+    arr = np.stack([rec[k].astype(float) for k in ('x', 'y', 'vx', 'vy', 'radius')], axis=1)
+    ids = rec['id'].astype(np.int64) if 'id' in names else np.arange(n, dtype=np.int64)
+    return arr, ids
+
+
+def parse_plan(msg) -> Plan:
+    """/reference_trajectory (MultiDOFJointTrajectory, one joint) → :class:`Plan`."""
+    t0 = _ns(msg.header.stamp)
+    n = len(msg.points)
+    times = np.empty(n)
+    states = np.empty((n, 3))
+    vel = np.zeros((n, 2))
+    acc = np.zeros((n, 2))
+    for k, pt in enumerate(msg.points):
+        times[k] = (t0 + _ns(pt.time_from_start)) / _NS
+        tf = pt.transforms[0]
+        states[k] = (tf.translation.x, tf.translation.y, _yaw(tf.rotation))
+        if pt.velocities:
+            vel[k] = (pt.velocities[0].linear.x, pt.velocities[0].angular.z)
+        if pt.accelerations:
+            acc[k] = (pt.accelerations[0].linear.x, pt.accelerations[0].angular.z)
+    return Plan(t0 / _NS, times, states, vel, acc)
+
+
+def sample_reference(
+    plans: list[Plan], t: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Reference pose (K, 3) and Ω (K, 2) at times ``t`` from the latest plan with stamp ≤ t.
+
+    Within a plan: stage k with t_k ≤ t < t_{k+1}; Ω(t) = Ω_k + (t − t_k) a_k;
+    X(t) = X_k + (t − t_k)·S(θ_k)Ω_k (the planner's Euler model); after the last stage the
+    last pose and Ω are held. NaN where no plan has arrived yet.
+    """
+    t = np.asarray(t, dtype=float)
+    pose = np.full((t.shape[0], 3), np.nan)
+    omega = np.full((t.shape[0], 2), np.nan)
+    if not plans or t.shape[0] == 0:
+        return pose, omega
+    stamps = np.array([p.t for p in plans])
+    which = np.searchsorted(stamps, t, side='right') - 1
+    for j in np.unique(which[which >= 0]):
+        sel = np.flatnonzero(which == j)
+        p = plans[j]
+        ts = t[sel]
+        k = np.clip(np.searchsorted(p.times, ts, side='right') - 1, 0, p.times.shape[0] - 1)
+        last = k == p.times.shape[0] - 1
+        dt = np.where(last, 0.0, ts - p.times[k])
+        x = p.states[k]
+        w = p.velocities[k]
+        a = np.where(last[:, None], 0.0, p.accelerations[k])
+        pose[sel, 0] = x[:, 0] + dt * np.cos(x[:, 2]) * w[:, 0]
+        pose[sel, 1] = x[:, 1] + dt * np.sin(x[:, 2]) * w[:, 0]
+        pose[sel, 2] = x[:, 2] + dt * w[:, 1]
+        omega[sel] = w + dt[:, None] * a
+    return pose, omega
+
+
+def _solve_time(status) -> float | None:
+    values = {kv.key: kv.value for kv in status.values}
+    for key, scale in (('solve_time_ms', 1e-3), ('solve_time_s', 1.0)):
+        if key in values:
+            try:
+                return float(values[key]) * scale
+            except ValueError:
+                return None
+    return None
+
+
+def _stack(rows: list, cols: int) -> NDArray[np.float64]:
+    return np.asarray(rows, dtype=float).reshape(-1, cols)
+
+
+def load_bag_data(
+    path: str | Path, topics: Iterable[str] | None = None, params: VehicleParams | None = None
+) -> BagData:
+    """One pass over the bag collecting the series of ``topics`` (default: all known ones).
+
+    Raises:
+        BagError: not a bag, corrupt, or empty.
+
+    """
+    params = params or VehicleParams()
+    summary = bag_summary(path)
+    wanted = set(TOPIC_TYPES if topics is None else topics)
+    present = {}
+    for name, meta in summary.topics.items():
+        if name in wanted and name in TOPIC_TYPES:
+            if meta.msgtype != TOPIC_TYPES[name]:
+                warnings.warn(
+                    f'{summary.path}: topic {name} has type {meta.msgtype}, expected '
+                    f'{TOPIC_TYPES[name]}; ignored for analysis',
+                    stacklevel=2,
+                )
+                continue
+            present[name] = meta.msgtype
+    data = BagData(path=summary.path, custom=dict(summary.custom_data))
+    odom_t, odom_log, pose, twist = [], [], [], []
+    wheel_t, wheel_v, applied = [], [], []
+    tc_t, tc = [], []
+    cv_log, cv = [], []
+    d_t, d, de_t, de = [], [], [], []
+    rp_t, rp = [], []
+    ob_t, ob, ob_id = [], [], []
+    s_t, s_v = [], []
+    bad: dict[str, int] = {}
+    for topic, msg, log_ns in read_messages(summary.path, topics=list(present)):
+        try:
+            if topic == '/odom':
+                odom_t.append(_ns(msg.header.stamp))
+                odom_log.append(log_ns)
+                p = msg.pose.pose
+                pose.append((p.position.x, p.position.y, _yaw(p.orientation)))
+                tw = msg.twist.twist
+                twist.append((tw.linear.x, tw.linear.y, tw.angular.z))
+            elif topic == '/joint_states':
+                names = list(msg.name)
+                i_r, i_l = names.index(WHEEL_JOINTS[0]), names.index(WHEEL_JOINTS[1])
+                wheel_t.append(_ns(msg.header.stamp))
+                vel = msg.velocity
+                wheel_v.append(wheel_rates_to_velocity(params, vel[i_r], vel[i_l]))
+                eff = msg.effort
+                applied.append((eff[i_r], eff[i_l]) if len(eff) else (np.nan, np.nan))
+            elif topic == '/wheel_torque':
+                tc_t.append(_ns(msg.header.stamp))
+                w = msg.wrench
+                tc.append(wrench_to_wheel_torques(params, w.force.x, w.torque.z))
+            elif topic == '/cmd_vel':
+                cv_log.append(log_ns)
+                cv.append((msg.linear.x, msg.angular.z))
+            elif topic in ('/disturbance', '/disturbance_estimate'):
+                tt, vv = (d_t, d) if topic == '/disturbance' else (de_t, de)
+                tt.append(_ns(msg.header.stamp))
+                vv.append((msg.wrench.force.x, msg.wrench.torque.z))
+            elif topic == '/reference_trajectory':
+                if msg.points:
+                    data.plans.append(parse_plan(msg))
+            elif topic == '/reference_pose':
+                rp_t.append(_ns(msg.header.stamp))
+                p = msg.pose
+                rp.append((p.position.x, p.position.y, _yaw(p.orientation)))
+            elif topic == '/obstacles':
+                arr, ids = parse_pointcloud(msg)
+                ob_t.append(_ns(msg.header.stamp))
+                ob.append(arr)
+                ob_id.append(ids)
+            elif topic == '/goal_pose':
+                p = msg.pose
+                data.goal = np.array([p.position.x, p.position.y, _yaw(p.orientation)])
+            elif topic == '/diagnostics':
+                for st in msg.status:
+                    if 'planner' in st.name:
+                        val = _solve_time(st)
+                        if val is not None:
+                            s_t.append(_ns(msg.header.stamp))
+                            s_v.append(val)
+        except (ValueError, IndexError, AttributeError, KeyError) as exc:
+            bad[topic] = bad.get(topic, 0) + 1
+            if bad[topic] == 1:
+                warnings.warn(f'{summary.path}: malformed {topic} message skipped: {exc}',
+                              stacklevel=2)
+    sec = 1.0 / _NS
+    order = np.argsort(np.asarray(odom_t, dtype=np.int64), kind='stable')
+    data.odom_t = np.asarray(odom_t, dtype=np.int64)[order] * sec
+    data.odom_log_ns = np.asarray(odom_log, dtype=np.int64)[order]
+    data.pose = _stack(pose, 3)[order]
+    data.twist = _stack(twist, 3)[order]
+    data.wheel_t = np.asarray(wheel_t, dtype=np.int64) * sec
+    data.wheel_velocity = _stack(wheel_v, 2)
+    data.applied_torque = _stack(applied, 2)
+    data.torque_cmd_t = np.asarray(tc_t, dtype=np.int64) * sec
+    data.torque_cmd = _stack(tc, 2)
+    if cv_log and data.odom_log_ns.shape[0]:
+        idx = np.searchsorted(data.odom_log_ns, np.asarray(cv_log), side='right') - 1
+        keep = idx >= 0
+        data.cmd_vel_t = data.odom_t[idx[keep]]
+        data.cmd_vel = _stack(cv, 2)[keep]
+    data.dist_t = np.asarray(d_t, dtype=np.int64) * sec
+    data.dist = _stack(d, 2)
+    data.dist_est_t = np.asarray(de_t, dtype=np.int64) * sec
+    data.dist_est = _stack(de, 2)
+    data.plans.sort(key=lambda p: p.t)
+    data.ref_pose_t = np.asarray(rp_t, dtype=np.int64) * sec
+    data.ref_pose_msgs = _stack(rp, 3)
+    if ob:
+        m = max(a.shape[0] for a in ob)
+        data.obstacles = np.full((len(ob), m, 5), np.nan)
+        data.obstacle_ids = np.full((len(ob), m), -1, dtype=np.int64)
+        for j, (a, ids) in enumerate(zip(ob, ob_id, strict=True)):
+            data.obstacles[j, : a.shape[0]] = a
+            data.obstacle_ids[j, : a.shape[0]] = ids
+        data.obstacle_t = np.asarray(ob_t, dtype=np.int64) * sec
+    data.solve_t = np.asarray(s_t, dtype=np.int64) * sec
+    data.solve_time_s = np.asarray(s_v, dtype=float)
+    return data
+
+
+def summary_from_bag(path: str | Path, **kwargs: Any) -> dict[str, Any]:
+    """SPEC §6 summary of a recorded run (``metrics.compute_summary`` on the bag's series).
+
+    Keyword arguments go to ``compute_summary``; tolerances default to the bag's
+    ``custom_data`` (``ppc_ros.goal_position_tolerance``/``..._heading_tolerance``).
+    """
+    from ppc_ros.metrics import compute_summary
+
+    robot_radius = kwargs.pop('robot_radius', None)
+    data = load_bag_data(path, topics=METRIC_TOPICS)
+    for key, custom in (
+        ('position_tolerance', 'ppc_ros.goal_position_tolerance'),
+        ('heading_tolerance', 'ppc_ros.goal_heading_tolerance'),
+    ):
+        if kwargs.get(key) is None:
+            kwargs.pop(key, None)
+            if custom in data.custom:
+                kwargs[key] = float(data.custom[custom])
+    if not math.isfinite(float(robot_radius or 0.0)):
+        robot_radius = None
+    return compute_summary(data.run_series(robot_radius), **kwargs)
