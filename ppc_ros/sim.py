@@ -1,0 +1,534 @@
+"""In-process closed loop: plant + obstacles + planner + controller in one process, no DDS.
+
+The loop reproduces the DDS graph's ordering of events (``docs/lockstep.md``) on integer-
+nanosecond sim time, ``t_k = k·Ts`` with ``Ts = 0.01 s``. At each step k:
+
+1. obstacle tick (``t_k`` a multiple of the obstacle period): the obstacle states at ``t_k``
+   become the planner's obstacle input (what ``/obstacles`` stamped ``t_k`` carries);
+2. planning tick (``k % plan_every == 0``): the planning supervisor (the same class the
+   planner node runs) plans from the plant state at ``t_k`` as ``/odom`` delivers it;
+3. the tracking supervisor (the same class the controller node runs) computes the wheel
+   torques from ``/odom`` + ``/joint_states`` at ``t_k`` and the latest reference;
+4. the plant integrates the torques (as ``/wheel_torque`` delivers them) over
+   ``[t_k, t_{k+1})``.
+
+With ``wire=True`` (the default) every value that a message would change on its way through
+DDS is passed through the same pure round trip the conversions use: headings through
+``geometry.yaw_to_quaternion``/``quaternion_to_yaw``, wheel speeds through
+``model.velocity_to_wheel_rates``/``wheel_rates_to_velocity``, torques through
+``model.wheel_torques_to_wrench``/``wrench_to_wheel_torques``, times through integer
+nanoseconds. That makes this loop and ``ppc-graph --lockstep`` follow identical floating-
+point paths.
+
+The run stops when the goal is reached and the vehicle is parked (``ppc_ros.metrics``'
+definition), on a collision, or at the scenario's time limit. The summary is SPEC §6's dict,
+computed by ``ppc_ros.metrics.compute_summary`` from the recorded time series.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ppc_ros.errors import ConfigError
+from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion
+from ppc_ros.model import (
+    VehicleParams,
+    velocity_to_wheel_rates,
+    wheel_rates_to_velocity,
+    wheel_torques_to_wrench,
+    wrench_to_wheel_torques,
+)
+
+__all__ = [
+    'TS_NS',
+    'SimOptions',
+    'SimResult',
+    'apply_overrides',
+    'simulate',
+    'run_scenario',
+    'wire_yaw',
+    'wire_wheel_velocity',
+    'wire_torque',
+]
+
+TS_NS = 10_000_000
+"""Control period Ts = 0.01 s in integer nanoseconds (the plant's step)."""
+
+# Override keys: ``section.field`` for the dict-valued scenario sections and the loop's own
+# options, plain names for the scenario's scalar fields.
+_SECTIONS = ('planner', 'controller', 'plant', 'disturbance', 'goal_tolerance', 'sim')
+_SCALARS = ('time_limit_s', 'robot_radius', 'start', 'goal', 'workspace')
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Options of the loop itself (override as ``sim.<name>=value``).
+
+    Attributes:
+        planner_rate_hz: planning ticks per second of sim time; must divide 1/Ts (100 Hz).
+        obstacle_rate_hz: obstacle publications per second of sim time; must divide 100 Hz.
+        wire: pass every value through the message round trips the graph applies.
+        stop_at_goal: end the run once the goal is reached and the vehicle parked.
+        stop_on_collision: end the run at the first collision.
+
+    """
+
+    planner_rate_hz: float = 10.0
+    obstacle_rate_hz: float = 10.0
+    wire: bool = True
+    stop_at_goal: bool = True
+    stop_on_collision: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ('planner_rate_hz', 'obstacle_rate_hz'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f'sim.{name}: expected a number, got {value!r}')
+            steps = 1e9 / (TS_NS * float(value)) if value > 0 else 0.0
+            if not (0.0 < value <= 100.0) or abs(steps - round(steps)) > 1e-9:
+                raise ConfigError(
+                    f'sim.{name}: must be in (0, 100] Hz and divide the 100 Hz control rate '
+                    f'(e.g. 100, 50, 20, 10, 5), got {value!r}'
+                )
+            object.__setattr__(self, name, float(value))
+        for name in ('wire', 'stop_at_goal', 'stop_on_collision'):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f'sim.{name}: expected true/false, got {getattr(self, name)!r}')
+
+    @property
+    def plan_every(self) -> int:
+        """Control steps between planning ticks, round(planner_period / Ts)."""
+        return int(round(1e9 / (TS_NS * self.planner_rate_hz)))
+
+    @property
+    def obstacle_every(self) -> int:
+        """Control steps between obstacle publications."""
+        return int(round(1e9 / (TS_NS * self.obstacle_rate_hz)))
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> SimOptions:
+        """Build from a mapping; unknown keys raise ConfigError naming them."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ConfigError(
+                f'unknown sim option(s) {", ".join("sim." + u for u in unknown)}; '
+                f'known: {", ".join(sorted(names))}'
+            )
+        return cls(**dict(d))
+
+
+# --- the message round trips (pure; the conversions apply the same functions) --------------
+
+
+def wire_yaw(theta: float) -> float:
+    """Heading as it arrives through a quaternion: quaternion_to_yaw(yaw_to_quaternion(θ))."""
+    return quaternion_to_yaw(*yaw_to_quaternion(theta))
+
+
+def wire_wheel_velocity(
+    sender: VehicleParams, receiver: VehicleParams, v: float, omega: float
+) -> tuple[float, float]:
+    """Ω = (v, ω) as it arrives through ``/joint_states``.
+
+    The plant publishes wheel rates (rad/s) from its true geometry (``sender``); the
+    controller turns them back into Ω with its nominal geometry (``receiver``).
+    """
+    return wheel_rates_to_velocity(receiver, *velocity_to_wheel_rates(sender, v, omega))
+
+
+def wire_torque(
+    sender: VehicleParams, receiver: VehicleParams, tau_r: float, tau_l: float
+) -> tuple[float, float]:
+    """Wheel torques (N·m) as they arrive through ``/wheel_torque`` (body F, T).
+
+    The controller builds the wrench with its nominal geometry (``sender``); the plant turns
+    it back into wheel torques with its true geometry (``receiver``).
+    """
+    return wrench_to_wheel_torques(receiver, *wheel_torques_to_wrench(sender, tau_r, tau_l))
+
+
+# --- overrides ---------------------------------------------------------------------------
+
+
+def normalize_overrides(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Group ``section.field`` / ``section={...}`` / scalar overrides by section.
+
+    Raises:
+        ConfigError: a key is neither a known section field nor a known scalar.
+
+    """
+    out: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if '.' in key:
+            section, name = key.split('.', 1)
+            if section not in _SECTIONS or not name:
+                raise ConfigError(
+                    f'unknown override {key!r}: sections are {", ".join(_SECTIONS)}, '
+                    f'scalars are {", ".join(_SCALARS)}'
+                )
+            out.setdefault(section, {})[name] = value
+        elif key in _SECTIONS:
+            if not isinstance(value, Mapping):
+                raise ConfigError(f'override {key!r}: expected a mapping, got {value!r}')
+            out.setdefault(key, {}).update(value)
+        elif key in _SCALARS:
+            out[key] = value
+        else:
+            raise ConfigError(
+                f'unknown override {key!r}: sections are {", ".join(_SECTIONS)} '
+                f'(as section.field), scalars are {", ".join(_SCALARS)}'
+            )
+    return out
+
+
+def apply_overrides(scenario, overrides: Mapping[str, Any]):
+    """Return ``(scenario', SimOptions)`` with the overrides merged into the scenario.
+
+    Section values are merged key by key into the scenario's dicts; each algorithm's
+    ``from_dict`` then rejects unknown field names when the run is built.
+    """
+    grouped = normalize_overrides(overrides)
+    sim_opts = SimOptions.from_dict(grouped.pop('sim', {}))
+    changes: dict[str, Any] = {}
+    for section in ('planner', 'controller', 'plant', 'disturbance', 'goal_tolerance'):
+        if section in grouped:
+            changes[section] = {**dict(getattr(scenario, section) or {}), **grouped[section]}
+    for name in _SCALARS:
+        if name in grouped:
+            value = grouped[name]
+            if name in ('start', 'goal') or (name == 'workspace' and value is not None):
+                value = np.asarray(value, dtype=float)
+            changes[name] = value
+    if changes:
+        scenario = replace(scenario, **changes)
+    return scenario, sim_opts
+
+
+# --- the run -----------------------------------------------------------------------------
+
+
+@dataclass
+class SimResult:
+    """What :func:`simulate` returns.
+
+    Attributes:
+        summary: SPEC §6 summary dict (``ppc_ros.metrics.compute_summary``).
+        series: the run as ``ppc_ros.metrics.RunSeries``.
+        arrays: every per-step array (row k at t_k): ``t_ns``, ``pose``, ``wheel_velocity``,
+            ``body_twist``, ``ref_pose``, ``ref_velocity``, ``torque_cmd`` (controller output),
+            ``torque`` (applied over [t_k, t_k+1)), ``cmd_velocity``, ``disturbance``
+            (plant's lumped disturbance), ``disturbance_estimate`` (ESO), ``obstacles``
+            (true states, (K, M, 5)).
+        steps: control steps simulated.
+        plans: the planning supervisor's decisions, one per planning tick.
+        stop_reason: ``goal``, ``collision`` or ``time_limit``.
+
+    """
+
+    summary: dict
+    series: Any
+    arrays: dict
+    steps: int
+    plans: list = field(default_factory=list)
+    stop_reason: str = ''
+
+
+def _load(scenario):
+    from ppc_ros.scenario import Scenario, load_scenario
+
+    if isinstance(scenario, Scenario):
+        return scenario
+    return load_scenario(scenario)
+
+
+# "Parked" thresholds on the body twist (ppc_ros.metrics' definition; passed to it explicitly).
+_PARKED_SPEED = 0.02  # m/s, |v_x|
+_PARKED_YAW_RATE = 0.05  # rad/s, |ω_z|
+
+
+def _at_goal_parked(pose, twist, gx, gy, gth, tol_p, tol_h, parked_v, parked_w) -> bool:
+    """Scalar form of ``metrics.goal_time``'s test at one sample (true pose, body twist)."""
+    dx = float(pose[0]) - gx
+    dy = float(pose[1]) - gy
+    if dx * dx + dy * dy > tol_p * tol_p:
+        return False
+    dth = (float(pose[2]) - gth + math.pi) % (2.0 * math.pi) - math.pi
+    return (abs(dth) <= tol_h and abs(float(twist[0])) <= parked_v
+            and abs(float(twist[2])) <= parked_w)
+
+
+def to_run_series(sc, series: Mapping[str, NDArray], plans: list, tau_max: float,
+                  wall_time_s: float | None = None, bag: str | None = None):
+    """The loop's arrays → ``ppc_ros.metrics.RunSeries`` (obstacles exact at every step)."""
+    from ppc_ros.metrics import RunSeries
+
+    t = series['t_ns'] * 1e-9
+    solve_t, solve_s = [], []
+    for decision in plans:
+        dt = getattr(decision.solved, 'solve_time_s', None)
+        if dt is not None:
+            solve_t.append(decision.t_ns * 1e-9)
+            solve_s.append(float(dt))
+    return RunSeries(
+        t=t,
+        pose=series['pose'],
+        twist=series['body_twist'],
+        ref_pose=series['ref_pose'],
+        robot_radius=float(sc.robot_radius),
+        goal=np.asarray(sc.goal, dtype=float),
+        obstacle_t=t,
+        obstacles=series['obstacles'],
+        torque_t=t[:-1],
+        torque=series['torque'][:-1],
+        solve_t=np.asarray(solve_t),
+        solve_time_s=np.asarray(solve_s),
+        tau_max=tau_max,
+        scenario=sc.name,
+        wall_time_s=wall_time_s,
+        bag=bag,
+    )
+
+
+def summarise(sc, run_series) -> dict:
+    """SPEC §6 summary of a RunSeries with the scenario's goal tolerances."""
+    from ppc_ros.metrics import compute_summary
+
+    return compute_summary(
+        run_series,
+        position_tolerance=float(sc.goal_tolerance['position_m']),
+        heading_tolerance=float(sc.goal_tolerance['heading_rad']),
+        parked_speed=_PARKED_SPEED,
+        parked_yaw_rate=_PARKED_YAW_RATE,
+    )
+
+
+def _series_arrays(n: int, m: int) -> dict[str, NDArray]:
+    """Preallocated per-step arrays (row k = step k at t_k; filled up to the run's length)."""
+    return {
+        't_ns': np.zeros(n, dtype=np.int64),
+        'pose': np.zeros((n, 3)),
+        'wheel_velocity': np.zeros((n, 2)),
+        'body_twist': np.zeros((n, 3)),
+        'ref_pose': np.full((n, 3), np.nan),
+        'ref_velocity': np.full((n, 2), np.nan),
+        'torque_cmd': np.zeros((n, 2)),
+        'torque': np.zeros((n, 2)),
+        'cmd_velocity': np.zeros((n, 2)),
+        'disturbance': np.zeros((n, 2)),
+        'disturbance_estimate': np.zeros((n, 2)),
+        'obstacles': np.zeros((n, m, 5)),
+    }
+
+
+@dataclass
+class Components:
+    """The algorithm objects of one run, built from a scenario (also used by ``ppc-graph``).
+
+    Attributes:
+        scenario: the scenario with the overrides applied.
+        options: the loop's options.
+        plant_params: the plant's true vehicle parameters.
+        nominal: the controller's nominal parameters (VehicleParams defaults).
+        planner_settings: ``PlannerSettings`` (scenario robot radius and workspace included).
+        controller_settings: ``ControllerSettings``.
+        disturbance: the plant's slip/skid/τd profile.
+        obstacles: obstacle models.
+
+    """
+
+    scenario: Any
+    options: SimOptions
+    plant_params: VehicleParams
+    nominal: VehicleParams
+    planner_settings: Any
+    controller_settings: Any
+    disturbance: Any
+    obstacles: list
+
+
+def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
+    """Load the scenario, apply overrides and validate every algorithm's settings.
+
+    Raises:
+        ConfigError: naming the first bad key or value.
+
+    """
+    from ppc_ros.control import ControllerSettings
+    from ppc_ros.planning import PlannerSettings
+    from sim_node.disturbance import disturbance_from_spec
+    from sim_node.obstacles import load_obstacles
+
+    sc, opts = apply_overrides(_load(scenario), overrides or {})
+    try:
+        plant_params = VehicleParams(**dict(sc.plant.get('params', {})))
+    except TypeError as exc:
+        raise ConfigError(f'plant.params: {exc}') from None
+    planner_dict = {'robot_radius': float(sc.robot_radius), 'workspace': sc.workspace}
+    planner_dict.update(sc.planner)
+    try:
+        planner_settings = PlannerSettings.from_dict(planner_dict)
+    except ValueError as exc:
+        raise ConfigError(f'planner: {exc}') from None
+    try:
+        controller_settings = ControllerSettings.from_dict(dict(sc.controller))
+    except ValueError as exc:
+        raise ConfigError(f'controller: {exc}') from None
+    tol = dict(sc.goal_tolerance)
+    unknown = sorted(set(tol) - {'position_m', 'heading_rad'})
+    if unknown:
+        raise ConfigError(f'unknown goal_tolerance key(s) {", ".join(unknown)}; '
+                          'known: heading_rad, position_m')
+    plant_keys = sorted(set(sc.plant) - {'initial_velocity', 'params'})
+    if plant_keys:
+        raise ConfigError(f'unknown plant key(s) {", ".join(plant_keys)}; '
+                          'known: initial_velocity, params')
+    try:
+        disturbance = disturbance_from_spec(dict(sc.disturbance))
+    except ValueError as exc:
+        raise ConfigError(f'disturbance: {exc}') from None
+    return Components(
+        scenario=sc,
+        options=opts,
+        plant_params=plant_params,
+        nominal=VehicleParams(),
+        planner_settings=planner_settings,
+        controller_settings=controller_settings,
+        disturbance=disturbance,
+        obstacles=load_obstacles(sc.obstacles),
+    )
+
+
+def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
+    """Run the closed loop on ``scenario`` (name, YAML path or Scenario) with ``overrides``.
+
+    Returns:
+        SimResult with the SPEC §6 summary and the recorded series.
+
+    Raises:
+        ConfigError: unknown scenario, unknown override key or a value out of range.
+
+    """
+    from ppc_ros.control import TrackingController
+    from ppc_ros.planning import NmpcPlanner
+    from ppc_ros.planning_supervisor import PlanningSupervisor
+    from ppc_ros.tracking_supervisor import TrackingSupervisor, reference_through_wire
+    from sim_node.obstacles import obstacle_array
+    from sim_node.plant import Plant
+
+    c = build(scenario, overrides)
+    sc, opts = c.scenario, c.options
+    wall0 = time.perf_counter()
+
+    plant = Plant(c.plant_params, c.disturbance)
+    v0, w0 = sc.plant.get('initial_velocity', (0.0, 0.0))
+    state = plant.reset(pose=tuple(float(v) for v in sc.start), velocity=(v0, w0), t=0.0)
+    planning = PlanningSupervisor(NmpcPlanner(c.planner_settings), c.planner_settings)
+    tracking = TrackingSupervisor(TrackingController(c.controller_settings, nominal=c.nominal))
+    goal = np.asarray(sc.goal, dtype=np.float64)
+    wire = opts.wire
+    planning.set_goal((goal[0], goal[1], wire_yaw(goal[2])) if wire else goal)
+
+    n_max = int(math.ceil(float(sc.time_limit_s) * 1e9 / TS_NS)) + 1
+    obstacles = c.obstacles
+    m = len(obstacles)
+    s = _series_arrays(n_max, m)
+    t_ns_a, pose_a, wv_a, tw_a = s['t_ns'], s['pose'], s['wheel_velocity'], s['body_twist']
+    rp_a, rv_a, tq_a, tc_a = s['ref_pose'], s['ref_velocity'], s['torque'], s['torque_cmd']
+    cv_a, d_a, de_a, ob_a = (s['cmd_velocity'], s['disturbance'], s['disturbance_estimate'],
+                             s['obstacles'])
+    plan_every, obs_every = opts.plan_every, opts.obstacle_every
+    p_true, p_nom = c.plant_params, c.nominal
+    tol_p = float(sc.goal_tolerance['position_m'])
+    tol_h = float(sc.goal_tolerance['heading_rad'])
+    radii = np.array([ob.radius for ob in obstacles]) + float(sc.robot_radius)
+    gx, gy, gth = float(goal[0]), float(goal[1]), float(goal[2])
+    parked_v, parked_w = _PARKED_SPEED, _PARKED_YAW_RATE
+    plans: list = []
+    obs_now = np.empty((m, 5))
+    k = 0
+    stop_reason = 'time_limit'
+    while True:
+        t_ns = k * TS_NS
+        t = t_ns * 1e-9
+        pose = state.pose
+        wv = state.wheel_velocity
+        tw = state.body_twist
+        t_ns_a[k] = t_ns
+        pose_a[k] = pose
+        wv_a[k] = wv
+        tw_a[k] = tw
+        d_a[k] = state.lumped_disturbance
+        obstacle_array(obstacles, t, obs_now)
+        ob_a[k] = obs_now
+        # Stop checks at t_k on the true state (the graph's watcher sees the same).
+        if m:
+            dx = obs_now[:, 0] - pose[0]
+            dy = obs_now[:, 1] - pose[1]
+            if opts.stop_on_collision and np.any(dx * dx + dy * dy < radii * radii):
+                stop_reason = 'collision'
+                break
+        if opts.stop_at_goal and _at_goal_parked(pose, tw, gx, gy, gth, tol_p, tol_h,
+                                                 parked_v, parked_w):
+            stop_reason = 'goal'
+            break
+        if k == n_max - 1:
+            break
+        if wire:
+            pose_in = (float(pose[0]), float(pose[1]), wire_yaw(float(pose[2])))
+            wv_in = wire_wheel_velocity(p_true, p_nom, float(wv[0]), float(wv[1]))
+        else:
+            pose_in, wv_in = pose, wv
+        if k % obs_every == 0:
+            planning.set_obstacles(t_ns, obs_now)
+        if k % plan_every == 0:
+            planning.set_odometry(t_ns, pose_in, (float(tw[0]), float(tw[2])))
+            decision = planning.plan(t_ns)
+            plans.append(decision)
+            if decision.plan is not None:
+                tracking.set_reference(reference_through_wire(decision.plan, t_ns))
+        out = tracking.step(t, pose_in, wv_in)
+        ref = tracking.reference
+        if ref is not None and out.watchdog == 'tracking':
+            r_pose, r_vel, _ = ref.sample(t)
+            rp_a[k] = r_pose
+            rv_a[k] = r_vel
+        tau = out.torque
+        tc_a[k] = tau
+        cv_a[k] = out.cmd_velocity
+        de_a[k] = out.disturbance_estimate
+        if wire:
+            tau = wire_torque(p_nom, p_true, float(tau[0]), float(tau[1]))
+        state = plant.step(tau, TS_NS * 1e-9)
+        tq_a[k] = state.applied_torque
+        k += 1
+    n = k + 1
+    arrays = {name: arr[:n] for name, arr in s.items()}
+    wall = time.perf_counter() - wall0
+    run_series = to_run_series(sc, arrays, plans, p_true.tau_max, wall)
+    summary = summarise(sc, run_series)
+    return SimResult(summary=summary, series=run_series, arrays=arrays, steps=k, plans=plans,
+                     stop_reason=stop_reason)
+
+
+def run_scenario(scenario, return_series: bool = False, **overrides: Any):
+    """Run ``scenario`` (shipped name, YAML path or Scenario) in-process; SPEC §9.
+
+    Overrides are ``section={field: value}`` (``planner={'horizon': 30}``), dotted keys
+    (``**{'planner.horizon': 30}``) or scalars (``time_limit_s=60``).
+
+    Returns:
+        the SPEC §6 summary dict, or ``(summary, series)`` with ``return_series=True``.
+
+    """
+    result = simulate(scenario, overrides)
+    if return_series:
+        return result.summary, result.series
+    return result.summary
