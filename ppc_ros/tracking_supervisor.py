@@ -1,0 +1,224 @@
+"""Which reference the controller tracks, and what it does when its inputs go stale (no ROS).
+
+The controller node and the in-process loop (``ppc_ros.sim``) both run exactly this per
+control step, so the DDS graph and the in-process loop compute the same numbers:
+
+1. pose X = [x, y, θ] with θ = ``geometry.quaternion_to_yaw`` of the odometry quaternion,
+   Ω = ``model.wheel_rates_to_velocity`` of the joint rates (the wheel-derived velocity);
+2. :meth:`TrackingSupervisor.step` at t_k: pick the reference (the latest plan, or a stop at
+   the current pose when the plan is older than ``reference_timeout_s``), sample it at t_k,
+   call ``TrackingController.step``;
+3. when the state (odometry/joint states) is older than the node's timeout the node calls
+   :meth:`TrackingSupervisor.hold` instead: zero torque, and the controller is reset before
+   it runs again (its observer state no longer describes the vehicle).
+
+Plans reach the controller through ``/reference_trajectory``; :func:`reference_through_wire`
+applies the message's round trip (heading → quaternion → heading, stage times → integer ns
+offsets → seconds) without ROS, so the in-process loop gets the reference the node gets.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ppc_ros.control.reference import ReferenceTrajectory, stop_reference
+from ppc_ros.errors import ConfigError
+from ppc_ros.geometry import ns_to_seconds, quaternion_to_yaw, seconds_to_ns, yaw_to_quaternion
+
+# Watchdog states (reported in diagnostics).
+TRACKING = 'tracking'
+NO_REFERENCE = 'no_reference'
+REFERENCE_STALE = 'reference_stale'
+STATE_STALE = 'state_stale'
+
+
+def stage_offsets_ns(times: ArrayLike) -> NDArray[np.int64]:
+    """Stage times (s, absolute) → ``time_from_start`` offsets seconds_to_ns(t_i − t_0) (ns)."""
+    t = np.asarray(times, dtype=np.float64)
+    return np.array([seconds_to_ns(float(ti - t[0])) for ti in t], dtype=np.int64)
+
+
+def reference_from_wire(
+    t_ns: int,
+    offsets_ns: ArrayLike,
+    states: ArrayLike,
+    velocities: ArrayLike,
+    accelerations: ArrayLike,
+) -> ReferenceTrajectory:
+    """ReferenceTrajectory from what ``/reference_trajectory`` carries.
+
+    Args:
+        t_ns: header stamp = plan time (ns).
+        offsets_ns: (n,) ``time_from_start`` (ns); stage i is at ns_to_seconds(t_ns + off_i).
+        states: (n, 3) [x, y, θ] with θ already read through ``quaternion_to_yaw``.
+        velocities: (n, 2) [v, ω]; accelerations: (n − 1, 2) [a_v, a_ω].
+
+    """
+    offs = np.asarray(offsets_ns, dtype=np.int64)
+    t_ns = int(t_ns)
+    times = np.array([ns_to_seconds(t_ns + int(o)) for o in offs])
+    return ReferenceTrajectory(
+        ns_to_seconds(t_ns),
+        times,
+        np.asarray(states, dtype=np.float64),
+        np.asarray(velocities, dtype=np.float64),
+        np.asarray(accelerations, dtype=np.float64),
+    )
+
+
+def reference_through_wire(plan: Any, t_ns: int) -> ReferenceTrajectory:
+    """The ReferenceTrajectory the controller node builds from ``plan`` published at ``t_ns``.
+
+    Same floating-point values as ``conversions.trajectory`` encode → decode: θ_i becomes
+    quaternion_to_yaw(yaw_to_quaternion(θ_i)), stage times go through integer-ns offsets.
+    """
+    states = np.array(plan.states, dtype=np.float64)
+    for i in range(states.shape[0]):
+        states[i, 2] = quaternion_to_yaw(*yaw_to_quaternion(float(states[i, 2])))
+    return reference_from_wire(
+        t_ns, stage_offsets_ns(plan.times), states, plan.velocities, plan.accelerations
+    )
+
+
+@dataclass(frozen=True)
+class SupervisorSettings:
+    """Watchdog settings of the tracking supervisor.
+
+    Attributes:
+        reference_timeout_s: a reference older than this (s, sim time; age = t − plan time)
+            is replaced by a stop at the current pose.
+        brake_accel_v: longitudinal deceleration limit of that stop (m/s²).
+        brake_accel_omega: yaw deceleration limit of that stop (rad/s²).
+
+    """
+
+    reference_timeout_s: float = 0.3
+    brake_accel_v: float = 3.0
+    brake_accel_omega: float = math.radians(45.0)
+
+    def __post_init__(self) -> None:
+        for name in ('reference_timeout_s', 'brake_accel_v', 'brake_accel_omega'):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ConfigError(f'SupervisorSettings.{name}: must be a finite number > 0, '
+                                  f'got {value!r}')
+
+
+@dataclass(frozen=True)
+class TrackingStep:
+    """One control step's result.
+
+    Attributes:
+        t: time of the step (s).
+        torque: (2,) saturated wheel torques (τR, τL) (N·m).
+        cmd_velocity: (2,) EPKC command û_c (m/s, rad/s).
+        disturbance_estimate: (2,) ESO estimate as a body wrench (N, N·m).
+        velocity_error: (2,) Ω − û_c (m/s, rad/s).
+        saturated: a wheel torque hit its limit.
+        watchdog: TRACKING / NO_REFERENCE / REFERENCE_STALE / STATE_STALE.
+        reference_age_s: t − plan time of the tracked plan (s; inf without one).
+
+    """
+
+    t: float
+    torque: NDArray[np.float64]
+    cmd_velocity: NDArray[np.float64]
+    disturbance_estimate: NDArray[np.float64]
+    velocity_error: NDArray[np.float64]
+    saturated: bool
+    watchdog: str
+    reference_age_s: float
+
+
+class TrackingSupervisor:
+    """Chooses the reference, applies the watchdogs and runs the tracking controller.
+
+    Args:
+        controller: a ``ppc_ros.control.TrackingController`` (or anything with its
+            ``step``/``reset``).
+        settings: watchdog settings.
+
+    """
+
+    def __init__(self, controller: Any, settings: SupervisorSettings | None = None) -> None:
+        self.controller = controller
+        self.settings = settings or SupervisorSettings()
+        self._reference: ReferenceTrajectory | None = None
+        self._reference_t0 = -math.inf
+        self._stop: ReferenceTrajectory | None = None
+        self._needs_reset = False
+
+    @property
+    def reference(self) -> ReferenceTrajectory | None:
+        """The latest plan received (None before the first)."""
+        return self._reference
+
+    def reset(self) -> None:
+        """Forget the reference and the controller state."""
+        self._reference = None
+        self._reference_t0 = -math.inf
+        self._stop = None
+        self._needs_reset = False
+        self.controller.reset()
+
+    def set_reference(self, reference: ReferenceTrajectory) -> bool:
+        """Take a new plan unless it is older than the one held; return whether it was taken."""
+        t0 = float(reference.times[0])
+        if t0 < self._reference_t0:
+            return False
+        self._reference = reference
+        self._reference_t0 = t0
+        return True
+
+    def reference_age(self, t: float) -> float:
+        """Age t − plan time of the latest plan (s); inf without one."""
+        return math.inf if self._reference is None else t - self._reference_t0
+
+    def step(self, t: float, pose: ArrayLike, wheel_velocity: ArrayLike) -> TrackingStep:
+        """One control step at t (s) from pose [x, y, θ] and wheel-derived Ω = [v, ω].
+
+        The plan is tracked while its age ≤ ``reference_timeout_s``; otherwise a stop at the
+        pose and Ω of the moment it went stale (``stop_reference``, within the braking
+        limits) is tracked until a fresh plan arrives.
+        """
+        pose = np.asarray(pose, dtype=np.float64)
+        omega = np.asarray(wheel_velocity, dtype=np.float64)
+        if self._needs_reset:
+            self.controller.reset()
+            self._needs_reset = False
+        age = self.reference_age(t)
+        if age <= self.settings.reference_timeout_s:
+            self._stop = None
+            ref = self._reference
+            watchdog = TRACKING
+        else:
+            if self._stop is None:
+                s = self.settings
+                self._stop = stop_reference(pose, omega, s.brake_accel_v, s.brake_accel_omega, t)
+            ref = self._stop
+            watchdog = NO_REFERENCE if self._reference is None else REFERENCE_STALE
+        ref_pose, ref_vel, ref_acc = ref.sample(t)
+        out = self.controller.step(pose, omega, ref_pose, ref_vel, ref_acc)
+        return TrackingStep(
+            t=t,
+            torque=np.asarray(out.torque, dtype=np.float64),
+            cmd_velocity=np.asarray(out.cmd_velocity, dtype=np.float64),
+            disturbance_estimate=np.asarray(out.disturbance_estimate, dtype=np.float64),
+            velocity_error=np.asarray(out.velocity_error, dtype=np.float64),
+            saturated=bool(out.saturated),
+            watchdog=watchdog,
+            reference_age_s=age,
+        )
+
+    def hold(self, t: float) -> TrackingStep:
+        """State stale at t (s): zero torque; the controller is reset before its next step."""
+        self._needs_reset = True
+        self._stop = None
+        z = np.zeros(2)
+        return TrackingStep(t, z, z.copy(), z.copy(), z.copy(), False, STATE_STALE,
+                            self.reference_age(t))
