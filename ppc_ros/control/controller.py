@@ -1,0 +1,125 @@
+"""The tracking controller: EPKC → dynamic controller with ESO → saturated wheel torques.
+
+One call of :meth:`TrackingController.step` per control period Ts (SPEC §4, paper Fig. 2).
+The whole step runs in one compiled kernel (:func:`kernels.controller_step`) over a
+preallocated workspace; this class owns the settings and the workspace.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ppc_ros.control import kernels
+from ppc_ros.control.dynamic import nominal_inertia
+from ppc_ros.control.eso import eso_gains
+from ppc_ros.control.settings import ControllerSettings
+from ppc_ros.errors import InputError
+from ppc_ros.model import VehicleParams
+
+__all__ = ['ControlOutput', 'TrackingController']
+
+_F64 = np.float64
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Result of one control period (arrays are fresh copies, safe to keep).
+
+    Attributes:
+        torque: saturated wheel torques (τR, τL) (N·m) to apply over the next period.
+        cmd_velocity: EPKC command û_c = (v_c, ω_c) (m/s, rad/s).
+        disturbance_estimate: M0·ẑ, the ESO's lumped disturbance as a body wrench (N, N·m),
+            comparable with ``PlantState.lumped_disturbance``.
+        velocity_error: δ = Ω − û_c (m/s, rad/s).
+        saturated: True when at least one wheel torque was clipped at ±tau_max.
+        cmd_accel: dû_c/dt, the feed-forward (m/s², rad/s²).
+        pose_error: body-frame pose error e = R(θ)(Xr − X) of eq. 18 (m, m, rad).
+
+    """
+
+    torque: NDArray[np.float64]
+    cmd_velocity: NDArray[np.float64]
+    disturbance_estimate: NDArray[np.float64]
+    velocity_error: NDArray[np.float64]
+    saturated: bool
+    cmd_accel: NDArray[np.float64]
+    pose_error: NDArray[np.float64]
+
+
+def _vector(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
+    a = np.asarray(value, dtype=_F64)
+    if a.shape != (n,):
+        raise InputError(f'TrackingController.step: {name} must have shape ({n},), got {a.shape}')
+    return a
+
+
+class TrackingController:
+    """EPKC + dynamic controller + ESO (paper §III-C, III-D).
+
+    Args:
+        settings: gains and limits (defaults: :class:`ControllerSettings`).
+        nominal: the controller's *nominal* vehicle model (M0, B0); it may differ from the
+            plant's true parameters on purpose.
+
+    """
+
+    def __init__(
+        self, settings: ControllerSettings | None = None, nominal: VehicleParams | None = None
+    ) -> None:
+        self.settings = settings if settings is not None else ControllerSettings()
+        self.nominal = nominal if nominal is not None else VehicleParams()
+        s = self.settings
+        m0, i0 = nominal_inertia(self.nominal, s.nominal_mass_scale, s.nominal_inertia_scale)
+        l1, l2 = eso_gains(s.eso_bandwidth, s.control_period)
+        self._params, self._state, self._out = kernels.new_workspace()
+        self._params[:] = (
+            s.k_x, s.k_y, s.k_theta, s.k_theta_rest, s.k_v, s.k_omega, float(s.use_eso),
+            s.control_period, s.tau_max, m0, i0, self.nominal.b, self.nominal.r, l1, l2,
+        )
+        self.reset()
+
+    @property
+    def nominal_inertia(self) -> tuple[float, float]:
+        """Diagonal of M0 (kg, kg·m²) used by the law and the ESO."""
+        return float(self._params[9]), float(self._params[10])
+
+    def reset(self) -> None:
+        """Drop the observer state; the next step re-initialises Ω̂ = Ω, ẑ = 0."""
+        self._state[:] = 0.0
+
+    def step(
+        self,
+        pose: ArrayLike,
+        wheel_velocity: ArrayLike,
+        ref_pose: ArrayLike,
+        ref_velocity: ArrayLike,
+        ref_accel: ArrayLike,
+    ) -> ControlOutput:
+        """One control period.
+
+        Args:
+            pose: measured pose X = (x, y, θ) in ``odom`` (m, m, rad).
+            wheel_velocity: encoder-derived Ω = (v, ω) (m/s, rad/s).
+            ref_pose: reference pose Xr at this instant.
+            ref_velocity: reference Ω_r = (v_r, ω_r).
+            ref_accel: reference acceleration (a_v, a_ω) (m/s², rad/s²).
+
+        Raises:
+            InputError: wrong shape or a NaN/inf entry (the state is left unchanged).
+
+        """
+        status = kernels.controller_step(
+            _vector('pose', pose, 3), _vector('wheel_velocity', wheel_velocity, 2),
+            _vector('ref_pose', ref_pose, 3), _vector('ref_velocity', ref_velocity, 2),
+            _vector('ref_accel', ref_accel, 2), self._params, self._state, self._out)
+        if status != kernels.STATUS_OK:
+            raise InputError('TrackingController.step: non-finite input '
+                             f'pose={pose!r} wheel_velocity={wheel_velocity!r} '
+                             f'ref_pose={ref_pose!r} ref_velocity={ref_velocity!r} '
+                             f'ref_accel={ref_accel!r}')
+        out = self._out.copy()
+        return ControlOutput(out[0:2], out[2:4], out[4:6], out[6:8], bool(out[8]), out[9:11],
+                             out[11:14])

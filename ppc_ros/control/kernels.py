@@ -1,0 +1,217 @@
+"""Compiled per-step kernels of the tracking controller (numba, no Python objects inside).
+
+Everything here works on scalars and preallocated float64 arrays; the Python classes in
+``kinematic.py``, ``eso.py`` and ``controller.py`` own the settings and the workspace and hand
+them over. Equations and frames are documented in ``docs/controller.md``; the paper's equation
+numbers are given at each function.
+
+Layouts (indices into the float64 arrays):
+
+``params`` (``PARAM_SIZE``):
+    0 k_x (1/s), 1 k_y (rad/m²), 2 k_theta (rad/m), 3 k_theta_rest (1/s),
+    4 K_v (1/s), 5 K_omega (1/s), 6 use_eso (0/1), 7 Ts (s), 8 tau_max (N·m),
+    9 m0 (kg), 10 I0 (kg·m²), 11 b0 half track (m), 12 r0 wheel radius (m),
+    13 l1 (–), 14 l2 (1/s)  — the discrete ESO gains of :func:`eso_gains`.
+``state`` (``STATE_SIZE``):
+    0, 1 Ω̂ = (v̂, ω̂); 2, 3 ẑ (m/s², rad/s²); 4, 5 M0⁻¹B0·sat(τ) applied in the last
+    period (m/s², rad/s²); 6 initialised flag.
+``out`` (``OUT_SIZE``):
+    0, 1 τ = (τR, τL) saturated (N·m); 2, 3 û_c = (v_c, ω_c); 4, 5 M0·ẑ = (F, T) (N, N·m);
+    6, 7 δ = Ω − û_c; 8 saturated flag; 9, 10 dû_c/dt; 11, 12, 13 body-frame error e.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+PARAM_SIZE = 15
+STATE_SIZE = 7
+OUT_SIZE = 14
+
+STATUS_OK = 0
+STATUS_NON_FINITE = 1
+
+
+@njit(cache=True)
+def wrap_angle(angle: float) -> float:
+    """Wrap an angle (rad) to (−π, π] via atan2 (smooth, no branch on the sign)."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+@njit(cache=True)
+def body_error(x, y, theta, xr, yr, thr):
+    """Eq. 18: e = R(θ)(Xr − X) in the robot's body frame (m, m, rad; e3 wrapped)."""
+    c = math.cos(theta)
+    s = math.sin(theta)
+    dx = xr - x
+    dy = yr - y
+    return c * dx + s * dy, -s * dx + c * dy, wrap_angle(thr - theta)
+
+
+@njit(cache=True)
+def epkc(e1, e2, e3, vr, wr, av, aw, v, w, kx, ky, kth, kth0):
+    """EPKC law (eqs. 20–21) with the reversing/rest fixes of docs/controller.md, and dû_c/dt.
+
+    v_c = v_r cos e3 + k_x e1
+    ω_c = ω_r + k_y v_r e2 + (k_θ |v_r| + k_θ0) sin e3
+
+    The derivative uses the error dynamics of eq. 19 evaluated at the wheel-derived velocity
+    Ω = (v, ω): ė1 = ω e2 − v + v_r cos e3, ė2 = −ω e1 + v_r sin e3, ė3 = ω_r − ω, and the
+    reference acceleration (a_v, a_ω).
+
+    Returns (v_c, ω_c, v̇_c, ω̇_c).
+    """
+    c3 = math.cos(e3)
+    s3 = math.sin(e3)
+    avr = abs(vr)
+    sgn = 1.0 if vr > 0.0 else (-1.0 if vr < 0.0 else 0.0)
+    gain_th = kth * avr + kth0
+    vc = vr * c3 + kx * e1
+    wc = wr + ky * vr * e2 + gain_th * s3
+    de1 = w * e2 - v + vr * c3
+    de2 = -w * e1 + vr * s3
+    de3 = wr - w
+    dvc = av * c3 - vr * s3 * de3 + kx * de1
+    dwc = aw + ky * (av * e2 + vr * de2) + kth * sgn * av * s3 + gain_th * c3 * de3
+    return vc, wc, dvc, dwc
+
+
+@njit(cache=True)
+def eso_gains(bandwidth, ts):
+    """Discrete current-estimator ESO gains with both poles at p = exp(−ω_o Ts).
+
+    Model per channel (ZOH, z constant over a period): Ω_{k+1} = Ω_k + Ts(b u_k + z_k),
+    z_{k+1} = z_k. Correction x̂ = x̄ + L(y − Ω̄) gives the error matrix A − L C A with
+    characteristic polynomial λ² − (2 − l1 − l2 Ts)λ + (1 − l1); matching (λ − p)² yields
+    l1 = 1 − p², l2 = (1 − p)²/Ts. For ω_o Ts → 0 these tend to the continuous
+    bandwidth gains L1 Ts = 2ω_o Ts, L2 Ts = ω_o² Ts. Stable (|p| < 1) for every ω_o > 0.
+
+    Returns (l1, l2).
+    """
+    p = math.exp(-bandwidth * ts)
+    return 1.0 - p * p, (1.0 - p) * (1.0 - p) / ts
+
+
+@njit(cache=True)
+def eso_update(omega_hat, z_hat, u_prev, y, ts, l1, l2):
+    """One predict–correct step of the 2nd-order linear ESO of one channel (eqs. 31–32).
+
+    Prediction Ω̄ = Ω̂ + Ts(u_prev + ẑ), z̄ = ẑ with u_prev = M0⁻¹B0 sat(τ) of the period
+    just ended (anti-windup: the applied, saturated input); correction with the new
+    measurement y = Ω_k. Returns (Ω̂_k, ẑ_k).
+    """
+    pred = omega_hat + ts * (u_prev + z_hat)
+    innov = y - pred
+    return pred + l1 * innov, z_hat + l2 * innov
+
+
+@njit(cache=True)
+def eso_run(omega_hat, z_hat, u_prev, y, ts, l1, l2):
+    """Vector form of :func:`eso_update` over channels, in place on ``omega_hat``/``z_hat``."""
+    for i in range(omega_hat.shape[0]):
+        omega_hat[i], z_hat[i] = eso_update(omega_hat[i], z_hat[i], u_prev[i], y[i], ts, l1, l2)
+
+
+@njit(cache=True)
+def torque_law(vc, wc, dvc, dwc, v, w, zv, zw, use_eso, kv, kw, m0, i0, b0, r0, tau_max):
+    """Eq. 33 (as designed): τ = B0⁻¹M0(−K δ − ẑ + dû_c/dt), saturated per wheel.
+
+    δ = Ω − û_c; B0⁻¹ = (r0/2)[[1, 1/b0], [1, −1/b0]].
+    Returns (τR, τL, F_applied, T_applied, δ_v, δ_ω, saturated) with the applied body wrench
+    B0·sat(τ) (N, N·m).
+    """
+    dv = v - vc
+    dw = w - wc
+    acc_v = -kv * dv + dvc
+    acc_w = -kw * dw + dwc
+    if use_eso:
+        acc_v -= zv
+        acc_w -= zw
+    force = m0 * acc_v
+    torque = i0 * acc_w
+    tr = 0.5 * r0 * (force + torque / b0)
+    tl = 0.5 * r0 * (force - torque / b0)
+    sat = False
+    if tr > tau_max:
+        tr = tau_max
+        sat = True
+    elif tr < -tau_max:
+        tr = -tau_max
+        sat = True
+    if tl > tau_max:
+        tl = tau_max
+        sat = True
+    elif tl < -tau_max:
+        tl = -tau_max
+        sat = True
+    fa = (tr + tl) / r0
+    ta = b0 * (tr - tl) / r0
+    return tr, tl, fa, ta, dv, dw, sat
+
+
+@njit(cache=True)
+def _all_finite(a) -> bool:
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out) -> int:
+    """One control period: EPKC → ESO update → torque law; fills ``out``, updates ``state``.
+
+    Inputs are float64 arrays: pose (3,) in ``odom``, Ω (2,) wheel-derived, reference pose
+    (3,), velocity (2,), acceleration (2,). Returns STATUS_OK, or STATUS_NON_FINITE (and
+    touches neither ``state`` nor ``out``) when an input is NaN/inf.
+    """
+    if not (_all_finite(pose) and _all_finite(omega) and _all_finite(ref_pose)
+            and _all_finite(ref_vel) and _all_finite(ref_acc)):
+        return STATUS_NON_FINITE
+    v = omega[0]
+    w = omega[1]
+    e1, e2, e3 = body_error(pose[0], pose[1], pose[2], ref_pose[0], ref_pose[1], ref_pose[2])
+    vc, wc, dvc, dwc = epkc(e1, e2, e3, ref_vel[0], ref_vel[1], ref_acc[0], ref_acc[1], v, w,
+                            params[0], params[1], params[2], params[3])
+    ts = params[7]
+    if state[6] == 0.0:
+        state[0] = v
+        state[1] = w
+        state[2] = 0.0
+        state[3] = 0.0
+        state[6] = 1.0
+    else:
+        state[0], state[2] = eso_update(state[0], state[2], state[4], v, ts, params[13],
+                                        params[14])
+        state[1], state[3] = eso_update(state[1], state[3], state[5], w, ts, params[13],
+                                        params[14])
+    m0 = params[9]
+    i0 = params[10]
+    tr, tl, fa, ta, dv, dw, sat = torque_law(
+        vc, wc, dvc, dwc, v, w, state[2], state[3], params[6] != 0.0, params[4], params[5],
+        m0, i0, params[11], params[12], params[8])
+    state[4] = fa / m0
+    state[5] = ta / i0
+    out[0] = tr
+    out[1] = tl
+    out[2] = vc
+    out[3] = wc
+    out[4] = m0 * state[2]
+    out[5] = i0 * state[3]
+    out[6] = dv
+    out[7] = dw
+    out[8] = 1.0 if sat else 0.0
+    out[9] = dvc
+    out[10] = dwc
+    out[11] = e1
+    out[12] = e2
+    out[13] = e3
+    return STATUS_OK
+
+
+def new_workspace() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Zeroed (params, state, out) arrays of the kernel's layout."""
+    return np.zeros(PARAM_SIZE), np.zeros(STATE_SIZE), np.zeros(OUT_SIZE)
