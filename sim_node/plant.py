@@ -1,0 +1,213 @@
+"""The skid-slip plant of SPEC §2/§9: kinematics, dynamics, saturation, RK4 (no ROS imports).
+
+State (docs/model.md): pose X = [x, y, θ] in ``odom`` and the body velocity ν = Ω − η.
+Equations (body-frame form of paper eqs. 1–2, derived in docs/model.md)::
+
+    Ẋ = S(θ) ν + ρ(θ, μ)
+    M ν̇ + H1(θ̇) ν + h_skid = B (sat(τ) − τd),      h_skid = [−m_s μ θ̇,  m d μ̇]ᵀ
+    Ω = ν + η(t)                                       (what the wheel encoders report)
+
+The commanded torque is held over a step (zero-order hold) and saturated per wheel at
+``params.tau_max``; the step is integrated with classical RK4 over
+``ceil(dt / max_substep)`` equal sub-steps by the compiled kernel
+:func:`sim_node.plant_kernels.plant_step`, which works on a preallocated state array.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.model import VehicleParams
+from sim_node import plant_kernels as _k
+from sim_node.disturbance import Disturbance, NoDisturbance, PaperDisturbance
+
+__all__ = ['Plant', 'PlantState', 'NO_DISTURBANCE']
+
+#: Turns slip, skid and τd off: ``Plant(disturbance=NO_DISTURBANCE)``.
+NO_DISTURBANCE = NoDisturbance()
+
+
+@dataclass(frozen=True, slots=True)
+class PlantState:
+    """The plant's output at time ``t`` (arrays are read-only views of one buffer).
+
+    Attributes:
+        t: sim time (s).
+        pose: (3,) x, y (m), θ (rad, wrapped to [−π, π)) in ``odom``.
+        wheel_velocity: (2,) Ω = (v, ω) (m/s, rad/s) as the wheel encoders report it.
+        body_twist: (3,) (vx, vy, ωz) (m/s, m/s, rad/s) in ``base_link``: the true body
+            motion, vx = v − η1, vy = μ, ωz = ω − η2.
+        applied_torque: (2,) saturated wheel torques (τR, τL) (N·m) applied over the step
+            that ended at ``t`` (zeros after ``reset``).
+        disturbance_torque: (2,) τd = (τdR, τdL) (N·m) at ``t``.
+        lumped_disturbance: (2,) M·Ω̇ − B·sat(τ) as a body wrench (N, N·m) at ``t``, with the
+            plant's true M: everything that accelerates Ω besides the commanded torque.
+        slip: (3,) (η1, η2, μ) (m/s, rad/s, m/s) at ``t``.
+        saturated: a commanded wheel torque of the step exceeded ``tau_max``.
+
+    """
+
+    t: float
+    pose: NDArray[np.float64]
+    wheel_velocity: NDArray[np.float64]
+    body_twist: NDArray[np.float64]
+    applied_torque: NDArray[np.float64]
+    disturbance_torque: NDArray[np.float64]
+    lumped_disturbance: NDArray[np.float64]
+    slip: NDArray[np.float64]
+    saturated: bool
+
+
+def _state_from_buffer(buf: NDArray[np.float64]) -> PlantState:
+    buf.setflags(write=False)
+    return PlantState(
+        float(buf[_k.OUT_T]),
+        buf[_k.OUT_POSE:_k.OUT_POSE + 3],
+        buf[_k.OUT_OMEGA:_k.OUT_OMEGA + 2],
+        buf[_k.OUT_TWIST:_k.OUT_TWIST + 3],
+        buf[_k.OUT_TAU:_k.OUT_TAU + 2],
+        buf[_k.OUT_TAU_D:_k.OUT_TAU_D + 2],
+        buf[_k.OUT_LUMPED:_k.OUT_LUMPED + 2],
+        buf[_k.OUT_SLIP:_k.OUT_SLIP + 3],
+        bool(buf[_k.OUT_SATURATED] != 0.0),
+    )
+
+
+def _finite_pair(name: str, value: Sequence[float] | NDArray) -> tuple[float, float]:
+    if isinstance(value, np.ndarray):
+        if value.shape != (2,):
+            raise InputError(f'{name}: expected shape (2,), got {value.shape}')
+    elif isinstance(value, (str, bytes)) or not hasattr(value, '__len__') or len(value) != 2:
+        raise InputError(f'{name}: expected 2 numbers, got {value!r}')
+    try:
+        a, b = float(value[0]), float(value[1])
+    except (TypeError, ValueError):
+        raise InputError(f'{name}: expected 2 numbers, got {value!r}') from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise InputError(f'{name}: must be finite, got ({a!r}, {b!r})')
+    return a, b
+
+
+class Plant:
+    """Skid-slip UGV plant (SPEC §9).
+
+    Args:
+        params: the true vehicle parameters (the controller may use other nominal ones).
+        disturbance: slip/skid/τd profile; ``None`` = the paper's profile,
+            :data:`NO_DISTURBANCE` = none.
+        max_substep: longest RK4 sub-step (s); a step of ``dt`` uses
+            ``ceil(dt / max_substep)`` equal sub-steps (default 4 per 0.01 s).
+
+    """
+
+    def __init__(
+        self,
+        params: VehicleParams | None = None,
+        disturbance: Disturbance | None = None,
+        max_substep: float = 0.0025,
+    ) -> None:
+        self.params = VehicleParams() if params is None else params
+        if not isinstance(self.params, VehicleParams):
+            raise ConfigError(f'Plant.params: expected VehicleParams, got {params!r}')
+        self.disturbance = PaperDisturbance() if disturbance is None else disturbance
+        if not isinstance(self.disturbance, Disturbance):
+            raise ConfigError(f'Plant.disturbance: expected a Disturbance, got {disturbance!r}')
+        if (
+            isinstance(max_substep, bool)
+            or not isinstance(max_substep, (int, float))
+            or not (0.0 < max_substep <= 1.0)
+        ):
+            raise ConfigError(f'Plant.max_substep: must be in (0, 1] s, got {max_substep!r}')
+        self.max_substep = float(max_substep)
+        p = self.params
+        self._phys = np.array([
+            p.effective_mass, p.effective_inertia, p.translating_mass, p.first_moment,
+            p.b, p.r, p.tau_max,
+        ])
+        self._kind, self._coef, self._pwl_t, self._pwl_v = self.disturbance.kernel_arrays()
+        self._x = np.zeros(_k.STATE_SIZE)
+        self._out = np.zeros(_k.OUT_SIZE)
+        self._last_dt = -1.0
+        self._n_sub = 1
+        self._seg_t0 = 0.0
+        self._seg_n = 0
+        self._state = self.reset()
+
+    @property
+    def state(self) -> PlantState:
+        """The latest output (after the last ``reset`` or ``step``)."""
+        return self._state
+
+    @property
+    def t(self) -> float:
+        """Sim time (s)."""
+        return float(self._x[0])
+
+    def state_vector(self) -> NDArray[np.float64]:
+        """Copy of the integrated state ``[t, x, y, θ (unwrapped), ν1, ν2]``."""
+        return self._x.copy()
+
+    def reset(
+        self,
+        pose: Sequence[float] = (0.0, 0.0, 0.0),
+        velocity: Sequence[float] = (0.0, 0.0),
+        t: float = 0.0,
+    ) -> PlantState:
+        """Set pose (x, y, θ), wheel-derived velocity Ω = (v, ω) and time t; return the state.
+
+        The body velocity starts at ν = Ω − η(t), so ``state.wheel_velocity == velocity``.
+
+        Raises:
+            InputError: a value is not finite or has the wrong length.
+
+        """
+        if isinstance(pose, np.ndarray) and pose.shape != (3,):
+            raise InputError(f'reset pose: expected shape (3,), got {pose.shape}')
+        if len(pose) != 3:
+            raise InputError(f'reset pose: expected 3 numbers (x, y, θ), got {pose!r}')
+        x, y = _finite_pair('reset pose', (pose[0], pose[1]))
+        th, _ = _finite_pair('reset pose', (pose[2], 0.0))
+        v, w = _finite_pair('reset velocity', velocity)
+        t0, _ = _finite_pair('reset t', (t, 0.0))
+        eta1, eta2, *_ = self.disturbance.eval(t0)
+        self._x[:] = (t0, x, y, th, v - eta1, w - eta2)
+        self._last_dt = -1.0
+        out = np.empty(_k.OUT_SIZE)
+        _k.plant_step(self._x, 0.0, 0.0, t0, 0, self._phys, self._kind, self._coef,
+                      self._pwl_t, self._pwl_v, out)
+        self._state = _state_from_buffer(out)
+        return self._state
+
+    def step(self, tau: Sequence[float] | NDArray, dt: float) -> PlantState:
+        """Apply wheel torques ``tau`` = (τR, τL) (N·m, saturated inside) for ``dt`` s.
+
+        Raises:
+            InputError: ``tau`` is not 2 finite numbers or ``dt`` is not a positive finite
+                number; the plant state is left unchanged.
+
+        """
+        tau_r, tau_l = _finite_pair('torque command', tau)
+        if dt != self._last_dt:
+            if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (
+                0.0 < dt < math.inf
+            ):
+                raise InputError(f'step dt: must be a positive finite number of s, got {dt!r}')
+            self._n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
+            self._last_dt = dt
+            self._seg_t0 = float(self._x[0])
+            self._seg_n = 0
+        # Time as t0 + n·dt over a run of equal steps, so k steps of 0.01 s end at k·0.01
+        # (rounded once), not at a sum of k rounded increments.
+        self._seg_n += 1
+        t_end = self._seg_t0 + self._seg_n * dt
+        out = np.empty(_k.OUT_SIZE)
+        _k.plant_step(self._x, tau_r, tau_l, t_end, self._n_sub, self._phys, self._kind,
+                      self._coef, self._pwl_t, self._pwl_v, out)
+        self._state = _state_from_buffer(out)
+        return self._state
