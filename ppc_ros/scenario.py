@@ -321,7 +321,8 @@ def _disturbance(value: Any, path: str) -> dict:
     try:
         disturbance_from_spec(dict(d))
     except ValueError as exc:
-        raise ConfigError(f'{path}: {exc}') from None
+        text = str(exc)
+        raise ConfigError(text if text.startswith(path) else f'{path}: {text}') from None
     return d
 
 
