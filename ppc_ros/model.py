@@ -37,6 +37,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import NDArray
 
+from ppc_ros.errors import ConfigError
+
 __all__ = [
     'VehicleParams',
     'rotation_s',
@@ -83,14 +85,14 @@ class VehicleParams:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f'VehicleParams.{f.name}: expected a number, got {value!r}')
+                raise ConfigError(f'VehicleParams.{f.name}: expected a number, got {value!r}')
             if not math.isfinite(value):
-                raise ValueError(f'VehicleParams.{f.name}: must be finite, got {value!r}')
+                raise ConfigError(f'VehicleParams.{f.name}: must be finite, got {value!r}')
             if f.name == 'd':
                 if value < 0.0:
-                    raise ValueError(f'VehicleParams.d: must be >= 0 m, got {value!r}')
+                    raise ConfigError(f'VehicleParams.d: must be >= 0 m, got {value!r}')
             elif value <= 0.0:
-                raise ValueError(f'VehicleParams.{f.name}: must be > 0, got {value!r}')
+                raise ConfigError(f'VehicleParams.{f.name}: must be > 0, got {value!r}')
             object.__setattr__(self, f.name, float(value))
 
     @property
