@@ -8,8 +8,8 @@ with z the lumped disturbance (torque disturbance τd, slip rate, skid coupling,
 H1, the error of the nominal model M0). The observer is the discrete *current* estimator of
 the zero-order-hold model with both poles at p = exp(−ω_o Ts) (see :func:`eso_gains`), so
 the estimation error of a constant z decays like (k + 1)·p^k, and it is stable for every
-bandwidth (an Euler discretisation of the continuous gains L1 = 2ω_o, L2 = ω_o² is not:
-it loses stability near ω_o Ts ≈ 1.2).
+bandwidth (an Euler discretisation of the continuous gains L1 = 2ω_o, L2 = ω_o² puts its
+double pole at 1 − ω_o Ts: oscillating beyond ω_o Ts = 1, unstable beyond 2).
 """
 
 from __future__ import annotations
