@@ -54,10 +54,16 @@ POINT_DTYPE = np.dtype(
         'itemsize': POINT_STEP,
     }
 )
-_FIELDS = [
-    PointField(name=n, offset=int(POINT_DTYPE.fields[n][1]), datatype=PointField.FLOAT64, count=1)
-    for n in FLOAT_FIELDS
-] + [PointField(name='id', offset=40, datatype=PointField.UINT32, count=1)]
+
+
+def _fields() -> list[PointField]:
+    # fresh objects per message: a message's fields must not alias another's
+    out = [
+        PointField(name=n, offset=8 * k, datatype=PointField.FLOAT64, count=1)
+        for k, n in enumerate(FLOAT_FIELDS)
+    ]
+    return [*out, PointField(name='id', offset=40, datatype=PointField.UINT32, count=1)]
+
 _FLOAT_TYPES = {PointField.FLOAT64: 'f8', PointField.FLOAT32: 'f4'}
 _TYPE_NAMES = {
     PointField.INT8: 'INT8',
@@ -106,7 +112,7 @@ def obstacles_to_pointcloud(
     msg.header.frame_id = frame_id
     msg.height = 1
     msg.width = int(arr.shape[0])
-    msg.fields = list(_FIELDS)
+    msg.fields = _fields()
     msg.is_bigendian = False
     msg.point_step = POINT_STEP
     msg.row_step = POINT_STEP * msg.width
@@ -191,10 +197,10 @@ def pointcloud_to_obstacles(
     bad = ~np.isfinite(arr)
     if bad.any():
         i, k = map(int, np.argwhere(bad)[0])
-        raise InputError(f'obstacles: point {i} field {FLOAT_FIELDS[k]!r} is {arr[i, k]!r}')
+        raise InputError(f'obstacles: point {i} field {FLOAT_FIELDS[k]!r} is {float(arr[i, k])!r}')
     if (arr[:, 4] < 0.0).any():
         i = int(np.argmax(arr[:, 4] < 0.0))
-        raise InputError(f'obstacles: point {i} radius must be >= 0, got {arr[i, 4]!r}')
+        raise InputError(f'obstacles: point {i} radius must be >= 0, got {float(arr[i, 4])!r}')
     return t_ns, arr, pts['id'].astype(np.uint32)
 
 
