@@ -1,0 +1,413 @@
+"""Compiled kernels of the planner's optimal control problem (SPEC §3, paper eqs. 7–10).
+
+Reference robot (pure rolling), Euler step dt, state s = (x, y, θ, v, ω), input a = (a_v, a_ω):
+
+    x⁺ = x + dt·v·cos θ,  y⁺ = y + dt·v·sin θ,  θ⁺ = θ + dt·ω,  v⁺ = v + dt·a_v,  ω⁺ = ω + dt·a_ω.
+
+Cost over the decision u = (a_0, …, a_{N−1}) ∈ R^{2N} (a_k interleaved as u[2k], u[2k+1]):
+
+    J(u) = Σ_{k=0}^{N−1} [ℓ(s_k; Q, Q̄) + a_kᵀ R a_k] + ℓ(s_N; Q_N, Q̄_N) + P_c(u),
+    ℓ(s; Q, Q̄) = q_x (x − x_g)² + q_y (y − y_g)² + q_θ·2(1 − cos(θ − θ_g)) + q_v v² + q_ω ω²,
+
+the heading term being the smooth, 2π-periodic form of q_θ(θ − θ_g)² (equal to it to 4th
+order), so a goal heading of π and −π is the same goal. The penalty (outer loop of the
+penalty method) is P_c = (c/2)·Σ_{k=1}^{N} Σ_j max(0, g_j(s_k))² over the constraints
+
+    |v| − v_max ≤ 0,  |ω| − ω_max ≤ 0,
+    (r_robot + r_h) − ‖(x, y) − o_h(t_k)‖ ≤ 0 for every obstacle h (o_h predicted),
+    x_min + r_robot − x ≤ 0, x − x_max + r_robot ≤ 0, and the same in y (workspace Ψ).
+
+The gradient is the adjoint (Algorithm 1): λ_N = ∇ℓ_N + ∇P_N, then for k = N−1 … 0
+
+    ∂J/∂a_k = 2 R a_k + dt·(λ_v, λ_ω)_{k+1},
+    λ_k = ∇ℓ_k + ∇P_k + (∂f/∂s_k)ᵀ λ_{k+1},
+
+which is a reverse cumulative sum; the test suite holds this against a vectorised NumPy
+transcription (cumsum rollout, reverse-cumsum adjoint) and central finite differences.
+
+All problem data travel in one float64 vector ``data`` (layout below) so the generic PANOC
+kernel (:mod:`ppc_ros.planning.panoc_kernels`) can call ``ocp_cost``/``ocp_cost_grad``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ppc_ros.planning.clock import monotonic_ns
+from ppc_ros.planning.panoc_kernels import (
+    CONVERGED,
+    INFO_ITERATIONS,
+    INFO_RESIDUAL,
+    MAX_ITERATIONS,
+    N_INFO,
+    NOT_FINITE,
+    TIME_LIMIT,
+    make_panoc,
+)
+
+INFEASIBLE = 4
+
+# ``data`` layout.
+D_N, D_DT = 0, 1
+D_X0 = 2  # x, y, θ, v, ω (5)
+D_GOAL = 7  # x_g, y_g, θ_g (3)
+D_Q = 10  # q_x, q_y, q_θ (3)
+D_QV = 13  # q_v, q_ω (2)
+D_R = 15  # r_v, r_ω (2)
+D_QN = 17  # terminal q_x, q_y, q_θ (3)
+D_QNV = 20  # terminal q_v, q_ω (2)
+D_VMAX, D_WMAX, D_RADIUS = 22, 23, 24
+D_HAS_WS = 25
+D_WS = 26  # x_min, x_max, y_min, y_max (4)
+D_PENALTY = 30
+D_M = 31
+D_HEADER = 32
+# then M·(N+1)·2 predicted obstacle centres [(h·(N+1) + k)·2 + {0, 1}], then M radii.
+
+# ``out`` entries of solve_ocp.
+O_STATUS, O_ITERATIONS, O_RESIDUAL, O_COST, O_VIOLATION, O_PENALTY, O_OUTER = range(7)
+N_OUT = 7
+
+_DIST_EPS = 1e-12
+INNER_TOL_FACTOR = 1.0
+
+
+def data_size(horizon: int, max_obstacles: int) -> int:
+    """Length of the ``data`` vector for N stages and up to M obstacles."""
+    return D_HEADER + max_obstacles * (horizon + 1) * 2 + max_obstacles \
+        + 6 * horizon + max_obstacles * horizon
+
+
+@njit(cache=True)
+def _multiplier_base(n, m):
+    """Index of the first ALM multiplier in ``data`` (layout in the module docstring)."""
+    return D_HEADER + m * (n + 1) * 2 + m
+
+
+@njit(cache=True)
+def predict_obstacles(obstacles, count, data, use_turn_rate):
+    """Write predicted obstacle centres o_h(k·dt), k = 0..N, and radii into ``data``.
+
+    ``obstacles`` rows are (x, y, vx, vy, radius, turn_rate); constant velocity
+    o(t) = p + v t, or with ``use_turn_rate`` and |ω| > 1e-9 a constant turn rate:
+    the velocity vector rotates at ω, o(t) = p + (1/ω)·[sin ωt, cos ωt − 1; 1 − cos ωt, sin ωt]·v.
+    """
+    n = int(data[D_N])
+    dt = data[D_DT]
+    data[D_M] = count
+    base = D_HEADER
+    rad = D_HEADER + count * (n + 1) * 2
+    for h in range(count):
+        px = obstacles[h, 0]
+        py = obstacles[h, 1]
+        vx = obstacles[h, 2]
+        vy = obstacles[h, 3]
+        w = obstacles[h, 5] if use_turn_rate else 0.0
+        for k in range(n + 1):
+            t = k * dt
+            if abs(w) > 1e-9:
+                s = math.sin(w * t)
+                c = math.cos(w * t)
+                ox = px + (s * vx + (c - 1.0) * vy) / w
+                oy = py + ((1.0 - c) * vx + s * vy) / w
+            else:
+                ox = px + vx * t
+                oy = py + vy * t
+            j = base + (h * (n + 1) + k) * 2
+            data[j] = ox
+            data[j + 1] = oy
+        data[rad + h] = obstacles[h, 4]
+
+
+@njit(cache=True)
+def _alm_term(g, y, c):
+    """(c/2)·max(0, g + y/c)² and its derivative w.r.t. g (0, 0 when inactive)."""
+    e = g + y / c
+    if e > 0.0:
+        return 0.5 * c * e * e, c * e
+    return 0.0, 0.0
+
+
+@njit(cache=True)
+def _state_terms(k, n, x, y, th, v, om, data, penalty):
+    """ℓ(s_k) + ALM terms at s_k and the gradient (x, y, θ, v, ω); terminal ℓ when k = n."""
+    if k < n:
+        qo = D_Q
+        qvo = D_QV
+    else:
+        qo = D_QN
+        qvo = D_QNV
+    ex = x - data[D_GOAL]
+    ey = y - data[D_GOAL + 1]
+    eth = th - data[D_GOAL + 2]
+    qx = data[qo]
+    qy = data[qo + 1]
+    qt = data[qo + 2]
+    qv = data[qvo]
+    qw = data[qvo + 1]
+    c = (qx * ex * ex + qy * ey * ey + 2.0 * qt * (1.0 - math.cos(eth))
+         + qv * v * v + qw * om * om)
+    gx = 2.0 * qx * ex
+    gy = 2.0 * qy * ey
+    gt = 2.0 * qt * math.sin(eth)
+    gv = 2.0 * qv * v
+    gw = 2.0 * qw * om
+    if k >= 1 and penalty > 0.0:
+        m = int(data[D_M])
+        yb = _multiplier_base(n, m)
+        sv = 1.0 if v > 0.0 else -1.0
+        p, dp = _alm_term(abs(v) - data[D_VMAX], data[yb + k - 1], penalty)
+        c += p
+        gv += dp * sv
+        sw = 1.0 if om > 0.0 else -1.0
+        p, dp = _alm_term(abs(om) - data[D_WMAX], data[yb + n + k - 1], penalty)
+        c += p
+        gw += dp * sw
+        rr = data[D_RADIUS]
+        stride = (n + 1) * 2
+        rad = D_HEADER + m * stride
+        yo = yb + 6 * n + k - 1
+        for h in range(m):
+            j = D_HEADER + h * stride + k * 2
+            dx = x - data[j]
+            dy = y - data[j + 1]
+            dist = math.sqrt(dx * dx + dy * dy + _DIST_EPS)
+            p, dp = _alm_term(rr + data[rad + h] - dist, data[yo + h * n], penalty)
+            if dp > 0.0:
+                c += p
+                gx -= dp * dx / dist
+                gy -= dp * dy / dist
+        if data[D_HAS_WS] > 0.0:
+            yw = yb + 2 * n + 4 * (k - 1)
+            p, dp = _alm_term(data[D_WS] + rr - x, data[yw], penalty)
+            c += p
+            gx -= dp
+            p, dp = _alm_term(x - data[D_WS + 1] + rr, data[yw + 1], penalty)
+            c += p
+            gx += dp
+            p, dp = _alm_term(data[D_WS + 2] + rr - y, data[yw + 2], penalty)
+            c += p
+            gy -= dp
+            p, dp = _alm_term(y - data[D_WS + 3] + rr, data[yw + 3], penalty)
+            c += p
+            gy += dp
+    return c, gx, gy, gt, gv, gw
+
+
+@njit(cache=True)
+def _cost(u, data, penalty):
+    n = int(data[D_N])
+    dt = data[D_DT]
+    x = data[D_X0]
+    y = data[D_X0 + 1]
+    th = data[D_X0 + 2]
+    v = data[D_X0 + 3]
+    om = data[D_X0 + 4]
+    rv = data[D_R]
+    rw = data[D_R + 1]
+    total = 0.0
+    for k in range(n):
+        c, _, _, _, _, _ = _state_terms(k, n, x, y, th, v, om, data, penalty)
+        av = u[2 * k]
+        aw = u[2 * k + 1]
+        total += c + rv * av * av + rw * aw * aw
+        x, y, th, v, om = (x + dt * v * math.cos(th), y + dt * v * math.sin(th),
+                           th + dt * om, v + dt * av, om + dt * aw)
+    c, _, _, _, _, _ = _state_terms(n, n, x, y, th, v, om, data, penalty)
+    return total + c
+
+
+@njit(cache=True)
+def ocp_cost(u, data, work):
+    """J(u) including the penalty at weight data[D_PENALTY] (``work`` unused)."""
+    return _cost(u, data, data[D_PENALTY])
+
+
+@njit(cache=True)
+def rollout(u, data, states):
+    """Euler rollout of the reference robot into ``states`` (N+1, 5) = (x, y, θ, v, ω)."""
+    n = int(data[D_N])
+    dt = data[D_DT]
+    for i in range(5):
+        states[0, i] = data[D_X0 + i]
+    for k in range(n):
+        x, y, th, v, om = states[k, 0], states[k, 1], states[k, 2], states[k, 3], states[k, 4]
+        states[k + 1, 0] = x + dt * v * math.cos(th)
+        states[k + 1, 1] = y + dt * v * math.sin(th)
+        states[k + 1, 2] = th + dt * om
+        states[k + 1, 3] = v + dt * u[2 * k]
+        states[k + 1, 4] = om + dt * u[2 * k + 1]
+
+
+@njit(cache=True)
+def ocp_cost_grad(u, data, work, grad):
+    """J(u) and ∇J(u) by the adjoint recursion; ``work`` holds ≥ 5(N+1) floats (states)."""
+    n = int(data[D_N])
+    dt = data[D_DT]
+    penalty = data[D_PENALTY]
+    rv = data[D_R]
+    rw = data[D_R + 1]
+    states = work[: 5 * (n + 1)].reshape((n + 1, 5))
+    rollout(u, data, states)
+    c, lx, ly, lt, lv, lw = _state_terms(n, n, states[n, 0], states[n, 1], states[n, 2],
+                                         states[n, 3], states[n, 4], data, penalty)
+    total = c
+    for k in range(n - 1, -1, -1):
+        av = u[2 * k]
+        aw = u[2 * k + 1]
+        grad[2 * k] = 2.0 * rv * av + dt * lv
+        grad[2 * k + 1] = 2.0 * rw * aw + dt * lw
+        th = states[k, 2]
+        v = states[k, 3]
+        c, gx, gy, gt, gv, gw = _state_terms(k, n, states[k, 0], states[k, 1], th, v,
+                                             states[k, 4], data, penalty)
+        total += c + rv * av * av + rw * aw * aw
+        ct = math.cos(th)
+        st = math.sin(th)
+        lx, ly, lt, lv, lw = (gx + lx, gy + ly, gt + lt + dt * v * (ly * ct - lx * st),
+                              gv + lv + dt * (lx * ct + ly * st), gw + lw + dt * lt)
+    return total
+
+
+@njit(cache=True)
+def _constraint(k, n, m, j, x, y, v, om, data):
+    """Constraint j at stage k: g_j(s_k) (≤ 0 is feasible) and its multiplier index."""
+    yb = _multiplier_base(n, m)
+    rr = data[D_RADIUS]
+    if j == 0:
+        return abs(v) - data[D_VMAX], yb + k - 1
+    if j == 1:
+        return abs(om) - data[D_WMAX], yb + n + k - 1
+    if j < 6:
+        w = j - 2
+        yw = yb + 2 * n + 4 * (k - 1) + w
+        if w == 0:
+            return data[D_WS] + rr - x, yw
+        if w == 1:
+            return x - data[D_WS + 1] + rr, yw
+        if w == 2:
+            return data[D_WS + 2] + rr - y, yw
+        return y - data[D_WS + 3] + rr, yw
+    h = j - 6
+    stride = (n + 1) * 2
+    i = D_HEADER + h * stride + k * 2
+    dist = math.sqrt((x - data[i]) ** 2 + (y - data[i + 1]) ** 2 + _DIST_EPS)
+    return rr + data[D_HEADER + m * stride + h] - dist, yb + 6 * n + h * n + k - 1
+
+
+@njit(cache=True)
+def constraint_update(u, data, states, penalty, multiplier_max, update):
+    """Roll out u; return (max violation, ALM criterion), updating multipliers if ``update``.
+
+    Violation = max_{k,j} max(0, g_j(s_k)). ALM criterion = max_{k,j} |max(g_j, −y_j/c)|
+    (= ‖y⁺ − y‖∞/c: primal feasibility and complementarity). Multiplier update
+    y⁺ = min(y_max, max(0, y + c·g)).
+    """
+    n = int(data[D_N])
+    m = int(data[D_M])
+    rollout(u, data, states)
+    worst = 0.0
+    crit = 0.0
+    has_ws = data[D_HAS_WS] > 0.0
+    for k in range(1, n + 1):
+        x = states[k, 0]
+        y = states[k, 1]
+        v = states[k, 3]
+        om = states[k, 4]
+        for j in range(6 + m):
+            if 2 <= j < 6 and not has_ws:
+                continue
+            g, iy = _constraint(k, n, m, j, x, y, v, om, data)
+            if g > worst:
+                worst = g
+            ym = data[iy]
+            r = abs(max(g, -ym / penalty)) if penalty > 0.0 else max(g, 0.0)
+            if r > crit:
+                crit = r
+            if update:
+                data[iy] = min(multiplier_max, max(0.0, ym + penalty * g))
+    return worst, crit
+
+
+@njit(cache=True)
+def max_violation(u, data, states):
+    """max over stages 1..N and constraints of max(0, g_j(s_k)) (m, m/s or rad/s)."""
+    worst, _ = constraint_update(u, data, states, 0.0, 0.0, False)
+    return worst
+
+
+_panoc = make_panoc(ocp_cost, ocp_cost_grad, cache=True)
+
+
+@njit(cache=True)
+def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obstacles,
+              obstacle_count, use_turn_rate, tol, max_iterations, budget_ns, penalty_start,
+              penalty_max, penalty_growth, multiplier_max, max_outer, violation_tol, states,
+              out):
+    """The whole planner solve: obstacle prediction, ALM outer loop around PANOC, rollout.
+
+    Outer loop (augmented Lagrangian, OpEn's ALM for g(u) ≤ 0): PANOC minimises
+    f(u) + Σ (c/2)·max(0, g_j + y_j/c)² over the acceleration box (warm-started from the
+    previous outer iterate) to an inner tolerance that starts at 100·tol and shrinks ×0.1 per
+    outer iteration down to tol; then y ← min(y_max, max(0, y + c·g)). Converged when the
+    last inner solve met ``tol`` and max_j |max(g_j, −y_j/c)| ≤ ``violation_tol``
+    (feasibility and complementarity). c grows ×``penalty_growth`` when that criterion did
+    not fall below a quarter of its previous value, never above ``penalty_max``; the
+    multipliers never exceed ``multiplier_max``. Running out of outer iterations with a
+    violation left is INFEASIBLE. Iterations are summed over inner solves and capped by
+    ``max_iterations``; ``budget_ns`` bounds the whole call's wall time.
+    ``out`` receives status, iterations, residual, J without penalty, max violation, final
+    penalty, outer iterations; ``states`` (N+1, 5) the rollout of the returned ``u``.
+    """
+    t0 = monotonic_ns()
+    deadline = t0 + budget_ns if budget_ns > 0 else 0
+    predict_obstacles(obstacles, obstacle_count, data, use_turn_rate)
+    info = np.empty(N_INFO)
+    c = min(max(penalty_start, 1e-12), penalty_max)
+    iterations = 0
+    status = MAX_ITERATIONS
+    residual = math.inf
+    violation = math.inf
+    previous = math.inf
+    inner_tol = INNER_TOL_FACTOR * tol
+    outer = 0
+    while True:
+        outer += 1
+        data[D_PENALTY] = c
+        eps = max(tol, inner_tol)
+        inner = _panoc(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, eps,
+                       max_iterations - iterations, deadline, info)
+        iterations += int(info[INFO_ITERATIONS])
+        residual = info[INFO_RESIDUAL]
+        if inner == NOT_FINITE:
+            status = NOT_FINITE
+            break
+        violation, criterion = constraint_update(u, data, states, c, multiplier_max, True)
+        if inner == CONVERGED and eps <= tol and criterion <= violation_tol:
+            status = CONVERGED
+            break
+        if inner == TIME_LIMIT or (deadline > 0 and monotonic_ns() >= deadline):
+            status = TIME_LIMIT
+            break
+        if iterations >= max_iterations:
+            status = MAX_ITERATIONS
+            break
+        if outer >= max_outer:
+            status = INFEASIBLE if violation > violation_tol else MAX_ITERATIONS
+            break
+        if criterion > 0.25 * previous:
+            c = min(c * penalty_growth, penalty_max)
+        previous = criterion
+        inner_tol *= 0.1
+    rollout(u, data, states)
+    out[O_STATUS] = status
+    out[O_ITERATIONS] = iterations
+    out[O_RESIDUAL] = residual
+    out[O_COST] = _cost(u, data, 0.0)
+    out[O_VIOLATION] = violation if status != NOT_FINITE else math.inf
+    out[O_PENALTY] = c
+    out[O_OUTER] = outer
+    return status

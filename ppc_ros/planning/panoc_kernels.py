@@ -1,0 +1,272 @@
+"""PANOC for min f(u) subject to lo ≤ u ≤ hi, compiled with numba (Stella et al. 2017, OpEn).
+
+One iteration at the iterate u with step γ:
+
+* forward-backward step  ū = Π(u − γ∇f(u)),  fixed-point residual r = u − ū,
+  R_γ(u) = r/γ (stop when ‖R_γ‖∞ ≤ tol);
+* γ backtracks (L ← 2L, γ ← γ/2, σ ← 2σ, L-BFGS memory cleared) while the quadratic upper
+  bound fails: f(ū) > f(u) − ∇f(u)ᵀr + (L/2)‖r‖² + 1e-6·|f(u)|;
+* L-BFGS direction on the residual, d = −H r, with pairs s = u − u₋, y = r − r₋ accepted
+  only when yᵀs ≥ 1e-8·‖r‖·‖s‖² (cautious BFGS);
+* line search on the forward-backward envelope
+  φ_γ(u) = f(u) − ∇f(u)ᵀr + ‖r‖²/(2γ): u⁺ = (1 − τ)ū + τ(u + d), τ = 1, ½, … accepted when
+  φ_γ(u⁺) ≤ φ_γ(u) − σ‖r‖², σ = (1 − γL)/(4γ); if no τ ≥ 2⁻¹⁰ is accepted, u⁺ = ū (τ = 0,
+  always a descent step when L is a valid local Lipschitz constant).
+
+The initial L is a finite-difference estimate ‖∇f(u + δ) − ∇f(u)‖/‖δ‖ with
+δᵢ = max(1e-6·|uᵢ|, 1e-6) (OpEn's rule), γ = 0.95/L. The returned point is the last ū,
+so it always lies in the box.
+
+The problem is given as two numba functions with the signatures
+
+    cost(u, data, work) -> float
+    cost_grad(u, data, work, grad_out) -> float        (writes ∇f into grad_out)
+
+where ``data`` (float64 1-D) carries the problem's parameters and ``work`` (float64 1-D) is
+scratch the functions may use. :func:`make_panoc` compiles a PANOC specialised on them (numba
+cannot cache a function that receives another compiled function as an argument, so the
+solver is generated per problem; cache at most one instance per cost function).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ppc_ros.planning.clock import monotonic_ns
+
+# Status codes (the Python layer maps them to strings).
+CONVERGED = 0
+MAX_ITERATIONS = 1
+TIME_LIMIT = 2
+NOT_FINITE = 3
+
+# Rows of the (N_VEC, n) scratch array the solver uses.
+N_VEC = 11
+# Entries of the info output array.
+INFO_STATUS, INFO_ITERATIONS, INFO_RESIDUAL, INFO_COST, INFO_GAMMA = 0, 1, 2, 3, 4
+N_INFO = 5
+
+_GAMMA_L = 0.95
+_MAX_BACKTRACK = 40
+_MAX_LINE_SEARCH = 10
+
+
+@njit(cache=True)
+def lbfgs_direction(r, d, mem_s, mem_y, mem_rho, mem_alpha, count, newest):
+    """d = −H r by the two-loop recursion over the ``count`` stored pairs."""
+    m = mem_s.shape[0]
+    n = r.shape[0]
+    for i in range(n):
+        d[i] = r[i]
+    if count > 0:
+        j = newest
+        for _ in range(count):
+            a = 0.0
+            for i in range(n):
+                a += mem_s[j, i] * d[i]
+            a *= mem_rho[j]
+            mem_alpha[j] = a
+            for i in range(n):
+                d[i] -= a * mem_y[j, i]
+            j = (j - 1) % m
+        sy = 1.0 / mem_rho[newest]
+        yy = 0.0
+        for i in range(n):
+            yy += mem_y[newest, i] * mem_y[newest, i]
+        h0 = sy / yy
+        for i in range(n):
+            d[i] *= h0
+        j = (newest - count + 1) % m
+        for _ in range(count):
+            b = 0.0
+            for i in range(n):
+                b += mem_y[j, i] * d[i]
+            b *= mem_rho[j]
+            for i in range(n):
+                d[i] += mem_s[j, i] * (mem_alpha[j] - b)
+            j = (j + 1) % m
+    for i in range(n):
+        d[i] = -d[i]
+
+@njit(cache=True)
+def forward_backward(u, g, lo, hi, gamma, u_half, r):
+    """ū = Π(u − γg), r = u − ū; returns (‖r‖², rᵀg, ‖r‖∞)."""
+    rr = 0.0
+    rg = 0.0
+    rinf = 0.0
+    for i in range(u.shape[0]):
+        z = u[i] - gamma * g[i]
+        if z < lo[i]:
+            z = lo[i]
+        elif z > hi[i]:
+            z = hi[i]
+        u_half[i] = z
+        ri = u[i] - z
+        r[i] = ri
+        rr += ri * ri
+        rg += ri * g[i]
+        a = abs(ri)
+        if a > rinf:
+            rinf = a
+    return rr, rg, rinf
+
+
+def make_panoc(cost, cost_grad, cache: bool = True):
+    """Compile a box-constrained PANOC solver for the given numba cost functions.
+
+    Returns ``panoc(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, tol,
+    max_iterations, deadline_ns, info) -> status`` where ``u`` (n,) is the initial guess and
+    is overwritten with the solution, ``vec`` is (N_VEC, n) scratch, ``mem_s``/``mem_y`` are
+    (m, n) L-BFGS memory (m ≥ 1; m = the memory length), ``mem_rho``/``mem_alpha`` (m,),
+    ``deadline_ns`` an absolute ``monotonic_ns()`` time (≤ 0: none) and ``info`` (N_INFO,)
+    receives status, iterations, ‖R_γ‖∞, f(u) and γ.
+    """
+
+    @njit(cache=cache)
+    def panoc(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, tol,
+              max_iterations, deadline_ns, info):
+        n = u.shape[0]
+        m = mem_s.shape[0]
+        g = vec[0]
+        u_half = vec[1]
+        r = vec[2]
+        u_prev = vec[3]
+        r_prev = vec[4]
+        d = vec[5]
+        u_new = vec[6]
+        g_new = vec[7]
+        u_half_new = vec[8]
+        r_new = vec[9]
+        tmp = vec[10]
+
+        for i in range(n):
+            if u[i] < lo[i]:
+                u[i] = lo[i]
+            elif u[i] > hi[i]:
+                u[i] = hi[i]
+        f = cost_grad(u, data, work, g)
+        info[INFO_ITERATIONS] = 0.0
+        info[INFO_RESIDUAL] = math.inf
+        info[INFO_COST] = f
+        info[INFO_GAMMA] = 0.0
+        if not math.isfinite(f):
+            info[INFO_STATUS] = NOT_FINITE
+            return NOT_FINITE
+        gnorm2 = 0.0
+        for i in range(n):
+            gnorm2 += g[i] * g[i]
+        if not math.isfinite(gnorm2):
+            info[INFO_STATUS] = NOT_FINITE
+            return NOT_FINITE
+
+        # Lipschitz estimate by a finite difference of the gradient.
+        dd = 0.0
+        for i in range(n):
+            h = max(1e-6 * abs(u[i]), 1e-6)
+            tmp[i] = u[i] + h
+            dd += h * h
+        cost_grad(tmp, data, work, g_new)
+        dg = 0.0
+        for i in range(n):
+            dg += (g_new[i] - g[i]) ** 2
+        lip = math.sqrt(dg / dd)
+        if not math.isfinite(lip) or lip < 1e-6:
+            lip = 1e-6
+        gamma = _GAMMA_L / lip
+        sigma = (1.0 - _GAMMA_L) / (4.0 * gamma)
+
+        count = 0
+        newest = m - 1
+        status = MAX_ITERATIONS
+        rinf = math.inf
+        f_half = f
+        it = 0
+        while True:
+            rr, rg, rinf = forward_backward(u, g, lo, hi, gamma, u_half, r)
+            f_half = cost(u_half, data, work)
+            nbt = 0
+            while (f_half > f - rg + 0.5 * lip * rr + 1e-6 * abs(f)
+                   and nbt < _MAX_BACKTRACK and rr > 0.0):
+                lip *= 2.0
+                gamma *= 0.5
+                sigma *= 2.0
+                count = 0
+                rr, rg, rinf = forward_backward(u, g, lo, hi, gamma, u_half, r)
+                f_half = cost(u_half, data, work)
+                nbt += 1
+            if not math.isfinite(f_half):
+                status = NOT_FINITE
+                break
+            if rinf / gamma <= tol:
+                status = CONVERGED
+                break
+            if it >= max_iterations:
+                status = MAX_ITERATIONS
+                break
+            if deadline_ns > 0 and monotonic_ns() >= deadline_ns:
+                status = TIME_LIMIT
+                break
+            it += 1
+            fbe = f - rg + 0.5 * rr / gamma
+
+            # L-BFGS memory update with the last step.
+            if it > 1:
+                ss = 0.0
+                sy = 0.0
+                j = (newest + 1) % m
+                for i in range(n):
+                    si = u[i] - u_prev[i]
+                    yi = r[i] - r_prev[i]
+                    mem_s[j, i] = si
+                    mem_y[j, i] = yi
+                    ss += si * si
+                    sy += si * yi
+                if ss > 0.0 and sy >= 1e-8 * math.sqrt(rr) * ss:
+                    mem_rho[j] = 1.0 / sy
+                    newest = j
+                    if count < m:
+                        count += 1
+            lbfgs_direction(r, d, mem_s, mem_y, mem_rho, mem_alpha, count, newest)
+
+            tau = 1.0
+            accepted = False
+            for _ in range(_MAX_LINE_SEARCH + 1):
+                for i in range(n):
+                    u_new[i] = (1.0 - tau) * u_half[i] + tau * (u[i] + d[i])
+                f_new = cost_grad(u_new, data, work, g_new)
+                if math.isfinite(f_new):
+                    rr_n, rg_n, _ = forward_backward(u_new, g_new, lo, hi, gamma,
+                                                     u_half_new, r_new)
+                    fbe_new = f_new - rg_n + 0.5 * rr_n / gamma
+                    if fbe_new <= fbe - sigma * rr:
+                        accepted = True
+                        break
+                tau *= 0.5
+            if not accepted:
+                for i in range(n):
+                    u_new[i] = u_half[i]
+                f_new = cost_grad(u_new, data, work, g_new)
+            for i in range(n):
+                u_prev[i] = u[i]
+                r_prev[i] = r[i]
+                u[i] = u_new[i]
+                g[i] = g_new[i]
+            f = f_new
+            if not math.isfinite(f):
+                status = NOT_FINITE
+                break
+
+        if status != NOT_FINITE:
+            for i in range(n):
+                u[i] = u_half[i]
+            f = f_half
+        info[INFO_STATUS] = status
+        info[INFO_ITERATIONS] = it
+        info[INFO_RESIDUAL] = rinf / gamma
+        info[INFO_COST] = f
+        info[INFO_GAMMA] = gamma
+        return status
+
+    return panoc

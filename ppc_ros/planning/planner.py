@@ -1,0 +1,225 @@
+"""NMPC planner (SPEC §3, §9): owns settings, the preallocated workspace and the warm start.
+
+One ``plan()`` is one call of the compiled :func:`ppc_ros.planning.ocp_kernels.solve_ocp`
+(obstacle prediction, penalty outer loop around PANOC, rollout); this class only packs the
+inputs, shifts the warm start and wraps the outcome in a :class:`Plan`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ppc_ros.errors import InputError
+from ppc_ros.planning import ocp_kernels as ok
+from ppc_ros.planning import panoc_kernels as pk
+from ppc_ros.planning.braking import braking_plan
+from ppc_ros.planning.plan import Plan
+from ppc_ros.planning.settings import PlannerSettings
+
+_STATUS = {pk.CONVERGED: 'converged', pk.MAX_ITERATIONS: 'max_iterations',
+           pk.TIME_LIMIT: 'time_limit', ok.INFEASIBLE: 'infeasible'}
+_INITIAL_OBSTACLE_CAPACITY = 20
+
+
+def _shift_rows(a: NDArray[np.float64], shift: int) -> None:
+    """Shift rows up by ``shift`` in place, repeating the last row into the freed tail."""
+    n = a.shape[0]
+    a[:n - shift] = a[shift:].copy()
+    a[n - shift:] = a[n - shift - 1]
+
+
+def _as_vector(name: str, value: ArrayLike, length: int) -> NDArray[np.float64]:
+    arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    if arr.shape != (length,) or not np.all(np.isfinite(arr)):
+        raise InputError(f'{name}: expected {length} finite numbers, got {value!r}')
+    return arr
+
+
+class NmpcPlanner:
+    """Plans (a_v, a_ω) over N stages for the reference robot; warm-started between calls.
+
+    Warm start: the previous solution shifted by round((t − t_prev)/dt) stages, its last
+    stage repeated; dropped (cold start u = 0, penalty back to ``penalty_initial``) when the
+    goal moves by more than ``goal_reset_distance``, time goes backwards, the shift is ≥ N,
+    or after a fallback. The penalty restarts at c_prev/growth (bounded to
+    [penalty_initial, penalty_max]) after a converged plan and at ``penalty_initial`` after
+    any other outcome, so it cannot compound across failed solves.
+    """
+
+    def __init__(self, settings: PlannerSettings | None = None) -> None:
+        self.settings = settings or PlannerSettings()
+        s = self.settings
+        n = s.horizon
+        self._n = n
+        nu = 2 * n
+        self._lo = np.tile([-s.a_v_max, -s.a_omega_max], n)
+        self._hi = np.tile([s.a_v_max, s.a_omega_max], n)
+        self._work = np.zeros(5 * (n + 1))
+        self._vec = np.zeros((pk.N_VEC, nu))
+        self._mem_s = np.zeros((s.lbfgs_memory, nu))
+        self._mem_y = np.zeros((s.lbfgs_memory, nu))
+        self._mem_rho = np.zeros(s.lbfgs_memory)
+        self._mem_alpha = np.zeros(s.lbfgs_memory)
+        self._states = np.zeros((n + 1, 5))
+        self._out = np.zeros(ok.N_OUT)
+        self._u = np.zeros(nu)
+        self._allocate_obstacles(_INITIAL_OBSTACLE_CAPACITY)
+        self._use_turn_rate = s.obstacle_model == 'constant_turn_rate'
+        self.reset()
+
+    def _allocate_obstacles(self, capacity: int) -> None:
+        s = self.settings
+        self._obstacle_capacity = capacity
+        self._obstacles = np.zeros((capacity, 6))
+        self._data = np.zeros(ok.data_size(self._n, capacity))
+        d = self._data
+        d[ok.D_N] = self._n
+        d[ok.D_DT] = s.dt
+        d[ok.D_Q:ok.D_Q + 3] = s.q_pose
+        d[ok.D_QV:ok.D_QV + 2] = s.q_velocity
+        d[ok.D_R:ok.D_R + 2] = s.r_accel
+        d[ok.D_QN:ok.D_QN + 3] = s.q_terminal_pose
+        d[ok.D_QNV:ok.D_QNV + 2] = s.q_terminal_velocity
+        d[ok.D_VMAX] = s.v_max
+        d[ok.D_WMAX] = s.omega_max
+        d[ok.D_RADIUS] = s.robot_radius
+        if s.workspace is not None:
+            d[ok.D_HAS_WS] = 1.0
+            d[ok.D_WS:ok.D_WS + 4] = s.workspace
+
+    def reset(self) -> None:
+        """Drop the warm start (next plan starts from u = 0 at the initial penalty)."""
+        self._has_warm = False
+        self._t_prev = 0.0
+        self._goal_prev = np.full(3, np.nan)
+        self._penalty_next = self.settings.penalty_initial
+        self._multipliers_prev: NDArray[np.float64] | None = None
+        self._u[:] = 0.0
+
+    def _initial_guess(self, t: float, goal: NDArray[np.float64]) -> None:
+        s = self.settings
+        n = self._n
+        moved = (not self._has_warm
+                 or math.hypot(goal[0] - self._goal_prev[0], goal[1] - self._goal_prev[1])
+                 > s.goal_reset_distance
+                 or abs(math.remainder(goal[2] - self._goal_prev[2], 2 * math.pi))
+                 > s.goal_reset_distance)
+        shift = round((t - self._t_prev) / s.dt) if not moved else 0
+        if moved or shift < 0 or shift >= n or not np.all(np.isfinite(self._u)):
+            self._u[:] = 0.0
+            self._penalty_next = s.penalty_initial
+            self._multipliers_prev = None
+        elif shift > 0:
+            _shift_rows(self._u.reshape(n, 2), shift)
+            if self._multipliers_prev is not None:
+                _shift_rows(self._multipliers_prev[:, :6], shift)
+                _shift_rows(self._multipliers_prev[:, 6:], shift)
+
+    def _load_multipliers(self, count: int) -> None:
+        """Place the warm multipliers (stage-major (N, 6 + M)) into ``data``; zero if none."""
+        n = self._n
+        base = ok.D_HEADER + count * (n + 1) * 2 + count
+        block = self._data[base:base + 6 * n + count * n]
+        prev = self._multipliers_prev
+        if prev is None or prev.shape[1] != 6 + count:
+            block[:] = 0.0
+            return
+        block[:n] = prev[:, 0]
+        block[n:2 * n] = prev[:, 1]
+        block[2 * n:6 * n] = prev[:, 2:6].reshape(-1)
+        block[6 * n:] = prev[:, 6:].T.reshape(-1)
+
+    def _save_multipliers(self, count: int) -> None:
+        n = self._n
+        base = ok.D_HEADER + count * (n + 1) * 2 + count
+        block = self._data[base:base + 6 * n + count * n]
+        prev = np.empty((n, 6 + count))
+        prev[:, 0] = block[:n]
+        prev[:, 1] = block[n:2 * n]
+        prev[:, 2:6] = block[2 * n:6 * n].reshape(n, 4)
+        prev[:, 6:] = block[6 * n:].reshape(count, n).T
+        self._multipliers_prev = prev
+
+    def plan(self, t: float, pose: ArrayLike, velocity: ArrayLike, goal: ArrayLike,
+             obstacles: ArrayLike | None = None) -> Plan:
+        """Solve the OCP from pose (x, y, θ) and velocity (v, ω) at time t (s) towards goal.
+
+        ``obstacles`` is (M, 5) rows of x, y, vx, vy, radius (m, m/s) at time t, or (M, 6)
+        with a turn rate (rad/s) used by obstacle_model 'constant_turn_rate'; None or M = 0
+        for none. Raises InputError on malformed inputs (wrong shape, non-finite values);
+        every solve outcome, including a non-finite one (→ a braking plan, status
+        'fallback'), is returned as data.
+        """
+        start = time.perf_counter()
+        s = self.settings
+        pose = _as_vector('pose', pose, 3)
+        velocity = _as_vector('velocity', velocity, 2)
+        goal = _as_vector('goal', goal, 3)
+        t = float(t)
+        if not math.isfinite(t):
+            raise InputError(f't: expected a finite time, got {t!r}')
+        count = self._load_obstacles(obstacles)
+        self._initial_guess(t, goal)
+        self._load_multipliers(count)
+        d = self._data
+        d[ok.D_X0:ok.D_X0 + 3] = pose
+        d[ok.D_X0 + 3:ok.D_X0 + 5] = velocity
+        d[ok.D_GOAL:ok.D_GOAL + 3] = goal
+        ok.solve_ocp(self._u, self._lo, self._hi, d, self._work, self._vec, self._mem_s,
+                     self._mem_y, self._mem_rho, self._mem_alpha, self._obstacles, count,
+                     self._use_turn_rate, s.tolerance, s.max_iterations,
+                     int(s.time_budget_s * 1e9), self._penalty_next, s.penalty_max,
+                     s.penalty_growth, s.multiplier_max, s.max_outer_iterations,
+                     s.constraint_tolerance,
+                     self._states, self._out)
+        out = self._out
+        code = int(out[ok.O_STATUS])
+        self._goal_prev = goal
+        self._t_prev = t
+        if code == pk.NOT_FINITE or not np.all(np.isfinite(self._states)):
+            self.reset()
+            fallback = braking_plan(t, pose, velocity, s)
+            return Plan(times=fallback.times, states=fallback.states,
+                        velocities=fallback.velocities, accelerations=fallback.accelerations,
+                        status='fallback', iterations=int(out[ok.O_ITERATIONS]),
+                        residual=math.nan, cost=math.nan, max_violation=math.nan,
+                        solve_time_s=time.perf_counter() - start)
+        self._has_warm = True
+        penalty = float(out[ok.O_PENALTY])
+        if code == pk.CONVERGED:
+            self._penalty_next = min(max(penalty / s.penalty_growth, s.penalty_initial),
+                                     s.penalty_max)
+            self._save_multipliers(count)
+        else:
+            self._penalty_next = s.penalty_initial
+            self._multipliers_prev = None
+        states = self._states
+        return Plan(times=t + s.dt * np.arange(self._n + 1), states=states[:, :3].copy(),
+                    velocities=states[:, 3:].copy(),
+                    accelerations=self._u.reshape(self._n, 2).copy(), status=_STATUS[code],
+                    iterations=int(out[ok.O_ITERATIONS]), residual=float(out[ok.O_RESIDUAL]),
+                    cost=float(out[ok.O_COST]), max_violation=float(out[ok.O_VIOLATION]),
+                    solve_time_s=time.perf_counter() - start, penalty=penalty,
+                    outer_iterations=int(out[ok.O_OUTER]))
+
+    def _load_obstacles(self, obstacles: ArrayLike | None) -> int:
+        if obstacles is None:
+            return 0
+        arr = np.asarray(obstacles, dtype=np.float64)
+        if arr.size == 0:
+            return 0
+        if arr.ndim != 2 or arr.shape[1] not in (5, 6) or not np.all(np.isfinite(arr)) \
+                or np.any(arr[:, 4] < 0.0):
+            raise InputError(f'obstacles: expected a finite (M, 5) or (M, 6) array with radius '
+                             f'>= 0, got shape {arr.shape}')
+        m = arr.shape[0]
+        if m > self._obstacle_capacity:
+            self._allocate_obstacles(max(m, 2 * self._obstacle_capacity))
+        self._obstacles[:m, :arr.shape[1]] = arr
+        if arr.shape[1] == 5:
+            self._obstacles[:m, 5] = 0.0
+        return m
