@@ -148,3 +148,33 @@ def with_default_params_file(argv: list[str], node_name: str) -> list[str]:
         i = argv.index('--ros-args') + 1
         return argv[:i] + ['--params-file', str(path)] + argv[i:]
     return argv + ['--ros-args', '--params-file', str(path)]
+
+
+def declare_all(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+    """``common.declare_parameters``, plus optional vectors (default ``[]``, value None).
+
+    rclpy types a ``[]`` default as a byte array, so an optional vector (the planner's
+    workspace, None by default) is declared as an unset DOUBLE_ARRAY instead: its value is
+    None until a params file or ``-p name:=[...]`` gives one.
+
+    Raises:
+        ParameterError: an override is out of range, of the wrong type or not a choice.
+
+    """
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    from rclpy.parameter import Parameter
+
+    from ppc_ros.nodes.common import ParameterError, declare_parameters, descriptor_for
+
+    specs = list(specs)
+    values = declare_parameters(node, [s for s in specs if s.default != []])
+    for spec in specs:
+        if spec.default != []:
+            continue
+        try:
+            param = node.declare_parameter(spec.name, Parameter.Type.DOUBLE_ARRAY,
+                                           descriptor_for(spec))
+        except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+            raise ParameterError(f'parameter {spec.name!r}: {exc}') from None
+        values[spec.name] = None if param.value is None else list(param.value)
+    return values

@@ -1,0 +1,28 @@
+# Defaults of the `controller` node (ppc_ros.nodes.controller_node); README has the table.
+# Two owners: the node keys (first block) are the node's; the control-law keys (second
+# block) are ControllerSettings fields, rewritten by `ppc-tune`.
+controller:
+  ros__parameters:
+    # --- node ----------------------------------------------------------------------------
+    # realtime: compute on each /odom + /joint_states pair (same stamp);
+    # lockstep: on planning ticks also wait for the /reference_trajectory stamped t_k.
+    mode: realtime
+    planner_period: 0.1           # s; planning ticks are stamps that are multiples of it
+    reference_timeout: 0.3        # s (sim): older plan -> track a stop at the current pose
+    odom_timeout: 0.1             # s (sim): older state -> zero torque
+    reference_wait_timeout: 2.0   # s (wall): lockstep bound of the wait for the plan
+    brake_accel_v: 3.0            # m/s^2, deceleration of the stop reference
+    brake_accel_omega: 0.7853981633974483  # rad/s^2
+    diagnostics_period: 0.1       # s (sim) between /diagnostics (and on watchdog changes)
+    base_frame: base_link
+    # --- control law (ControllerSettings) — to be tuned: placeholders = code defaults ------
+    k_x: 3.0
+    k_y: 20.0
+    k_theta: 4.0
+    k_theta_rest: 1.0
+    k_v: 10.0
+    k_omega: 10.0
+    eso_bandwidth: 40.0
+    use_eso: true
+    control_period: 0.01
+    tau_max: 10.0

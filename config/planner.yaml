@@ -1,0 +1,34 @@
+# Defaults of the `planner` node (ppc_ros.nodes.planner_node); README has the full table.
+# Every key is a declared parameter; `python -m ppc_ros.nodes.planner_node --help` lists all.
+planner:
+  ros__parameters:
+    # --- node ----------------------------------------------------------------------------
+    # realtime: plan on a timer at `rate` (node clock, sim time with use_sim_time);
+    # lockstep: plan on each /odom stamped at a planning tick (t_k a multiple of 1/rate).
+    mode: realtime
+    rate: 10.0                    # Hz; planner period 1/rate (read-only)
+    control_period: 0.01          # s, plant step Ts; lockstep needs 1/rate = plan_every * Ts
+    odom_timeout: 0.2             # s (sim): older odometry -> braking trajectory
+    max_violation: 0.05           # m: a plan violating constraints by more -> braking
+    obstacle_period: 0.1          # s (sim): lockstep waits for the /obstacles of the tick
+    obstacle_wait_timeout: 2.0    # s (wall): bound of that wait
+    frame_id: odom
+    publish_path: true
+    # --- NMPC (PlannerSettings; SPEC §3 / paper defaults) ----------------------------------
+    horizon: 19                   # N stages (read-only: sizes the workspace)
+    dt: 0.1                       # s, planner Euler step
+    q_pose: [6.0, 11.0, 0.02]
+    q_velocity: [0.02, 0.02]
+    r_accel: [0.04, 0.04]
+    q_terminal_pose: [60.0, 110.0, 2.0]
+    q_terminal_velocity: [1.0, 1.0]
+    v_max: 0.45                   # m/s
+    omega_max: 0.7853981633974483 # rad/s (45 deg/s)
+    a_v_max: 3.0                  # m/s^2
+    a_omega_max: 0.7853981633974483  # rad/s^2 (45 deg/s^2)
+    robot_radius: 0.3             # m
+    # workspace: [x_min, x_max, y_min, y_max]   # m; unset = no workspace constraint
+    tolerance: 0.001
+    max_iterations: 500
+    time_budget_s: 0.05           # s (wall) per plan
+    lbfgs_memory: 10              # read-only: sizes the L-BFGS buffers

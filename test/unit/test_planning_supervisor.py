@@ -1,0 +1,163 @@
+"""PlanningSupervisor: goal/odometry/obstacle handling and the braking fallback.
+
+The NMPC is replaced by a recording stub so each rule is checked in isolation; truth for
+the braking plan is its definition (velocities reach rest monotonically within the
+acceleration box) and for obstacle propagation the constant-velocity closed form.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.planning import PlannerSettings
+from ppc_ros.planning.plan import Plan
+from ppc_ros.planning_supervisor import (
+    NO_GOAL,
+    NO_ODOMETRY,
+    PlanningPolicy,
+    PlanningSupervisor,
+    goal_in_workspace,
+)
+
+SETTINGS = PlannerSettings(horizon=10, workspace=(-1.0, 5.0, -1.0, 5.0))
+
+
+class StubPlanner:
+    def __init__(self, status='converged', violation=0.0, nan=False):
+        self.calls = []
+        self.resets = 0
+        self.status, self.violation, self.nan = status, violation, nan
+
+    def reset(self):
+        self.resets += 1
+
+    def plan(self, t, pose, velocity, goal, obstacles):
+        self.calls.append((t, np.array(pose), np.array(velocity), np.array(goal),
+                           np.array(obstacles)))
+        n = SETTINGS.horizon
+        states = np.tile(pose, (n + 1, 1))
+        if self.nan:
+            states[3, 0] = math.nan
+        return Plan(t + 0.1 * np.arange(n + 1), states, np.zeros((n + 1, 2)),
+                    np.zeros((n, 2)), self.status, 12, 1e-4, 3.0, self.violation, 0.002)
+
+
+def make(**stub):
+    planner = StubPlanner(**stub)
+    sup = PlanningSupervisor(planner, SETTINGS, PlanningPolicy(odom_timeout_s=0.2,
+                                                                max_violation=0.05))
+    return sup, planner
+
+
+def assert_braking(plan, v0):
+    assert plan.status == 'fallback'
+    v = np.abs(plan.velocities)
+    assert np.all(np.diff(v, axis=0) <= 1e-12), 'speeds must not grow while braking'
+    np.testing.assert_allclose(plan.velocities[-1], 0.0, atol=1e-12)
+    assert np.all(np.abs(plan.accelerations[:, 0]) <= SETTINGS.a_v_max + 1e-12)
+    assert np.all(np.abs(plan.accelerations[:, 1]) <= SETTINGS.a_omega_max + 1e-12)
+    np.testing.assert_array_equal(plan.velocities[0], v0)
+
+
+def test_no_odometry_gives_no_plan():
+    sup, planner = make()
+    d = sup.plan(0)
+    assert d.plan is None and d.fallback_reason == NO_ODOMETRY and not planner.calls
+
+
+def test_no_goal_brakes_and_holds():
+    sup, planner = make()
+    sup.set_odometry(0, [0, 0, 0], [0.3, 0.1])
+    d = sup.plan(0)
+    assert d.fallback_reason == NO_GOAL and not planner.calls
+    assert_braking(d.plan, [0.3, 0.1])
+
+
+def test_nmpc_plan_used_with_latest_state_and_obstacles_moved_to_t():
+    sup, planner = make()
+    assert sup.set_goal([3.0, 4.0, 0.0]) == ''
+    sup.set_obstacles(0, [[1.0, 1.0, 0.5, -0.2, 0.2]])
+    sup.set_obstacles(100_000_000, [[2.0, 2.0, 0.5, -0.2, 0.2]])
+    sup.set_obstacles(300_000_000, [[9.0, 9.0, 0.0, 0.0, 0.2]])  # newer than t: not used
+    sup.set_odometry(150_000_000, [0.1, 0.2, 0.3], [0.2, 0.0])
+    d = sup.plan(200_000_000)
+    assert d.fallback_reason == '' and d.plan is d.solved
+    t, pose, vel, goal, obs = planner.calls[-1]
+    assert t == pytest.approx(0.2)
+    np.testing.assert_array_equal(pose, [0.1, 0.2, 0.3])
+    np.testing.assert_allclose(obs, [[2.0 + 0.1 * 0.5, 2.0 - 0.1 * 0.2, 0.5, -0.2, 0.2]],
+                               rtol=0, atol=1e-15)
+    # exact stamp: no propagation, same values
+    np.testing.assert_array_equal(sup.obstacles_at(100_000_000), [[2.0, 2.0, 0.5, -0.2, 0.2]])
+    assert sup.latest_obstacle_stamp_ns == 300_000_000
+
+
+def test_obstacles_are_copied():
+    sup, _ = make()
+    buf = np.array([[1.0, 1.0, 0.0, 0.0, 0.2]])
+    sup.set_obstacles(0, buf)
+    buf[0, 0] = 99.0
+    assert sup.obstacles_at(0)[0, 0] == 1.0
+
+
+def test_goal_outside_workspace_rejected_and_brakes():
+    sup, planner = make()
+    sup.set_goal([3.0, 4.0, 0.0])
+    reason = sup.set_goal([10.0, 0.0, 0.0])
+    assert 'outside workspace' in reason
+    sup.set_odometry(0, [0, 0, 0], [0.4, 0.0])
+    d = sup.plan(0)
+    assert d.fallback_reason == reason and not planner.calls
+    assert_braking(d.plan, [0.4, 0.0])
+    # the robot disc must fit: 4.8 + 0.3 > 5.0
+    assert not goal_in_workspace([4.8, 0.0], SETTINGS.workspace, SETTINGS.robot_radius)
+    assert goal_in_workspace([4.7, 0.0], SETTINGS.workspace, SETTINGS.robot_radius)
+    assert goal_in_workspace([1e9, 0.0], None)
+    assert 'finite' in sup.set_goal([math.nan, 0.0, 0.0])
+
+
+def test_stale_odometry_brakes_from_the_last_state():
+    sup, planner = make()
+    sup.set_goal([3.0, 4.0, 0.0])
+    sup.set_odometry(0, [1.0, 1.0, 0.0], [0.3, 0.0])
+    d = sup.plan(210_000_000)
+    assert 'stale' in d.fallback_reason and not planner.calls
+    assert d.t_ns == 210_000_000
+    assert_braking(d.plan, [0.3, 0.0])
+    assert sup.plan(200_000_000).fallback_reason == ''  # exactly at the timeout: fresh
+
+
+@pytest.mark.parametrize('stub, word', [
+    ({'status': 'infeasible'}, 'infeasible'),
+    ({'violation': 0.2}, 'violation'),
+    ({'nan': True}, 'non-finite'),
+])
+def test_bad_solutions_are_replaced_by_braking(stub, word):
+    sup, planner = make(**stub)
+    sup.set_goal([3.0, 4.0, 0.0])
+    sup.set_odometry(0, [0, 0, 0], [0.2, 0.1])
+    resets = planner.resets
+    d = sup.plan(0)
+    assert word in d.fallback_reason
+    assert d.solved is not None and d.solved.status == stub.get('status', 'converged')
+    assert planner.resets == resets + 1  # warm start dropped
+    assert_braking(d.plan, [0.2, 0.1])
+
+
+def test_max_iterations_plan_is_still_used():
+    sup, _ = make(status='max_iterations', violation=0.01)
+    sup.set_goal([3.0, 4.0, 0.0])
+    sup.set_odometry(0, [0, 0, 0], [0.0, 0.0])
+    assert sup.plan(0).fallback_reason == ''
+
+
+def test_malformed_inputs_raise_input_error():
+    sup, _ = make()
+    with pytest.raises(InputError):
+        sup.set_odometry(0, [0, math.nan, 0], [0, 0])
+    with pytest.raises(InputError):
+        sup.set_obstacles(0, np.zeros((2, 4)))
+    with pytest.raises(ConfigError):
+        PlanningPolicy(odom_timeout_s=0.0)
