@@ -224,7 +224,8 @@ class SimResult:
         series: the run as ``ppc_ros.metrics.RunSeries``.
         arrays: every per-step array (row k at t_k): ``t_ns``, ``pose``, ``wheel_velocity``,
             ``body_twist``, ``ref_pose``, ``ref_velocity``, ``torque_cmd`` (controller output),
-            ``torque`` (applied over [t_k, t_k+1)), ``cmd_velocity``, ``disturbance``
+            ``torque`` (the plant's applied torque reported at t_k, i.e. over [t_{k−1}, t_k),
+            as ``/joint_states`` effort carries it), ``cmd_velocity``, ``disturbance``
             (plant's lumped disturbance), ``disturbance_estimate`` (ESO), ``obstacles``
             (true states, (K, M, 5)).
         steps: control steps simulated.
@@ -286,8 +287,8 @@ def to_run_series(sc, series: Mapping[str, NDArray], plans: list, tau_max: float
         goal=np.asarray(sc.goal, dtype=float),
         obstacle_t=t,
         obstacles=series['obstacles'],
-        torque_t=t[:-1],
-        torque=series['torque'][:-1],
+        torque_t=t,
+        torque=series['torque'],
         solve_t=np.asarray(solve_t),
         solve_time_s=np.asarray(solve_s),
         tau_max=tau_max,
@@ -354,6 +355,35 @@ class Components:
     obstacles: list
 
 
+def shipped_settings(node: str, cls: type) -> dict[str, Any]:
+    """Fields of ``cls`` set in the shipped ``config/<node>.yaml`` (the nodes' base layer).
+
+    The nodes load that file before any user file or ``-p`` override (``ppc-tune`` writes
+    its gains there), so the in-process loop starts from the same values. Lists become
+    tuples; an empty list is None (how a node declares an unset optional vector).
+    """
+    import yaml
+
+    from ppc_ros.resources import config_path
+
+    try:
+        path = config_path(f'{node}.yaml')
+    except (FileNotFoundError, OSError):
+        return {}
+    if not path.is_file():
+        return {}
+    data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
+    params = (data.get(node) or {}).get('ros__parameters') or {}
+    names = {f.name for f in fields(cls)}
+    out: dict[str, Any] = {}
+    for key, value in params.items():
+        if key in names:
+            if isinstance(value, list):
+                value = tuple(value) if value else None
+            out[key] = value
+    return out
+
+
 def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
     """Load the scenario, apply overrides and validate every algorithm's settings.
 
@@ -371,14 +401,17 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
         plant_params = VehicleParams(**dict(sc.plant.get('params', {})))
     except TypeError as exc:
         raise ConfigError(f'plant.params: {exc}') from None
-    planner_dict = {'robot_radius': float(sc.robot_radius), 'workspace': sc.workspace}
+    planner_dict = shipped_settings('planner', PlannerSettings)
+    planner_dict.update({'robot_radius': float(sc.robot_radius), 'workspace': sc.workspace})
     planner_dict.update(sc.planner)
+    controller_dict = shipped_settings('controller', ControllerSettings)
+    controller_dict.update(sc.controller)
     try:
         planner_settings = PlannerSettings.from_dict(planner_dict)
     except ValueError as exc:
         raise ConfigError(f'planner: {exc}') from None
     try:
-        controller_settings = ControllerSettings.from_dict(dict(sc.controller))
+        controller_settings = ControllerSettings.from_dict(controller_dict)
     except ValueError as exc:
         raise ConfigError(f'controller: {exc}') from None
     tol = dict(sc.goal_tolerance)
@@ -466,6 +499,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
         wv_a[k] = wv
         tw_a[k] = tw
         d_a[k] = state.lumped_disturbance
+        tq_a[k] = state.applied_torque
         obstacle_array(obstacles, t, obs_now)
         ob_a[k] = obs_now
         # Stop checks at t_k on the true state (the graph's watcher sees the same).
@@ -507,7 +541,6 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
         if wire:
             tau = wire_torque(p_nom, p_true, float(tau[0]), float(tau[1]))
         state = plant.step(tau, TS_NS * 1e-9)
-        tq_a[k] = state.applied_torque
         k += 1
     n = k + 1
     arrays = {name: arr[:n] for name, arr in s.items()}
