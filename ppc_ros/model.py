@@ -51,6 +51,8 @@ __all__ = [
     'velocity_to_wheel_rates',
     'wheel_torques_to_wrench',
     'wrench_to_wheel_torques',
+    'wheel_velocity_through_wire',
+    'wheel_torques_through_wire',
 ]
 
 
@@ -176,3 +178,17 @@ def wheel_torques_to_wrench(p: VehicleParams, tau_r: float, tau_l: float) -> tup
 def wrench_to_wheel_torques(p: VehicleParams, force: float, torque: float) -> tuple[float, float]:
     """[τR, τL] = B⁻¹ [F, T] = (r/2)(F ± T/b) (N·m)."""
     return 0.5 * p.r * (force + torque / p.b), 0.5 * p.r * (force - torque / p.b)
+
+
+def wheel_velocity_through_wire(p: VehicleParams, v: float, omega: float) -> tuple[float, float]:
+    """Ω as a subscriber of ``/joint_states`` reads it: Ω → wheel rates → Ω.
+
+    The in-process loop applies this so it sees the same floating-point values as the
+    controller node (docs/lockstep.md).
+    """
+    return wheel_rates_to_velocity(p, *velocity_to_wheel_rates(p, v, omega))
+
+
+def wheel_torques_through_wire(p: VehicleParams, tau_r: float, tau_l: float) -> tuple[float, float]:
+    """(τR, τL) as the plant reads them from ``/wheel_torque``: B⁻¹ B τ (same rounding)."""
+    return wrench_to_wheel_torques(p, *wheel_torques_to_wrench(p, tau_r, tau_l))

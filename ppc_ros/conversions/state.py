@@ -1,0 +1,163 @@
+"""Plant state ↔ ``nav_msgs/Odometry`` (/odom) and ``sensor_msgs/JointState`` (/joint_states).
+
+Wire format:
+
+* ``/odom``: ``header.stamp`` = t_k (integer ns), ``header.frame_id`` = ``odom``,
+  ``child_frame_id`` = ``base_link``; pose position (x, y, 0) m, orientation
+  ``geometry.yaw_to_quaternion(θ)``; twist in ``base_link``: linear.x = vx = v − η1,
+  linear.y = vy = μ (lateral skid), angular.z = ωz = ω − η2 (the true body motion). Ground
+  truth: covariances are zero.
+* ``/joint_states``: names ``right_wheel_joint``, ``left_wheel_joint``; velocity = wheel
+  rates (φ̇R, φ̇L) rad/s from ``model.velocity_to_wheel_rates(Ω)``; effort = applied
+  (saturated) wheel torques (τR, τL) N·m; position empty (the plant does not track wheel
+  angles).
+
+Readers give back arrays (heading through ``geometry.quaternion_to_yaw``, Ω through
+``model.wheel_rates_to_velocity``) and raise ``InputError`` on NaN, a wrong frame or missing
+joints.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from numpy.typing import NDArray
+from sensor_msgs.msg import JointState
+
+from ppc_ros.conversions.time import ns_to_stamp, stamp_to_ns
+from ppc_ros.errors import InputError
+from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion
+from ppc_ros.model import VehicleParams, velocity_to_wheel_rates, wheel_rates_to_velocity
+
+RIGHT_WHEEL_JOINT = 'right_wheel_joint'
+LEFT_WHEEL_JOINT = 'left_wheel_joint'
+WHEEL_JOINTS = (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT)
+
+__all__ = [
+    'RIGHT_WHEEL_JOINT',
+    'LEFT_WHEEL_JOINT',
+    'WHEEL_JOINTS',
+    'odometry_msg',
+    'odometry_to_arrays',
+    'joint_state_msg',
+    'joint_state_to_arrays',
+    'joint_state_to_wheel_velocity',
+]
+
+
+def _finite(name: str, *values: float) -> None:
+    for v in values:
+        if not math.isfinite(v):
+            raise InputError(f'{name}: must be finite, got {v!r}')
+
+
+def odometry_msg(
+    t_ns: int,
+    pose: NDArray[np.float64],
+    body_twist: NDArray[np.float64],
+    frame_id: str = 'odom',
+    child_frame_id: str = 'base_link',
+) -> Odometry:
+    """Odometry at ``t_ns`` from pose (x, y, θ) in ``frame_id`` and body twist (vx, vy, ωz)."""
+    msg = Odometry()
+    msg.header.stamp = ns_to_stamp(t_ns)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    pos = msg.pose.pose.position
+    pos.x = float(pose[0])
+    pos.y = float(pose[1])
+    q = msg.pose.pose.orientation
+    q.x, q.y, q.z, q.w = yaw_to_quaternion(float(pose[2]))
+    tw = msg.twist.twist
+    tw.linear.x = float(body_twist[0])
+    tw.linear.y = float(body_twist[1])
+    tw.angular.z = float(body_twist[2])
+    return msg
+
+
+def odometry_to_arrays(
+    msg: Odometry, frame_id: str = 'odom', child_frame_id: str = 'base_link'
+) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
+    """Odometry → ``(t_ns, pose (3,) [x, y, θ], twist (3,) [vx, vy, ωz])``.
+
+    Raises:
+        InputError: wrong ``header.frame_id``/``child_frame_id``, non-finite pose or twist,
+            or a zero-length quaternion.
+
+    """
+    if msg.header.frame_id != frame_id:
+        raise InputError(f'odometry header.frame_id: expected {frame_id!r}, '
+                         f'got {msg.header.frame_id!r}')
+    if msg.child_frame_id != child_frame_id:
+        raise InputError(f'odometry child_frame_id: expected {child_frame_id!r}, '
+                         f'got {msg.child_frame_id!r}')
+    p = msg.pose.pose.position
+    q = msg.pose.pose.orientation
+    tw = msg.twist.twist
+    _finite('odometry pose', p.x, p.y, q.x, q.y, q.z, q.w)
+    _finite('odometry twist', tw.linear.x, tw.linear.y, tw.angular.z)
+    if q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w < 1e-12:
+        raise InputError('odometry pose.orientation: zero quaternion')
+    pose = np.array([p.x, p.y, quaternion_to_yaw(q.x, q.y, q.z, q.w)])
+    twist = np.array([tw.linear.x, tw.linear.y, tw.angular.z])
+    return stamp_to_ns(msg.header.stamp), pose, twist
+
+
+def joint_state_msg(
+    t_ns: int,
+    wheel_velocity: NDArray[np.float64],
+    applied_torque: NDArray[np.float64],
+    params: VehicleParams,
+) -> JointState:
+    """JointState at ``t_ns``: wheel rates from Ω = (v, ω), efforts = (τR, τL)."""
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(t_ns)
+    msg.name = list(WHEEL_JOINTS)
+    msg.velocity = list(velocity_to_wheel_rates(params, float(wheel_velocity[0]),
+                                                float(wheel_velocity[1])))
+    msg.effort = [float(applied_torque[0]), float(applied_torque[1])]
+    return msg
+
+
+def joint_state_to_arrays(
+    msg: JointState, params: VehicleParams
+) -> tuple[int, NDArray[np.float64], NDArray[np.float64] | None]:
+    """JointState → ``(t_ns, Ω (2,) [v, ω], effort (2,) [τR, τL] or None if absent)``.
+
+    Joints are found by name (any order, other joints ignored).
+
+    Raises:
+        InputError: a wheel joint is missing, ``velocity`` does not match ``name`` in
+            length, or a wheel value is not finite.
+
+    """
+    names = list(msg.name)
+    idx = []
+    for joint in WHEEL_JOINTS:
+        if joint not in names:
+            raise InputError(f'joint_states: joint {joint!r} missing (got {names!r})')
+        idx.append(names.index(joint))
+    if len(msg.velocity) != len(names):
+        raise InputError(f'joint_states velocity: expected {len(names)} values (one per '
+                         f'name), got {len(msg.velocity)}')
+    rate_r, rate_l = float(msg.velocity[idx[0]]), float(msg.velocity[idx[1]])
+    _finite('joint_states velocity', rate_r, rate_l)
+    effort = None
+    if len(msg.effort) > 0:
+        if len(msg.effort) != len(names):
+            raise InputError(f'joint_states effort: expected {len(names)} values (one per '
+                             f'name) or none, got {len(msg.effort)}')
+        effort = np.array([float(msg.effort[idx[0]]), float(msg.effort[idx[1]])])
+        _finite('joint_states effort', *effort)
+    omega = np.array(wheel_rates_to_velocity(params, rate_r, rate_l))
+    return stamp_to_ns(msg.header.stamp), omega, effort
+
+
+def joint_state_to_wheel_velocity(
+    msg: JointState, params: VehicleParams
+) -> tuple[int, NDArray[np.float64]]:
+    """JointState → ``(t_ns, Ω (2,) [v, ω])`` (see :func:`joint_state_to_arrays`)."""
+    t_ns, omega, _ = joint_state_to_arrays(msg, params)
+    return t_ns, omega

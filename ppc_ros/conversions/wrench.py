@@ -1,0 +1,87 @@
+"""Wheel torques and body wrenches ↔ ``geometry_msgs/WrenchStamped``.
+
+* ``/wheel_torque`` (controller → plant): ``header.stamp`` = t_k of the state the command
+  answers, ``header.frame_id`` = ``base_link``; ``wrench.force.x`` = F = (τR + τL)/r (N),
+  ``wrench.torque.z`` = T = b(τR − τL)/r (N·m), i.e. [F, T] = B τ
+  (``model.wheel_torques_to_wrench``); the plant recovers τ = B⁻¹[F, T]
+  (``model.wrench_to_wheel_torques``). The other four components are zero when written and
+  ignored when read (a differential drive cannot apply them), but must be finite.
+* ``/disturbance`` (plant truth) and ``/disturbance_estimate`` (ESO): a body wrench
+  [F, T] (N, N·m) in ``base_link`` in the same two fields.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from numpy.typing import NDArray
+
+from ppc_ros.conversions.time import ns_to_stamp, stamp_to_ns
+from ppc_ros.errors import InputError
+from ppc_ros.model import VehicleParams, wheel_torques_to_wrench, wrench_to_wheel_torques
+
+__all__ = [
+    'body_wrench_msg',
+    'body_wrench_from_msg',
+    'wheel_torque_msg',
+    'wheel_torques_from_msg',
+]
+
+
+def body_wrench_msg(
+    t_ns: int, wrench: NDArray[np.float64], frame_id: str = 'base_link'
+) -> WrenchStamped:
+    """WrenchStamped at ``t_ns`` with force.x = F (N), torque.z = T (N·m)."""
+    msg = WrenchStamped()
+    msg.header.stamp = ns_to_stamp(t_ns)
+    msg.header.frame_id = frame_id
+    msg.wrench.force.x = float(wrench[0])
+    msg.wrench.torque.z = float(wrench[1])
+    return msg
+
+
+def body_wrench_from_msg(
+    msg: WrenchStamped, frame_id: str = 'base_link'
+) -> tuple[int, NDArray[np.float64]]:
+    """WrenchStamped → ``(t_ns, [F, T])``.
+
+    Raises:
+        InputError: wrong ``header.frame_id`` or a non-finite component.
+
+    """
+    if msg.header.frame_id != frame_id:
+        raise InputError(f'wrench header.frame_id: expected {frame_id!r}, '
+                         f'got {msg.header.frame_id!r}')
+    f, t = msg.wrench.force, msg.wrench.torque
+    for name, v in (('force.x', f.x), ('force.y', f.y), ('force.z', f.z),
+                    ('torque.x', t.x), ('torque.y', t.y), ('torque.z', t.z)):
+        if not math.isfinite(v):
+            raise InputError(f'wrench {name}: must be finite, got {v!r}')
+    return stamp_to_ns(msg.header.stamp), np.array([f.x, t.z])
+
+
+def wheel_torque_msg(
+    t_ns: int,
+    tau: NDArray[np.float64],
+    params: VehicleParams,
+    frame_id: str = 'base_link',
+) -> WrenchStamped:
+    """Wheel torques (τR, τL) (N·m) → WrenchStamped [F, T] = B τ at ``t_ns``."""
+    return body_wrench_msg(
+        t_ns, wheel_torques_to_wrench(params, float(tau[0]), float(tau[1])), frame_id
+    )
+
+
+def wheel_torques_from_msg(
+    msg: WrenchStamped, params: VehicleParams, frame_id: str = 'base_link'
+) -> tuple[int, NDArray[np.float64]]:
+    """WrenchStamped → ``(t_ns, (τR, τL) = B⁻¹[F, T])`` (N·m, not saturated).
+
+    Raises:
+        InputError: wrong ``header.frame_id`` or a non-finite component.
+
+    """
+    t_ns, (force, torque) = body_wrench_from_msg(msg, frame_id)
+    return t_ns, np.array(wrench_to_wheel_torques(params, float(force), float(torque)))
