@@ -14,10 +14,13 @@ Layouts (indices into the float64 arrays):
     13 l1 (–), 14 l2 (1/s)  — the discrete ESO gains of :func:`eso_gains`.
 ``state`` (``STATE_SIZE``):
     0, 1 Ω̂ = (v̂, ω̂); 2, 3 ẑ (m/s², rad/s²); 4, 5 M0⁻¹B0·sat(τ) applied in the last
-    period (m/s², rad/s²); 6 initialised flag.
+    period (m/s², rad/s²); 6 initialised flag; 7, 8 û_c estimate of the command observer;
+    9, 10 ŵ, the part of dû_c/dt the analytic formula misses; 11, 12 the analytic dû_c/dt
+    of the previous step.
 ``out`` (``OUT_SIZE``):
     0, 1 τ = (τR, τL) saturated (N·m); 2, 3 û_c = (v_c, ω_c); 4, 5 M0·ẑ = (F, T) (N, N·m);
-    6, 7 δ = Ω − û_c; 8 saturated flag; 9, 10 dû_c/dt; 11, 12, 13 body-frame error e.
+    6, 7 δ = Ω − û_c; 8 saturated flag; 9, 10 the feed-forward dû_c/dt used (analytic + ŵ
+    with the ESO on, analytic only with it off); 11, 12, 13 body-frame error e.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ import numpy as np
 from numba import njit
 
 PARAM_SIZE = 15
-STATE_SIZE = 7
+STATE_SIZE = 13
 OUT_SIZE = 14
 
 STATUS_OK = 0
@@ -162,7 +165,13 @@ def _all_finite(a) -> bool:
 
 @njit(cache=True)
 def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out) -> int:
-    """One control period: EPKC → ESO update → torque law; fills ``out``, updates ``state``.
+    """One control period: EPKC → ESO updates → torque law; fills ``out``, updates ``state``.
+
+    Two observers of the same design (:func:`eso_update`, gains l1, l2) split the paper's
+    z_D of eq. 27: the ESO on Ω estimates the physical lumped disturbance ẑ; the command
+    observer on û_c, driven by the analytic dû_c/dt, estimates ŵ, what that derivative
+    misses (slip and skid move the true pose, the formula uses the wheel velocity). With
+    the ESO on, the law uses dû_c/dt + ŵ − ẑ; with it off, dû_c/dt only.
 
     Inputs are float64 arrays: pose (3,) in ``odom``, Ω (2,) wheel-derived, reference pose
     (3,), velocity (2,), acceleration (2,). Returns STATUS_OK, or STATUS_NON_FINITE (and
@@ -177,21 +186,36 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
     vc, wc, dvc, dwc = epkc(e1, e2, e3, ref_vel[0], ref_vel[1], ref_acc[0], ref_acc[1], v, w,
                             params[0], params[1], params[2], params[3])
     ts = params[7]
+    l1 = params[13]
+    l2 = params[14]
     if state[6] == 0.0:
         state[0] = v
         state[1] = w
         state[2] = 0.0
         state[3] = 0.0
+        state[7] = vc
+        state[8] = wc
+        state[9] = 0.0
+        state[10] = 0.0
         state[6] = 1.0
     else:
-        state[0], state[2] = eso_update(state[0], state[2], state[4], v, ts, params[13],
-                                        params[14])
-        state[1], state[3] = eso_update(state[1], state[3], state[5], w, ts, params[13],
-                                        params[14])
+        state[0], state[2] = eso_update(state[0], state[2], state[4], v, ts, l1, l2)
+        state[1], state[3] = eso_update(state[1], state[3], state[5], w, ts, l1, l2)
+        # command observer: û_c driven by the analytic derivative (trapezoid over the period)
+        state[7], state[9] = eso_update(state[7], state[9], 0.5 * (state[11] + dvc), vc, ts,
+                                        l1, l2)
+        state[8], state[10] = eso_update(state[8], state[10], 0.5 * (state[12] + dwc), wc, ts,
+                                         l1, l2)
+    state[11] = dvc
+    state[12] = dwc
+    use_eso = params[6] != 0.0
+    if use_eso:
+        dvc += state[9]
+        dwc += state[10]
     m0 = params[9]
     i0 = params[10]
     tr, tl, fa, ta, dv, dw, sat = torque_law(
-        vc, wc, dvc, dwc, v, w, state[2], state[3], params[6] != 0.0, params[4], params[5],
+        vc, wc, dvc, dwc, v, w, state[2], state[3], use_eso, params[4], params[5],
         m0, i0, params[11], params[12], params[8])
     state[4] = fa / m0
     state[5] = ta / i0

@@ -27,6 +27,14 @@ class NumpyController:
         self.y_hat = None
         self.z_hat = np.zeros(2)
         self.u_prev = np.zeros(2)
+        self.uc_hat = None
+        self.w_hat = np.zeros(2)
+        self.duc_prev = np.zeros(2)
+
+    def observe(self, y_hat, z_hat, u, y):
+        pred = y_hat + self.s.control_period * (u + z_hat)
+        innov = y - pred
+        return pred + self.l1 * innov, z_hat + self.l2 * innov
 
     def step(self, pose, omega, ref, vel, acc):
         s = self.s
@@ -49,15 +57,16 @@ class NumpyController:
         ])
         if self.y_hat is None:
             self.y_hat = np.array(omega, dtype=float)
+            self.uc_hat = uc.copy()
         else:
-            pred = self.y_hat + s.control_period * (self.u_prev + self.z_hat)
-            innov = omega - pred
-            self.y_hat = pred + self.l1 * innov
-            self.z_hat = self.z_hat + self.l2 * innov
+            self.y_hat, self.z_hat = self.observe(self.y_hat, self.z_hat, self.u_prev, omega)
+            self.uc_hat, self.w_hat = self.observe(self.uc_hat, self.w_hat,
+                                                   0.5 * (self.duc_prev + duc), uc)
+        self.duc_prev = duc
         delta = omega - uc
         acc_cmd = -np.array([s.k_v, s.k_omega]) * delta + duc
         if s.use_eso:
-            acc_cmd = acc_cmd - self.z_hat
+            acc_cmd = acc_cmd + self.w_hat - self.z_hat
         tau = np.linalg.solve(self.b0, self.m0 @ acc_cmd)
         tau_sat = np.clip(tau, -s.tau_max, s.tau_max)
         self.u_prev = np.linalg.solve(self.m0, self.b0 @ tau_sat)

@@ -1,0 +1,113 @@
+"""Closed loop plant + controller (no planner) tracking pure-rolling references.
+
+Errors are reference − actual in the *reference robot's* frame (along-track x, cross-track
+y, heading θ; ``TrackingRun.error_ref``). Targets: the paper's Fig. 4d std, x ≤ 1 cm,
+y ≤ 1.3 cm, θ ≤ 0.009 rad, evaluated after the 5 s start from rest (straight: 5–16 s, its
+constant-speed part); see docs/controller.md for why the skid makes the start, turning in
+place and the v_r = 0 crossing of the reversing segment exempt, and what is checked there.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ppc_ros.control import ControllerSettings
+from ppc_ros.control.closed_loop import run_tracking, tracking_stats
+from ppc_ros.control.trajectories import reference_profile
+from ppc_ros.model import VehicleParams
+from sim_node.disturbance import ConstantDisturbance
+
+TARGET = np.array([0.01, 0.013, 0.009])
+CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'controller.yaml'
+WINDOW = {'straight': (5.0, 16.0), 'circle': (5.0, None), 'figure_eight': (5.0, None)}
+NO_SKID = ConstantDisturbance(eta1=0.03, eta2=0.03, mu=0.0, tau_d_r=0.02, tau_d_l=-0.02)
+
+
+@pytest.fixture(scope='module')
+def tuned():
+    return ControllerSettings.from_yaml(CONFIG)
+
+
+def check_torques(run, tau_max=10.0):
+    assert not run.diverged
+    assert np.max(np.abs(run.torque)) <= tau_max + 1e-12
+    assert np.max(np.abs(run.applied_torque)) <= tau_max + 1e-12
+
+
+@pytest.mark.parametrize('name', sorted(WINDOW))
+def test_tracking_meets_paper_std_under_paper_disturbance(tuned, name):
+    run = run_tracking(reference_profile(name), tuned)
+    check_torques(run)
+    win = tracking_stats(run, *WINDOW[name])
+    std = np.array(win['error_ref']['std'])
+    assert np.all(std <= TARGET), std
+    # paper: "most position errors within 2 cm"
+    assert np.all(np.array(win['error_ref']['max_abs'][:2]) <= 0.02)
+    full = tracking_stats(run)
+    # over the whole run, start from rest (and the straight's stop) included, the position
+    # error std still meets the target; the skid drift at v_r -> 0 bounds the peak
+    assert np.all(np.array(full['error_ref']['std'][:2]) <= TARGET[:2])
+    assert np.max(np.abs(run.error_ref[:, :2])) <= 0.06
+
+
+@pytest.mark.parametrize('name', sorted(WINDOW))
+def test_eso_off_is_measurably_worse(tuned, name):
+    ref = reference_profile(name)
+    on = tracking_stats(run_tracking(ref, tuned), *WINDOW[name])
+    off_run = run_tracking(ref, tuned.replace(use_eso=False))
+    check_torques(off_run)
+    off = tracking_stats(off_run, *WINDOW[name])
+    pose_ratio = off['error_ref']['rms'][0] / on['error_ref']['rms'][0]
+    vel_ratio = np.array(off['velocity_error']['rms']) / np.array(on['velocity_error']['rms'])
+    assert pose_ratio >= 1.4, pose_ratio          # measured 1.7-2.0 (along-track RMS)
+    assert np.all(vel_ratio >= 20.0), vel_ratio   # measured ~25-9000 (velocity error RMS)
+
+
+@pytest.mark.parametrize('name', ['straight', 'circle', 'figure_eight', 'reversing',
+                                  'turn_in_place'])
+def test_eso_estimate_follows_true_lumped_disturbance(tuned, name):
+    run = run_tracking(reference_profile(name), tuned)
+    st = tracking_stats(run, 1.0)
+    err = np.array(st['eso_rms_error'])
+    truth = np.array(st['lumped_rms'])
+    # measured: ≤ 2 % of the truth RMS on circle/figure-eight/turning, ≤ 0.04 N(·m) abs.
+    assert np.all(err <= 0.03 * truth + 0.05), (err, truth)
+
+
+def test_eso_keeps_targets_with_a_wrong_nominal_model(tuned):
+    """M0 30 % light and B0 from a 5 % wrong geometry: the ESO absorbs the model error."""
+    nominal = VehicleParams(m=40.0, b=0.8, r=0.3)
+    s = tuned.replace(nominal_inertia_scale=0.8)
+    for name in ('circle', 'figure_eight'):
+        run = run_tracking(reference_profile(name), s, nominal=nominal)
+        check_torques(run)
+        std = np.array(tracking_stats(run, *WINDOW[name])['error_ref']['std'])
+        assert np.all(std <= TARGET), (name, std)
+
+
+@pytest.mark.parametrize('name', ['reversing', 'turn_in_place'])
+def test_reversing_and_turning_in_place_meet_targets_without_lateral_skid(tuned, name):
+    run = run_tracking(reference_profile(name), tuned, disturbance=NO_SKID)
+    check_torques(run)
+    std = np.array(tracking_stats(run)['error_ref']['std'])
+    assert np.all(std <= TARGET), std
+
+
+def test_reversing_under_paper_disturbance_stays_bounded(tuned):
+    run = run_tracking(reference_profile('reversing'), tuned)
+    check_torques(run)
+    assert np.max(np.hypot(run.error_ref[:, 0], run.error_ref[:, 1])) <= 0.12
+    # heading: the crab angle arcsin(μ/v_r) needed against the 3 cm/s skid flips through
+    # v_r = 0; it stays well short of a lost heading
+    assert np.max(np.abs(run.error_ref[:, 2])) <= 0.5
+
+
+def test_turn_in_place_heading_needs_the_rest_gain(tuned):
+    ref = reference_profile('turn_in_place')
+    run = run_tracking(ref, tuned)
+    check_torques(run)
+    assert tracking_stats(run)['error_ref']['std'][2] <= TARGET[2]
+    drift = run_tracking(ref, tuned.replace(k_theta_rest=0.0))
+    # without kθ0 the yaw slip η2 = 0.03 rad/s integrates into the heading unopposed
+    assert abs(drift.error_ref[-1, 2]) >= 0.3
