@@ -16,9 +16,10 @@ controller:
     diagnostics_period: 0.1       # s (sim) between /diagnostics (and on watchdog changes)
     base_frame: base_link
     # --- control law (ControllerSettings) — to be tuned: placeholders = code defaults ------
-    k_x: 3.0
-    k_y: 20.0
-    k_theta: 4.0
+    # ppc-tune: seed 0, references straight,circle,figure_eight,reversing, paper disturbance, ISE 0.4301 -> 0.3636
+    k_x: 8.41505448491715
+    k_y: 51.21288843681318
+    k_theta: 5.15795556175337
     k_theta_rest: 1.0
     k_v: 10.0
     k_omega: 10.0
