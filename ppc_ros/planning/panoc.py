@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.planning import panoc_kernels as pk
 
+_KERNELS: dict = {}  # one compiled solver per (cost, cost_grad, cache) in this process
 STATUS_NAMES = {pk.CONVERGED: 'converged', pk.MAX_ITERATIONS: 'max_iterations',
                 pk.TIME_LIMIT: 'time_limit', pk.NOT_FINITE: 'not_finite'}
 
@@ -55,7 +56,10 @@ class PanocSolver:
                               f'max_iterations={max_iterations}, tolerance={tolerance}')
         if time_budget_s is not None and not time_budget_s > 0.0:
             raise ConfigError(f'time_budget_s: expected > 0 or None, got {time_budget_s!r}')
-        self._kernel = pk.make_panoc(cost, cost_grad, cache=cache)
+        key = (cost, cost_grad, cache)
+        if key not in _KERNELS:
+            _KERNELS[key] = pk.make_panoc(cost, cost_grad, cache=cache)
+        self._kernel = _KERNELS[key]
         self.n = n
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)

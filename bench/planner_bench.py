@@ -1,0 +1,208 @@
+"""Planner benchmark (paper Fig. 7a / Table I): PANOC vs CasADi+IPOPT SS/MS in one closed loop.
+
+The reference robot (kinematic, pure rolling, Euler at the planner dt) is driven by each
+solver's own first planned acceleration, warm-started every step, through the shipped
+scenarios' obstacles; every solver gets the same problem (PlannerSettings, constraint
+tolerance). Per solver and N: median/p90/max solve ms, iterations, status counts, goal
+reached, min clearance, final error, ratio to IPOPT-MS, solves over the time budget.
+
+    .venv/bin/python bench/planner_bench.py                       # full default (minutes)
+    .venv/bin/python bench/planner_bench.py --horizons 15 50 --scenarios paper_linear
+    .venv/bin/python bench/planner_bench.py --startup             # compile / cache timing
+
+IPOPT at N ≥ 100 is slow; ``--ipopt-steps`` caps its closed-loop steps per N (default
+15:400, 50:150, 100:50, 150:30) so the default run stays a few minutes; PANOC always runs the
+whole scenario (``--max-steps``). Results go to ``bench/results/planner_bench.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from ppc_ros.planning import NmpcPlanner, PlannerSettings  # noqa: E402
+from ppc_ros.scenario import load_scenario  # noqa: E402
+from sim_node.obstacles import load_obstacles, obstacle_array  # noqa: E402
+
+PAPER_TABLE_MS = {15: 1.2, 50: 6.12, 100: 7.80, 150: 8.22}
+DEFAULT_IPOPT_STEPS = {15: 400, 50: 150, 100: 50, 150: 30}
+
+
+def closed_loop(solver, scenario, max_steps: int, dt: float) -> dict:
+    """Drive the kinematic reference robot with the solver's first acceleration each step."""
+    obstacles = load_obstacles(scenario.obstacles)
+    goal = np.asarray(scenario.goal, dtype=float)
+    pose = np.asarray(scenario.start, dtype=float).copy()
+    vel = np.zeros(2)
+    tol = scenario.goal_tolerance
+    times, iters, statuses = [], [], {}
+    min_clear = math.inf
+    reached = False
+    steps = 0
+    for k in range(max_steps):
+        t = k * dt
+        obs = obstacle_array(obstacles, t)
+        res = solver.plan(t, pose, vel, goal, obs)
+        times.append(res.solve_time_s)
+        iters.append(res.iterations)
+        statuses[res.status] = statuses.get(res.status, 0) + 1
+        a = np.asarray(res.accelerations[0], dtype=float)
+        pose = pose + dt * np.array([vel[0] * math.cos(pose[2]), vel[0] * math.sin(pose[2]),
+                                     vel[1]])
+        vel = vel + dt * a
+        steps = k + 1
+        obs = obstacle_array(obstacles, t + dt)
+        if len(obs):
+            clear = np.hypot(obs[:, 0] - pose[0], obs[:, 1] - pose[1]) - obs[:, 4] \
+                - scenario.robot_radius
+            min_clear = min(min_clear, float(clear.min()))
+        err = float(np.hypot(*(pose[:2] - goal[:2])))
+        herr = abs(math.remainder(pose[2] - goal[2], 2 * math.pi))
+        if err <= tol['position_m'] and herr <= tol['heading_rad'] and abs(vel[0]) < 0.05:
+            reached = True
+            break
+    ms = np.array(times) * 1e3
+    warm = ms[1:] if len(ms) > 1 else ms
+    return {'steps': steps, 'reached_goal': reached, 'min_clearance_m': min_clear,
+            'final_position_error_m': err, 'final_heading_error_rad': herr,
+            'first_solve_ms': float(ms[0]), 'median_ms': float(np.median(warm)),
+            'p90_ms': float(np.percentile(warm, 90)), 'max_ms': float(warm.max()),
+            'median_iterations': float(np.median(iters)), 'status_counts': statuses,
+            'solve_ms': [round(float(x), 4) for x in ms]}
+
+
+def scenario_settings(scenario, horizon: int) -> PlannerSettings:
+    """PlannerSettings of the scenario at horizon N (dt 0.1 s)."""
+    overrides = {k: v for k, v in (scenario.planner or {}).items() if k != 'horizon'}
+    return PlannerSettings.from_dict({**overrides, 'horizon': horizon, 'dt': 0.1,
+                                      'robot_radius': scenario.robot_radius,
+                                      'workspace': scenario.workspace})
+
+
+def run(args) -> dict:
+    """The benchmark table: one closed loop per (scenario, N, solver)."""
+    results = []
+    for name in args.scenarios:
+        scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{name}.yaml')
+        for n in args.horizons:
+            settings = scenario_settings(scenario, n)
+            row = {'scenario': name, 'horizon': n, 'solvers': {}}
+            for solver_name in args.solvers:
+                if solver_name == 'panoc':
+                    solver = NmpcPlanner(settings)
+                    steps = args.max_steps
+                else:
+                    from bench.casadi_ocp import IpoptPlanner
+                    solver = IpoptPlanner(settings, max_obstacles=max(1, len(scenario.obstacles)),
+                                          multiple_shooting=solver_name == 'ipopt_ms')
+                    steps = min(args.max_steps, args.ipopt_steps.get(n, args.max_steps))
+                out = closed_loop(solver, scenario, steps, settings.dt)
+                if solver_name == 'panoc':
+                    out['over_budget'] = int(sum(ms > settings.time_budget_s * 1e3
+                                                 for ms in out['solve_ms']))
+                row['solvers'][solver_name] = out
+                print(f'{name:13s} N={n:3d} {solver_name:9s} steps={out["steps"]:4d} '
+                      f'median={out["median_ms"]:8.3f} ms p90={out["p90_ms"]:8.3f} ms '
+                      f'reached={out["reached_goal"]} clear={out["min_clearance_m"]:+.4f} '
+                      f'{out["status_counts"]}', flush=True)
+            ms_ref = row['solvers'].get('ipopt_ms')
+            if ms_ref:
+                for out in row['solvers'].values():
+                    out['ratio_median_to_ipopt_ms'] = out['median_ms'] / ms_ref['median_ms']
+                    out['ratio_p90_to_ipopt_ms_median'] = out['p90_ms'] / ms_ref['median_ms']
+            results.append(row)
+    return {'command': ' '.join([Path(sys.executable).name] + sys.argv),
+            'machine': os.uname().nodename, 'time_budget_s': PlannerSettings().time_budget_s,
+            'paper_table_ms': PAPER_TABLE_MS, 'results': results}
+
+
+def table(report: dict) -> str:
+    """Markdown table of the report."""
+    lines = ['| scenario | N | solver | median ms | p90 ms | max ms | iters | ×IPOPT-MS | goal | '
+             'min clear m | final err m | steps | statuses |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+    for row in report['results']:
+        for name, o in row['solvers'].items():
+            ratio = o.get('ratio_median_to_ipopt_ms')
+            lines.append(
+                f"| {row['scenario']} | {row['horizon']} | {name} | {o['median_ms']:.3f} | "
+                f"{o['p90_ms']:.3f} | {o['max_ms']:.3f} | {o['median_iterations']:.0f} | "
+                f"{'' if ratio is None else f'{ratio:.3f}'} | {o['reached_goal']} | "
+                f"{o['min_clearance_m']:+.4f} | {o['final_position_error_m']:.4f} | "
+                f"{o['steps']} | {o['status_counts']} |")
+    return '\n'.join(lines)
+
+
+_STARTUP_CODE = (
+    'import time; t0 = time.perf_counter()\n'
+    'from ppc_ros.planning import NmpcPlanner\n'
+    'p = NmpcPlanner(); p.plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], [[1.5, 2, 0, 0, 0.2]])\n'
+    'print(time.perf_counter() - t0)\n')
+
+
+def startup() -> dict:
+    """Time to first plan: cold numba cache, warm cache, and a read-only package copy."""
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        pkg = Path(tmp) / 'site'
+        shutil.copytree(ROOT / 'ppc_ros', pkg / 'ppc_ros',
+                        ignore=shutil.ignore_patterns('__pycache__'))
+        for p in sorted(pkg.rglob('*'), reverse=True):
+            p.chmod(0o555 if p.is_dir() else 0o444)
+        (pkg).chmod(0o555)
+        env = dict(os.environ, PYTHONPATH=str(pkg), NUMBA_CACHE_DIR=str(Path(tmp) / 'cache'),
+                   PYTHONDONTWRITEBYTECODE='1')
+        for label in ('read_only_cold_cache_s', 'read_only_warm_cache_s'):
+            proc = subprocess.run([sys.executable, '-c', _STARTUP_CODE], env=env, cwd=tmp,
+                                  capture_output=True, text=True, timeout=600, check=True)
+            out[label] = float(proc.stdout.strip().splitlines()[-1])
+        for p in sorted(pkg.rglob('*')):
+            p.chmod(0o755 if p.is_dir() else 0o644)
+        (pkg).chmod(0o755)
+    return out
+
+
+def main(argv=None) -> int:
+    """Run the benchmark, print the table, write JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--scenarios', nargs='+', default=['paper_linear', 'paper_static'])
+    parser.add_argument('--horizons', nargs='+', type=int, default=[15, 50, 100, 150])
+    parser.add_argument('--solvers', nargs='+', default=['panoc', 'ipopt_ss', 'ipopt_ms'],
+                        choices=['panoc', 'ipopt_ss', 'ipopt_ms'])
+    parser.add_argument('--max-steps', type=int, default=400)
+    parser.add_argument('--ipopt-steps', type=json.loads,
+                        default=DEFAULT_IPOPT_STEPS,
+                        help='JSON {"N": steps} cap for the IPOPT closed loops')
+    parser.add_argument('--startup', action='store_true', help='only measure start-up')
+    parser.add_argument('--out', type=Path, default=ROOT / 'bench' / 'results'
+                        / 'planner_bench.json')
+    args = parser.parse_args(argv)
+    args.ipopt_steps = {int(k): int(v) for k, v in args.ipopt_steps.items()}
+    if args.startup:
+        report = startup()
+        print(json.dumps(report, indent=2))
+        path = args.out.with_name('planner_startup.json')
+    else:
+        report = run(args)
+        print(table(report))
+        path = args.out
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=1) + '\n')
+    print(f'wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

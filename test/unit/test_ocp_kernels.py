@@ -1,0 +1,168 @@
+"""OCP kernels against a slow, obvious NumPy transcription and central finite differences.
+
+The reference below is written from SPEC §3 directly: rollout by cumulative sums, the adjoint
+by reverse cumulative sums, penalty terms as max(0, g + y/c)² over whole arrays.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from ppc_ros.planning import PlannerSettings
+from ppc_ros.planning import ocp_kernels as ok
+from ppc_ros.planning.planner import NmpcPlanner
+
+
+def reference_rollout(x0, u, dt):
+    a = u.reshape(-1, 2)
+    v = x0[3] + dt * np.concatenate([[0.0], np.cumsum(a[:, 0])])
+    w = x0[4] + dt * np.concatenate([[0.0], np.cumsum(a[:, 1])])
+    th = x0[2] + dt * np.concatenate([[0.0], np.cumsum(w[:-1])])
+    x = x0[0] + dt * np.concatenate([[0.0], np.cumsum(v[:-1] * np.cos(th[:-1]))])
+    y = x0[1] + dt * np.concatenate([[0.0], np.cumsum(v[:-1] * np.sin(th[:-1]))])
+    return x, y, th, v, w
+
+
+def reference_cost_grad(u, prob):
+    """J(u) and ∇J(u): vectorised rollout (cumsum) and adjoint (reverse cumsum)."""
+    s, x0, goal, obs_pred, obs_r, c, ymul = (prob[k] for k in
+                                             ('s', 'x0', 'goal', 'pred', 'r', 'c', 'y'))
+    n, dt = s.horizon, s.dt
+    a = u.reshape(n, 2)
+    x, y, th, v, w = reference_rollout(x0, u, dt)
+    qx = np.r_[np.full(n, s.q_pose[0]), s.q_terminal_pose[0]]
+    qy = np.r_[np.full(n, s.q_pose[1]), s.q_terminal_pose[1]]
+    qt = np.r_[np.full(n, s.q_pose[2]), s.q_terminal_pose[2]]
+    qv = np.r_[np.full(n, s.q_velocity[0]), s.q_terminal_velocity[0]]
+    qw = np.r_[np.full(n, s.q_velocity[1]), s.q_terminal_velocity[1]]
+    ex, ey, et = x - goal[0], y - goal[1], th - goal[2]
+    J = np.sum(qx * ex**2 + qy * ey**2 + 2 * qt * (1 - np.cos(et)) + qv * v**2 + qw * w**2)
+    J += np.sum(s.r_accel[0] * a[:, 0] ** 2 + s.r_accel[1] * a[:, 1] ** 2)
+    gx, gy, gt = 2 * qx * ex, 2 * qy * ey, 2 * qt * np.sin(et)
+    gv, gw = 2 * qv * v, 2 * qw * w
+
+    def alm(g, yv):  # penalty and dP/dg, zero at stage 0
+        e = np.maximum(0.0, g + yv / c)
+        e[0] = 0.0
+        return 0.5 * c * e**2, c * e
+
+    p, d = alm(np.abs(v) - s.v_max, ymul['v'])
+    J += p.sum()
+    gv = gv + d * np.sign(v)
+    p, d = alm(np.abs(w) - s.omega_max, ymul['w'])
+    J += p.sum()
+    gw = gw + d * np.sign(w)
+    for h in range(obs_pred.shape[0]):
+        dx, dy = x - obs_pred[h, :, 0], y - obs_pred[h, :, 1]
+        dist = np.sqrt(dx**2 + dy**2 + 1e-12)
+        p, d = alm(s.robot_radius + obs_r[h] - dist, ymul['obs'][h])
+        J += p.sum()
+        gx, gy = gx - d * dx / dist, gy - d * dy / dist
+    xmin, xmax, ymin, ymax = s.workspace
+    rr = s.robot_radius
+    for g, sign, target in ((xmin + rr - x, -1, 'x'), (x - xmax + rr, 1, 'x'),
+                            (ymin + rr - y, -1, 'y'), (y - ymax + rr, 1, 'y')):
+        p, d = alm(g, np.zeros(n + 1))
+        J += p.sum()
+        if target == 'x':
+            gx = gx + sign * d
+        else:
+            gy = gy + sign * d
+    # adjoint, stage by stage as reverse cumulative sums (λ_k for k = 1..N)
+    lx = np.cumsum(gx[::-1])[::-1]
+    ly = np.cumsum(gy[::-1])[::-1]
+    lx_next, ly_next = np.r_[lx[1:], 0.0], np.r_[ly[1:], 0.0]
+    lt = np.cumsum((gt + dt * v * (ly_next * np.cos(th) - lx_next * np.sin(th)))[::-1])[::-1]
+    lv = np.cumsum((gv + dt * (lx_next * np.cos(th) + ly_next * np.sin(th)))[::-1])[::-1]
+    lt_next = np.r_[lt[1:], 0.0]
+    lw = np.cumsum((gw + dt * lt_next)[::-1])[::-1]
+    grad = np.empty((n, 2))
+    grad[:, 0] = 2 * s.r_accel[0] * a[:, 0] + dt * lv[1:]
+    grad[:, 1] = 2 * s.r_accel[1] * a[:, 1] + dt * lw[1:]
+    return J, grad.ravel()
+
+
+def make_problem(n=15, seed=0, penalty=50.0):
+    rng = np.random.default_rng(seed)
+    s = PlannerSettings(horizon=n, workspace=(-0.5, 2.0, -0.5, 3.0))
+    planner = NmpcPlanner(s)
+    x0 = np.array([0.3, 0.2, 0.4, 0.44, 0.75])
+    goal = np.array([3.0, 4.0, 2.5])
+    obstacles = np.array([[0.7, 0.5, -0.1, 0.05, 0.2, 0.0], [1.0, 0.1, 0.0, 0.2, 0.3, 0.0]])
+    data = planner._data.copy()
+    data[ok.D_X0:ok.D_X0 + 5] = x0
+    data[ok.D_GOAL:ok.D_GOAL + 3] = goal
+    buf = np.zeros((20, 6))
+    buf[:2] = obstacles
+    ok.predict_obstacles(buf, 2, data, False)
+    data[ok.D_PENALTY] = penalty
+    m = 2
+    base = ok.D_HEADER + m * (n + 1) * 2 + m
+    yv = rng.uniform(0, 2, n)
+    yw = rng.uniform(0, 2, n)
+    yo = rng.uniform(0, 2, (m, n))
+    data[base:base + n] = yv
+    data[base + n:base + 2 * n] = yw
+    data[base + 6 * n:base + 6 * n + m * n] = yo.ravel()
+    t = s.dt * np.arange(n + 1)
+    pred = obstacles[:, None, 0:2] + obstacles[:, None, 2:4] * t[None, :, None]
+    z = np.zeros((1,))
+    prob = {'s': s, 'x0': x0, 'goal': goal, 'pred': pred, 'r': obstacles[:, 4], 'c': penalty,
+            'y': {'v': np.r_[z, yv], 'w': np.r_[z, yw],
+                  'obs': np.hstack([np.zeros((m, 1)), yo])}}
+    u = rng.uniform(-1, 1, 2 * n) * np.tile([s.a_v_max, s.a_omega_max], n)
+    return data, prob, u
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_kernel_matches_numpy_reference(seed):
+    data, prob, u = make_problem(seed=seed)
+    work = np.zeros(5 * 16)
+    grad = np.zeros_like(u)
+    f = ok.ocp_cost_grad(u, data, work, grad)
+    f_ref, g_ref = reference_cost_grad(u, prob)
+    assert f == pytest.approx(f_ref, rel=1e-12)
+    np.testing.assert_allclose(grad, g_ref, rtol=1e-10, atol=1e-10 * np.abs(g_ref).max())
+    assert ok.ocp_cost(u, data, work) == pytest.approx(f, rel=1e-13)
+
+
+@pytest.mark.parametrize('seed', [0, 3])
+def test_gradient_matches_central_differences(seed):
+    data, prob, u = make_problem(seed=seed, penalty=200.0)
+    u[0:6:2] = 2.0  # push v over v_max in the first stages
+    work = np.zeros(5 * 16)
+    grad = np.zeros_like(u)
+    ok.ocp_cost_grad(u, data, work, grad)
+    # the instance must exercise the penalties it claims to test
+    states = np.zeros((16, 5))
+    assert ok.max_violation(u, data, states) > 0.05
+    x, y, _, v, w = reference_rollout(prob['x0'], u, 0.1)
+    assert np.any(np.abs(v[1:]) > 0.45) and np.any(np.abs(w[1:]) > math.radians(45))
+    clear = np.hypot(x[1:, None] - prob['pred'][:, 1:, 0].T, y[1:, None] - prob['pred'][:, 1:, 1].T)
+    assert np.any(clear < 0.3 + prob['r'][None, :])
+    h = 1e-6
+    fd = np.empty_like(u)
+    for i in range(u.size):
+        e = np.zeros_like(u)
+        e[i] = h
+        fd[i] = (ok.ocp_cost(u + e, data, work) - ok.ocp_cost(u - e, data, work)) / (2 * h)
+    np.testing.assert_allclose(grad, fd, rtol=1e-6, atol=1e-6 * np.abs(grad).max())
+
+
+def test_constant_turn_rate_prediction_is_a_circle():
+    data = np.zeros(ok.data_size(10, 1))
+    data[ok.D_N] = 10
+    data[ok.D_DT] = 0.1
+    obs = np.array([[1.0, 2.0, 0.5, 0.0, 0.2, 0.8]])
+    ok.predict_obstacles(obs, 1, data, True)
+    pred = data[ok.D_HEADER:ok.D_HEADER + 22].reshape(11, 2)
+    # speed 0.5, turn rate 0.8 → radius 0.625 about (1, 2 + 0.625)
+    np.testing.assert_allclose(np.hypot(pred[:, 0] - 1.0, pred[:, 1] - 2.625), 0.625,
+                               atol=1e-12)
+    t = 0.1 * np.arange(11)
+    np.testing.assert_allclose(pred[:, 0], 1.0 + 0.625 * np.sin(0.8 * t), atol=1e-12)
+    ok.predict_obstacles(obs, 1, data, False)
+    pred = data[ok.D_HEADER:ok.D_HEADER + 22].reshape(11, 2)
+    np.testing.assert_allclose(pred[:, 0], 1.0 + 0.5 * t, atol=1e-12)
+    np.testing.assert_allclose(pred[:, 1], 2.0, atol=1e-12)

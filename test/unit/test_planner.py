@@ -1,0 +1,181 @@
+"""NmpcPlanner / PlannerSettings / Plan / braking_plan behaviour."""
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.planning import NmpcPlanner, PlannerSettings, braking_plan
+
+OBSTACLES = np.array([[1.2, 1.6, 0.0, 0.0, 0.2], [2.0, 3.0, 0.0, 0.0, 0.2]])
+WORKSPACE = (-0.5, 3.5, -0.5, 4.5)
+
+
+@pytest.mark.parametrize('field, value', [
+    ('horizon', 0), ('horizon', 2.5), ('dt', 0.0), ('dt', -0.1), ('v_max', 0.0),
+    ('a_omega_max', math.inf), ('q_pose', (1.0, -1.0, 0.0)), ('r_accel', (1.0,)),
+    ('lbfgs_memory', 0), ('time_budget_s', 0.0), ('penalty_growth', 1.0),
+    ('penalty_max', 1.0), ('workspace', (0.0, 0.5, 0.0, 5.0)), ('obstacle_model', 'magic'),
+    ('robot_radius', -0.1), ('tolerance', 0.0),
+])
+def test_settings_reject_bad_values_naming_the_field(field, value):
+    with pytest.raises(ConfigError, match=field):
+        PlannerSettings(**{field: value})
+
+
+def test_settings_defaults_and_from_dict():
+    s = PlannerSettings()
+    assert s.q_pose == (6.0, 11.0, 0.02) and s.q_velocity == (0.02, 0.02)
+    assert s.r_accel == (0.04, 0.04) and s.horizon == 19 and s.dt == 0.1
+    assert s.v_max == 0.45 and s.omega_max == pytest.approx(math.pi / 4)
+    assert s.a_v_max == 3.0 and s.a_omega_max == pytest.approx(math.pi / 4)
+    assert PlannerSettings.from_dict({'horizon': 14}).horizon == 14
+    with pytest.raises(ConfigError, match='bogus'):
+        PlannerSettings.from_dict({'bogus': 1})
+
+
+def test_plan_shapes_times_and_box():
+    s = PlannerSettings(horizon=15, workspace=WORKSPACE)
+    plan = NmpcPlanner(s).plan(2.0, [0, 0, 0], [0, 0], [3, 4, 0], OBSTACLES)
+    assert plan.times.shape == (16,) and plan.states.shape == (16, 3)
+    assert plan.velocities.shape == (16, 2) and plan.accelerations.shape == (15, 2)
+    np.testing.assert_allclose(plan.times, 2.0 + 0.1 * np.arange(16))
+    assert np.all(np.abs(plan.accelerations[:, 0]) <= s.a_v_max)
+    assert np.all(np.abs(plan.accelerations[:, 1]) <= s.a_omega_max)
+    # the plan is the Euler rollout of its own accelerations
+    np.testing.assert_allclose(np.diff(plan.velocities, axis=0), 0.1 * plan.accelerations,
+                               atol=1e-12)
+    np.testing.assert_allclose(np.diff(plan.states[:, 0]),
+                               0.1 * plan.velocities[:-1, 0] * np.cos(plan.states[:-1, 2]),
+                               atol=1e-12)
+
+
+def clearance(plan, obstacles, radius):
+    t = plan.times - plan.times[0]
+    worst = np.inf
+    for o in obstacles:
+        ox, oy = o[0] + o[2] * t, o[1] + o[3] * t
+        d = np.hypot(plan.states[:, 0] - ox, plan.states[:, 1] - oy) - radius - o[4]
+        worst = min(worst, d[1:].min())
+    return worst
+
+
+def test_closed_loop_box_always_and_constraints_when_converged():
+    s = PlannerSettings(horizon=19, workspace=WORKSPACE)
+    planner = NmpcPlanner(s)
+    moving = np.array([[3.5, 1.5, -0.4, 0.0, 0.2],
+                       [4.0, 0.0, 0.35 * math.cos(math.radians(135)),
+                        0.35 * math.sin(math.radians(135)), 0.2]])
+    pose, vel, dt = np.zeros(3), np.zeros(2), 0.1
+    converged = 0
+    for k in range(60):
+        obs = moving.copy()
+        obs[:, 0:2] += obs[:, 2:4] * k * dt
+        plan = planner.plan(k * dt, pose, vel, [3, 4, 0], obs)
+        assert np.all(np.abs(plan.accelerations) <= [s.a_v_max, s.a_omega_max])
+        if plan.status == 'converged':
+            converged += 1
+            assert plan.max_violation <= 1e-3
+            assert np.all(np.abs(plan.velocities[1:, 0]) <= s.v_max + 1e-3)
+            assert np.all(np.abs(plan.velocities[1:, 1]) <= s.omega_max + 1e-3)
+            assert clearance(plan, obs, s.robot_radius) >= -1e-3
+        a = plan.accelerations[0]
+        pose = pose + dt * np.array([vel[0] * math.cos(pose[2]), vel[0] * math.sin(pose[2]),
+                                     vel[1]])
+        vel = vel + dt * a
+    assert converged >= 20
+
+
+def test_reverses_when_goal_is_behind():
+    s = PlannerSettings(horizon=30, max_iterations=5000, time_budget_s=1.0)
+    plan = NmpcPlanner(s).plan(0.0, [0, 0, 0], [0, 0], [-0.5, 0, 0], None)
+    assert plan.velocities[:, 0].min() < -0.1  # drives backwards instead of turning round
+    assert plan.states[-1, 0] < -0.3
+
+
+def test_time_budget_is_honoured():
+    s = PlannerSettings(horizon=150, tolerance=1e-12, max_iterations=10**6,
+                        time_budget_s=0.02)
+    planner = NmpcPlanner(s)
+    planner.plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], OBSTACLES)  # load/compile
+    planner.reset()
+    plan = planner.plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], OBSTACLES)
+    assert plan.status == 'time_limit'
+    assert plan.solve_time_s < 0.02 + 0.03
+
+
+def test_penalty_stays_bounded_through_infeasible_solves_and_recovers():
+    """The compounding-penalty failure: infeasible solves must not poison later ones."""
+    s = PlannerSettings(horizon=19, penalty_max=1e6, max_outer_iterations=8)
+    planner = NmpcPlanner(s)
+    inside = np.array([[0.0, 0.0, 0.0, 0.0, 0.5]])  # robot centre inside an obstacle
+    for k in range(5):
+        plan = planner.plan(0.1 * k, [0, 0, 0], [0, 0], [3, 4, 0], inside)
+        assert plan.status in ('infeasible', 'max_iterations', 'time_limit')
+        assert plan.max_violation > 1e-3
+        assert plan.penalty <= s.penalty_max
+        assert np.all(np.abs(plan.accelerations) <= [s.a_v_max, s.a_omega_max])
+    free = planner.plan(0.5, [0, 0, 0], [0, 0], [3, 4, 0], None)
+    assert free.penalty <= s.penalty_max
+    assert free.iterations > 0 and free.status == 'converged'
+    assert free.max_violation <= 1e-3
+    assert free.states[-1, 1] > 0.2  # a fresh plan towards the goal, not a stale one
+    assert free.solve_time_s < s.time_budget_s + 0.03
+
+
+def test_warm_start_and_goal_change():
+    s = PlannerSettings(horizon=19)
+    planner = NmpcPlanner(s)
+    first = planner.plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], None)
+    again = planner.plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], None)
+    assert again.iterations <= first.iterations
+    np.testing.assert_allclose(again.accelerations, first.accelerations, atol=0.05)
+    other = planner.plan(0.1, [0, 0, 0], [0, 0], [-3, -4, 0], None)
+    assert other.states[-1, 1] < 0.0  # re-initialised towards the new goal
+    planner.reset()
+    assert planner.plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], None).iterations == \
+        NmpcPlanner(s).plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], None).iterations
+
+
+def test_inputs_are_validated_and_many_obstacles_grow_the_workspace():
+    planner = NmpcPlanner(PlannerSettings(horizon=10))
+    with pytest.raises(InputError, match='pose'):
+        planner.plan(0.0, [0, np.nan, 0], [0, 0], [1, 1, 0], None)
+    with pytest.raises(InputError, match='obstacles'):
+        planner.plan(0.0, [0, 0, 0], [0, 0], [1, 1, 0], np.zeros((3, 4)))
+    rng = np.random.default_rng(0)
+    many = np.c_[rng.uniform(5, 9, (45, 2)), np.zeros((45, 2)), np.full(45, 0.1)]
+    plan = planner.plan(0.0, [0, 0, 0], [0, 0], [1, 1, 0], many)
+    assert plan.status == 'converged'
+    assert planner._obstacle_capacity >= 45
+
+
+def test_braking_plan_stops_within_limits():
+    s = PlannerSettings(horizon=20)
+    plan = braking_plan(1.0, [1, 2, 0.5], [0.45, -0.7], s)
+    assert plan.status == 'fallback'
+    assert np.all(np.abs(plan.accelerations) <= np.array([s.a_v_max, s.a_omega_max]) + 1e-12)
+    assert plan.velocities[-1, 0] == 0.0 and plan.velocities[-1, 1] == 0.0
+    assert np.all(np.diff(np.abs(plan.velocities), axis=0) <= 1e-12)
+
+
+def test_optimum_matches_casadi_ipopt():
+    """Same instance, same initial guess: PANOC+ALM cost within 0.1 % of IPOPT's (or lower)."""
+    pytest.importorskip('casadi')
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    from bench.casadi_ocp import IpoptPlanner
+
+    s = PlannerSettings(horizon=15, workspace=WORKSPACE, tolerance=1e-4, max_iterations=50000,
+                        time_budget_s=10.0)
+    pose, vel, goal = [0.5, 0.5, 0.9], [0.3, 0.1], [3, 4, 0]
+    ours = NmpcPlanner(s).plan(0.0, pose, vel, goal, OBSTACLES)
+    for multiple_shooting in (False, True):
+        ref = IpoptPlanner(s, max_obstacles=2, multiple_shooting=multiple_shooting)
+        res = ref.plan(0.0, pose, vel, goal, OBSTACLES)
+        assert res.success
+        assert ours.max_violation <= s.constraint_tolerance
+        assert ours.cost <= res.cost * 1.001
+        assert ours.cost >= res.cost * 0.99  # the same local optimum, not a different one
