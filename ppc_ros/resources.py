@@ -26,7 +26,8 @@ def share_dir() -> Path:
             path = Path(get_package_share_directory(PACKAGE))
             if (path / 'config').is_dir():
                 return path
-        except PackageNotFoundError:
+        except (PackageNotFoundError, OSError):
+            # OSError: AMENT_PREFIX_PATH unset (pip install, no workspace sourced)
             pass
     except ImportError:
         pass
