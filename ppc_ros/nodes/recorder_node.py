@@ -1,0 +1,290 @@
+"""``recorder``: record the graph's topics (raw CDR) into a rosbag2 v9 / MCAP bag.
+
+Subscribes with ``raw=True`` (no deserialisation) to every topic of SPEC §5 at start-up (their
+types are known, so nothing published after the recorder starts is missed) and, on a steady
+discovery timer, to every other listed topic (or every discovered topic with
+``record_all``) once a publisher appears. Subscription QoS adapts to the publishers like
+rosbag2's: best effort if any publisher is best effort, transient local if all are. A topic's
+connection is added to the bag at its first message with the offered QoS profiles and the
+RIHS01 type hash its publishers advertise. Log time = the node clock at reception (ns;
+sim time with ``use_sim_time``). Writing: ``ppc_ros.bags.writer.BagWriter`` (chunks flushed
+at least every ``flush_period`` s). SIGINT/SIGTERM close the bag cleanly (summary, footer,
+metadata.yaml); after a SIGKILL, ``ppc-bag reindex`` recovers all but the last flush period.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import sys
+from collections.abc import Sequence
+
+from ppc_ros.nodes.common import ParameterError, ParamSpec, declare_parameters, parse_help
+
+NODE_NAME = 'recorder'
+
+# SPEC §5 topics and their types (plus /reference_pose, the controller's sampled reference).
+GRAPH_TOPICS = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/odom': 'nav_msgs/msg/Odometry',
+    '/joint_states': 'sensor_msgs/msg/JointState',
+    '/goal_pose': 'geometry_msgs/msg/PoseStamped',
+    '/obstacles': 'sensor_msgs/msg/PointCloud2',
+    '/obstacle_markers': 'visualization_msgs/msg/MarkerArray',
+    '/reference_trajectory': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+    '/reference_pose': 'geometry_msgs/msg/PoseStamped',
+    '/plan': 'nav_msgs/msg/Path',
+    '/cmd_vel': 'geometry_msgs/msg/Twist',
+    '/wheel_torque': 'geometry_msgs/msg/WrenchStamped',
+    '/disturbance': 'geometry_msgs/msg/WrenchStamped',
+    '/disturbance_estimate': 'geometry_msgs/msg/WrenchStamped',
+    '/map': 'nav_msgs/msg/OccupancyGrid',
+    '/global_plan': 'nav_msgs/msg/Path',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+PARAMS = [
+    ParamSpec('output', '', 'bag directory to create (must not exist); empty = '
+              'bags/<scenario or "run">_<UTC time>', read_only=True),
+    ParamSpec('topics', list(GRAPH_TOPICS), 'topics to record (types of SPEC §5 topics are '
+              'known up front; others are subscribed when discovered)', read_only=True),
+    ParamSpec('record_all', False, 'also record every other topic discovered on the graph',
+              read_only=True),
+    ParamSpec('queue_depth', 1000, 'subscription history depth (KEEP_LAST)', low=1,
+              high=100000, read_only=True),
+    ParamSpec('discovery_period', 0.2, 'steady-clock period of topic discovery and QoS '
+              'adaptation', unit='s', low=0.01, high=10.0, read_only=True),
+    ParamSpec('flush_period', 0.5, 'longest time a message stays in memory before its MCAP '
+              'chunk is written (bounds the loss on SIGKILL)', unit='s', low=0.01, high=60.0,
+              read_only=True),
+    ParamSpec('compression', True, 'zstd-compress MCAP chunks', read_only=True),
+    ParamSpec('scenario', '', 'scenario name stored in metadata custom_data', read_only=True),
+    ParamSpec('robot_radius', 0.3, 'robot radius stored for the bag metrics (clearance)',
+              unit='m', low=0.0, high=100.0, read_only=True),
+    ParamSpec('goal_position_tolerance', 0.05, 'goal position tolerance stored for the bag '
+              'metrics', unit='m', low=1e-6, high=100.0, read_only=True),
+    ParamSpec('goal_heading_tolerance', 0.05, 'goal heading tolerance stored for the bag '
+              'metrics', unit='rad', low=1e-6, high=3.15, read_only=True),
+]
+
+_ENUM_NAMES = {
+    'history': {0: 'system_default', 1: 'keep_last', 2: 'keep_all', 3: 'unknown'},
+    'reliability': {0: 'system_default', 1: 'reliable', 2: 'best_effort', 3: 'unknown',
+                    4: 'best_available'},
+    'durability': {0: 'system_default', 1: 'transient_local', 2: 'volatile', 3: 'unknown',
+                   4: 'best_available'},
+    'liveliness': {0: 'system_default', 1: 'automatic', 3: 'manual_by_topic', 4: 'unknown',
+                   5: 'best_available'},
+}
+
+
+def _duration(ns: int) -> dict:
+    return {'sec': int(ns) // 1_000_000_000, 'nsec': int(ns) % 1_000_000_000}
+
+
+def qos_to_dict(profile) -> dict:
+    """rclpy QoSProfile (as offered by a publisher) → rosbag2 Jazzy v9 metadata dict."""
+    return {
+        'history': _ENUM_NAMES['history'].get(int(profile.history), 'unknown'),
+        'depth': int(profile.depth),
+        'reliability': _ENUM_NAMES['reliability'].get(int(profile.reliability), 'unknown'),
+        'durability': _ENUM_NAMES['durability'].get(int(profile.durability), 'unknown'),
+        'deadline': _duration(profile.deadline.nanoseconds),
+        'lifespan': _duration(profile.lifespan.nanoseconds),
+        'liveliness': _ENUM_NAMES['liveliness'].get(int(profile.liveliness), 'unknown'),
+        'liveliness_lease_duration': _duration(profile.liveliness_lease_duration.nanoseconds),
+        'avoid_ros_namespace_conventions': bool(profile.avoid_ros_namespace_conventions),
+    }
+
+
+def default_output(scenario: str) -> str:
+    """``bags/<scenario or run>_<YYYYmmdd_HHMMSS>`` (UTC)."""
+    stamp = _dt.datetime.now(tz=_dt.timezone.utc).strftime('%Y%m%d_%H%M%S')
+    return os.path.join('bags', f'{scenario or "run"}_{stamp}')
+
+
+def make_recorder_node():
+    """Build the recorder node (after ``rclpy.init``)."""
+    from rclpy.clock import Clock, ClockType
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from ppc_ros.bags.ros_types import import_message as get_message
+    from ppc_ros.bags.writer import BagWriter, jazzy_typestore
+    from ppc_ros.errors import BagError
+
+    class RecorderNode(Node):
+        """Raw subscriptions → :class:`BagWriter`; see the module docstring."""
+
+        def __init__(self) -> None:
+            super().__init__(NODE_NAME)
+            self.params = declare_parameters(self, PARAMS)
+            p = self.params
+            out = p['output'] or default_output(p['scenario'])
+            use_sim = bool(self.get_parameter('use_sim_time').value)
+            custom = {
+                'ppc_ros.scenario': p['scenario'],
+                'ppc_ros.robot_radius': repr(float(p['robot_radius'])),
+                'ppc_ros.goal_position_tolerance': repr(float(p['goal_position_tolerance'])),
+                'ppc_ros.goal_heading_tolerance': repr(float(p['goal_heading_tolerance'])),
+                'ppc_ros.log_clock': 'sim' if use_sim else 'wall',
+            }
+            try:
+                self.writer = BagWriter(out, flush_period_s=p['flush_period'],
+                                        custom_data=custom, compress=p['compression'])
+            except BagError as exc:
+                raise ParameterError(f'parameter \'output\': {exc}') from None
+            self.bag_path = out
+            self._store = jazzy_typestore()
+            self._wanted = list(dict.fromkeys(p['topics']))
+            # topic -> (subscription, type, reliability, durability)
+            self._subs: dict[str, tuple] = {}
+            self._skipped: set[str] = set()
+            self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._qos_cls = (QoSProfile, HistoryPolicy, ReliabilityPolicy, DurabilityPolicy)
+            self._get_message = get_message
+            for topic in self._wanted:
+                if topic in GRAPH_TOPICS:
+                    self._subscribe(topic, GRAPH_TOPICS[topic], 'reliable', 'volatile')
+            self._discover()
+            self._timer = self.create_timer(p['discovery_period'], self._tick,
+                                            clock=self._steady)
+            self.get_logger().info(
+                f'recording {len(self._wanted)} topic(s)'
+                f'{" + all discovered" if p["record_all"] else ""} to {out}'
+            )
+
+        # -- subscriptions -------------------------------------------------------------
+        def _subscribe(self, topic: str, msgtype: str, reliability: str, durability: str):
+            QoSProfile, HistoryPolicy, ReliabilityPolicy, DurabilityPolicy = self._qos_cls
+            if msgtype not in self._store.fielddefs:
+                if topic not in self._skipped:
+                    self._skipped.add(topic)
+                    self.get_logger().warning(
+                        f'{topic}: type {msgtype} is not in the Jazzy typestore; not recorded'
+                    )
+                return
+            try:
+                cls = self._get_message(msgtype)
+            except (ImportError, ValueError):
+                if topic not in self._skipped:
+                    self._skipped.add(topic)
+                    self.get_logger().warning(f'{topic}: cannot import {msgtype}; not recorded')
+                return
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=self.params['queue_depth'],
+                reliability=(ReliabilityPolicy.BEST_EFFORT if reliability == 'best_effort'
+                             else ReliabilityPolicy.RELIABLE),
+                durability=(DurabilityPolicy.TRANSIENT_LOCAL if durability == 'transient_local'
+                            else DurabilityPolicy.VOLATILE),
+            )
+            old = self._subs.get(topic)
+            sub = self.create_subscription(
+                cls, topic, lambda data, topic=topic: self._on_message(topic, data), qos,
+                raw=True,
+            )
+            self._subs[topic] = (sub, msgtype, reliability, durability)
+            if old is not None:
+                self.destroy_subscription(old[0])
+
+        def _adapted(self, infos) -> tuple[str, str]:
+            rel = [qos_to_dict(i.qos_profile)['reliability'] for i in infos]
+            dur = [qos_to_dict(i.qos_profile)['durability'] for i in infos]
+            reliability = 'best_effort' if 'best_effort' in rel else 'reliable'
+            latched = all(d == 'transient_local' for d in dur)
+            durability = 'transient_local' if latched else 'volatile'
+            return reliability, durability
+
+        def _discover(self) -> None:
+            names_types = dict(self.get_topic_names_and_types())
+            candidates = list(self._wanted)
+            if self.params['record_all']:
+                candidates += [t for t in names_types if t not in candidates]
+            for topic in candidates:
+                infos = [i for i in self.get_publishers_info_by_topic(topic)
+                         if i.node_name != NODE_NAME]
+                if not infos:
+                    continue
+                reliability, durability = self._adapted(infos)
+                current = self._subs.get(topic)
+                if current is None:
+                    types = names_types.get(topic) or [infos[0].topic_type]
+                    self._subscribe(topic, types[0], reliability, durability)
+                elif (current[2], current[3]) != (reliability, durability):
+                    self._subscribe(topic, current[1], reliability, durability)
+
+        def _tick(self) -> None:
+            self._discover()
+            if self.writer.flush_due():
+                self.writer.flush()
+
+        # -- writing -------------------------------------------------------------------
+        def _on_message(self, topic: str, data: bytes) -> None:
+            t_ns = self.get_clock().now().nanoseconds
+            if not self.writer.has_topic(topic):
+                msgtype = self._subs[topic][1]
+                infos = [i for i in self.get_publishers_info_by_topic(topic)
+                         if i.node_name != NODE_NAME]
+                qos = [qos_to_dict(i.qos_profile) for i in infos]
+                hashes = [str(i.topic_type_hash) for i in infos
+                          if str(i.topic_type_hash).startswith('RIHS01_')]
+                self.writer.add_topic(topic, msgtype, qos, hashes[0] if hashes else None)
+            self.writer.write(topic, data, t_ns)
+
+        def close(self) -> None:
+            """Finish the bag: last chunk, MCAP summary/footer, metadata.yaml."""
+            self.writer.close()
+            counts = self.writer.counts()
+            # printed, not logged: after SIGTERM the context (and /rosout) is already gone
+            print(f'recorder: closed {self.bag_path}: {sum(counts.values())} messages on '
+                  f'{len(counts)} topic(s)', file=sys.stderr)
+
+    return RecorderNode()
+
+
+def _run(argv: list[str]) -> int:
+    """``common.run_node`` with a ``spin_once`` loop.
+
+    rclpy 7.1's C++ EventsExecutor ``spin()`` busy-waits (≈45 % CPU idle, measured) and does
+    not return on SIGINT/SIGTERM; ``spin_once(timeout)`` in a loop on ``rclpy.ok()`` costs
+    ≈7 % idle and stops on both.
+    """
+    from ppc_ros.nodes.common import ensure_local_dds
+
+    ensure_local_dds()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+
+    rclpy.init(args=argv)
+    node = None
+    try:
+        try:
+            node = make_recorder_node()
+        except ParameterError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
+        ex = EventsExecutor()
+        ex.add_node(node)
+        while rclpy.ok():
+            ex.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point (``ros2 run ppc_ros recorder`` / ``ppc-recorder``)."""
+    argv = list(sys.argv if argv is None else argv)
+    parse_help(argv, NODE_NAME, __doc__.splitlines()[0], PARAMS)
+    return _run(argv)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
