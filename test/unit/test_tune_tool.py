@@ -53,6 +53,5 @@ def test_creates_a_missing_file(tmp_path):
 
 def test_scenario_disturbance(tmp_path, capsys):
     out = tmp_path / 'controller.yaml'
-    scenario = CONFIG.parent / 'scenarios' / 'paper_linear.yaml'
-    assert main(ARGS + ['--scenario', str(scenario), '--output', str(out), '--dry-run']) == 0
+    assert main(ARGS + ['--scenario', 'paper_linear', '--output', str(out), '--dry-run']) == 0
     assert 'scenario paper_linear' in capsys.readouterr().out
