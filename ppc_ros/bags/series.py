@@ -222,6 +222,8 @@ def sample_reference(
 
 def _solve_time(status) -> float | None:
     values = {kv.key: kv.value for kv in status.values}
+    if values.get('solver_status') == 'not run':  # braking/holding: no solve happened
+        return None
     for key, scale in (('solve_time_ms', 1e-3), ('solve_time_s', 1.0)):
         if key in values:
             try:

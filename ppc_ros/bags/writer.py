@@ -123,14 +123,14 @@ class BagWriter:
     ) -> None:
         self.path = Path(path)
         self.flush_period_s = float(flush_period_s)
-        self._writer = _Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        if compress:
-            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         data = {'ppc_ros.writer': 'ppc_ros.bags.writer'}
         data.update({str(k): str(v) for k, v in (custom_data or {}).items()})
-        for key, value in data.items():
-            self._writer.set_custom_data(key, value)
         try:
+            self._writer = _Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+            if compress:
+                self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+            for key, value in data.items():
+                self._writer.set_custom_data(key, value)
             self._writer.open()
         except Exception as exc:  # rosbags WriterError, OSError
             raise BagError(f'{self.path}: cannot create bag: {exc}') from None

@@ -211,8 +211,21 @@ def make_recorder_node():
                 if current is None:
                     types = names_types.get(topic) or [infos[0].topic_type]
                     self._subscribe(topic, types[0], reliability, durability)
-                elif (current[2], current[3]) != (reliability, durability):
+                elif self._needs_resubscribe(topic, current, reliability, durability):
                     self._subscribe(topic, current[1], reliability, durability)
+
+        def _needs_resubscribe(self, topic, current, reliability, durability) -> bool:
+            # A reliable subscription does not match a best-effort publisher and a
+            # transient-local one does not match a volatile publisher: always adapt. Upgrading
+            # volatile → transient local only helps while nothing was received (to fetch the
+            # latched history); afterwards it would record that history a second time.
+            if current[2] != reliability:
+                return True
+            if current[3] == durability:
+                return False
+            if durability == 'volatile':
+                return True
+            return self.writer.counts().get(topic, 0) == 0
 
         def _tick(self) -> None:
             self._discover()

@@ -292,7 +292,10 @@ def make_bag(out: str | Path, duration_s: float = 6.0, overwrite: bool = True) -
             log = EPOCH_NS + t_ns + LATENCY_NS
 
             def put(topic, msg, log=log):
-                bag.write(topic, ser(msg, TOPICS[topic]), log)
+                data = bytes(ser(msg, TOPICS[topic]))
+                # DDS (Fast DDS) pads serialized payloads to a multiple of 4 bytes; so do we,
+                # so the fixture holds the bytes a recording of rclpy publishers would.
+                bag.write(topic, data + b'\0' * (-len(data) % 4), log)
 
             if k == 0:
                 goal = default_msg('geometry_msgs/msg/PoseStamped')

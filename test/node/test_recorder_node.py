@@ -1,0 +1,153 @@
+"""Recorder node: records every published message (bytes, order), exits cleanly, survives SIGKILL.
+
+The fixture bag ``test/bags/tiny`` is published with ``ppc-bag play`` (real message types at
+the graph's rates, here ×4) and recorded; the recording must hold exactly the fixture's bytes
+per topic, in order.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ppc_ros.bags.reader import bag_summary, read_messages
+from ppc_ros.bags.reindex import reindex
+from ppc_ros.bags.writer import jazzy_typestore
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+FIXTURE = Path(__file__).resolve().parents[1] / 'bags' / 'tiny'
+
+
+def _raw(path) -> dict[str, list[bytes]]:
+    out = defaultdict(list)
+    for topic, data, _ in read_messages(path, raw=True):
+        out[topic].append(bytes(data))
+    return dict(out)
+
+
+def _recorder(out: Path, env: dict, *params: str) -> subprocess.Popen:
+    args = [sys.executable, '-m', 'ppc_ros.nodes.recorder_node', '--ros-args',
+            '-p', f'output:={out}']
+    for p in params:
+        args += ['-p', p]
+    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+def _play_cmd(*extra: str) -> list[str]:
+    return [sys.executable, '-m', 'ppc_ros.bags.cli', 'play', str(FIXTURE),
+            '--wait-subscribers', '60', *extra]
+
+
+def _stop(proc: subprocess.Popen, sig: int) -> tuple[int, str]:
+    proc.send_signal(sig)
+    try:
+        out, _ = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate(timeout=10)
+        pytest.fail(f'recorder did not exit on signal {sig}:\n{out}')
+    return proc.returncode, out
+
+
+def test_help_lists_parameters(ros_env):
+    proc = subprocess.run([sys.executable, '-m', 'ppc_ros.nodes.recorder_node', '--help'],
+                          env=ros_env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0
+    for name in ('output', 'topics', 'record_all', 'flush_period', 'robot_radius'):
+        assert f'  {name} (' in proc.stdout
+
+
+def test_existing_output_is_rejected(ros_env, tmp_path):
+    proc = _recorder(tmp_path, ros_env)  # tmp_path exists
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2, out
+    assert "parameter 'output'" in out and 'exists' in out
+
+
+def test_records_every_message_at_4x_rate_and_closes_on_sigint(ros_env, tmp_path):
+    out = tmp_path / 'rec'
+    rec = _recorder(out, ros_env, 'scenario:=fixture_replay', 'robot_radius:=0.3')
+    try:
+        play = subprocess.run(_play_cmd('--rate', '4'), env=ros_env, capture_output=True,
+                              text=True, timeout=120)
+        assert play.returncode == 0, play.stderr
+        time.sleep(1.0)  # let the last messages arrive
+        code, log = _stop(rec, signal.SIGINT)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    assert code == 0, log
+    want, got = _raw(FIXTURE), _raw(out)
+    assert sorted(got) == sorted(want)
+    for topic in want:
+        assert len(got[topic]) == len(want[topic]), topic
+        assert got[topic] == want[topic], f'{topic}: bytes or order differ'
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
+    assert meta['custom_data']['ppc_ros.scenario'] == 'fixture_replay'
+    store = jazzy_typestore()
+    for entry in meta['topics_with_message_count']:
+        tm = entry['topic_metadata']
+        # the hash the publisher advertised equals the Jazzy definition's
+        assert tm['type_description_hash'] == store.hash_rihs01(tm['type'])
+        assert tm['offered_qos_profiles'], tm['name']
+        durability = tm['offered_qos_profiles'][0]['durability']
+        assert durability == ('transient_local' if tm['name'] == '/goal_pose' else 'volatile')
+
+
+def test_sigterm_closes_the_bag(ros_env, tmp_path):
+    out = tmp_path / 'rec'
+    rec = _recorder(out, ros_env)
+    try:
+        play = subprocess.run(_play_cmd('--rate', '8', '--topics', '/odom', '/goal_pose'),
+                              env=ros_env, capture_output=True, text=True, timeout=120)
+        assert play.returncode == 0, play.stderr
+        time.sleep(1.0)
+        code, log = _stop(rec, signal.SIGTERM)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    assert code == 0, log
+    summary = bag_summary(out)
+    assert summary.topics['/odom'].count == 601
+    assert summary.topics['/goal_pose'].count == 1
+
+
+def test_sigkill_loses_at_most_about_a_second(ros_env, tmp_path):
+    out = tmp_path / 'rec'
+    rec = _recorder(out, ros_env, 'flush_period:=0.5')
+    play = subprocess.Popen(_play_cmd(), env=ros_env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        mcap = out / 'rec.mcap'
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (mcap.exists() and mcap.stat().st_size > 0):
+            time.sleep(0.05)  # the first chunk reached the disk: playback is under way
+        assert mcap.exists() and mcap.stat().st_size > 0, 'recorder never flushed'
+        time.sleep(2.5)
+        rec.kill()
+        t_kill_ns = time.time_ns()
+        rec.wait(timeout=10)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+        play.wait(timeout=60)
+    assert not (out / 'metadata.yaml').exists()
+    result = reindex(out)
+    assert result.recovered > 0 and not result.complete
+    last_log = max(t for _, _, t in read_messages(out, raw=True))
+    lost_s = (t_kill_ns - last_log) * 1e-9
+    assert lost_s <= 1.0, f'lost the last {lost_s:.2f} s of messages'
+    want, got = _raw(FIXTURE), _raw(out)
+    assert sum(len(v) for v in got.values()) == result.recovered
+    for topic, msgs in got.items():
+        assert msgs == want[topic][: len(msgs)], f'{topic}: recovered messages differ'
