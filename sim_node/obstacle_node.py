@@ -1,0 +1,185 @@
+"""``obstacles`` node: publishes a scenario's obstacle states at a fixed rate on sim time.
+
+Publishes ``/obstacles`` (sensor_msgs/PointCloud2; fields x, y, vx, vy, radius FLOAT64 and id
+UINT32, layout in :mod:`ppc_ros.conversions.obstacles`), ``/obstacle_markers``
+(visualization_msgs/MarkerArray) and ``/diagnostics`` (once per second of node time).
+
+Timing (``docs/lockstep.md``), with P = 1/``rate`` as integer nanoseconds:
+
+* ``use_sim_time: true``: the node reads ``/clock`` itself. Whenever a clock reading t
+  enters a new multiple k·P (k = ⌊t/P⌋ greater than the last one published), it publishes the
+  obstacle states *at* k·P, stamped k·P, with the motion models evaluated at
+  ``ns_to_seconds(k·P)`` — the same float time the in-process loop uses, so every run sees
+  the same numbers. A clock that jumps back (a bag played in a loop) restarts the sequence.
+  Without ``/clock`` nothing is published.
+* ``use_sim_time: false``: a wall-clock timer at ``rate``; scenario time starts at 0 when the
+  node starts (t0) and messages are stamped t0 + k·P.
+
+Nothing here can be malformed at run time except the clock; a negative clock reading is
+logged (throttled) and ignored. A bad ``scenario`` (unknown name, invalid file) stops the node
+at start-up with exit code 2 and the loader's message (file, key path, value).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
+from visualization_msgs.msg import MarkerArray
+
+from ppc_ros.conversions.diagnostics import OK, diagnostic_array
+from ppc_ros.conversions.obstacles import obstacle_markers, obstacles_to_pointcloud
+from ppc_ros.conversions.time import stamp_to_ns
+from ppc_ros.errors import ConfigError
+from ppc_ros.geometry import ns_to_seconds
+from ppc_ros.nodes.common import (
+    ParameterError,
+    ParamSpec,
+    declare_parameters,
+    parse_help,
+    run_node,
+)
+from ppc_ros.nodes.settings_params import with_default_params_file
+from ppc_ros.scenario import load_scenario
+from sim_node.obstacles import load_obstacles, obstacle_array, obstacle_ids
+
+NAME = 'obstacles'
+SUMMARY = (
+    "Obstacle publisher: the scenario's obstacles as /obstacles (PointCloud2) and "
+    '/obstacle_markers (MarkerArray) at `rate` on sim time (or wall time).'
+)
+SPECS = [
+    ParamSpec('scenario', 'paper_linear', 'shipped scenario name (e.g. paper_linear) or path '
+              'to a scenario YAML (docs/scenarios.md)', read_only=True),
+    ParamSpec('rate', 20.0, 'publications per second of (sim) time; period 1/rate rounded to '
+              'whole ns', 'Hz', 0.1, 1000.0, read_only=True),
+    ParamSpec('frame_id', 'odom', 'frame of the obstacle states (world frame)', read_only=True),
+    ParamSpec('publish_markers', True, 'also publish /obstacle_markers'),
+    ParamSpec('marker_horizon', 1.0, 'velocity arrow length = speed x this', 's', 0.0, 60.0),
+]
+_NS = 1_000_000_000
+
+
+class ObstacleNode(Node):
+    """The ``obstacles`` node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        v = declare_parameters(self, SPECS)
+        try:
+            scenario = load_scenario(v['scenario'])
+            self._obstacles = load_obstacles(scenario.obstacles)
+        except ConfigError as exc:
+            raise ParameterError(f"parameter 'scenario': {exc}") from None
+        self._scenario = scenario.name
+        self._ids = obstacle_ids(self._obstacles)
+        self._states = np.empty((len(self._obstacles), 5))
+        self._frame = v['frame_id']
+        self._markers_on = bool(v['publish_markers'])
+        self._marker_horizon = float(v['marker_horizon'])
+        self._period_ns = int(round(_NS / v['rate']))
+        self._diag_every = max(1, int(round(_NS / self._period_ns)))
+        self._last_k: int | None = None
+        self._published = 0
+        self._jumps_back = 0
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._cloud_pub = self.create_publisher(PointCloud2, 'obstacles', reliable)
+        self._marker_pub = self.create_publisher(MarkerArray, 'obstacle_markers', reliable)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        if self._sim_time:
+            # best effort matches both reliable and best-effort /clock publishers
+            clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+            self.create_subscription(Clock, 'clock', self._on_clock, clock_qos)
+            self._t0_ns = 0
+        else:
+            self._t0_ns = self.get_clock().now().nanoseconds
+            self.create_timer(self._period_ns * 1e-9, self._on_timer)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.get_logger().info(
+            f'obstacles ready: scenario={scenario.name} ({len(self._obstacles)} obstacles) '
+            f'rate={v["rate"]} Hz clock={"sim" if self._sim_time else "wall"}'
+        )
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """Apply the run-time switches (read-only ones are rejected by rclpy itself)."""
+        for p in params:
+            if p.name == 'publish_markers':
+                self._markers_on = bool(p.value)
+            elif p.name == 'marker_horizon':
+                self._marker_horizon = float(p.value)
+        return SetParametersResult(successful=True)
+
+    def _on_clock(self, msg: Clock) -> None:
+        t_ns = stamp_to_ns(msg.clock)
+        if t_ns < 0:
+            self.get_logger().warning(
+                f'/clock ignored: negative time {t_ns} ns', throttle_duration_sec=1.0
+            )
+            return
+        self._tick(t_ns // self._period_ns)
+
+    def _on_timer(self) -> None:
+        elapsed = self.get_clock().now().nanoseconds - self._t0_ns
+        self._tick(max(elapsed, 0) // self._period_ns)
+
+    def _tick(self, k: int) -> None:
+        """Publish the states at k·P unless that multiple was already published."""
+        if self._last_k is not None:
+            if k == self._last_k:
+                return
+            if k < self._last_k:
+                self._jumps_back += 1
+                self.get_logger().info(
+                    f'clock went back to {k * self._period_ns} ns: restarting the sequence'
+                )
+        self._last_k = k
+        scenario_ns = k * self._period_ns
+        stamp_ns = self._t0_ns + scenario_ns
+        arr = obstacle_array(self._obstacles, ns_to_seconds(scenario_ns), self._states)
+        self._cloud_pub.publish(obstacles_to_pointcloud(stamp_ns, arr, self._ids, self._frame))
+        if self._markers_on:
+            self._marker_pub.publish(
+                obstacle_markers(
+                    stamp_ns, arr, self._ids, self._frame, horizon_s=self._marker_horizon
+                )
+            )
+        if self._published % self._diag_every == 0:
+            self._diag_pub.publish(
+                diagnostic_array(
+                    stamp_ns,
+                    NAME,
+                    OK,
+                    f'{len(self._obstacles)} obstacles',
+                    {
+                        'scenario': self._scenario,
+                        'obstacles': len(self._obstacles),
+                        'period_ns': self._period_ns,
+                        'published': self._published + 1,
+                        'clock': 'sim' if self._sim_time else 'wall',
+                        'clock_jumps_back': self._jumps_back,
+                    },
+                )
+            )
+        self._published += 1
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``ros2 run ppc_ros obstacles`` / ``ppc-obstacles``."""
+    argv = list(sys.argv if argv is None else argv)
+    parse_help(argv, NAME, SUMMARY, SPECS)
+    # executor 'single': with rclpy 7.1 EventsExecutor.spin() never returns after SIGINT or
+    # SIGTERM (the context shuts down but the C++ loop is not woken); the process would hang.
+    return run_node(ObstacleNode, with_default_params_file(argv, NAME), executor='single')
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
