@@ -68,17 +68,17 @@ PARAM_PREFIX = 'disturbance'
 
 def _number(cls_name: str, key: str, value: Any, low: float = -math.inf) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(f'disturbance {cls_name}.{key}: expected a number, got {value!r}')
+        raise ConfigError(f'disturbance.{cls_name}.{key}: expected a number, got {value!r}')
     value = float(value)
     if not math.isfinite(value) or value < low:
         rng = f'>= {low}' if low > -math.inf else 'finite'
-        raise ConfigError(f'disturbance {cls_name}.{key}: must be {rng}, got {value!r}')
+        raise ConfigError(f'disturbance.{cls_name}.{key}: must be {rng}, got {value!r}')
     return value
 
 
 def _vector(cls_name: str, key: str, value: Any) -> tuple[float, ...]:
     if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
-        raise ConfigError(f'disturbance {cls_name}.{key}: expected a list of numbers, '
+        raise ConfigError(f'disturbance.{cls_name}.{key}: expected a list of numbers, '
                           f'got {value!r}')
     return tuple(_number(cls_name, f'{key}[{i}]', v) for i, v in enumerate(value))
 
@@ -192,13 +192,13 @@ class PwlDisturbance(Disturbance):
     def __post_init__(self) -> None:
         times = _vector('pwl', 'times', self.times)
         if len(times) < 2:
-            raise ConfigError(f'disturbance pwl.times: need at least 2 knots, got {len(times)}')
+            raise ConfigError(f'disturbance.pwl.times: need at least 2 knots, got {len(times)}')
         if times[0] < 0.0:
-            raise ConfigError(f'disturbance pwl.times: must be >= 0 s, got {times[0]!r}')
+            raise ConfigError(f'disturbance.pwl.times: must be >= 0 s, got {times[0]!r}')
         for i in range(1, len(times)):
             if not times[i] > times[i - 1]:
                 raise ConfigError(
-                    f'disturbance pwl.times: must be strictly increasing, got '
+                    f'disturbance.pwl.times: must be strictly increasing, got '
                     f'{times[i - 1]!r} then {times[i]!r} at index {i}'
                 )
         object.__setattr__(self, 'times', times)
@@ -206,14 +206,14 @@ class PwlDisturbance(Disturbance):
             values = _vector('pwl', key, getattr(self, key))
             if len(values) != len(times):
                 raise ConfigError(
-                    f'disturbance pwl.{key}: expected {len(times)} values (one per knot in '
+                    f'disturbance.pwl.{key}: expected {len(times)} values (one per knot in '
                     f'times), got {len(values)}'
                 )
             object.__setattr__(self, key, values)
         period = _number('pwl', 'period', self.period, low=0.0)
         if period > 0.0 and times[-1] > period:
             raise ConfigError(
-                f'disturbance pwl.period: must be 0 or >= times[-1] = {times[-1]!r}, '
+                f'disturbance.pwl.period: must be 0 or >= times[-1] = {times[-1]!r}, '
                 f'got {period!r}'
             )
         object.__setattr__(self, 'period', period)

@@ -1,0 +1,399 @@
+"""``plant`` node: the skid-slip vehicle simulator and the graph's clock (SPEC §5, lockstep.md).
+
+Publishes, for every step k at t_k = k·Ts (integer ns; each topic every ``*_divider`` steps):
+``/clock`` (rosgraph_msgs/Clock = t_k), ``/odom`` (nav_msgs/Odometry: ground-truth pose in
+``odom``, body twist in ``base_link`` incl. the lateral skid vy = μ), ``/joint_states``
+(sensor_msgs/JointState: wheel rates from the encoder-derived Ω, efforts = applied
+saturated torques), ``/disturbance`` (geometry_msgs/WrenchStamped: the true lumped
+disturbance M·Ω̇ − B·sat(τ) as a body wrench F (N), T (N·m), comparable to the
+controller's ``/disturbance_estimate``) and ``/diagnostics`` every ``diagnostics_period``
+(with the true η1, η2, μ, τdR, τdL). Subscribes ``/wheel_torque``
+(geometry_msgs/WrenchStamped, frame ``base_link``: F = force.x, T = torque.z, converted back
+to wheel torques τ = B⁻¹[F, T] and saturated by the plant).
+
+Modes:
+
+* ``realtime``: a steady wall-clock timer steps every ``control_period / rate`` s with the
+  latest valid command (its stamp is not used).
+* ``lockstep``: after publishing the state stamped t_k the plant steps only when the
+  command stamped t_k arrives (the step runs in the subscription callback). If it has not
+  arrived ``lockstep_timeout`` wall seconds later the plant warns and steps with its
+  deadman policy. Until the first valid command arrives the wait is unbounded and the t_0
+  state is re-published every ``startup_republish_period`` s (same stamp), so nodes that
+  start later still see it; consumers ignore repeated stamps.
+
+Deadman (both modes): without a valid command for more than ``command_timeout`` of sim
+time the applied torque is zero. Malformed commands (NaN, wrong frame, empty message) are
+logged (throttled) and the last valid command is kept.
+
+The per-wheel torque disturbance τd itself is a closed-form function of the
+``disturbance.*`` parameters (``sim_node.disturbance``); it is also reported in
+``/diagnostics`` and in ``PlantState.disturbance_torque`` of the in-process plant.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+
+from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
+from ppc_ros.conversions.state import joint_state_msg, odometry_msg
+from ppc_ros.conversions.time import clock_msg
+from ppc_ros.conversions.wrench import body_wrench_msg, wheel_torques_from_msg
+from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.model import VehicleParams
+from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
+from sim_node.disturbance import (
+    PROFILES,
+    disturbance_from_spec,
+    parameter_defaults,
+    parameters_to_spec,
+)
+from sim_node.plant import Plant, PlantState
+
+NAME = 'plant'
+SUMMARY = (
+    'Skid-slip UGV plant and sim clock: /wheel_torque in; /clock, /odom, /joint_states, '
+    '/disturbance and /diagnostics out, in real time (rate factor) or lockstep.'
+)
+_NS = 1_000_000_000
+
+_VEHICLE = {  # VehicleParams field: (description, unit)
+    'b': ('half track width, axle midpoint to wheel contact', 'm'),
+    'r': ('wheel radius', 'm'),
+    'd': ('distance the body centre of mass lies ahead of the driven axle', 'm'),
+    'm': ('body mass without the wheels', 'kg'),
+    'm_w': ('mass of one wheel', 'kg'),
+    'J_c': ('body yaw inertia about its centre of mass', 'kg*m^2'),
+    'J': ('spin inertia of one wheel about its axle', 'kg*m^2'),
+    'J_m': ('inertia of one wheel about the vertical axis', 'kg*m^2'),
+}
+_DISTURBANCE = {  # key: (description, unit, low, high)
+    'slip_amplitude': ('a in [eta1, eta2, mu] = a*[sin(w t), 1, 1]', 'm/s', -10.0, 10.0),
+    'slip_frequency': ('w in eta1 = a*sin(w t)', 'rad/s', -1e3, 1e3),
+    'torque_amplitude': ('c in tau_d = c*[cos(q t), sin(q t)]', 'N*m', -1e3, 1e3),
+    'torque_frequency': ('q in tau_d = c*[cos(q t), sin(q t)]', 'rad/s', -1e3, 1e3),
+    'times': ('knot times, strictly increasing, >= 0', 's', None, None),
+    'eta1': ('longitudinal slip velocity eta1', 'm/s', -10.0, 10.0),
+    'eta2': ('yaw-rate slip eta2', 'rad/s', -10.0, 10.0),
+    'mu': ('lateral skid velocity mu', 'm/s', -10.0, 10.0),
+    'period': ('repeat the knot table with this period; 0 = hold the last value', 's', 0.0,
+               1e7),
+    'tau_d_r': ('right-wheel torque disturbance', 'N*m', -1e3, 1e3),
+    'tau_d_l': ('left-wheel torque disturbance', 'N*m', -1e3, 1e3),
+}
+
+
+def _disturbance_specs() -> list[ParamSpec]:
+    specs = []
+    for name, default in parameter_defaults().items():
+        if name == 'disturbance.profile':
+            specs.append(ParamSpec(name, default, 'slip/skid/torque-disturbance profile '
+                                   '(sim_node.disturbance)', choices=tuple(PROFILES),
+                                   read_only=True))
+            continue
+        _, profile, key = name.split('.')
+        desc, unit, low, high = _DISTURBANCE[key]
+        if isinstance(default, list):
+            low = high = None
+            desc = f'{desc} (one value per knot)' if key != 'times' else desc
+        specs.append(ParamSpec(name, default, f'{profile} profile: {desc}', unit, low, high,
+                               read_only=True))
+    return specs
+
+
+def _vehicle_specs() -> list[ParamSpec]:
+    defaults = VehicleParams()
+    return [
+        ParamSpec(f'vehicle.{k}', getattr(defaults, k), desc, unit,
+                  0.0 if k == 'd' else 1e-9, 1e6, read_only=True)
+        for k, (desc, unit) in _VEHICLE.items()
+    ]
+
+
+SPECS = [
+    ParamSpec('mode', 'realtime', 'realtime: step on a wall-clock timer scaled by rate; '
+              'lockstep: step k only once the /wheel_torque stamped t_k has arrived',
+              choices=('realtime', 'lockstep'), read_only=True),
+    ParamSpec('rate', 1.0, 'realtime mode: sim seconds per wall second (1.0 = wall clock, '
+              '5.0 = five times faster)', '', 0.01, 1000.0),
+    ParamSpec('control_period', 0.01, 'plant step Ts; step k is at t_k = k*Ts', 's', 1e-4,
+              1.0, read_only=True),
+    ParamSpec('substeps', 4, 'RK4 sub-steps per control period', '', 1, 1000,
+              read_only=True),
+    ParamSpec('command_timeout', 0.1, 'deadman: zero torque when no valid command arrived '
+              'for longer than this (sim time)', 's', 0.0, 3600.0),
+    ParamSpec('lockstep_timeout', 1.0, 'lockstep: wall-time bound of the wait for the '
+              'command stamped t_k, then step with the deadman policy', 's', 1e-3, 3600.0),
+    ParamSpec('startup_republish_period', 0.25, 'lockstep: until the first valid command, '
+              're-publish the t_0 state this often (wall time)', 's', 1e-3, 60.0),
+    ParamSpec('initial_x', 0.0, 'initial x in odom', 'm', -1e7, 1e7, read_only=True),
+    ParamSpec('initial_y', 0.0, 'initial y in odom', 'm', -1e7, 1e7, read_only=True),
+    ParamSpec('initial_theta', 0.0, 'initial heading', 'rad', -1e3, 1e3, read_only=True),
+    ParamSpec('initial_v', 0.0, 'initial wheel-derived speed v', 'm/s', -100.0, 100.0,
+              read_only=True),
+    ParamSpec('initial_omega', 0.0, 'initial wheel-derived yaw rate omega', 'rad/s', -100.0,
+              100.0, read_only=True),
+    ParamSpec('tau_max', 10.0, 'per-wheel torque saturation |tau| <= tau_max', 'N*m', 1e-6,
+              1e6, read_only=True),
+    *_vehicle_specs(),
+    *_disturbance_specs(),
+    ParamSpec('odom_frame', 'odom', 'world frame of /odom', read_only=True),
+    ParamSpec('base_frame', 'base_link', 'body frame: /odom child, /wheel_torque and '
+              '/disturbance frame', read_only=True),
+    ParamSpec('clock_divider', 1, 'publish /clock every n steps', '', 1, 100000),
+    ParamSpec('odom_divider', 1, 'publish /odom every n steps (1 in lockstep)', '', 1,
+              100000),
+    ParamSpec('joint_states_divider', 1, 'publish /joint_states every n steps (1 in '
+              'lockstep)', '', 1, 100000),
+    ParamSpec('disturbance_divider', 1, 'publish /disturbance every n steps', '', 1, 100000),
+    ParamSpec('diagnostics_period', 1.0, 'publish /diagnostics this often (sim time; 0 = '
+              'every step)', 's', 0.0, 3600.0),
+]
+
+
+def _check_cross(values: dict[str, Any]) -> str:
+    """Cross-parameter rules; returns the reason for rejection or ''."""
+    if values['mode'] == 'lockstep':
+        for name in ('odom_divider', 'joint_states_divider'):
+            if values[name] != 1:
+                return (f"parameter '{name}': must be 1 in lockstep mode (the controller "
+                        f'answers every state), got {values[name]}')
+    return ''
+
+
+def vehicle_from_values(values: dict[str, Any]) -> VehicleParams:
+    """VehicleParams from the ``vehicle.*`` and ``tau_max`` parameters (ParameterError)."""
+    kwargs = {k: values[f'vehicle.{k}'] for k in _VEHICLE}
+    try:
+        return VehicleParams(tau_max=values['tau_max'], **kwargs)
+    except ConfigError as exc:
+        field = str(exc).split(':')[0].replace('VehicleParams.', '')
+        name = 'tau_max' if field == 'tau_max' else f'vehicle.{field}'
+        raise ParameterError(f'parameter {name!r}: {exc}') from None
+
+
+class PlantNode(Node):
+    """The ``plant`` node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        self._values = v = declare_all(self, SPECS)
+        reason = _check_cross(v)
+        if reason:
+            raise ParameterError(reason)
+        params = vehicle_from_values(v)
+        try:
+            disturbance = disturbance_from_spec(parameters_to_spec(v))
+        except ConfigError as exc:
+            raise ParameterError(f'parameter {str(exc).split(":")[0]!r}: {exc}') from None
+        self._params = params
+        self._ts = float(v['control_period'])
+        self._ts_ns = int(round(self._ts * _NS))
+        self._plant = Plant(params, disturbance, max_substep=self._ts / v['substeps'])
+        pose = (v['initial_x'], v['initial_y'], v['initial_theta'])
+        velocity = (v['initial_v'], v['initial_omega'])
+        self._plant.step((0.0, 0.0), self._ts)  # compile (or load the numba cache) now
+        self._state = self._plant.reset(pose, velocity, 0.0)
+        self._lockstep = v['mode'] == 'lockstep'
+        self._odom_frame = v['odom_frame']
+        self._base_frame = v['base_frame']
+
+        self._k = 0
+        self._cmd = np.zeros(2)
+        self._cmd_t_ns: int | None = None  # sim time the last valid command was accepted
+        self._deadman = True
+        self._started = False  # lockstep: a valid command has been accepted
+        self._wait_start = time.monotonic()
+        self._last_publish_wall = 0.0
+        self._accepted = 0
+        self._rejected = 0
+        self._timeouts = 0
+        self._timeouts_reported = 0
+        self._last_diag_ns: int | None = None
+        self._diag_wall = (time.monotonic(), 0)
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._clock_pub = self.create_publisher(ClockMsg, 'clock', reliable)
+        self._odom_pub = self.create_publisher(Odometry, 'odom', reliable)
+        self._js_pub = self.create_publisher(JointState, 'joint_states', reliable)
+        self._dist_pub = self.create_publisher(WrenchStamped, 'disturbance', reliable)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
+        self.create_subscription(WrenchStamped, 'wheel_torque', self._on_command, reliable)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self._lockstep:
+            check = min(0.05, v['lockstep_timeout'] / 4, v['startup_republish_period'] / 2)
+            self._timer = self.create_timer(check, self._on_lockstep_check, clock=steady)
+        else:
+            self._timer = self.create_timer(self._ts / v['rate'], self._advance, clock=steady)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._publish(self._state, force=True)
+        self.get_logger().info(
+            f'plant ready: mode={v["mode"]} Ts={self._ts} s substeps={v["substeps"]} '
+            f'disturbance={disturbance.profile}'
+            + ('' if self._lockstep else f' rate={v["rate"]}')
+        )
+
+    # --- parameters -----------------------------------------------------------------------
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        values = dict(self._values)
+        for p in params:
+            values[p.name] = p.value
+        reason = _check_cross(values)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
+        old_rate = self._values['rate']
+        self._values = values
+        if not self._lockstep and values['rate'] != old_rate:
+            self._timer.timer_period_ns = int(round(self._ts / values['rate'] * _NS))
+        return SetParametersResult(successful=True)
+
+    # --- input ----------------------------------------------------------------------------
+    def _warn(self, text: str) -> None:
+        self.get_logger().warning(text, throttle_duration_sec=1.0)
+
+    @property
+    def _t_ns(self) -> int:
+        return self._k * self._ts_ns
+
+    def _on_command(self, msg: WrenchStamped) -> None:
+        try:
+            stamp, tau = wheel_torques_from_msg(msg, self._params, self._base_frame)
+        except InputError as exc:
+            self._rejected += 1
+            self._warn(f'/wheel_torque rejected (last valid command kept): {exc}')
+            return
+        if not self._lockstep:
+            self._accept(tau)
+            return
+        now = self._t_ns
+        if stamp < now:
+            return  # a repeat, or a command that came after its step's timeout
+        if stamp > now:
+            self._rejected += 1
+            self._warn(f'/wheel_torque stamped {stamp * 1e-9:.3f} s is ahead of the plant '
+                       f'({now * 1e-9:.3f} s): ignored')
+            return
+        self._accept(tau)
+        self._started = True
+        self._advance()
+
+    def _accept(self, tau: np.ndarray) -> None:
+        self._cmd = tau
+        self._cmd_t_ns = self._t_ns
+        self._accepted += 1
+
+    def _on_lockstep_check(self) -> None:
+        now = time.monotonic()
+        if not self._started:
+            if now - self._last_publish_wall >= self._values['startup_republish_period']:
+                self.get_logger().info('lockstep: waiting for the first /wheel_torque '
+                                       f'stamped {self._t_ns * 1e-9:.3f} s',
+                                       throttle_duration_sec=5.0)
+                self._publish(self._state, force=True)
+            return
+        waited = now - self._wait_start
+        if waited > self._values['lockstep_timeout']:
+            self._timeouts += 1
+            self._warn(f'lockstep: no /wheel_torque stamped {self._t_ns * 1e-9:.3f} s after '
+                       f'{waited:.2f} s: stepping with the deadman policy '
+                       f'({self._timeouts} timeouts so far)')
+            self._advance()
+
+    # --- stepping -------------------------------------------------------------------------
+    def _command_for_step(self) -> np.ndarray | tuple[float, float]:
+        timeout_ns = self._values['command_timeout'] * _NS
+        fresh = self._cmd_t_ns is not None and self._t_ns - self._cmd_t_ns <= timeout_ns
+        if fresh != (not self._deadman):
+            self._deadman = not fresh
+            if self._deadman and self._cmd_t_ns is not None:
+                self._warn(f'deadman: no valid /wheel_torque for more than '
+                           f'{self._values["command_timeout"]} s: zero torque')
+        return self._cmd if fresh else (0.0, 0.0)
+
+    def _advance(self) -> None:
+        state = self._plant.step(self._command_for_step(), self._ts)
+        self._k += 1
+        self._state = state
+        self._publish(state)
+        self._wait_start = time.monotonic()
+
+    def _publish(self, state: PlantState, force: bool = False) -> None:
+        t_ns, k, v = self._t_ns, self._k, self._values
+        if force or k % v['clock_divider'] == 0:
+            self._clock_pub.publish(clock_msg(t_ns))
+        if force or k % v['odom_divider'] == 0:
+            self._odom_pub.publish(odometry_msg(t_ns, state.pose, state.body_twist,
+                                                self._odom_frame, self._base_frame))
+        if force or k % v['joint_states_divider'] == 0:
+            self._js_pub.publish(joint_state_msg(t_ns, state.wheel_velocity,
+                                                 state.applied_torque, self._params))
+        if force or k % v['disturbance_divider'] == 0:
+            self._dist_pub.publish(body_wrench_msg(t_ns, state.lumped_disturbance,
+                                                   self._base_frame))
+        self._last_publish_wall = time.monotonic()
+        period_ns = v['diagnostics_period'] * _NS
+        if self._last_diag_ns is None or t_ns - self._last_diag_ns >= period_ns:
+            self._publish_diagnostics(t_ns, state)
+
+    def _publish_diagnostics(self, t_ns: int, state: PlantState) -> None:
+        wall, k0 = self._diag_wall
+        now = time.monotonic()
+        rate = (self._k - k0) * self._ts / (now - wall) if now > wall else 0.0
+        self._diag_wall = (now, self._k)
+        self._last_diag_ns = t_ns
+        new_timeouts = self._timeouts - self._timeouts_reported
+        self._timeouts_reported = self._timeouts
+        problems = []
+        if self._deadman:
+            problems.append('deadman: zero torque')
+        if new_timeouts:
+            problems.append(f'{new_timeouts} lockstep timeouts')
+        eta1, eta2, mu = (float(x) for x in state.slip)
+        self._diag_pub.publish(diagnostic_array(
+            t_ns, NAME, WARN if problems else OK, '; '.join(problems) or 'running', {
+                'mode': self._values['mode'],
+                'step': self._k,
+                'sim_time_s': t_ns * 1e-9,
+                'rate_achieved': rate,
+                'commands_accepted': self._accepted,
+                'commands_rejected': self._rejected,
+                'lockstep_timeouts': self._timeouts,
+                'deadman': self._deadman,
+                'saturated': state.saturated,
+                'eta1': eta1,
+                'eta2': eta2,
+                'mu': mu,
+                'tau_d_r': float(state.disturbance_torque[0]),
+                'tau_d_l': float(state.disturbance_torque[1]),
+                'lumped_force': float(state.lumped_disturbance[0]),
+                'lumped_torque': float(state.lumped_disturbance[1]),
+            }))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``plant`` / ``ppc-plant``; returns the exit code."""
+    argv = list(sys.argv if argv is None else argv)
+    parse_help(argv, NAME, SUMMARY, SPECS)
+    # executor 'single': rclpy 7.1's EventsExecutor.spin() busy-waits and never returns on
+    # SIGINT/SIGTERM (measured: 36 % CPU at rate 2, no exit); back to the default once
+    # common.run_node spins EventsExecutor with spin_once.
+    return run_node(PlantNode, with_default_params_file(argv, NAME), executor='single')
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
