@@ -107,7 +107,7 @@ class IpoptPlanner:
         nlp = {'x': w, 'p': p, 'f': cost, 'g': ca.vertcat(*g)}
         opts = {'ipopt.print_level': 0, 'print_time': 0, 'ipopt.sb': 'yes',
                 'ipopt.tol': tol, 'ipopt.constr_viol_tol': s.constraint_tolerance,
-                'ipopt.max_iter': max_iter, 'ipopt.max_wall_time': 10.0}
+                'ipopt.max_iter': max_iter, 'ipopt.max_wall_time': 5.0}
         self._solver = ca.nlpsol('ipopt', 'ipopt', nlp, opts)
         self._lbg = np.array(lbg)
         self._ubg = np.array(ubg)

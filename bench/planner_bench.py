@@ -11,7 +11,7 @@ reached, min clearance, final error, ratio to IPOPT-MS, solves over the time bud
     .venv/bin/python bench/planner_bench.py --startup             # compile / cache timing
 
 IPOPT at N ≥ 100 is slow; ``--ipopt-steps`` caps its closed-loop steps per N (default
-15:400, 50:150, 100:50, 150:30) so the default run stays a few minutes; PANOC always runs the
+15:300, 50:100, 100:20, 150:10) so the default run stays a few minutes; PANOC always runs the
 whole scenario (``--max-steps``). Results go to ``bench/results/planner_bench.json``.
 """
 
@@ -37,7 +37,7 @@ from ppc_ros.scenario import load_scenario  # noqa: E402
 from sim_node.obstacles import load_obstacles, obstacle_array  # noqa: E402
 
 PAPER_TABLE_MS = {15: 1.2, 50: 6.12, 100: 7.80, 150: 8.22}
-DEFAULT_IPOPT_STEPS = {15: 400, 50: 150, 100: 50, 150: 30}
+DEFAULT_IPOPT_STEPS = {15: 300, 50: 100, 100: 20, 150: 10}
 
 
 def closed_loop(solver, scenario, max_steps: int, dt: float) -> dict:

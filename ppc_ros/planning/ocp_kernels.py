@@ -13,9 +13,12 @@ the heading term being the smooth, 2π-periodic form of q_θ(θ − θ_g)² (equ
 order), so a goal heading of π and −π is the same goal. The penalty (outer loop of the
 penalty method) is P_c = (c/2)·Σ_{k=1}^{N} Σ_j max(0, g_j(s_k))² over the constraints
 
-    |v| − v_max ≤ 0,  |ω| − ω_max ≤ 0,
+    |v| − v̄_k ≤ 0,  |ω| − ω̄_k ≤ 0,  v̄_k = max(v_max, |v_0| − k·dt·a_v,max) (ω alike:
+    the limit itself unless the robot starts above it and must brake first),
     (r_robot + r_h) − ‖(x, y) − o_h(t_k)‖ ≤ 0 for every obstacle h (o_h predicted),
-    x_min + r_robot − x ≤ 0, x − x_max + r_robot ≤ 0, and the same in y (workspace Ψ).
+    x_min + r_robot − x ≤ 0, x − x_max + r_robot ≤ 0, and the same in y (workspace Ψ);
+    the position constraints from k = 2 (the stage-1 position is fixed by the current
+    state: no input can change it).
 
 The gradient is the adjoint (Algorithm 1): λ_N = ∇ℓ_N + ∇P_N, then for k = N−1 … 0
 
@@ -64,7 +67,8 @@ D_HAS_WS = 25
 D_WS = 26  # x_min, x_max, y_min, y_max (4)
 D_PENALTY = 30
 D_M = 31
-D_HEADER = 32
+D_AMAX = 32  # a_v_max, a_ω_max (2)
+D_HEADER = 34
 # then M·(N+1)·2 predicted obstacle centres [(h·(N+1) + k)·2 + {0, 1}], then M radii.
 
 # ``out`` entries of solve_ocp.
@@ -72,7 +76,7 @@ O_STATUS, O_ITERATIONS, O_RESIDUAL, O_COST, O_VIOLATION, O_PENALTY, O_OUTER = ra
 N_OUT = 7
 
 _DIST_EPS = 1e-12
-INNER_TOL_FACTOR = 1.0
+INNER_TOL_FACTOR = 0.1
 
 
 def data_size(horizon: int, max_obstacles: int) -> int:
@@ -123,6 +127,17 @@ def predict_obstacles(obstacles, count, data, use_turn_rate):
 
 
 @njit(cache=True)
+def _speed_limit(k, data, i):
+    """Velocity limit at stage k: max(v_max, |v_0| − k·dt·a_max) (i = 0: v, 1: ω).
+
+    Above the limit at the start the robot cannot be back inside before braking at the
+    acceleration limit, so the constraint follows that envelope down to the limit
+    (the problem stays feasible; from a state within the limits it is the plain limit).
+    """
+    return max(data[D_VMAX + i], abs(data[D_X0 + 3 + i]) - k * data[D_DT] * data[D_AMAX + i])
+
+
+@njit(cache=True)
 def _alm_term(g, y, c):
     """(c/2)·max(0, g + y/c)² and its derivative w.r.t. g (0, 0 when inactive)."""
     e = g + y / c
@@ -159,18 +174,18 @@ def _state_terms(k, n, x, y, th, v, om, data, penalty):
         m = int(data[D_M])
         yb = _multiplier_base(n, m)
         sv = 1.0 if v > 0.0 else -1.0
-        p, dp = _alm_term(abs(v) - data[D_VMAX], data[yb + k - 1], penalty)
+        p, dp = _alm_term(abs(v) - _speed_limit(k, data, 0), data[yb + k - 1], penalty)
         c += p
         gv += dp * sv
         sw = 1.0 if om > 0.0 else -1.0
-        p, dp = _alm_term(abs(om) - data[D_WMAX], data[yb + n + k - 1], penalty)
+        p, dp = _alm_term(abs(om) - _speed_limit(k, data, 1), data[yb + n + k - 1], penalty)
         c += p
         gw += dp * sw
         rr = data[D_RADIUS]
         stride = (n + 1) * 2
         rad = D_HEADER + m * stride
         yo = yb + 6 * n + k - 1
-        for h in range(m):
+        for h in range(m if k >= 2 else 0):
             j = D_HEADER + h * stride + k * 2
             dx = x - data[j]
             dy = y - data[j + 1]
@@ -180,7 +195,7 @@ def _state_terms(k, n, x, y, th, v, om, data, penalty):
                 c += p
                 gx -= dp * dx / dist
                 gy -= dp * dy / dist
-        if data[D_HAS_WS] > 0.0:
+        if data[D_HAS_WS] > 0.0 and k >= 2:
             yw = yb + 2 * n + 4 * (k - 1)
             p, dp = _alm_term(data[D_WS] + rr - x, data[yw], penalty)
             c += p
@@ -278,9 +293,9 @@ def _constraint(k, n, m, j, x, y, v, om, data):
     yb = _multiplier_base(n, m)
     rr = data[D_RADIUS]
     if j == 0:
-        return abs(v) - data[D_VMAX], yb + k - 1
+        return abs(v) - _speed_limit(k, data, 0), yb + k - 1
     if j == 1:
-        return abs(om) - data[D_WMAX], yb + n + k - 1
+        return abs(om) - _speed_limit(k, data, 1), yb + n + k - 1
     if j < 6:
         w = j - 2
         yw = yb + 2 * n + 4 * (k - 1) + w
@@ -317,7 +332,7 @@ def constraint_update(u, data, states, penalty, multiplier_max, update):
         y = states[k, 1]
         v = states[k, 3]
         om = states[k, 4]
-        for j in range(6 + m):
+        for j in range(6 + m if k >= 2 else 2):
             if 2 <= j < 6 and not has_ws:
                 continue
             g, iy = _constraint(k, n, m, j, x, y, v, om, data)
@@ -372,7 +387,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
     residual = math.inf
     violation = math.inf
     previous = math.inf
-    inner_tol = INNER_TOL_FACTOR * tol
+    inner_tol = tol
     outer = 0
     while True:
         outer += 1
@@ -401,7 +416,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         if criterion > 0.25 * previous:
             c = min(c * penalty_growth, penalty_max)
         previous = criterion
-        inner_tol *= 0.1
+        inner_tol = tol
     rollout(u, data, states)
     out[O_STATUS] = status
     out[O_ITERATIONS] = iterations

@@ -86,6 +86,8 @@ class NmpcPlanner:
         d[ok.D_QNV:ok.D_QNV + 2] = s.q_terminal_velocity
         d[ok.D_VMAX] = s.v_max
         d[ok.D_WMAX] = s.omega_max
+        d[ok.D_AMAX] = s.a_v_max
+        d[ok.D_AMAX + 1] = s.a_omega_max
         d[ok.D_RADIUS] = s.robot_radius
         if s.workspace is not None:
             d[ok.D_HAS_WS] = 1.0

@@ -75,8 +75,8 @@ class PlannerSettings:
     a_omega_max: float = math.radians(45.0)
     robot_radius: float = 0.3
     workspace: tuple[float, float, float, float] | None = None
-    tolerance: float = 1e-2
-    max_iterations: int = 1000
+    tolerance: float = 0.3
+    max_iterations: int = 5000
     time_budget_s: float = 0.05
     lbfgs_memory: int = 10
     constraint_tolerance: float = 1e-3

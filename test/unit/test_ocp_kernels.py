@@ -42,28 +42,31 @@ def reference_cost_grad(u, prob):
     gx, gy, gt = 2 * qx * ex, 2 * qy * ey, 2 * qt * np.sin(et)
     gv, gw = 2 * qv * v, 2 * qw * w
 
-    def alm(g, yv):  # penalty and dP/dg, zero at stage 0
+    def alm(g, yv, first=1):  # penalty and dP/dg, from stage `first` on
         e = np.maximum(0.0, g + yv / c)
-        e[0] = 0.0
+        e[:first] = 0.0
         return 0.5 * c * e**2, c * e
 
-    p, d = alm(np.abs(v) - s.v_max, ymul['v'])
+    k = np.arange(n + 1)
+    v_lim = np.maximum(s.v_max, abs(x0[3]) - k * dt * s.a_v_max)
+    w_lim = np.maximum(s.omega_max, abs(x0[4]) - k * dt * s.a_omega_max)
+    p, d = alm(np.abs(v) - v_lim, ymul['v'])
     J += p.sum()
     gv = gv + d * np.sign(v)
-    p, d = alm(np.abs(w) - s.omega_max, ymul['w'])
+    p, d = alm(np.abs(w) - w_lim, ymul['w'])
     J += p.sum()
     gw = gw + d * np.sign(w)
     for h in range(obs_pred.shape[0]):
         dx, dy = x - obs_pred[h, :, 0], y - obs_pred[h, :, 1]
         dist = np.sqrt(dx**2 + dy**2 + 1e-12)
-        p, d = alm(s.robot_radius + obs_r[h] - dist, ymul['obs'][h])
+        p, d = alm(s.robot_radius + obs_r[h] - dist, ymul['obs'][h], first=2)
         J += p.sum()
         gx, gy = gx - d * dx / dist, gy - d * dy / dist
     xmin, xmax, ymin, ymax = s.workspace
     rr = s.robot_radius
     for g, sign, target in ((xmin + rr - x, -1, 'x'), (x - xmax + rr, 1, 'x'),
                             (ymin + rr - y, -1, 'y'), (y - ymax + rr, 1, 'y')):
-        p, d = alm(g, np.zeros(n + 1))
+        p, d = alm(g, np.zeros(n + 1), first=2)
         J += p.sum()
         if target == 'x':
             gx = gx + sign * d
@@ -115,9 +118,12 @@ def make_problem(n=15, seed=0, penalty=50.0):
     return data, prob, u
 
 
-@pytest.mark.parametrize('seed', [0, 1, 2])
-def test_kernel_matches_numpy_reference(seed):
+@pytest.mark.parametrize('seed, fast', [(0, False), (1, False), (2, True)])
+def test_kernel_matches_numpy_reference(seed, fast):
     data, prob, u = make_problem(seed=seed)
+    if fast:  # starting above the velocity limits: the braking envelope is active
+        prob['x0'][3:5] = [0.9, -1.2]
+        data[ok.D_X0 + 3:ok.D_X0 + 5] = [0.9, -1.2]
     work = np.zeros(5 * 16)
     grad = np.zeros_like(u)
     f = ok.ocp_cost_grad(u, data, work, grad)

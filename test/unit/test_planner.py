@@ -162,14 +162,16 @@ def test_braking_plan_stops_within_limits():
     assert np.all(np.diff(np.abs(plan.velocities), axis=0) <= 1e-12)
 
 
-def test_optimum_matches_casadi_ipopt():
+@pytest.mark.parametrize('horizon, tolerance', [(15, 1e-4), (15, None), (50, None)])
+def test_optimum_matches_casadi_ipopt(horizon, tolerance):
     """Same instance, same initial guess: PANOC+ALM cost within 0.1 % of IPOPT's (or lower)."""
     pytest.importorskip('casadi')
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
     from bench.casadi_ocp import IpoptPlanner
 
-    s = PlannerSettings(horizon=15, workspace=WORKSPACE, tolerance=1e-4, max_iterations=50000,
-                        time_budget_s=10.0)
+    extra = {} if tolerance is None else {'tolerance': tolerance}  # None: the default
+    s = PlannerSettings(horizon=horizon, workspace=WORKSPACE, max_iterations=100000,
+                        time_budget_s=10.0, **extra)
     pose, vel, goal = [0.5, 0.5, 0.9], [0.3, 0.1], [3, 4, 0]
     ours = NmpcPlanner(s).plan(0.0, pose, vel, goal, OBSTACLES)
     for multiple_shooting in (False, True):
