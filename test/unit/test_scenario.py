@@ -3,6 +3,7 @@
 import copy
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -196,3 +197,13 @@ def test_duplicate_yaml_key_and_bad_yaml(tmp_path):
     h.write_text('- 1\n- 2\n')
     with pytest.raises(ConfigError, match=r'list\.yaml: <top level>: expected a mapping'):
         load_scenario(h)
+
+
+def test_the_documented_example_loads(tmp_path):
+    doc = (Path(__file__).resolve().parents[2] / 'docs' / 'scenarios.md').read_text()
+    example = doc.split('## Example', 1)[1].split('```yaml\n', 1)[1].split('```', 1)[0]
+    f = tmp_path / 'example.yaml'
+    f.write_text(example)
+    sc = load_scenario(f)
+    assert sc.name == 'my_case' and len(load_obstacles(sc.obstacles)) == 2
+    assert sc.goal_tolerance == {'position_m': 0.05, 'heading_rad': pytest.approx(math.pi / 18)}
