@@ -151,8 +151,9 @@ class Player:
         count = 0
         wall0 = None
         t0 = start
-        clock_period = None if opts.clock_hz is None else _NS / opts.clock_hz  # bag ns
-        next_clock = float(start)
+        # bag-time ns, integers: log times near 1.7e18 ns do not fit a float exactly
+        clock_period = None if opts.clock_hz is None else max(1, round(_NS / opts.clock_hz))
+        next_clock = start
         for topic, data, t_ns in read_messages(self.path, topics=list(self.publishers),
                                                 raw=True, start_ns=start):
             if not ok():
@@ -162,7 +163,7 @@ class Player:
             target = wall0 + (t_ns - t0) / _NS / opts.rate
             while clock_period is not None and next_clock <= t_ns:
                 self._sleep_until(wall0 + (next_clock - t0) / _NS / opts.rate)
-                self._publish_clock(int(next_clock))
+                self._publish_clock(next_clock)
                 next_clock += clock_period
             self._sleep_until(target)
             self.publishers[topic].publish(bytes(data))

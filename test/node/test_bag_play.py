@@ -1,0 +1,123 @@
+"""``ppc-bag play``: a subscriber receives the recorded bytes, per topic in recorded order.
+
+The fixture ``test/bags/tiny`` is played by the CLI in a subprocess; the test process
+subscribes raw to every topic and compares with the bag read by ``ppc_ros.bags.reader``.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from ppc_ros.bags.reader import bag_summary, read_messages
+from ppc_ros.bags.ros_types import import_message
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+FIXTURE = Path(__file__).resolve().parents[1] / 'bags' / 'tiny'
+
+
+def _recorded(topics=None, start_ns=None) -> dict[str, list[bytes]]:
+    out = defaultdict(list)
+    for topic, data, _ in read_messages(FIXTURE, topics=topics, raw=True, start_ns=start_ns):
+        out[topic].append(bytes(data))
+    return dict(out)
+
+
+class Collector:
+    def __init__(self, topics: dict[str, str]) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = Node('play_test_listener', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.got: dict[str, list[bytes]] = defaultdict(list)
+        for topic, msgtype in topics.items():
+            durability = (DurabilityPolicy.TRANSIENT_LOCAL if topic == '/goal_pose'
+                          else DurabilityPolicy.VOLATILE)
+            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=durability)
+            self.node.create_subscription(
+                import_message(msgtype), topic,
+                lambda data, topic=topic: self.got[topic].append(bytes(data)), qos, raw=True)
+
+    def run_until(self, proc: subprocess.Popen, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while proc.poll() is None and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+        end = time.monotonic() + 1.0  # drain what is in flight
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def _play(env, *args) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, '-m', 'ppc_ros.bags.cli', 'play', str(FIXTURE), *args],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_subscriber_receives_same_bytes_in_same_order(ros_env):
+    types = {name: meta.msgtype for name, meta in bag_summary(FIXTURE).topics.items()}
+    col = Collector(types)
+    try:
+        proc = _play(ros_env, '--rate', '3', '--wait-subscribers', '60')
+        col.run_until(proc, timeout=120)
+        assert proc.wait(timeout=30) == 0, proc.stderr.read()
+    finally:
+        col.close()
+    want = _recorded()
+    assert sorted(col.got) == sorted(want)
+    for topic, msgs in want.items():
+        assert len(col.got[topic]) == len(msgs), topic
+        assert col.got[topic] == msgs, f'{topic}: bytes or order differ'
+
+
+def test_topic_filter_start_offset_and_clock(ros_env):
+    col = Collector({'/odom': 'nav_msgs/msg/Odometry', '/clock': 'rosgraph_msgs/msg/Clock',
+                     '/cmd_vel': 'geometry_msgs/msg/Twist'})
+    try:
+        proc = _play(ros_env, '--rate', '4', '--topics', '/odom', '/clock',
+                     '--start-offset', '3.0', '--clock', '50', '--wait-subscribers', '60')
+        col.run_until(proc, timeout=120)
+        assert proc.wait(timeout=30) == 0, proc.stderr.read()
+    finally:
+        col.close()
+    summary = bag_summary(FIXTURE)
+    start = summary.start_ns + 3 * 10**9
+    want = _recorded(topics=['/odom'], start_ns=start)['/odom']
+    assert col.got['/odom'] == want  # filtered and offset: the last 3 s of /odom only
+    assert '/cmd_vel' not in col.got
+    # /clock comes from --clock (bag time, 50 Hz over the 3 s played), not from the bag's
+    # recorded /clock (whose stamps start at 0)
+    from ppc_ros.bags.writer import jazzy_typestore
+
+    store = jazzy_typestore()
+    stamps = [store.deserialize_cdr(b, 'rosgraph_msgs/msg/Clock').clock for b in col.got['/clock']]
+    ns = [s.sec * 10**9 + s.nanosec for s in stamps]
+    assert ns == sorted(ns)
+    assert start <= ns[0] and ns[-1] <= summary.end_ns
+    assert 140 <= len(ns) <= 151  # 3 s × 50 Hz, +1 for the tick at the start
+    steps = {b - a for a, b in zip(ns, ns[1:], strict=False)}
+    assert steps == {20_000_000}
+
+
+def test_bad_rate_is_one_line_error(ros_env):
+    proc = subprocess.run([sys.executable, '-m', 'ppc_ros.bags.cli', 'play', str(FIXTURE),
+                           '--rate', '0'], env=ros_env, capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 1
+    assert proc.stderr.strip().count('\n') == 0 and '--rate' in proc.stderr
