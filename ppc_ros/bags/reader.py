@@ -227,13 +227,23 @@ def read_messages(
             return
         deserialize = store.deserialize_cdr
         it = reader.messages(connections=conns, start=start_ns, stop=stop_ns)
+        # rosbags can stop early, silently, inside a damaged chunk: hold the count read
+        # against the count the metadata promises
+        expected = sum(c.msgcount for c in conns)
+        count = 0
         while True:
             try:
                 conn, t_ns, data = next(it)
             except StopIteration:
+                if start_ns is None and stop_ns is None and count != expected:
+                    raise BagError(
+                        f'{path}: corrupt or truncated storage: read {count} of the '
+                        f'{expected} messages the metadata lists'
+                    ) from None
                 break
             except Exception as exc:  # truncated chunk, bad zstd frame, bad record
                 raise BagError(f'{path}: corrupt or truncated storage: {_one_line(exc)}') from None
+            count += 1
             if raw:
                 yield conn.topic, data, t_ns
                 continue

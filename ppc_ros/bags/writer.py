@@ -195,7 +195,7 @@ class BagWriter:
         now = time.monotonic()
         if self._chunk_started is None:
             self._chunk_started = now
-        elif now - self._chunk_started >= self.flush_period_s:
+        if now - self._chunk_started >= self.flush_period_s:
             self.flush()
 
     def flush(self) -> None:
