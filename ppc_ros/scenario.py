@@ -49,8 +49,11 @@ DISTURBANCE_PROFILES = ('paper', 'pwl', 'constant', 'none')
 MOTION_TYPES = ('static', 'linear', 'arc', 'weave', 'spline')
 _UINT32_MAX = 2**32 - 1
 
-_TOP_REQUIRED = ('start', 'goal', 'obstacles', 'time_limit_s')
+_TOP_REQUIRED = ('start', 'obstacles', 'time_limit_s')  # and goal unless destinations
 _TOP_OPTIONAL = (
+    'goal',
+    'destinations',
+    'map',
     'name',
     'description',
     'robot_radius',
@@ -366,6 +369,30 @@ def _plant(value: Any, path: str) -> dict:
     return out
 
 
+def _destinations(value: Any, path: str) -> tuple[NDArray[np.float64], ...]:
+    if value is None:
+        return ()
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence) or not value:
+        raise _fail(path, 'expected a non-empty list of poses', value)
+    return tuple(_pose(p, f'{path}[{i}]') for i, p in enumerate(value))
+
+
+def _map(value: Any, path: str, scenario_file: Path) -> Path | None:
+    """Map file: absolute, relative to the scenario file, or a name in ``config/maps``."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or not value:
+        raise _fail(path, 'expected a file name', value)
+    candidates = [Path(value)] if Path(value).is_absolute() else [
+        scenario_file.parent / value,
+        scenario_dir().parent / 'maps' / value,
+    ]
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise _fail(path, f'no such map file (looked in {", ".join(map(str, candidates))})', value)
+
+
 def _check_inside(pose: NDArray, ws: tuple | None, radius: float, path: str) -> None:
     if ws is None:
         return
@@ -402,6 +429,9 @@ class Scenario:
         time_limit_s: sim-time budget to reach the goal (s).
         workspace: (x_min, x_max, y_min, y_max) in m, or None for unbounded.
         goal_tolerance: ``{'position_m': m, 'heading_rad': rad}``.
+        destinations: candidate goal poses for the global planner (empty for the small
+            scenarios); ``goal`` defaults to the first one.
+        map: occupancy map file for the global planner, or None.
 
     """
 
@@ -419,6 +449,8 @@ class Scenario:
     time_limit_s: float = 60.0
     workspace: tuple[float, float, float, float] | None = None
     goal_tolerance: dict = field(default_factory=lambda: dict(DEFAULT_GOAL_TOLERANCE))
+    destinations: tuple[NDArray[np.float64], ...] = ()
+    map: Path | None = None
 
 
 def validate_scenario_dict(data: Any, name: str, path: Path | str = '<dict>') -> Scenario:
@@ -445,10 +477,15 @@ def _build(data: Any, default_name: str, path: Path) -> Scenario:
         raise _fail('description', 'expected a string', description)
     radius = _number(d.get('robot_radius', DEFAULT_ROBOT_RADIUS), 'robot_radius', 0.0, None, True)
     start = _pose(d['start'], 'start')
-    goal = _pose(d['goal'], 'goal')
+    destinations = _destinations(d.get('destinations'), 'destinations')
+    if 'goal' not in d and not destinations:
+        raise ConfigError('<top level>: missing required key(s) goal (or destinations)')
+    goal = _pose(d['goal'], 'goal') if 'goal' in d else destinations[0]
     workspace = _workspace(d.get('workspace'), 'workspace')
     _check_inside(start, workspace, radius, 'start')
     _check_inside(goal, workspace, radius, 'goal')
+    for i, dest in enumerate(destinations):
+        _check_inside(dest, workspace, radius, f'destinations[{i}]')
     return Scenario(
         name=name,
         path=path,
@@ -466,6 +503,8 @@ def _build(data: Any, default_name: str, path: Path) -> Scenario:
         time_limit_s=_number(d['time_limit_s'], 'time_limit_s', 0.0, None, True),
         workspace=workspace,
         goal_tolerance=_goal_tolerance(d.get('goal_tolerance'), 'goal_tolerance'),
+        destinations=destinations,
+        map=_map(d.get('map'), 'map', path),
     )
 
 

@@ -28,11 +28,17 @@ def test_required_scenarios_are_shipped():
     assert set(REQUIRED) <= set(list_scenarios())
 
 
-@pytest.mark.parametrize('name', sorted(set(REQUIRED) | set(list_scenarios()) - {'large_map'}))
-def test_every_shipped_small_scenario_loads(name):
+@pytest.mark.parametrize('name', list_scenarios())
+def test_every_shipped_scenario_loads(name):
     sc = load_scenario(name)
     assert isinstance(sc, Scenario) and sc.name == name
     assert sc.path == scenario_dir() / f'{name}.yaml'
+    assert len(load_obstacles(sc.obstacles)) == len(sc.obstacles)
+
+
+@pytest.mark.parametrize('name', REQUIRED)
+def test_small_scenarios_use_the_paper_geometry(name):
+    sc = load_scenario(name)
     assert sc.start.shape == (3,) and sc.goal.shape == (3,)
     assert not sc.start.flags.writeable
     assert sc.robot_radius == 0.3 and sc.time_limit_s > 0
@@ -207,3 +213,27 @@ def test_the_documented_example_loads(tmp_path):
     sc = load_scenario(f)
     assert sc.name == 'my_case' and len(load_obstacles(sc.obstacles)) == 2
     assert sc.goal_tolerance == {'position_m': 0.05, 'heading_rad': pytest.approx(math.pi / 18)}
+
+
+def test_destinations_and_map(tmp_path):
+    data = _base()
+    del data['goal']
+    data['destinations'] = [{'x': 3.0, 'y': 4.0, 'theta_deg': 90}, {'x': 1.0, 'y': 4.0}]
+    data['map'] = 'grid.pgm'
+    (tmp_path / 'grid.pgm').write_bytes(b'P5 1 1 255\n\0')
+    f = tmp_path / 'big.yaml'
+    f.write_text(yaml.safe_dump(data))
+    sc = load_scenario(f)
+    assert len(sc.destinations) == 2 and sc.map == tmp_path / 'grid.pgm'
+    np.testing.assert_array_equal(sc.goal, [3.0, 4.0, math.pi / 2])
+    small = load_scenario('paper_linear')
+    assert small.destinations == () and small.map is None
+    data['map'] = 'missing.pgm'
+    f.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"map: no such map file .*got 'missing.pgm'"):
+        load_scenario(f)
+    data['map'] = 'grid.pgm'
+    data['destinations'][1]['x'] = 9.0
+    f.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r'destinations\[1\]: robot .* inside the workspace'):
+        load_scenario(f)
