@@ -1,0 +1,226 @@
+"""The ``plant`` node as a subprocess: topics, types, sim-time rates, lockstep, faults, exits."""
+
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from harness import RosTestNode
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from ppc_ros.conversions.diagnostics import parse_diagnostics
+from ppc_ros.conversions.state import joint_state_to_arrays, odometry_to_arrays
+from ppc_ros.conversions.time import stamp_to_ns
+from ppc_ros.conversions.wrench import body_wrench_from_msg, wheel_torque_msg
+from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion
+from ppc_ros.model import VehicleParams, wheel_torques_through_wire
+from sim_node.plant import Plant
+
+pytestmark = pytest.mark.ros
+
+TS_NS = 10_000_000
+P = VehicleParams()
+STARTUP = 120.0  # s (a cold numba cache compiles the kernel)
+
+
+class PlantProcess:
+    def __init__(self, env, *params):
+        args = [sys.executable, '-m', 'sim_node.plant_node', '--ros-args']
+        for p in params:
+            args += ['-p', p]
+        self.proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True)
+        self.output = ''
+
+    def stop(self, sig):
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        try:
+            self.output, _ = self.proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.output, _ = self.proc.communicate()
+            pytest.fail(f'plant did not exit on {sig!r}:\n{self.output}')
+        return self.proc.returncode
+
+
+@pytest.fixture
+def probe():
+    node = RosTestNode('plant_probe')
+    node.publisher('/wheel_torque', WrenchStamped)
+    for topic, kind in (('/clock', Clock), ('/odom', Odometry), ('/joint_states', JointState),
+                        ('/disturbance', WrenchStamped), ('/diagnostics', DiagnosticArray)):
+        node.collect(topic, kind)
+    yield node
+    node.close()
+
+
+@pytest.fixture
+def processes():
+    started = []
+    yield started
+    for plant in started:  # a failed test must not leave a plant publishing
+        if plant.proc.poll() is None:
+            plant.proc.kill()
+            plant.proc.communicate(timeout=20)
+
+
+def _start(env, probe, processes, *params):
+    plant = PlantProcess(env, *params)
+    processes.append(plant)
+
+    def ready():
+        if plant.proc.poll() is not None:
+            raise AssertionError(f'plant exited early:\n{plant.proc.communicate()[0]}')
+        return (probe.node.count_subscribers('/wheel_torque') > 0
+                and probe.node.count_publishers('/odom') > 0)
+    probe.wait_until(ready, STARTUP, 'the plant node')
+    return plant
+
+
+def _command(probe, t_ns, tau):
+    probe.publish('/wheel_torque', wheel_torque_msg(t_ns, tau, P))
+
+
+def _stamps(msgs):
+    return [stamp_to_ns(m.header.stamp) for m in msgs]
+
+
+def test_help_prints_parameters_without_starting_dds():
+    proc = subprocess.run([sys.executable, '-m', 'sim_node.plant_node', '--help'],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    for name in ('mode', 'rate', 'command_timeout', 'lockstep_timeout',
+                 'disturbance.profile', 'disturbance.pwl.times', 'vehicle.m'):
+        assert f'  {name} (' in proc.stdout
+
+
+@pytest.mark.parametrize('params, name', [
+    (['rate:=-1.0'], 'rate'),
+    (['mode:=fast'], 'mode'),
+    (['disturbance.profile:=pwl', 'disturbance.pwl.times:=[0.0,1.0,1.0,2.0,3.0]'],
+     'disturbance.pwl.times'),
+    (['mode:=lockstep', 'odom_divider:=2'], 'odom_divider'),
+])
+def test_bad_parameters_exit_2_naming_the_parameter(ros_env, params, name):
+    args = [sys.executable, '-m', 'sim_node.plant_node', '--ros-args']
+    for p in params:
+        args += ['-p', p]
+    proc = subprocess.run(args, env=ros_env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert name in proc.stderr
+
+
+def test_realtime_topics_rates_commands_faults_and_sigint(ros_env, probe, processes):
+    plant = _start(ros_env, probe, processes, 'rate:=2.0', 'diagnostics_period:=0.5')
+    rx = probe.received
+    wall0 = time.monotonic()
+    n0 = len(rx['/odom'])
+    probe.wait_until(lambda: len(rx['/odom']) >= n0 + 100, 60, '100 /odom messages')
+    # about the right rate: every step published, stamps k*Ts without gaps, and the sim
+    # clock runs near rate x wall time (loose: the machine is shared)
+    stamps = _stamps(rx['/odom'])
+    gaps = [(a, b) for a, b in zip(stamps, stamps[1:], strict=False) if b - a != TS_NS]
+    assert not gaps
+    assert all(s % TS_NS == 0 for s in stamps)
+    ratio = (stamps[-1] - stamps[n0]) * 1e-9 / (time.monotonic() - wall0)
+    assert 0.3 < ratio < 2.5
+    clocks = [stamp_to_ns(m.clock) for m in rx['/clock']]
+    assert clocks[-1] >= stamps[-1] - 5 * TS_NS and clocks == sorted(clocks)
+    odom = rx['/odom'][-1]
+    assert odom.header.frame_id == 'odom' and odom.child_frame_id == 'base_link'
+    _, _, twist = odometry_to_arrays(odom)
+    assert twist[1] == pytest.approx(0.03)  # paper skid μ is in the body twist
+    _, _, effort = joint_state_to_arrays(rx['/joint_states'][-1], P)
+    assert effort.tolist() == [0.0, 0.0]  # deadman: no command yet
+    assert rx['/disturbance'][-1].header.frame_id == 'base_link'
+    body_wrench_from_msg(rx['/disturbance'][-1])
+
+    # a valid command is applied (realtime ignores the stamp) ...
+    def effort_is(tau):
+        if not rx['/joint_states']:
+            return False
+        e = joint_state_to_arrays(rx['/joint_states'][-1], P)[2]
+        return np.allclose(e, tau, atol=1e-12)
+    end = time.monotonic() + 30
+    while not effort_is([6.0, 4.0]):
+        assert time.monotonic() < end, 'command never applied'
+        _command(probe, 0, [6.0, 4.0])
+        probe.spin_for(0.02)
+    # ... and malformed ones are rejected while the last valid command stays applied
+    bad = [WrenchStamped(), wheel_torque_msg(0, [math.nan, 1.0], P),
+           wheel_torque_msg(0, [1.0, 1.0], P, frame_id='odom')]
+    for _ in range(25):
+        _command(probe, 0, [6.0, 4.0])
+        for msg in bad:
+            probe.publish('/wheel_torque', msg)
+        probe.spin_for(0.02)
+        assert effort_is([6.0, 4.0])
+    assert plant.proc.poll() is None
+    # deadman: silence for > command_timeout (0.1 s sim) gives zero torque
+    probe.wait_until(lambda: effort_is([0.0, 0.0]), 10, 'deadman zero torque')
+    diags = [d for m in rx['/diagnostics'] for d in parse_diagnostics(m)]
+    assert diags and diags[-1]['name'] == 'plant'
+    assert int(diags[-1]['values']['commands_rejected']) >= 3
+    assert set(diags[-1]['values']) >= {'tau_d_r', 'tau_d_l', 'eta1', 'eta2', 'mu'}
+    assert plant.stop(signal.SIGINT) == 0
+    assert 'rejected' in plant.output
+
+
+def test_lockstep_waits_for_commands_and_matches_the_in_process_plant(ros_env, probe,
+                                                                      processes):
+    plant = _start(ros_env, probe, processes, 'mode:=lockstep', 'lockstep_timeout:=60.0',
+                   'startup_republish_period:=0.2', 'initial_x:=1.0', 'initial_theta:=0.5')
+    rx = probe.received
+    probe.wait_until(lambda: len(rx['/odom']) > 0, 30, 'the t_0 state')
+    probe.spin_for(1.5)
+    assert set(_stamps(rx['/odom'])) == {0}  # re-published, never advanced
+    assert {stamp_to_ns(m.clock) for m in rx['/clock']} == {0}
+
+    ref = Plant(VehicleParams())
+    ref.reset(pose=(1.0, 0.0, 0.5))
+    rng = np.random.default_rng(7)
+    for k in range(60):
+        t_ns = k * TS_NS
+        tau = rng.uniform(-12, 12, size=2)
+        if k == 20:  # a stale and a future command do not move it
+            _command(probe, t_ns - TS_NS, [9.0, 9.0])
+            _command(probe, t_ns + TS_NS, [9.0, 9.0])
+            probe.spin_for(0.3)
+            assert max(_stamps(rx['/odom'])) == t_ns
+        _command(probe, t_ns, tau)
+        probe.wait_until(lambda t=t_ns: max(_stamps(rx['/odom']), default=-1) == t + TS_NS, 30,
+                         f'the state stamped {t_ns + TS_NS}')
+        expected = ref.step(np.array(wheel_torques_through_wire(P, *tau)), 0.01)
+    last = rx['/odom'][-1]
+    t, pose, twist = odometry_to_arrays(last)
+    assert t == 60 * TS_NS
+    # bit-identical to the in-process plant fed the same (wire-rounded) commands
+    assert pose[:2].tolist() == expected.pose[:2].tolist()
+    assert pose[2] == quaternion_to_yaw(*yaw_to_quaternion(expected.pose[2]))
+    assert twist.tolist() == expected.body_twist.tolist()
+    assert len(set(_stamps(rx['/odom'])[-60:])) == 60
+    assert plant.stop(signal.SIGTERM) == 0
+
+
+def test_lockstep_timeout_steps_with_deadman_policy(ros_env, probe, processes):
+    plant = _start(ros_env, probe, processes, 'mode:=lockstep', 'lockstep_timeout:=0.05')
+    rx = probe.received
+    probe.wait_until(lambda: len(rx['/odom']) > 0, 30, 'the t_0 state')
+    _command(probe, 0, [5.0, 5.0])
+    # 0.1 s sim of held command, then zero torque: needs > 10 timeouts
+    probe.wait_until(lambda: max(_stamps(rx['/joint_states']), default=-1) >= 15 * TS_NS, 30,
+                     'steps after lockstep timeouts')
+    efforts = {stamp_to_ns(m.header.stamp): joint_state_to_arrays(m, P)[2].tolist()
+               for m in rx['/joint_states']}
+    assert efforts[TS_NS] == [5.0, 5.0] and efforts[10 * TS_NS] == [5.0, 5.0]
+    assert efforts[12 * TS_NS] == [0.0, 0.0] and efforts[15 * TS_NS] == [0.0, 0.0]
+    assert plant.stop(signal.SIGINT) == 0
+    assert 'lockstep: no /wheel_torque' in plant.output
