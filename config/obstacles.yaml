@@ -7,5 +7,6 @@ obstacles:
                               # The lockstep planner waits for the multiple of its
                               # obstacle_period (0.1 s): keep 1/rate a divisor of it.
     frame_id: odom            # world frame of the obstacle states (read-only)
+    clock_qos: reliable       # /clock subscription: reliable (lockstep) or best_effort (read-only)
     publish_markers: true     # also publish /obstacle_markers (MarkerArray)
     marker_horizon: 1.0       # s: velocity arrow length = speed * marker_horizon

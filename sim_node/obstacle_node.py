@@ -61,6 +61,9 @@ SPECS = [
     ParamSpec('rate', 20.0, 'publications per second of (sim) time; period 1/rate rounded to '
               'whole ns', 'Hz', 0.1, 1000.0, read_only=True),
     ParamSpec('frame_id', 'odom', 'frame of the obstacle states (world frame)', read_only=True),
+    ParamSpec('clock_qos', 'reliable', 'reliability of the /clock subscription (sim time): '
+              'reliable never misses a crossing (lockstep); best_effort also hears best-effort '
+              '/clock publishers', choices=('reliable', 'best_effort'), read_only=True),
     ParamSpec('publish_markers', True, 'also publish /obstacle_markers'),
     ParamSpec('marker_horizon', 1.0, 'velocity arrow length = speed x this', 's', 0.0, 60.0),
 ]
@@ -96,8 +99,13 @@ class ObstacleNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         if self._sim_time:
-            # best effort matches both reliable and best-effort /clock publishers
-            clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+            # A lost reading would delay a publication to the next reading, and the lockstep
+            # planner would wait for it, so reliable is the default.
+            reliability = {
+                'reliable': ReliabilityPolicy.RELIABLE,
+                'best_effort': ReliabilityPolicy.BEST_EFFORT,
+            }[v['clock_qos']]
+            clock_qos = QoSProfile(depth=100, reliability=reliability)
             self.create_subscription(Clock, 'clock', self._on_clock, clock_qos)
             self._t0_ns = 0
         else:

@@ -149,8 +149,7 @@ def test_sim_time_publishes_states_at_period_multiples(ros_env, probe):
         forward = stamps[:-1]
         assert all(s % PERIOD_NS == 0 for s in stamps)
         assert all(b > a for a, b in zip(forward, forward[1:], strict=False))
-        # best-effort /clock may drop a reading under load; at most a few multiples missed
-        assert len(forward) >= 38 and len(forward) <= 41
+        assert len(forward) == 41  # reliable /clock: every multiple 0, 50 ms, ..., 2 s
         for c in clouds:
             t_ns, arr, ids = pointcloud_to_obstacles(c)
             np.testing.assert_array_equal(arr, _expected('paper_nonlinear', t_ns))
@@ -220,5 +219,6 @@ def test_help_lists_parameters():
     proc = subprocess.run([sys.executable, '-m', 'sim_node.obstacle_node', '--help'], env=env,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0
-    for name in ('scenario', 'rate', 'frame_id', 'publish_markers', 'marker_horizon'):
+    for name in ('scenario', 'rate', 'frame_id', 'clock_qos', 'publish_markers',
+                 'marker_horizon'):
         assert f'  {name} (' in proc.stdout
