@@ -552,7 +552,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """
     path = scenario_path(name_or_path)
     try:
-        data = yaml.load(path.read_text(encoding='utf-8'), Loader=_UniqueKeyLoader)  # noqa: S506
+        data = yaml.load(path.read_text(encoding='utf-8'), Loader=_UniqueKeyLoader)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     except yaml.YAMLError as exc:

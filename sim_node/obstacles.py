@@ -59,7 +59,7 @@ class Obstacle(ABC):
 
     __slots__ = ('id', 'radius')
 
-    def __init__(self, id: int, radius: float) -> None:  # noqa: A002 (message field name)
+    def __init__(self, id: int, radius: float) -> None:
         if not (math.isfinite(radius) and radius > 0.0):
             raise ConfigError(f'obstacle {id}: radius must be a finite number > 0, got {radius!r}')
         self.id = int(id)
@@ -78,11 +78,12 @@ class StaticObstacle(Obstacle):
 
     __slots__ = ('x', 'y')
 
-    def __init__(self, id: int, radius: float, position: Sequence[float]) -> None:  # noqa: A002
+    def __init__(self, id: int, radius: float, position: Sequence[float]) -> None:
         super().__init__(id, radius)
         self.x, self.y = float(position[0]), float(position[1])
 
-    def state(self, t: float) -> State:  # noqa: D102
+    def state(self, t: float) -> State:
+        """(x0, y0, 0, 0, r) for every t."""
         return self.x, self.y, 0.0, 0.0, self.radius
 
 
@@ -92,14 +93,15 @@ class LinearObstacle(Obstacle):
     __slots__ = ('x0', 'y0', 'vx', 'vy')
 
     def __init__(
-        self, id: int, radius: float, start: Sequence[float], heading: float, speed: float  # noqa: A002
+        self, id: int, radius: float, start: Sequence[float], heading: float, speed: float
     ) -> None:
         super().__init__(id, radius)
         self.x0, self.y0 = float(start[0]), float(start[1])
         self.vx = speed * math.cos(heading)
         self.vy = speed * math.sin(heading)
 
-    def state(self, t: float) -> State:  # noqa: D102
+    def state(self, t: float) -> State:
+        """(x0 + vx·t, y0 + vy·t, vx, vy, r)."""
         return self.x0 + self.vx * t, self.y0 + self.vy * t, self.vx, self.vy, self.radius
 
 
@@ -110,7 +112,7 @@ class ArcObstacle(Obstacle):
 
     def __init__(
         self,
-        id: int,  # noqa: A002
+        id: int,
         radius: float,
         center: Sequence[float],
         arc_radius: float,
@@ -128,7 +130,8 @@ class ArcObstacle(Obstacle):
         self.rate = sigma * speed / arc_radius  # φ̇ (rad/s)
         self.sigma_speed = sigma * speed
 
-    def state(self, t: float) -> State:  # noqa: D102
+    def state(self, t: float) -> State:
+        """φ = φ0 + φ̇t: (c + R(cos φ, sin φ), σs(−sin φ, cos φ), r)."""
         phi = self.phi0 + self.rate * t
         c, s = math.cos(phi), math.sin(phi)
         R = self.arc_radius
@@ -148,7 +151,7 @@ class WeaveObstacle(Obstacle):
 
     def __init__(
         self,
-        id: int,  # noqa: A002
+        id: int,
         radius: float,
         start: Sequence[float],
         heading: float,
@@ -165,7 +168,8 @@ class WeaveObstacle(Obstacle):
         self.amplitude = float(amplitude)
         self.k = 2.0 * math.pi / wavelength
 
-    def state(self, t: float) -> State:  # noqa: D102
+    def state(self, t: float) -> State:
+        """a = s·t: (p0 + a·u + A sin(ka)·n, s·u + A k s cos(ka)·n, r)."""
         a = self.speed * t
         ka = self.k * a
         lat = self.amplitude * math.sin(ka)
@@ -239,7 +243,7 @@ class SplineObstacle(Obstacle):
 
     def __init__(
         self,
-        id: int,  # noqa: A002
+        id: int,
         radius: float,
         waypoints: Sequence[Sequence[float]],
         speed: float,
@@ -266,7 +270,8 @@ class SplineObstacle(Obstacle):
         self._first = (float(p0[0]), float(p0[1]))
         self._last = (float(p1[0]), float(p1[1]))
 
-    def state(self, t: float) -> State:  # noqa: D102
+    def state(self, t: float) -> State:
+        """a = s·t (mod length with loop): (P(a), s·P′(a), r); held at the ends."""
         a = self.speed * t
         if self.loop:
             a %= self.length
