@@ -14,7 +14,8 @@ clockwise; body frame ``base_link`` at the midpoint of the driven axle, x forwar
 
 Kinematics (eq. 1):  Ẋ = S(X)(Ω − η) + ρ(X, μ), S(X) = [[cos θ, 0], [sin θ, 0], [0, 1]].
 
-Dynamics (eq. 2) in body-frame form, derived in ``docs/model.md``:
+Dynamics (eq. 2) in body-frame form, derived in ``docs/model.md`` (eqs. M1–M4 there, with
+the reduction of the paper's H2 ρ̇ + H3 ρ to h_skid and every assumption):
 
     M ν̇ + H1(θ̇) ν + h_skid = B (sat(τ) − τd),     ν = Ω − η, θ̇ = ν2,
     M = diag(m_e, I_e),  H1 = [[0, −m d θ̇], [m d θ̇, 0]],
@@ -59,6 +60,9 @@ __all__ = [
 @dataclass(frozen=True)
 class VehicleParams:
     """Physical parameters of the UGV (paper §IV values as defaults; SI units).
+
+    Construction raises ``ConfigError`` naming the field for a non-number, a non-finite
+    value, d < 0 or any other value ≤ 0.
 
     Attributes:
         b: half track width, axle midpoint to wheel contact (m).
