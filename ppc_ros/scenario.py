@@ -410,9 +410,11 @@ def _check_inside(pose: NDArray, ws: tuple | None, radius: float, path: str) -> 
 # the scenario
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Scenario:
     """A validated scenario (SI units, radians, world frame ``odom``).
+
+    Immutable; compared and hashed by identity (its arrays and dicts have no total order).
 
     Attributes:
         name: scenario name (the file stem unless the file sets ``name``).
