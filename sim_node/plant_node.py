@@ -227,6 +227,10 @@ class PlantNode(Node):
         self._last_diag_ns: int | None = None
         self._diag_wall = (time.monotonic(), 0)
 
+        # one message object per topic, refilled each step (publish serialises it at once)
+        self._odom_msg = Odometry()
+        self._js_msg = JointState()
+        self._dist_msg = WrenchStamped()
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._clock_pub = self.create_publisher(ClockMsg, 'clock', reliable)
         self._odom_pub = self.create_publisher(Odometry, 'odom', reliable)
@@ -338,13 +342,15 @@ class PlantNode(Node):
             self._clock_pub.publish(clock_msg(t_ns))
         if force or k % v['odom_divider'] == 0:
             self._odom_pub.publish(odometry_msg(t_ns, state.pose, state.body_twist,
-                                                self._odom_frame, self._base_frame))
+                                                self._odom_frame, self._base_frame,
+                                                out=self._odom_msg))
         if force or k % v['joint_states_divider'] == 0:
             self._js_pub.publish(joint_state_msg(t_ns, state.wheel_velocity,
-                                                 state.applied_torque, self._params))
+                                                 state.applied_torque, self._params,
+                                                 out=self._js_msg))
         if force or k % v['disturbance_divider'] == 0:
             self._dist_pub.publish(body_wrench_msg(t_ns, state.lumped_disturbance,
-                                                   self._base_frame))
+                                                   self._base_frame, out=self._dist_msg))
         self._last_publish_wall = time.monotonic()
         period_ns = v['diagnostics_period'] * _NS
         if self._last_diag_ns is None or t_ns - self._last_diag_ns >= period_ns:

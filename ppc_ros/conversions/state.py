@@ -47,6 +47,12 @@ __all__ = [
 ]
 
 
+def _set_stamp(stamp, t_ns: int) -> None:
+    ref = ns_to_stamp(t_ns)
+    stamp.sec = ref.sec
+    stamp.nanosec = ref.nanosec
+
+
 def _finite(name: str, *values: float) -> None:
     for v in values:
         if not math.isfinite(v):
@@ -59,10 +65,15 @@ def odometry_msg(
     body_twist: NDArray[np.float64],
     frame_id: str = 'odom',
     child_frame_id: str = 'base_link',
+    out: Odometry | None = None,
 ) -> Odometry:
-    """Odometry at ``t_ns`` from pose (x, y, θ) in ``frame_id`` and body twist (vx, vy, ωz)."""
-    msg = Odometry()
-    msg.header.stamp = ns_to_stamp(t_ns)
+    """Odometry at ``t_ns`` from pose (x, y, θ) in ``frame_id`` and body twist (vx, vy, ωz).
+
+    ``out``: a message to fill and return instead of a new one (publishers serialise on
+    ``publish``, so a node can reuse one message per topic).
+    """
+    msg = Odometry() if out is None else out
+    _set_stamp(msg.header.stamp, t_ns)
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
     pos = msg.pose.pose.position
@@ -110,10 +121,14 @@ def joint_state_msg(
     wheel_velocity: NDArray[np.float64],
     applied_torque: NDArray[np.float64],
     params: VehicleParams,
+    out: JointState | None = None,
 ) -> JointState:
-    """JointState at ``t_ns``: wheel rates from Ω = (v, ω), efforts = (τR, τL)."""
-    msg = JointState()
-    msg.header.stamp = ns_to_stamp(t_ns)
+    """JointState at ``t_ns``: wheel rates from Ω = (v, ω), efforts = (τR, τL).
+
+    ``out``: a message to fill and return instead of a new one.
+    """
+    msg = JointState() if out is None else out
+    _set_stamp(msg.header.stamp, t_ns)
     msg.name = list(WHEEL_JOINTS)
     msg.velocity = list(velocity_to_wheel_rates(params, float(wheel_velocity[0]),
                                                 float(wheel_velocity[1])))

@@ -31,10 +31,17 @@ __all__ = [
 
 
 def body_wrench_msg(
-    t_ns: int, wrench: NDArray[np.float64], frame_id: str = 'base_link'
+    t_ns: int,
+    wrench: NDArray[np.float64],
+    frame_id: str = 'base_link',
+    out: WrenchStamped | None = None,
 ) -> WrenchStamped:
-    """WrenchStamped at ``t_ns`` with force.x = F (N), torque.z = T (N·m)."""
-    msg = WrenchStamped()
+    """WrenchStamped at ``t_ns`` with force.x = F (N), torque.z = T (N·m).
+
+    ``out``: a message to fill and return instead of a new one (publishers serialise on
+    ``publish``, so a node can reuse one message per topic).
+    """
+    msg = WrenchStamped() if out is None else out
     msg.header.stamp = ns_to_stamp(t_ns)
     msg.header.frame_id = frame_id
     msg.wrench.force.x = float(wrench[0])
