@@ -341,7 +341,7 @@ def _overrides(value: Any, path: str, module: str, cls: str) -> dict:
         return d
     try:
         settings_cls.from_dict(dict(d))
-    except ValueError as exc:
+    except (TypeError, ValueError) as exc:
         raise ConfigError(f'{path}: {exc}') from None
     return d
 
@@ -361,9 +361,7 @@ def _plant(value: Any, path: str) -> dict:
         params = dict(_mapping(d['params'], f'{path}.params'))
         try:
             VehicleParams(**params)
-        except TypeError as exc:
-            raise ConfigError(f'{path}.params: {exc}') from None
-        except ValueError as exc:
+        except (TypeError, ValueError) as exc:
             raise ConfigError(f'{path}.params: {exc}') from None
         out['params'] = params
     return out
