@@ -11,7 +11,8 @@ Timing (``docs/lockstep.md``), with P = 1/``rate`` as integer nanoseconds:
   obstacle states *at* k·P, stamped k·P, with the motion models evaluated at
   ``ns_to_seconds(k·P)`` — the same float time the in-process loop uses, so every run sees
   the same numbers. A clock that jumps back (a bag played in a loop) restarts the sequence.
-  Without ``/clock`` nothing is published.
+  Without ``/clock`` nothing is published. The ``/clock`` subscription is reliable by
+  default (``clock_qos``), so the lockstep graph never misses a crossing.
 * ``use_sim_time: false``: a wall-clock timer at ``rate``; scenario time starts at 0 when the
   node starts (t0) and messages are stamped t0 + k·P.
 
