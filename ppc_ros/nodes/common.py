@@ -168,6 +168,10 @@ def run_node(
         except ParameterError as exc:
             print(f'error: {exc}', file=sys.stderr)
             return 2
+        except Exception:
+            if not rclpy.ok():
+                return 0  # SIGINT/SIGTERM arrived while the node was being built
+            raise
         if executor == 'events':
             from rclpy.experimental import EventsExecutor
 
@@ -175,7 +179,10 @@ def run_node(
         else:
             ex = SingleThreadedExecutor()
         ex.add_node(node)
-        ex.spin()
+        # EventsExecutor.spin() does not return when a signal shuts the context down
+        # (rclpy 7.1); spin_once in a loop sees the shutdown within the timeout.
+        while rclpy.ok():
+            ex.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
