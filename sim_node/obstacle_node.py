@@ -185,9 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run ppc_ros obstacles`` / ``ppc-obstacles``."""
     argv = list(sys.argv if argv is None else argv)
     parse_help(argv, NAME, SUMMARY, SPECS)
-    # executor 'single': with rclpy 7.1 EventsExecutor.spin() never returns after SIGINT or
-    # SIGTERM (the context shuts down but the C++ loop is not woken); the process would hang.
-    return run_node(ObstacleNode, with_default_params_file(argv, NAME), executor='single')
+    return run_node(ObstacleNode, with_default_params_file(argv, NAME))
 
 
 if __name__ == '__main__':

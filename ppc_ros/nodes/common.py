@@ -185,6 +185,11 @@ def run_node(
             ex.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # rclpy raises RCLError ('context is not valid') when a signal lands between its ok()
+        # check and building the wait set; after shutdown that is a normal exit.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             close = getattr(node, 'close', None)
