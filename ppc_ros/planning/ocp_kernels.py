@@ -68,7 +68,8 @@ D_WS = 26  # x_min, x_max, y_min, y_max (4)
 D_PENALTY = 30
 D_M = 31
 D_AMAX = 32  # a_v_max, a_ω_max (2)
-D_HEADER = 34
+D_GCS = 34  # cos θ_g, sin θ_g (2), see set_goal
+D_HEADER = 36
 # then M·(N+1)·2 predicted obstacle centres [(h·(N+1) + k)·2 + {0, 1}], then M radii.
 
 # ``out`` entries of solve_ocp.
@@ -77,6 +78,18 @@ N_OUT = 7
 
 _DIST_EPS = 1e-12
 INNER_TOL_FACTOR = 0.1
+
+
+def set_goal(data, goal) -> None:
+    """Write the goal (x_g, y_g, θ_g) and cos θ_g, sin θ_g into ``data``."""
+    data[D_GOAL:D_GOAL + 3] = goal
+    data[D_GCS] = math.cos(goal[2])
+    data[D_GCS + 1] = math.sin(goal[2])
+
+
+def work_size(horizon: int) -> int:
+    """Length of the ``work`` vector ocp_cost_grad needs: states (N+1)·5, cos/sin (N+1)·2."""
+    return 7 * (horizon + 1)
 
 
 def data_size(horizon: int, max_obstacles: int) -> int:
@@ -147,7 +160,7 @@ def _alm_term(g, y, c):
 
 
 @njit(cache=True)
-def _state_terms(k, n, x, y, th, v, om, data, penalty):
+def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
     """ℓ(s_k) + ALM terms at s_k and the gradient (x, y, θ, v, ω); terminal ℓ when k = n."""
     if k < n:
         qo = D_Q
@@ -157,17 +170,19 @@ def _state_terms(k, n, x, y, th, v, om, data, penalty):
         qvo = D_QNV
     ex = x - data[D_GOAL]
     ey = y - data[D_GOAL + 1]
-    eth = th - data[D_GOAL + 2]
+    # cos/sin of θ − θ_g from those of θ and θ_g (no extra trigonometric calls)
+    ce = cth * data[D_GCS] + sth * data[D_GCS + 1]
+    se = sth * data[D_GCS] - cth * data[D_GCS + 1]
     qx = data[qo]
     qy = data[qo + 1]
     qt = data[qo + 2]
     qv = data[qvo]
     qw = data[qvo + 1]
-    c = (qx * ex * ex + qy * ey * ey + 2.0 * qt * (1.0 - math.cos(eth))
+    c = (qx * ex * ex + qy * ey * ey + 2.0 * qt * (1.0 - ce)
          + qv * v * v + qw * om * om)
     gx = 2.0 * qx * ex
     gy = 2.0 * qy * ey
-    gt = 2.0 * qt * math.sin(eth)
+    gt = 2.0 * qt * se
     gv = 2.0 * qv * v
     gw = 2.0 * qw * om
     if k >= 1 and penalty > 0.0:
@@ -225,13 +240,16 @@ def _cost(u, data, penalty):
     rw = data[D_R + 1]
     total = 0.0
     for k in range(n):
-        c, _, _, _, _, _ = _state_terms(k, n, x, y, th, v, om, data, penalty)
+        cth = math.cos(th)
+        sth = math.sin(th)
+        c, _, _, _, _, _ = _state_terms(k, n, x, y, cth, sth, v, om, data, penalty)
         av = u[2 * k]
         aw = u[2 * k + 1]
         total += c + rv * av * av + rw * aw * aw
-        x, y, th, v, om = (x + dt * v * math.cos(th), y + dt * v * math.sin(th),
+        x, y, th, v, om = (x + dt * v * cth, y + dt * v * sth,
                            th + dt * om, v + dt * av, om + dt * aw)
-    c, _, _, _, _, _ = _state_terms(n, n, x, y, th, v, om, data, penalty)
+    c, _, _, _, _, _ = _state_terms(n, n, x, y, math.cos(th), math.sin(th), v, om, data,
+                                    penalty)
     return total + c
 
 
@@ -239,6 +257,28 @@ def _cost(u, data, penalty):
 def ocp_cost(u, data, work):
     """J(u) including the penalty at weight data[D_PENALTY] (``work`` unused)."""
     return _cost(u, data, data[D_PENALTY])
+
+
+@njit(cache=True)
+def _rollout_cs(u, data, states, cs):
+    """Euler rollout into ``states`` (N+1, 5) and cos θ_k, sin θ_k into ``cs`` (N+1, 2)."""
+    n = int(data[D_N])
+    dt = data[D_DT]
+    for i in range(5):
+        states[0, i] = data[D_X0 + i]
+    for k in range(n):
+        x, y, th, v, om = states[k, 0], states[k, 1], states[k, 2], states[k, 3], states[k, 4]
+        c = math.cos(th)
+        s = math.sin(th)
+        cs[k, 0] = c
+        cs[k, 1] = s
+        states[k + 1, 0] = x + dt * v * c
+        states[k + 1, 1] = y + dt * v * s
+        states[k + 1, 2] = th + dt * om
+        states[k + 1, 3] = v + dt * u[2 * k]
+        states[k + 1, 4] = om + dt * u[2 * k + 1]
+    cs[n, 0] = math.cos(states[n, 2])
+    cs[n, 1] = math.sin(states[n, 2])
 
 
 @njit(cache=True)
@@ -259,15 +299,16 @@ def rollout(u, data, states):
 
 @njit(cache=True)
 def ocp_cost_grad(u, data, work, grad):
-    """J(u) and ∇J(u) by the adjoint recursion; ``work`` holds ≥ 5(N+1) floats (states)."""
+    """J(u) and ∇J(u) by the adjoint recursion; ``work`` holds ≥ work_size(N) floats."""
     n = int(data[D_N])
     dt = data[D_DT]
     penalty = data[D_PENALTY]
     rv = data[D_R]
     rw = data[D_R + 1]
     states = work[: 5 * (n + 1)].reshape((n + 1, 5))
-    rollout(u, data, states)
-    c, lx, ly, lt, lv, lw = _state_terms(n, n, states[n, 0], states[n, 1], states[n, 2],
+    cs = work[5 * (n + 1): 7 * (n + 1)].reshape((n + 1, 2))
+    _rollout_cs(u, data, states, cs)
+    c, lx, ly, lt, lv, lw = _state_terms(n, n, states[n, 0], states[n, 1], cs[n, 0], cs[n, 1],
                                          states[n, 3], states[n, 4], data, penalty)
     total = c
     for k in range(n - 1, -1, -1):
@@ -275,13 +316,12 @@ def ocp_cost_grad(u, data, work, grad):
         aw = u[2 * k + 1]
         grad[2 * k] = 2.0 * rv * av + dt * lv
         grad[2 * k + 1] = 2.0 * rw * aw + dt * lw
-        th = states[k, 2]
+        ct = cs[k, 0]
+        st = cs[k, 1]
         v = states[k, 3]
-        c, gx, gy, gt, gv, gw = _state_terms(k, n, states[k, 0], states[k, 1], th, v,
+        c, gx, gy, gt, gv, gw = _state_terms(k, n, states[k, 0], states[k, 1], ct, st, v,
                                              states[k, 4], data, penalty)
         total += c + rv * av * av + rw * aw * aw
-        ct = math.cos(th)
-        st = math.sin(th)
         lx, ly, lt, lv, lw = (gx + lx, gy + ly, gt + lt + dt * v * (ly * ct - lx * st),
                               gv + lv + dt * (lx * ct + ly * st), gw + lw + dt * lt)
     return total

@@ -45,9 +45,12 @@ class NmpcPlanner:
     Warm start: the previous solution shifted by round((t − t_prev)/dt) stages, its last
     stage repeated; dropped (cold start u = 0, penalty back to ``penalty_initial``) when the
     goal moves by more than ``goal_reset_distance``, time goes backwards, the shift is ≥ N,
-    or after a fallback. The penalty restarts at c_prev/growth (bounded to
-    [penalty_initial, penalty_max]) after a converged plan and at ``penalty_initial`` after
-    any other outcome, so it cannot compound across failed solves.
+    or after a fallback. The ALM multipliers are warm-started the same way (shifted per
+    stage; kept while the obstacle count is unchanged). The penalty restarts at
+    c_prev/growth after a converged plan, at c_prev after one that ran out of time or
+    iterations (the outer loop continues where it stopped), always bounded to
+    [penalty_initial, penalty_max]; after an ``infeasible`` plan penalty and multipliers
+    restart from ``penalty_initial`` and 0, so neither can compound across failed solves.
     """
 
     def __init__(self, settings: PlannerSettings | None = None) -> None:
@@ -58,7 +61,7 @@ class NmpcPlanner:
         nu = 2 * n
         self._lo = np.tile([-s.a_v_max, -s.a_omega_max], n)
         self._hi = np.tile([s.a_v_max, s.a_omega_max], n)
-        self._work = np.zeros(5 * (n + 1))
+        self._work = np.zeros(ok.work_size(n))
         self._vec = np.zeros((pk.N_VEC, nu))
         self._mem_s = np.zeros((s.lbfgs_memory, nu))
         self._mem_y = np.zeros((s.lbfgs_memory, nu))
@@ -170,7 +173,7 @@ class NmpcPlanner:
         d = self._data
         d[ok.D_X0:ok.D_X0 + 3] = pose
         d[ok.D_X0 + 3:ok.D_X0 + 5] = velocity
-        d[ok.D_GOAL:ok.D_GOAL + 3] = goal
+        ok.set_goal(d, goal)
         ok.solve_ocp(self._u, self._lo, self._hi, d, self._work, self._vec, self._mem_s,
                      self._mem_y, self._mem_rho, self._mem_alpha, self._obstacles, count,
                      self._use_turn_rate, s.tolerance, s.max_iterations,
@@ -192,13 +195,14 @@ class NmpcPlanner:
                         solve_time_s=time.perf_counter() - start)
         self._has_warm = True
         penalty = float(out[ok.O_PENALTY])
-        if code == pk.CONVERGED:
-            self._penalty_next = min(max(penalty / s.penalty_growth, s.penalty_initial),
-                                     s.penalty_max)
-            self._save_multipliers(count)
-        else:
+        if code == ok.INFEASIBLE:
             self._penalty_next = s.penalty_initial
             self._multipliers_prev = None
+        else:
+            # converged: relax c by one growth step; out of time/iterations: continue there
+            relaxed = penalty / s.penalty_growth if code == pk.CONVERGED else penalty
+            self._penalty_next = min(max(relaxed, s.penalty_initial), s.penalty_max)
+            self._save_multipliers(count)
         states = self._states
         return Plan(times=t + s.dt * np.arange(self._n + 1), states=states[:, :3].copy(),
                     velocities=states[:, 3:].copy(),

@@ -95,7 +95,7 @@ def make_problem(n=15, seed=0, penalty=50.0):
     obstacles = np.array([[0.7, 0.5, -0.1, 0.05, 0.2, 0.0], [1.0, 0.1, 0.0, 0.2, 0.3, 0.0]])
     data = planner._data.copy()
     data[ok.D_X0:ok.D_X0 + 5] = x0
-    data[ok.D_GOAL:ok.D_GOAL + 3] = goal
+    ok.set_goal(data, goal)
     buf = np.zeros((20, 6))
     buf[:2] = obstacles
     ok.predict_obstacles(buf, 2, data, False)
@@ -124,7 +124,7 @@ def test_kernel_matches_numpy_reference(seed, fast):
     if fast:  # starting above the velocity limits: the braking envelope is active
         prob['x0'][3:5] = [0.9, -1.2]
         data[ok.D_X0 + 3:ok.D_X0 + 5] = [0.9, -1.2]
-    work = np.zeros(5 * 16)
+    work = np.zeros(ok.work_size(15))
     grad = np.zeros_like(u)
     f = ok.ocp_cost_grad(u, data, work, grad)
     f_ref, g_ref = reference_cost_grad(u, prob)
@@ -137,7 +137,7 @@ def test_kernel_matches_numpy_reference(seed, fast):
 def test_gradient_matches_central_differences(seed):
     data, prob, u = make_problem(seed=seed, penalty=200.0)
     u[0:6:2] = 2.0  # push v over v_max in the first stages
-    work = np.zeros(5 * 16)
+    work = np.zeros(ok.work_size(15))
     grad = np.zeros_like(u)
     ok.ocp_cost_grad(u, data, work, grad)
     # the instance must exercise the penalties it claims to test
