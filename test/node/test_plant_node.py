@@ -170,7 +170,7 @@ def test_realtime_topics_rates_commands_faults_and_sigint(ros_env, probe, proces
     assert diags and diags[-1]['name'] == 'plant'
     assert int(diags[-1]['values']['commands_rejected']) >= 3
     assert set(diags[-1]['values']) >= {'tau_d_r', 'tau_d_l', 'eta1', 'eta2', 'mu'}
-    assert plant.stop(signal.SIGINT) == 0
+    assert plant.stop(signal.SIGINT) == 0, plant.output
     assert 'rejected' in plant.output
 
 
@@ -207,7 +207,7 @@ def test_lockstep_waits_for_commands_and_matches_the_in_process_plant(ros_env, p
     assert pose[2] == quaternion_to_yaw(*yaw_to_quaternion(expected.pose[2]))
     assert twist.tolist() == expected.body_twist.tolist()
     assert len(set(_stamps(rx['/odom'])[-60:])) == 60
-    assert plant.stop(signal.SIGTERM) == 0
+    assert plant.stop(signal.SIGTERM) == 0, plant.output
 
 
 def test_lockstep_timeout_steps_with_deadman_policy(ros_env, probe, processes):
@@ -222,5 +222,5 @@ def test_lockstep_timeout_steps_with_deadman_policy(ros_env, probe, processes):
                for m in rx['/joint_states']}
     assert efforts[TS_NS] == [5.0, 5.0] and efforts[10 * TS_NS] == [5.0, 5.0]
     assert efforts[12 * TS_NS] == [0.0, 0.0] and efforts[15 * TS_NS] == [0.0, 0.0]
-    assert plant.stop(signal.SIGINT) == 0
+    assert plant.stop(signal.SIGINT) == 0, plant.output
     assert 'lockstep: no /wheel_torque' in plant.output
