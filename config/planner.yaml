@@ -14,21 +14,18 @@ planner:
     obstacle_wait_timeout: 2.0    # s (wall): bound of that wait
     frame_id: odom
     publish_path: true
-    # --- NMPC (PlannerSettings; SPEC §3 / paper defaults) ----------------------------------
+    # --- NMPC (PlannerSettings) — the paper's values (SPEC §3) -----------------------------
+    # Solver internals (tolerance, max_iterations, time_budget_s, lbfgs_memory, terminal
+    # weights, penalty/ALM settings) keep the PlannerSettings defaults unless set here;
+    # `--help` lists every key with its default.
     horizon: 19                   # N stages (read-only: sizes the workspace)
     dt: 0.1                       # s, planner Euler step
     q_pose: [6.0, 11.0, 0.02]
     q_velocity: [0.02, 0.02]
     r_accel: [0.04, 0.04]
-    q_terminal_pose: [60.0, 110.0, 2.0]
-    q_terminal_velocity: [1.0, 1.0]
     v_max: 0.45                   # m/s
     omega_max: 0.7853981633974483 # rad/s (45 deg/s)
     a_v_max: 3.0                  # m/s^2
     a_omega_max: 0.7853981633974483  # rad/s^2 (45 deg/s^2)
     robot_radius: 0.3             # m
     # workspace: [x_min, x_max, y_min, y_max]   # m; unset = no workspace constraint
-    tolerance: 0.001
-    max_iterations: 500
-    time_budget_s: 0.05           # s (wall) per plan
-    lbfgs_memory: 10              # read-only: sizes the L-BFGS buffers

@@ -202,7 +202,7 @@ class PlanningSupervisor:
         t_odom, pose, velocity = self._odom
         age = ns_to_seconds(t_ns - t_odom)
         if age > self.policy.odom_timeout_s:
-            return self._brake(t_ns, pose, velocity, f'odometry stale ({age:.3f} s old)', '',
+            return self._brake(t_ns, pose, velocity, f'odometry stale ({age:.3f} s old)', None,
                                obs)
         if self.goal is None:
             return self._brake(t_ns, pose, velocity, self.goal_reason, None, obs)

@@ -139,7 +139,7 @@ def with_default_params_file(argv: list[str], node_name: str) -> list[str]:
 
     try:
         path = config_path(f'{node_name}.yaml')
-    except FileNotFoundError:
+    except OSError:  # FileNotFoundError, or the ament index without AMENT_PREFIX_PATH
         return list(argv)
     if not path.is_file():
         return list(argv)

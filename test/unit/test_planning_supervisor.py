@@ -71,7 +71,7 @@ def test_no_goal_brakes_and_holds():
     sup, planner = make()
     sup.set_odometry(0, [0, 0, 0], [0.3, 0.1])
     d = sup.plan(0)
-    assert d.fallback_reason == NO_GOAL and not planner.calls
+    assert d.fallback_reason == NO_GOAL and not planner.calls and d.solved is None
     assert_braking(d.plan, [0.3, 0.1])
 
 
@@ -109,7 +109,7 @@ def test_goal_outside_workspace_rejected_and_brakes():
     assert 'outside workspace' in reason
     sup.set_odometry(0, [0, 0, 0], [0.4, 0.0])
     d = sup.plan(0)
-    assert d.fallback_reason == reason and not planner.calls
+    assert d.fallback_reason == reason and not planner.calls and d.solved is None
     assert_braking(d.plan, [0.4, 0.0])
     # the robot disc must fit: 4.8 + 0.3 > 5.0
     assert not goal_in_workspace([4.8, 0.0], SETTINGS.workspace, SETTINGS.robot_radius)
@@ -123,7 +123,7 @@ def test_stale_odometry_brakes_from_the_last_state():
     sup.set_goal([3.0, 4.0, 0.0])
     sup.set_odometry(0, [1.0, 1.0, 0.0], [0.3, 0.0])
     d = sup.plan(210_000_000)
-    assert 'stale' in d.fallback_reason and not planner.calls
+    assert 'stale' in d.fallback_reason and not planner.calls and d.solved is None
     assert d.t_ns == 210_000_000
     assert_braking(d.plan, [0.3, 0.0])
     assert sup.plan(200_000_000).fallback_reason == ''  # exactly at the timeout: fresh

@@ -1,0 +1,346 @@
+"""``planner`` node: NMPC (PANOC) reference trajectories from odometry, goal and obstacles.
+
+Subscribes ``/odom`` (nav_msgs/Odometry, raw: only the stamp is read until a plan needs the
+state), ``/goal_pose`` (geometry_msgs/PoseStamped), ``/obstacles`` (sensor_msgs/PointCloud2,
+fields x, y, vx, vy, radius, id). Publishes ``/reference_trajectory``
+(trajectory_msgs/MultiDOFJointTrajectory, stamped with the plan time), ``/plan``
+(nav_msgs/Path) and ``/diagnostics``.
+
+Modes (``docs/lockstep.md``):
+
+* ``realtime``: a timer at ``rate`` on the node clock (sim time with ``use_sim_time``) plans
+  from the latest odometry; the plan time is that odometry's stamp, or now when it is stale.
+* ``lockstep``: plans on every ``/odom`` whose stamp t_k is a planning tick
+  (t_k mod (1/rate) = 0, i.e. k mod plan_every = 0), from that odometry and the latest
+  obstacles with stamp ≤ t_k; when ``/obstacles`` has a publisher and the message stamped at
+  the latest multiple of ``obstacle_period`` ≤ t_k has not arrived, it waits for it (at most
+  ``obstacle_wait_timeout`` s of wall time, then plans without it and warns).
+
+The inputs, staleness rules and the braking fallback live in
+:class:`ppc_ros.planning_supervisor.PlanningSupervisor` (no ROS), shared with the in-process
+loop.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import PointCloud2
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
+from ppc_ros.conversions.obstacles import pointcloud_to_obstacles
+from ppc_ros.conversions.state import odometry_to_arrays
+from ppc_ros.conversions.trajectory import (
+    cdr_stamp_ns,
+    goal_to_array,
+    plan_to_path,
+    plan_to_trajectory_cdr,
+)
+from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.settings_params import (
+    declare_all,
+    settings_from_values,
+    settings_param_specs,
+    with_default_params_file,
+)
+from ppc_ros.planning import NmpcPlanner, PlannerSettings
+from ppc_ros.planning_supervisor import NO_GOAL, NO_ODOMETRY, PlanningPolicy, PlanningSupervisor
+
+NAME = 'planner'
+SUMMARY = (
+    'NMPC planner (PANOC): plans from /odom, /goal_pose and /obstacles and publishes '
+    '/reference_trajectory, /plan and /diagnostics; brakes to rest when no good plan exists.'
+)
+
+NODE_SPECS = [
+    ParamSpec('mode', 'realtime', 'realtime: plan on a timer at rate; lockstep: plan on each '
+              '/odom stamped at a planning tick', choices=('realtime', 'lockstep'),
+              read_only=True),
+    ParamSpec('rate', 10.0, 'planning rate; planner period = 1/rate', 'Hz', 0.1, 100.0,
+              read_only=True),
+    ParamSpec('control_period', 0.01, 'plant step Ts; in lockstep 1/rate must be a multiple '
+              '(plan_every = round(1/(rate*Ts)))', 's', 1e-4, 1.0, read_only=True),
+    ParamSpec('odom_timeout', 0.2, 'odometry older than this at plan time is stale: brake',
+              's', 1e-3, 10.0),
+    ParamSpec('max_violation', 0.05, 'largest accepted constraint violation of a plan, else '
+              'brake', 'm', 0.0, 10.0),
+    ParamSpec('obstacle_period', 0.1, 'period of /obstacles on sim time; lockstep waits for '
+              'the message of the latest multiple <= t_k (0: never wait)', 's', 0.0, 10.0),
+    ParamSpec('obstacle_wait_timeout', 2.0, 'wall-time bound of that wait', 's', 0.0, 60.0),
+    ParamSpec('frame_id', 'odom', 'world frame of odometry, goal, obstacles and plans',
+              read_only=True),
+    ParamSpec('publish_path', True, 'also publish /plan (nav_msgs/Path)'),
+]
+
+_PLANNER_RANGES = {
+    'horizon': (1, 500), 'dt': (1e-3, 2.0), 'v_max': (1e-3, 20.0),
+    'omega_max': (1e-3, 20.0), 'a_v_max': (1e-3, 100.0), 'a_omega_max': (1e-3, 100.0),
+    'robot_radius': (0.0, 10.0), 'tolerance': (1e-12, 1e3), 'max_iterations': (1, 100000),
+    'time_budget_s': (1e-4, 10.0), 'lbfgs_memory': (1, 100),
+    'constraint_tolerance': (1e-9, 1.0), 'penalty_initial': (1e-9, 1e12),
+    'penalty_growth': (1.0, 1e6), 'penalty_max': (1e-9, 1e15),
+    'max_outer_iterations': (1, 1000), 'goal_reset_distance': (1e-9, 100.0),
+}
+_PLANNER_UNITS = {
+    'dt': 's', 'v_max': 'm/s', 'omega_max': 'rad/s', 'a_v_max': 'm/s^2',
+    'a_omega_max': 'rad/s^2', 'robot_radius': 'm', 'workspace': 'm', 'time_budget_s': 's',
+}
+PLANNER_SPECS = settings_param_specs(
+    PlannerSettings, _PLANNER_RANGES, read_only=('horizon', 'lbfgs_memory'), units=_PLANNER_UNITS
+)
+SPECS = NODE_SPECS + PLANNER_SPECS
+_PLANNER_KEYS = tuple(s.name for s in PLANNER_SPECS)
+_NS = 1_000_000_000
+
+
+def _policy(values: dict) -> PlanningPolicy:
+    return PlanningPolicy(odom_timeout_s=float(values['odom_timeout']),
+                          max_violation=float(values['max_violation']))
+
+
+class PlannerNode(Node):
+    """The ``planner`` node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        self._warned: dict[str, float] = {}
+        self._values = declare_all(self, SPECS)
+        v = self._values
+        try:
+            settings = settings_from_values(PlannerSettings, {k: v[k] for k in _PLANNER_KEYS})
+            policy = _policy(v)
+        except ConfigError as exc:
+            raise ParameterError(str(exc)) from None
+        self._period_ns = int(round(_NS / v['rate']))
+        ts_ns = int(round(v['control_period'] * _NS))
+        if v['mode'] == 'lockstep' and self._period_ns % ts_ns:
+            raise ParameterError(
+                f"parameter 'rate': planner period {self._period_ns} ns is not a multiple of "
+                f'control_period {ts_ns} ns (lockstep plans on plant steps)')
+        self._frame = v['frame_id']
+        self._lockstep = v['mode'] == 'lockstep'
+        self._obstacle_period_ns = int(round(v['obstacle_period'] * _NS))
+        self._pending_settings: PlannerSettings | None = None
+
+        planner = NmpcPlanner(settings)
+        self._warm_up(planner, settings)
+        self._sup = PlanningSupervisor(planner, settings, policy)
+
+        self._odom_raw: bytes | None = None
+        self._odom_raw_t = -1
+        self._odom_parsed_t = -1
+        self._last_tick = -1
+        self._pending_t: int | None = None
+        self._pending_since = 0.0
+        self._last_plan_t = -1
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._traj_pub = self.create_publisher(MultiDOFJointTrajectory, 'reference_trajectory',
+                                               reliable)
+        self._path_pub = self.create_publisher(Path, 'plan', reliable)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
+        self._obstacle_topic = self.resolve_topic_name('obstacles')
+        self.create_subscription(Odometry, 'odom', self._on_odom, reliable, raw=True)
+        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, reliable)
+        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles, reliable)
+        self._wait_timer = self.create_timer(
+            max(v['obstacle_wait_timeout'], 1e-3), self._on_wait_timeout,
+            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+        if not self._lockstep:
+            self.create_timer(1.0 / v['rate'], self._on_timer)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.get_logger().info(
+            f'planner ready: mode={v["mode"]} rate={v["rate"]} Hz N={settings.horizon} '
+            f'dt={settings.dt} s')
+
+    # --- set-up ---------------------------------------------------------------------------
+    def _warm_up(self, planner, settings: PlannerSettings) -> None:
+        """Run one plan so numba compiles (or loads its cache) before the first real tick."""
+        t0 = time.perf_counter()
+        planner.plan(0.0, np.zeros(3), np.zeros(2), np.array([1.0, 0.0, 0.0]),
+                     np.array([[0.5, 1.0, 0.0, 0.0, 0.1]]))
+        planner.reset()
+        self.get_logger().info(f'planner warm-up (compile/cache load) took '
+                               f'{time.perf_counter() - t0:.2f} s')
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """Validate first (settings constructor / policy), apply at the next planning tick."""
+        values = dict(self._values)
+        for p in params:
+            values[p.name] = p.value
+        try:
+            settings = settings_from_values(PlannerSettings,
+                                            {k: values[k] for k in _PLANNER_KEYS})
+            policy = _policy(values)
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._values = values
+        if settings != self._sup.settings:
+            self._pending_settings = settings
+        self._sup.policy = policy
+        return SetParametersResult(successful=True)
+
+    def _apply_pending_settings(self) -> None:
+        if self._pending_settings is None:
+            return
+        settings, self._pending_settings = self._pending_settings, None
+        self._sup.planner = NmpcPlanner(settings)
+        self._sup.settings = settings
+        self.get_logger().info('planner settings changed: planner rebuilt (warm start dropped)')
+
+    # --- inputs ---------------------------------------------------------------------------
+    def _warn(self, key: str, text: str) -> None:
+        """Log a warning at most once per second per ``key`` (wall time)."""
+        now = time.monotonic()
+        if now - self._warned.get(key, -math.inf) >= 1.0:
+            self._warned[key] = now
+            self.get_logger().warning(text)
+
+    def _on_odom(self, data: bytes) -> None:
+        try:
+            t = cdr_stamp_ns(data)
+        except InputError as exc:
+            self._warn('odom', f'odom ignored: {exc}')
+            return
+        self._odom_raw, self._odom_raw_t = data, t
+        if self._lockstep and t % self._period_ns == 0 and t > self._last_tick:
+            self._last_tick = t
+            self._pending_t = t
+            self._pending_since = time.monotonic()
+            self._service_pending()
+
+    def _parse_latest_odom(self) -> None:
+        """Deserialise the newest /odom (only when a plan needs it); keep the last good one."""
+        if self._odom_raw is None or self._odom_raw_t == self._odom_parsed_t:
+            return
+        self._odom_parsed_t = self._odom_raw_t
+        try:
+            msg = deserialize_message(self._odom_raw, Odometry)
+            t_ns, pose, twist = odometry_to_arrays(msg)
+            self._sup.set_odometry(t_ns, pose, (twist[0], twist[2]))
+        except InputError as exc:
+            self._warn('odom', f'odom ignored (last good state kept): {exc}')
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        try:
+            _, goal = goal_to_array(msg, self._frame)
+        except InputError as exc:
+            self.get_logger().warning(f'goal ignored: {exc}')  # user input: never throttled
+            return
+        reason = self._sup.set_goal(goal)
+        if reason:
+            self.get_logger().warning(reason)
+        else:
+            self.get_logger().info(f'goal set: {goal.tolist()}')
+
+    def _on_obstacles(self, msg: PointCloud2) -> None:
+        try:
+            t_ns, arr, _ = pointcloud_to_obstacles(msg, self._frame)
+            self._sup.set_obstacles(t_ns, arr)
+        except InputError as exc:
+            self._warn('obstacles', f'obstacles ignored (last good kept): {exc}')
+            return
+        self._service_pending()
+
+    # --- planning ticks -------------------------------------------------------------------
+    def _missing_obstacles(self, t_ns: int) -> bool:
+        """Lockstep: the obstacle message of the latest period multiple ≤ t_ns is due."""
+        if self._obstacle_period_ns <= 0 or self.count_publishers(self._obstacle_topic) == 0:
+            return False
+        expected = (t_ns // self._obstacle_period_ns) * self._obstacle_period_ns
+        latest = self._sup.latest_obstacle_stamp_ns
+        return latest is None or latest < expected
+
+    def _service_pending(self, timed_out: bool = False) -> None:
+        t = self._pending_t
+        if t is None:
+            return
+        if self._missing_obstacles(t):
+            if not timed_out:
+                if self._wait_timer.is_canceled():
+                    self._wait_timer.reset()
+                return
+            self._warn('obstacle_wait',
+                       f'planning at t={t * 1e-9:.3f} s without the obstacle message due '
+                       f'(waited {time.monotonic() - self._pending_since:.2f} s)')
+        self._wait_timer.cancel()
+        self._pending_t = None
+        self._parse_latest_odom()
+        self._plan_and_publish(t)
+
+    def _on_wait_timeout(self) -> None:
+        self._wait_timer.cancel()
+        self._service_pending(timed_out=True)
+
+    def _on_timer(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        if now == 0:
+            return
+        self._parse_latest_odom()
+        t_odom = self._sup.odometry_stamp_ns
+        fresh = t_odom is not None and (now - t_odom) * 1e-9 <= self._sup.policy.odom_timeout_s
+        if fresh and t_odom == self._last_plan_t:
+            return  # no new state since the last plan (the plant is paused)
+        self._plan_and_publish(t_odom if fresh else now)
+
+    def _plan_and_publish(self, t_ns: int) -> None:
+        self._apply_pending_settings()
+        d = self._sup.plan(t_ns)
+        if d.plan is None:
+            self._warn('no_plan', f'no plan at t={t_ns * 1e-9:.3f} s: {d.fallback_reason}')
+            self._diag_pub.publish(diagnostic_array(
+                t_ns, NAME, WARN, NO_ODOMETRY, {'fallback_reason': NO_ODOMETRY}))
+            return
+        self._last_plan_t = t_ns
+        self._traj_pub.publish(plan_to_trajectory_cdr(d.t_ns, d.plan, self._frame))
+        if self._values['publish_path']:
+            self._path_pub.publish(plan_to_path(d.t_ns, d.plan, self._frame))
+        solved = d.solved
+        status = str(d.plan.status)
+        if d.fallback_reason and d.fallback_reason != NO_GOAL:
+            level, message = WARN, f'braking: {d.fallback_reason}'
+            self._warn('braking', f'publishing a braking trajectory: {d.fallback_reason}')
+        elif d.fallback_reason:
+            level, message = OK, f'holding: {d.fallback_reason}'
+        else:
+            level = OK if status == 'converged' else WARN
+            message = status
+        nan = math.nan
+        self._diag_pub.publish(diagnostic_array(d.t_ns, NAME, level, message, {
+            'status': status,
+            'solver_status': str(solved.status) if solved is not None else 'not run',
+            'solve_time_ms': 1e3 * float(solved.solve_time_s) if solved is not None else 0.0,
+            'iterations': int(solved.iterations) if solved is not None else 0,
+            'residual': float(solved.residual) if solved is not None else nan,
+            'max_violation': float(solved.max_violation) if solved is not None else nan,
+            'cost': float(solved.cost) if solved is not None else nan,
+            'horizon': int(d.plan.horizon),
+            'fallback_reason': d.fallback_reason,
+            'obstacles': int(d.obstacles.shape[0]),
+            'goal': '' if self._sup.goal is None else repr(self._sup.goal.tolist()),
+        }))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``planner`` / ``ppc-planner``; returns the exit code."""
+    argv = list(sys.argv if argv is None else argv)
+    parse_help(argv, NAME, SUMMARY, SPECS)
+    return run_node(PlannerNode, with_default_params_file(argv, NAME))
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,240 @@
+"""``planner`` node: topics and types, rate on sim time, fallbacks, lockstep ticks, signals.
+
+The node runs as a subprocess (``python -m ppc_ros.nodes.planner_node``) with sim time; this
+test publishes /clock, /odom, /goal_pose and /obstacles and reads /reference_trajectory,
+/plan and /diagnostics. Every wait is bounded.
+"""
+
+import math
+import signal
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from harness import NodeProcess, RosTestNode
+from nav_msgs.msg import Odometry, Path
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from ppc_ros.conversions.diagnostics import parse_diagnostics
+from ppc_ros.conversions.obstacles import obstacles_to_pointcloud
+from ppc_ros.conversions.state import odometry_msg
+from ppc_ros.conversions.time import stamp_to_ns
+from ppc_ros.conversions.trajectory import goal_msg, trajectory_msg_to_arrays
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+TS = 10_000_000  # ns, plant step
+TICK = 100_000_000  # ns, planner period at 10 Hz
+OBSTACLES = np.array([[2.0, 1.0, -0.2, 0.0, 0.2]])
+WORKSPACE = '[-1.0,6.0,-1.0,6.0]'
+
+
+def make_test_node(name):
+    tn = RosTestNode(name)
+    for topic, typ in (('/clock', Clock), ('/odom', Odometry), ('/goal_pose', PoseStamped),
+                       ('/obstacles', PointCloud2)):
+        tn.publisher(topic, typ)
+    tn.collect('/reference_trajectory', MultiDOFJointTrajectory)
+    tn.collect('/plan', Path)
+    tn.collect('/diagnostics', DiagnosticArray)
+    return tn
+
+
+def odom(t_ns, pose=(0.0, 0.0, 0.0), v=0.0):
+    return odometry_msg(t_ns, np.array(pose, dtype=float), np.array([v, 0.0, 0.0]))
+
+
+def diag_values(tn):
+    return [d['values'] for m in tn.received['/diagnostics'] for d in parse_diagnostics(m)
+            if d['name'] == 'planner']
+
+
+class Driver:
+    """Steps sim time: /clock then /odom every 10 ms, /obstacles every 100 ms."""
+
+    def __init__(self, tn):
+        self.tn = tn
+        self.k = 0
+        self.pose = (0.0, 0.0, 0.0)
+        self.v = 0.0
+
+    def step(self, n, odom_on=True, obstacles_on=True, nan_odom=False, wall_per_step=0.004):
+        for _ in range(n):
+            t = self.k * TS
+            self.tn.clock(t)
+            if odom_on:
+                msg = odom(t, self.pose, self.v)
+                if nan_odom:
+                    msg.pose.pose.position.x = math.nan
+                self.tn.publish('/odom', msg)
+            if obstacles_on and t % TICK == 0:
+                self.tn.publish('/obstacles', obstacles_to_pointcloud(
+                    t, OBSTACLES, np.array([1], dtype=np.uint32)))
+            self.tn.spin_for(wall_per_step)
+            self.k += 1
+
+
+@pytest.fixture(scope='module')
+def realtime(ros_env):
+    proc = NodeProcess('ppc_ros.nodes.planner_node', {'workspace': WORKSPACE}, ros_env)
+    tn = make_test_node('planner_rt_test')
+    try:
+        tn.wait_for_node(proc, ['/odom', '/goal_pose', '/obstacles'],
+                         ['/reference_trajectory', '/plan', '/diagnostics'])
+        yield proc, tn, Driver(tn)
+    finally:
+        tn.close()
+        if proc.alive():
+            proc.stop(signal.SIGKILL)
+
+
+def test_realtime_plans_at_rate_on_sim_time(realtime):
+    proc, tn, drv = realtime
+    tn.publish('/goal_pose', goal_msg(0, (3.0, 4.0, 0.0)))
+    drv.step(5)
+    traj = tn.received['/reference_trajectory']
+    traj.clear()
+    tn.received['/plan'].clear()
+    t_start = drv.k * TS
+    drv.step(200)  # 2 s of sim time
+    tn.spin_for(0.3)
+    t_end = drv.k * TS
+    stamps = np.array([stamp_to_ns(m.header.stamp) for m in traj])
+    # 10 Hz on sim time: ~20 plans in 2 s (timer ticks are sim-time multiples of 0.1 s)
+    assert 17 <= len(stamps) <= 21, stamps
+    assert np.all((stamps >= t_start - TICK) & (stamps <= t_end))
+    assert np.all(stamps % TS == 0), 'plan time = the /odom stamp it planned from'
+    assert np.median(np.diff(stamps)) == pytest.approx(TICK, abs=TS)
+    a = trajectory_msg_to_arrays(traj[-1])
+    assert a.states.shape == (20, 3)  # N = 19 stages
+    np.testing.assert_allclose(a.states[0], [0.0, 0.0, 0.0], atol=1e-12)
+    assert np.all(np.diff(a.offsets_ns) == TICK)
+    assert len(tn.received['/plan']) >= 15
+    assert len(tn.received['/plan'][-1].poses) == 20
+    vals = diag_values(tn)[-1]
+    for key in ('solve_time_ms', 'iterations', 'residual', 'status', 'max_violation', 'cost',
+                'horizon', 'fallback_reason'):
+        assert key in vals
+    assert vals['fallback_reason'] == ''
+    assert vals['status'] in ('converged', 'max_iterations', 'time_limit')
+    assert vals['horizon'] == '19'
+    assert float(vals['solve_time_ms']) > 0.0
+
+
+def test_malformed_inputs_are_logged_and_survived(realtime):
+    proc, tn, drv = realtime
+    drv.step(15, nan_odom=True)  # the planner reads the latest /odom at its ticks
+    cloud = obstacles_to_pointcloud(0, OBSTACLES, np.array([1], dtype=np.uint32))
+    cloud.fields = [f for f in cloud.fields if f.name != 'radius']
+    tn.publish('/obstacles', cloud)
+    bad_goal = goal_msg(0, (1.0, 1.0, 0.0))
+    bad_goal.pose.position.y = math.inf
+    tn.publish('/goal_pose', bad_goal)
+    wrong_frame = goal_msg(0, (1.0, 1.0, 0.0), frame_id='map')
+    tn.publish('/goal_pose', wrong_frame)
+    tn.spin_for(0.3)
+    traj = tn.received['/reference_trajectory']
+    n0 = len(traj)
+    drv.step(50)
+    tn.spin_for(0.3)
+    assert proc.alive()
+    assert len(traj) >= n0 + 3, 'still planning after malformed input'
+    log = proc.log()
+    assert 'odom ignored' in log
+    assert "obstacles ignored" in log and "'radius' missing" in log
+    assert log.count('goal ignored') >= 2
+    assert diag_values(tn)[-1]['fallback_reason'] == '', 'the good goal is kept'
+
+
+def test_goal_outside_workspace_brakes_and_says_so(realtime):
+    proc, tn, drv = realtime
+    drv.v = 0.3  # moving: the braking trajectory must bring it to rest
+    tn.publish('/goal_pose', goal_msg(0, (10.0, 0.0, 0.0)))
+    tn.received['/diagnostics'].clear()
+    drv.step(40)
+    tn.spin_for(0.3)
+    vals = diag_values(tn)[-1]
+    assert 'outside workspace' in vals['fallback_reason']
+    assert vals['status'] == 'fallback'
+    a = trajectory_msg_to_arrays(tn.received['/reference_trajectory'][-1])
+    v = a.velocities[:, 0]
+    assert v[0] == pytest.approx(0.3)
+    assert np.all(np.diff(v) <= 1e-12) and v[-1] == 0.0
+    assert np.all(np.abs(a.accelerations[:, 0]) <= 3.0 + 1e-9)
+    assert 'outside workspace' in proc.log()
+    drv.v = 0.0
+    tn.publish('/goal_pose', goal_msg(0, (3.0, 4.0, 0.0)))
+    drv.step(20)
+    tn.spin_for(0.2)
+    assert diag_values(tn)[-1]['fallback_reason'] == ''
+
+
+def test_stale_odometry_brakes(realtime):
+    proc, tn, drv = realtime
+    tn.received['/diagnostics'].clear()
+    drv.step(50, odom_on=False)  # clock runs, odometry stops: stale after 0.2 s
+    tn.spin_for(0.3)
+    vals = diag_values(tn)
+    assert any('odometry stale' in v['fallback_reason'] for v in vals)
+    assert vals[-1]['status'] == 'fallback'
+    drv.step(20)
+    tn.spin_for(0.2)
+    assert diag_values(tn)[-1]['fallback_reason'] == ''
+
+
+def test_sigint_exits_zero(realtime):
+    proc, tn, drv = realtime
+    assert proc.stop(signal.SIGINT) == 0, proc.log()
+
+
+def test_lockstep_plans_on_ticks_and_waits_for_obstacles(ros_env):
+    proc = NodeProcess('ppc_ros.nodes.planner_node',
+                       {'mode': 'lockstep', 'obstacle_wait_timeout': 1.0}, ros_env)
+    tn = make_test_node('planner_ls_test')
+    try:
+        tn.wait_for_node(proc, ['/odom', '/goal_pose', '/obstacles'],
+                         ['/reference_trajectory', '/diagnostics'])
+        tn.wait_until(lambda: tn.node.count_subscribers('/obstacles') > 0, 10, 'obstacles')
+        tn.publish('/goal_pose', goal_msg(0, (3.0, 4.0, 0.0)))
+        tn.spin_for(0.2)
+        traj = tn.received['/reference_trajectory']
+
+        def stamps():
+            return [stamp_to_ns(m.header.stamp) for m in traj]
+
+        for k in range(25):
+            t = k * TS
+            tn.clock(t)
+            if k in (0, 10):
+                tn.publish('/obstacles', obstacles_to_pointcloud(
+                    t, OBSTACLES, np.array([1], dtype=np.uint32)))
+            # k = 20: no obstacle message for the tick; the planner waits, then plans
+            tn.publish('/odom', odom(t))
+            if k % 10 == 0:
+                tn.wait_until(lambda t=t: t in stamps(), 5.0, f'plan stamped {t}')
+            else:
+                tn.spin_for(0.01)
+        tn.spin_for(0.2)
+        assert stamps() == [0, TICK, 2 * TICK]
+        assert 'without the obstacle message due' in proc.log()  # k = 20: waited, then planned
+
+        # the odometry of a tick arrives before its obstacles: the plan waits for them
+        t = 30 * TS
+        tn.clock(t)
+        tn.publish('/odom', odom(t))
+        tn.spin_for(0.4)
+        assert t not in stamps(), 'planned before the obstacles of the tick arrived'
+        tn.publish('/obstacles', obstacles_to_pointcloud(
+            t, OBSTACLES, np.array([1], dtype=np.uint32)))
+        tn.wait_until(lambda: t in stamps(), 5.0, 'plan after the obstacles arrived')
+        tn.wait_until(lambda: any(stamp_to_ns(m.header.stamp) == t
+                                  for m in tn.received['/diagnostics']), 5.0, 'diagnostics')
+        assert diag_values(tn)[-1]['obstacles'] == '1'
+        assert proc.stop(signal.SIGTERM) == 0, proc.log()
+    finally:
+        tn.close()
+        if proc.alive():
+            proc.stop(signal.SIGKILL)
