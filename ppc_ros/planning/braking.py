@@ -23,19 +23,16 @@ def braking_plan(t: float, pose: ArrayLike, velocity: ArrayLike,
     s = settings or PlannerSettings()
     n = s.horizon
     dt = s.dt
+    pose = np.asarray(pose, dtype=float).reshape(3)
+    vel0 = np.asarray(velocity, dtype=float).reshape(2)
     limits = np.array([s.a_v_max, s.a_omega_max])
-    states = np.empty((n + 1, 3))
-    vel = np.empty((n + 1, 2))
-    acc = np.empty((n, 2))
-    states[0] = np.asarray(pose, dtype=float).reshape(3)
-    vel[0] = np.asarray(velocity, dtype=float).reshape(2)
-    for k in range(n):
-        acc[k] = -np.sign(vel[k]) * np.minimum(limits, np.abs(vel[k]) / dt)
-        x, y, th = states[k]
-        v, w = vel[k]
-        states[k + 1] = (x + dt * v * math.cos(th), y + dt * v * math.sin(th), th + dt * w)
-        vel[k + 1] = vel[k] + dt * acc[k]
-        vel[k + 1][np.abs(vel[k + 1]) < 1e-12] = 0.0
-    return Plan(times=t + dt * np.arange(n + 1), states=states, velocities=vel,
-                accelerations=acc, status='fallback', iterations=0, residual=math.nan,
-                cost=math.nan, max_violation=math.nan, solve_time_s=0.0)
+    k = np.arange(n + 1)[:, None]
+    # |Ω_k| = max(|Ω_0| − k·dt·a_max, 0): exact Euler steps of a_k = −sign(Ω_k)·min(a_max, |Ω_k|/dt)
+    vel = np.sign(vel0) * np.maximum(np.abs(vel0) - k * dt * limits, 0.0)
+    acc = np.diff(vel, axis=0) / dt
+    th = pose[2] + dt * np.concatenate([[0.0], np.cumsum(vel[:-1, 1])])
+    x = pose[0] + dt * np.concatenate([[0.0], np.cumsum(vel[:-1, 0] * np.cos(th[:-1]))])
+    y = pose[1] + dt * np.concatenate([[0.0], np.cumsum(vel[:-1, 0] * np.sin(th[:-1]))])
+    return Plan(times=t + dt * np.arange(n + 1), states=np.column_stack([x, y, th]),
+                velocities=vel, accelerations=acc, status='fallback', iterations=0,
+                residual=math.nan, cost=math.nan, max_violation=math.nan, solve_time_s=0.0)

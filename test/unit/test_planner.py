@@ -160,6 +160,13 @@ def test_braking_plan_stops_within_limits():
     assert np.all(np.abs(plan.accelerations) <= np.array([s.a_v_max, s.a_omega_max]) + 1e-12)
     assert plan.velocities[-1, 0] == 0.0 and plan.velocities[-1, 1] == 0.0
     assert np.all(np.diff(np.abs(plan.velocities), axis=0) <= 1e-12)
+    # fastest braking: |v| falls by a_max·dt per stage until 0
+    np.testing.assert_allclose(np.abs(plan.velocities[:, 1]),
+                               np.maximum(0.7 - 0.1 * s.a_omega_max * np.arange(21), 0.0))
+    np.testing.assert_allclose(np.diff(plan.velocities, axis=0), 0.1 * plan.accelerations)
+    np.testing.assert_allclose(np.diff(plan.states[:, 0]),
+                               0.1 * plan.velocities[:-1, 0] * np.cos(plan.states[:-1, 2]))
+    np.testing.assert_allclose(np.diff(plan.states[:, 2]), 0.1 * plan.velocities[:-1, 1])
 
 
 @pytest.mark.parametrize('horizon, tolerance', [(15, 1e-4), (15, None), (50, None)])
