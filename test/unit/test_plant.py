@@ -88,6 +88,47 @@ def _solve_ivp_reference(x0, torques, profile):
     return np.array(out)
 
 
+PWL = dict(times=(0.0, 3.01, 7.5337, 12.0), eta1=(0.0, 0.05, -0.02, 0.0),
+           eta2=(0.0, 0.02, 0.0, 0.0), mu=(0.04, 0.0, 0.04, 0.04), period=12.3)
+
+
+def pwl_profile(t):
+    """The PWL table read literally: np.interp of t mod period, slope of the segment."""
+    s = t % PWL['period']
+    k = np.searchsorted(PWL['times'], s, side='right') - 1
+    vals, slopes = [], []
+    for key in ('eta1', 'eta2', 'mu'):
+        v = PWL[key]
+        vals.append(np.interp(s, PWL['times'], v))
+        slopes.append(0.0 if k >= len(v) - 1 else
+                      (v[k + 1] - v[k]) / (PWL['times'][k + 1] - PWL['times'][k]))
+    tau_d = np.array([0.02 * math.cos(0.4 * t), 0.02 * math.sin(0.4 * t)])
+    return np.array(vals[:2]), vals[2], slopes[2], tau_d
+
+
+def _pwl_knots(t0, t1):
+    base = PWL['period'] * math.floor(t0 / PWL['period'])
+    knots = [base + k for k in (*PWL['times'], PWL['period'])]
+    knots += [k + PWL['period'] for k in knots]
+    return sorted(k for k in knots if t0 < k < t1)
+
+
+def test_integrator_agrees_with_solve_ivp_on_a_pwl_profile_with_off_grid_knots():
+    torques = random_torques(8, 1500)
+    plant = Plant(disturbance=PwlDisturbance(**PWL))
+    s, ref = np.zeros(5), []
+    for k, tau in enumerate(torques):
+        edges = [k * TS, *_pwl_knots(k * TS, (k + 1) * TS), (k + 1) * TS]
+        for a, b in zip(edges, edges[1:], strict=False):  # solve_ivp never crosses a knot
+            s = solve_ivp(reference_rhs, (a, b), s, method='DOP853', rtol=1e-11,
+                          atol=1e-13, args=(tau, pwl_profile)).y[:, -1]
+        ref.append(s)
+    ref = np.array(ref)
+    pose = np.array([st.pose for st in run(plant, torques)])
+    assert np.max(np.abs(pose[:, :2] - ref[:, :2])) < 1e-8
+    assert np.ptp(ref[:, 0]) + np.ptp(ref[:, 1]) > 0.5
+
+
 @pytest.mark.slow
 def test_integrator_agrees_with_solve_ivp_over_30s_of_random_torques_with_paper_disturbances():
     torques = random_torques(1, 3000)
@@ -110,9 +151,7 @@ def test_integrator_agrees_with_solve_ivp_over_30s_of_random_torques_with_paper_
 
 # The PWL case has knots off the step grid and a period wrap: the kernel splits sub-steps
 # there, so RK4 keeps its order despite the jumps of μ̇.
-@pytest.mark.parametrize('disturbance', [PaperDisturbance(), PwlDisturbance(period=12.3,
-                         times=(0.0, 3.01, 7.5337, 12.0), eta1=(0.0, 0.05, -0.02, 0.0),
-                         eta2=(0.0, 0.02, 0.0, 0.0), mu=(0.04, 0.0, 0.04, 0.04))])
+@pytest.mark.parametrize('disturbance', [PaperDisturbance(), PwlDisturbance(**PWL)])
 def test_halving_the_internal_step_changes_a_30s_trajectory_by_less_than_1mm(disturbance):
     torques = random_torques(2, 3000, high=10.0)
     coarse, fine = (Plant(disturbance=disturbance, max_substep=h) for h in (0.0025, 0.00125))
