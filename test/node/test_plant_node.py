@@ -12,6 +12,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from harness import RosTestNode
 from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -222,5 +224,16 @@ def test_lockstep_timeout_steps_with_deadman_policy(ros_env, probe, processes):
                for m in rx['/joint_states']}
     assert efforts[TS_NS] == [5.0, 5.0] and efforts[10 * TS_NS] == [5.0, 5.0]
     assert efforts[12 * TS_NS] == [0.0, 0.0] and efforts[15 * TS_NS] == [0.0, 0.0]
+    # run-time parameter changes: range, read-only and cross-parameter rules reject
+    client = AsyncParameterClient(probe.node, 'plant')
+    assert client.wait_for_services(timeout_sec=20)
+    for param, ok, reason in ((Parameter('odom_divider', value=2), False, 'odom_divider'),
+                              (Parameter('mode', value='realtime'), False, 'read-only'),
+                              (Parameter('command_timeout', value=-1.0), False, 'range'),
+                              (Parameter('command_timeout', value=0.5), True, '')):
+        future = client.set_parameters([param])
+        probe.wait_until(future.done, 20, f'set {param.name}')
+        result = future.result().results[0]
+        assert result.successful == ok and reason in result.reason, result
     assert plant.stop(signal.SIGINT) == 0, plant.output
     assert 'lockstep: no /wheel_torque' in plant.output
