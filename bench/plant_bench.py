@@ -5,7 +5,12 @@ call by call and reports the median, p90 and the batch mean, next to a plain Num
 the same ODE (the obvious implementation) as a ratio in the same run. Writes
 ``bench/results/plant.json``.
 
-    .venv/bin/python bench/plant_bench.py [--steps 20000] [--json PATH]
+With ``--node`` it also starts the ``plant`` node in lockstep mode (localhost DDS, the
+``ROS_DOMAIN_ID`` of the environment) with a trivial responder that answers every ``/odom``
+with a ``/wheel_torque`` of the same stamp, and reports lockstep steps per wall second
+(``bench/results/plant_node.json``).
+
+    .venv/bin/python bench/plant_bench.py [--steps 20000] [--json PATH] [--node]
 """
 
 from __future__ import annotations
@@ -55,11 +60,66 @@ def numpy_rk4_step(s, tau, t, p, dist, n_sub=4):
     return s
 
 
+def lockstep_node_rate(n_steps: int = 3000, timeout_s: float = 60.0) -> dict:
+    """Steps/s of the lockstep plant node answered by an EventsExecutor responder."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.experimental import EventsExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from ppc_ros.conversions.time import stamp_to_ns
+    from ppc_ros.conversions.wrench import wheel_torque_msg
+
+    proc = subprocess.Popen([sys.executable, '-m', 'sim_node.plant_node', '--ros-args',
+                             '-p', 'mode:=lockstep'], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    rclpy.init()
+    node = rclpy.create_node('plant_bench_responder')
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(WrenchStamped, '/wheel_torque', qos)
+    p, last, stamps = VehicleParams(), [-1], []
+
+    def on_odom(msg):
+        t = stamp_to_ns(msg.header.stamp)
+        if t > last[0]:
+            last[0] = t
+            stamps.append(time.monotonic())
+            pub.publish(wheel_torque_msg(t, (1.0, 1.2), p))
+
+    node.create_subscription(Odometry, '/odom', on_odom, qos)
+    ex = EventsExecutor()
+    ex.add_node(node)
+    end = time.monotonic() + timeout_s
+    try:
+        while time.monotonic() < end and len(stamps) < n_steps:
+            ex.spin_once(timeout_sec=0.05)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=20)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    k = min(len(stamps) - 1, n_steps - 1000)
+    if k < 100:
+        raise RuntimeError(f'lockstep plant made only {len(stamps)} steps in {timeout_s} s')
+    rate = k / (stamps[-1] - stamps[-1 - k])
+    return {'benchmark': 'plant_node_lockstep', 'steps_measured': k,
+            'steps_per_s': round(rate, 1), 'realtime_factor': round(rate * TS, 2)}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--steps', type=int, default=20000)
     ap.add_argument('--json', type=Path,
                     default=Path(__file__).resolve().parent / 'results' / 'plant.json')
+    ap.add_argument('--node', action='store_true',
+                    help='also measure the lockstep plant node over DDS')
     args = ap.parse_args()
 
     rng = np.random.default_rng(0)
@@ -115,6 +175,12 @@ def main() -> int:
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + '\n')
     print(f'wrote {args.json}')
+    if args.node:
+        node = lockstep_node_rate()
+        path = args.json.with_name('plant_node.json')
+        path.write_text(json.dumps(node, indent=2) + '\n')
+        print(f'lockstep plant node + trivial responder: {node["steps_per_s"]} steps/s '
+              f'({node["realtime_factor"]}x real time); wrote {path}')
     return 0
 
 
