@@ -104,6 +104,9 @@ class Plant:
         max_substep: longest RK4 sub-step (s); a step of ``dt`` uses
             ``ceil(dt / max_substep)`` equal sub-steps (default 4 per 0.01 s).
 
+    The integrated state lives in one preallocated array; a step allocates only the
+    19-float buffer that the returned PlantState's read-only arrays view (≈6 µs per 0.01 s
+    step with the paper's disturbances, ``bench/plant_bench.py``).
     """
 
     def __init__(
