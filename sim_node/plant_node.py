@@ -55,7 +55,7 @@ from ppc_ros.conversions.time import clock_msg
 from ppc_ros.conversions.wrench import body_wrench_msg, wheel_torques_from_msg
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
-from ppc_ros.nodes.common import ParameterError, ParamSpec, ensure_local_dds, parse_help
+from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
 from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
 from sim_node.disturbance import (
     PROFILES,
@@ -395,45 +395,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``plant`` / ``ppc-plant``; returns the exit code."""
     argv = list(sys.argv if argv is None else argv)
     parse_help(argv, NAME, SUMMARY, SPECS)
-    return _run(with_default_params_file(argv, NAME))
-
-
-def _run(argv: list[str]) -> int:
-    """``common.run_node`` with a ``spin_once`` loop on the EventsExecutor.
-
-    rclpy 7.1's ``EventsExecutor.spin()`` busy-waits and never returns on SIGINT/SIGTERM
-    (measured: 36 % CPU at rate 2, no exit); ``SingleThreadedExecutor.spin()`` exits but
-    sometimes raises RCLError ("context is not valid") when the signal lands between its
-    ok() check and building the wait set (exit code 1). ``spin_once(timeout)`` in a loop on
-    ``rclpy.ok()`` stops on both signals; an RCLError after shutdown is the same exit.
-    """
-    ensure_local_dds()
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental import EventsExecutor
-
-    rclpy.init(args=argv)
-    node = None
-    try:
-        try:
-            node = PlantNode()
-        except ParameterError as exc:
-            print(f'error: {exc}', file=sys.stderr)
-            return 2
-        ex = EventsExecutor()
-        ex.add_node(node)
-        while rclpy.ok():
-            ex.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # rclpy's RCLError is not public; only swallowed after shutdown
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(PlantNode, with_default_params_file(argv, NAME))
 
 
 if __name__ == '__main__':
