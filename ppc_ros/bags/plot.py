@@ -71,6 +71,7 @@ def draw_trajectory(fig, data: BagData, instants: int = 4) -> None:
     idx = _instants(data, instants)
     colors = [f'C{k % 10}' for k in range(len(idx))]
     stamps = np.array([p.t for p in data.plans])
+    shown = [data.pose[:, :2]]  # what the axes must frame
     for c, i in zip(colors, idx, strict=True):
         t = data.odom_t[i]
         x, y, th = data.pose[i]
@@ -85,8 +86,9 @@ def draw_trajectory(fig, data: BagData, instants: int = 4) -> None:
                 for ob in data.obstacles[j]:
                     if np.isnan(ob).any():
                         continue
-                    ax.add_patch(Circle((ob[0] + ob[2] * dt, ob[1] + ob[3] * dt), ob[4],
-                                        color=c, alpha=0.25))
+                    centre = np.array([ob[0] + ob[2] * dt, ob[1] + ob[3] * dt])
+                    ax.add_patch(Circle(tuple(centre), ob[4], color=c, alpha=0.25))
+                    shown.append(np.array([centre - ob[4], centre + ob[4]]))
         if stamps.shape[0]:
             j = int(np.searchsorted(stamps, t, side='right') - 1)
             if j >= 0:
@@ -100,7 +102,14 @@ def draw_trajectory(fig, data: BagData, instants: int = 4) -> None:
         ax.plot(gx, gy, marker='*', color='gold', mec='k', ms=16, ls='', label='goal')
         ax.arrow(gx, gy, 0.5 * radius * math.cos(gth), 0.5 * radius * math.sin(gth),
                  width=0.01, color='k')
-    ax.set_aspect('equal', adjustable='datalim')
+    # frame the path, the goal and the obstacles drawn at the instants; far tracks are clipped
+    pts = shown + ([data.goal[None, :2]] if data.goal is not None else [])
+    lo, hi = np.min([p.min(axis=0) for p in pts], axis=0), np.max([p.max(axis=0) for p in pts],
+                                                                   axis=0)
+    margin = max(0.5, 0.1 * float(np.max(hi - lo)))
+    ax.set_xlim(lo[0] - margin, hi[0] + margin)
+    ax.set_ylim(lo[1] - margin, hi[1] + margin)
+    ax.set_aspect('equal', adjustable='box')
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')
     ax.set_title('Trajectory with obstacles and planned predictions')

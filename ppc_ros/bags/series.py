@@ -18,6 +18,7 @@ the last stage held after the end.
 from __future__ import annotations
 
 import math
+import struct
 import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -27,7 +28,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ppc_ros.bags import cdr
 from ppc_ros.bags.reader import bag_summary, read_messages
+from ppc_ros.bags.writer import jazzy_typestore
 from ppc_ros.geometry import quaternion_to_yaw
 from ppc_ros.metrics import RunSeries
 from ppc_ros.model import VehicleParams, wheel_rates_to_velocity, wrench_to_wheel_torques
@@ -187,6 +190,28 @@ def parse_plan(msg) -> Plan:
     return Plan(t0 / _NS, times, states, vel, acc)
 
 
+def plan_from_cdr(raw) -> Plan | None:
+    """Serialized /reference_trajectory → :class:`Plan` (None when it has no point)."""
+    t0, points = cdr.trajectory(raw)
+    n = len(points)
+    if n == 0:
+        return None
+    times = np.empty(n)
+    states = np.empty((n, 3))
+    vel = np.zeros((n, 2))
+    acc = np.zeros((n, 2))
+    for k, (offset, tf, tw, ac) in enumerate(points):
+        times[k] = (t0 + offset) / _NS
+        if tf is None:
+            raise ValueError('trajectory point without a transform')
+        states[k] = (tf[0], tf[1], quaternion_to_yaw(tf[3], tf[4], tf[5], tf[6]))
+        if tw is not None:
+            vel[k] = (tw[0], tw[5])
+        if ac is not None:
+            acc[k] = (ac[0], ac[5])
+    return Plan(t0 / _NS, times, states, vel, acc)
+
+
 def sample_reference(
     plans: list[Plan], t: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -220,8 +245,7 @@ def sample_reference(
     return pose, omega
 
 
-def _solve_time(status) -> float | None:
-    values = {kv.key: kv.value for kv in status.values}
+def _solve_time(values: dict[str, str]) -> float | None:
     if values.get('solver_status') == 'not run':  # braking/holding: no solve happened
         return None
     for key, scale in (('solve_time_ms', 1e-3), ('solve_time_s', 1.0)):
@@ -261,90 +285,62 @@ def load_bag_data(
                 continue
             present[name] = meta.msgtype
     data = BagData(path=summary.path, custom=dict(summary.custom_data))
-    odom_t, odom_log, pose, twist = [], [], [], []
-    wheel_t, wheel_v, applied = [], [], []
-    tc_t, tc = [], []
+    odom_log = []
     cv_log, cv = [], []
-    d_t, d, de_t, de = [], [], [], []
     rp_t, rp = [], []
     ob_t, ob, ob_id = [], [], []
     s_t, s_v = [], []
     bad: dict[str, int] = {}
-    for topic, msg, log_ns in read_messages(summary.path, topics=list(present)):
+    deserialize = jazzy_typestore().deserialize_cdr
+    batched: dict[str, list] = {t: [] for t in ('/odom', '/joint_states', '/wheel_torque',
+                                                '/disturbance', '/disturbance_estimate')}
+    for topic, raw, log_ns in read_messages(summary.path, topics=list(present), raw=True):
         try:
-            if topic == '/odom':
-                odom_t.append(_ns(msg.header.stamp))
-                odom_log.append(log_ns)
-                p = msg.pose.pose
-                pose.append((p.position.x, p.position.y, _yaw(p.orientation)))
-                tw = msg.twist.twist
-                twist.append((tw.linear.x, tw.linear.y, tw.angular.z))
-            elif topic == '/joint_states':
-                names = list(msg.name)
-                i_r, i_l = names.index(WHEEL_JOINTS[0]), names.index(WHEEL_JOINTS[1])
-                wheel_t.append(_ns(msg.header.stamp))
-                vel = msg.velocity
-                wheel_v.append(wheel_rates_to_velocity(params, vel[i_r], vel[i_l]))
-                eff = msg.effort
-                applied.append((eff[i_r], eff[i_l]) if len(eff) else (np.nan, np.nan))
-            elif topic == '/wheel_torque':
-                tc_t.append(_ns(msg.header.stamp))
-                w = msg.wrench
-                tc.append(wrench_to_wheel_torques(params, w.force.x, w.torque.z))
+            if topic in batched:
+                batched[topic].append(raw)
+                if topic == '/odom':
+                    odom_log.append(log_ns)
             elif topic == '/cmd_vel':
                 cv_log.append(log_ns)
-                cv.append((msg.linear.x, msg.angular.z))
-            elif topic in ('/disturbance', '/disturbance_estimate'):
-                tt, vv = (d_t, d) if topic == '/disturbance' else (de_t, de)
-                tt.append(_ns(msg.header.stamp))
-                vv.append((msg.wrench.force.x, msg.wrench.torque.z))
+                cv.append(cdr.twist(raw))
             elif topic == '/reference_trajectory':
-                if msg.points:
-                    data.plans.append(parse_plan(msg))
-            elif topic == '/reference_pose':
-                rp_t.append(_ns(msg.header.stamp))
-                p = msg.pose
-                rp.append((p.position.x, p.position.y, _yaw(p.orientation)))
-            elif topic == '/obstacles':
-                arr, ids = parse_pointcloud(msg)
-                ob_t.append(_ns(msg.header.stamp))
-                ob.append(arr)
-                ob_id.append(ids)
-            elif topic == '/goal_pose':
-                p = msg.pose
-                data.goal = np.array([p.position.x, p.position.y, _yaw(p.orientation)])
+                plan = plan_from_cdr(raw)
+                if plan is not None:
+                    data.plans.append(plan)
             elif topic == '/diagnostics':
-                for st in msg.status:
-                    if 'planner' in st.name:
-                        val = _solve_time(st)
+                t, statuses = cdr.diagnostics(raw)
+                for _, name, values in statuses:
+                    if 'planner' in name:
+                        val = _solve_time(values)
                         if val is not None:
-                            s_t.append(_ns(msg.header.stamp))
+                            s_t.append(t)
                             s_v.append(val)
-        except (ValueError, IndexError, AttributeError, KeyError) as exc:
+            else:
+                msg = deserialize(raw, present[topic])
+                if topic == '/reference_pose':
+                    rp_t.append(_ns(msg.header.stamp))
+                    p = msg.pose
+                    rp.append((p.position.x, p.position.y, _yaw(p.orientation)))
+                elif topic == '/obstacles':
+                    arr, ids = parse_pointcloud(msg)
+                    ob_t.append(_ns(msg.header.stamp))
+                    ob.append(arr)
+                    ob_id.append(ids)
+                elif topic == '/goal_pose':
+                    p = msg.pose
+                    data.goal = np.array([p.position.x, p.position.y, _yaw(p.orientation)])
+        except (ValueError, IndexError, AttributeError, KeyError, struct.error) as exc:
             bad[topic] = bad.get(topic, 0) + 1
             if bad[topic] == 1:
                 warnings.warn(f'{summary.path}: malformed {topic} message skipped: {exc}',
                               stacklevel=2)
     sec = 1.0 / _NS
-    order = np.argsort(np.asarray(odom_t, dtype=np.int64), kind='stable')
-    data.odom_t = np.asarray(odom_t, dtype=np.int64)[order] * sec
-    data.odom_log_ns = np.asarray(odom_log, dtype=np.int64)[order]
-    data.pose = _stack(pose, 3)[order]
-    data.twist = _stack(twist, 3)[order]
-    data.wheel_t = np.asarray(wheel_t, dtype=np.int64) * sec
-    data.wheel_velocity = _stack(wheel_v, 2)
-    data.applied_torque = _stack(applied, 2)
-    data.torque_cmd_t = np.asarray(tc_t, dtype=np.int64) * sec
-    data.torque_cmd = _stack(tc, 2)
+    _batched_series(data, batched, np.asarray(odom_log, dtype=np.int64), params)
     if cv_log and data.odom_log_ns.shape[0]:
         idx = np.searchsorted(data.odom_log_ns, np.asarray(cv_log), side='right') - 1
         keep = idx >= 0
         data.cmd_vel_t = data.odom_t[idx[keep]]
         data.cmd_vel = _stack(cv, 2)[keep]
-    data.dist_t = np.asarray(d_t, dtype=np.int64) * sec
-    data.dist = _stack(d, 2)
-    data.dist_est_t = np.asarray(de_t, dtype=np.int64) * sec
-    data.dist_est = _stack(de, 2)
     data.plans.sort(key=lambda p: p.t)
     data.ref_pose_t = np.asarray(rp_t, dtype=np.int64) * sec
     data.ref_pose_msgs = _stack(rp, 3)
@@ -359,6 +355,50 @@ def load_bag_data(
     data.solve_t = np.asarray(s_t, dtype=np.int64) * sec
     data.solve_time_s = np.asarray(s_v, dtype=float)
     return data
+
+
+def _batched_series(data: BagData, raws: dict[str, list], odom_log: np.ndarray,
+                    params: VehicleParams) -> None:
+    """Fill the high-rate series from serialized messages with :func:`cdr.batch`."""
+    sec = 1.0 / _NS
+    if raws['/odom']:
+        t, (p, tw), _ = cdr.batch(raws['/odom'], cdr.odometry)
+        order = np.argsort(t, kind='stable')
+        yaw = [quaternion_to_yaw(*q) for q in p[:, 3:7].tolist()]
+        data.odom_t = t[order] * sec
+        data.odom_log_ns = odom_log[order]
+        data.pose = np.column_stack([p[:, 0], p[:, 1], yaw])[order]
+        data.twist = tw[:, [0, 1, 5]][order]
+    if raws['/joint_states']:
+        t, (_, vel, eff), groups = cdr.batch(raws['/joint_states'], cdr.joint_state)
+        n = t.shape[0]
+        right, left = np.zeros(n, dtype=np.int64), np.ones(n, dtype=np.int64)
+        ok = np.ones(n, dtype=bool)
+        for idx, (_, names, *_rest) in groups:
+            if WHEEL_JOINTS[0] in names and WHEEL_JOINTS[1] in names:
+                right[idx], left[idx] = names.index(WHEEL_JOINTS[0]), names.index(WHEEL_JOINTS[1])
+            else:
+                ok[idx] = False
+        if not ok.all():
+            warnings.warn(f'{data.path}: {int((~ok).sum())} /joint_states messages without '
+                          f'{" and ".join(WHEEL_JOINTS)} skipped', stacklevel=3)
+        rows = np.arange(n)[ok]
+        data.wheel_t = t[ok] * sec
+        v, w = wheel_rates_to_velocity(params, vel[rows, right[ok]], vel[rows, left[ok]])
+        data.wheel_velocity = np.column_stack([v, w])
+        if eff.shape[1]:
+            data.applied_torque = np.column_stack([eff[rows, right[ok]], eff[rows, left[ok]]])
+        else:
+            data.applied_torque = np.full((rows.shape[0], 2), np.nan)
+    if raws['/wheel_torque']:
+        t, (w,), _ = cdr.batch(raws['/wheel_torque'], cdr.wrench_stamped)
+        data.torque_cmd_t = t * sec
+        data.torque_cmd = np.column_stack(wrench_to_wheel_torques(params, w[:, 0], w[:, 5]))
+    for topic, attr in (('/disturbance', 'dist'), ('/disturbance_estimate', 'dist_est')):
+        if raws[topic]:
+            t, (w,), _ = cdr.batch(raws[topic], cdr.wrench_stamped)
+            setattr(data, attr + '_t', t * sec)
+            setattr(data, attr, w[:, [0, 5]].copy())
 
 
 def summary_from_bag(path: str | Path, **kwargs: Any) -> dict[str, Any]:
