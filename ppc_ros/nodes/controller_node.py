@@ -1,0 +1,345 @@
+"""``controller`` node: EPKC + dynamic controller + ESO → wheel torques, once per plant step.
+
+Subscribes ``/odom`` (nav_msgs/Odometry: pose), ``/joint_states`` (sensor_msgs/JointState:
+wheel rates → Ω, the encoder-derived velocity, which slip makes differ from the body
+motion) and ``/reference_trajectory`` (trajectory_msgs/MultiDOFJointTrajectory, raw: decoded
+with the NumPy CDR codec). Publishes ``/wheel_torque`` (geometry_msgs/WrenchStamped, body
+F and T of the saturated wheel torques), ``/cmd_vel`` (geometry_msgs/Twist, û_c),
+``/disturbance_estimate`` (geometry_msgs/WrenchStamped, M0·ẑ) and ``/diagnostics``.
+
+When it computes (both modes): once per state stamp t_k, as soon as ``/odom`` and
+``/joint_states`` stamped t_k have both arrived; the command is stamped t_k. This needs no
+timer, adds no sampling delay and gives the same sequence of steps on every run. In
+``lockstep`` mode a planning tick (t_k a multiple of ``planner_period``) also waits for the
+``/reference_trajectory`` stamped t_k — if a planner publishes — at most
+``reference_wait_timeout`` s of wall time (then it computes with the plan it has and warns).
+
+Watchdogs: a plan older than ``reference_timeout`` (sim time) is replaced by a stop at the
+current pose within ``brake_accel_v``/``brake_accel_omega``; when the state is older than
+``odom_timeout`` a timer on the node clock publishes zero torque (stamped now) and the
+controller is reset before it runs again; a NaN or malformed message is logged (throttled)
+and the last good value kept. The logic lives in
+:class:`ppc_ros.tracking_supervisor.TrackingSupervisor` (no ROS), shared with the in-process
+loop.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist, WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from ppc_ros.control import ControllerSettings, TrackingController
+from ppc_ros.control.settings import _RANGES as _CONTROLLER_RANGES
+from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
+from ppc_ros.conversions.state import joint_state_to_wheel_velocity, odometry_to_arrays
+from ppc_ros.conversions.time import stamp_to_ns
+from ppc_ros.conversions.trajectory import cdr_stamp_ns, cmd_vel_msg, trajectory_cdr_to_arrays
+from ppc_ros.conversions.wrench import body_wrench_msg, wheel_torque_msg
+from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.geometry import ns_to_seconds
+from ppc_ros.model import VehicleParams
+from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.settings_params import (
+    declare_all,
+    settings_from_values,
+    settings_param_specs,
+    with_default_params_file,
+)
+from ppc_ros.tracking_supervisor import (
+    STATE_STALE,
+    TRACKING,
+    SupervisorSettings,
+    TrackingSupervisor,
+    reference_from_wire,
+)
+
+NAME = 'controller'
+SUMMARY = (
+    'Tracking controller (EPKC + dynamic controller + ESO): /odom, /joint_states and '
+    '/reference_trajectory in, /wheel_torque, /cmd_vel, /disturbance_estimate and '
+    '/diagnostics out, once per plant step.'
+)
+
+NODE_SPECS = [
+    ParamSpec('mode', 'realtime', 'realtime: compute on each /odom + /joint_states pair; '
+              'lockstep: also wait for the plan stamped t_k on planning ticks',
+              choices=('realtime', 'lockstep'), read_only=True),
+    ParamSpec('planner_period', 0.1, 'planner period; planning ticks are stamps that are '
+              'multiples of it (plan_every = planner_period / control_period)', 's', 1e-3,
+              10.0, read_only=True),
+    ParamSpec('reference_timeout', 0.3, 'a plan older than this (sim time) is replaced by '
+              'a stop at the current pose', 's', 1e-3, 60.0),
+    ParamSpec('odom_timeout', 0.1, 'state (odom/joint_states) older than this: zero torque',
+              's', 1e-3, 60.0),
+    ParamSpec('reference_wait_timeout', 2.0, 'lockstep: wall-time bound of the wait for the '
+              'plan stamped t_k', 's', 0.0, 60.0),
+    ParamSpec('brake_accel_v', 3.0, 'deceleration of the stop reference', 'm/s^2', 1e-3,
+              100.0),
+    ParamSpec('brake_accel_omega', math.radians(45.0), 'yaw deceleration of the stop '
+              'reference', 'rad/s^2', 1e-3, 100.0),
+    ParamSpec('diagnostics_period', 0.1, 'publish /diagnostics at most this often (sim '
+              'time; always on a watchdog change)', 's', 0.0, 60.0),
+    ParamSpec('base_frame', 'base_link', 'frame of /wheel_torque and /disturbance_estimate',
+              read_only=True),
+]
+_UNITS = {
+    'k_x': '1/s', 'k_y': 'rad/m^2', 'k_theta': 'rad/m', 'k_theta_rest': '1/s', 'k_v': '1/s',
+    'k_omega': '1/s', 'eso_bandwidth': 'rad/s', 'control_period': 's', 'tau_max': 'N*m',
+}
+CONTROLLER_SPECS = settings_param_specs(
+    ControllerSettings,
+    {k: (low, high) for k, (low, high, _) in _CONTROLLER_RANGES.items()},
+    read_only=('control_period',),
+    units=_UNITS,
+)
+SPECS = NODE_SPECS + CONTROLLER_SPECS
+_CONTROLLER_KEYS = tuple(s.name for s in CONTROLLER_SPECS)
+_NS = 1_000_000_000
+
+
+def _supervisor_settings(values: dict) -> SupervisorSettings:
+    return SupervisorSettings(reference_timeout_s=float(values['reference_timeout']),
+                              brake_accel_v=float(values['brake_accel_v']),
+                              brake_accel_omega=float(values['brake_accel_omega']))
+
+
+class ControllerNode(Node):
+    """The ``controller`` node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        self._warned: dict[str, float] = {}
+        self._values = declare_all(self, SPECS)
+        v = self._values
+        try:
+            settings = settings_from_values(ControllerSettings,
+                                            {k: v[k] for k in _CONTROLLER_KEYS})
+            sup_settings = _supervisor_settings(v)
+        except ConfigError as exc:
+            raise ParameterError(str(exc)) from None
+        self._lockstep = v['mode'] == 'lockstep'
+        self._plan_period_ns = int(round(v['planner_period'] * _NS))
+        ts_ns = int(round(settings.control_period * _NS))
+        if self._plan_period_ns % ts_ns:
+            raise ParameterError(
+                f"parameter 'planner_period': {v['planner_period']} s is not a multiple of "
+                f'control_period {settings.control_period} s')
+        self._nominal = VehicleParams()
+        self._frame = v['base_frame']
+        self._pending_settings: ControllerSettings | None = None
+        controller = TrackingController(settings, self._nominal)
+        self._warm_up(controller)
+        self._sup = TrackingSupervisor(controller, sup_settings)
+
+        # latest stamps seen (even if the message was malformed) and last good values
+        self._odom_seen = -1
+        self._js_seen = -1
+        self._ref_seen = -1
+        self._pose: np.ndarray | None = None
+        self._pose_t = -1
+        self._omega: np.ndarray | None = None
+        self._omega_t = -1
+        self._last_step = -1
+        self._last_hold = -1
+        self._pending_t: int | None = None
+        self._pending_since = 0.0
+        self._watchdog = ''
+        self._last_diag = -(2**62)
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._torque_pub = self.create_publisher(WrenchStamped, 'wheel_torque', reliable)
+        self._cmd_pub = self.create_publisher(Twist, 'cmd_vel', reliable)
+        self._dist_pub = self.create_publisher(WrenchStamped, 'disturbance_estimate', reliable)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
+        self._ref_topic = self.resolve_topic_name('reference_trajectory')
+        self.create_subscription(Odometry, 'odom', self._on_odom, reliable)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, reliable)
+        self.create_subscription(MultiDOFJointTrajectory, 'reference_trajectory',
+                                 self._on_reference, reliable, raw=True)
+        self._wait_timer = self.create_timer(
+            max(v['reference_wait_timeout'], 1e-3), self._on_wait_timeout,
+            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+        self.create_timer(0.5 * v['odom_timeout'], self._on_watchdog_timer)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.get_logger().info(f'controller ready: mode={v["mode"]} Ts={settings.control_period}'
+                               f' s planner_period={v["planner_period"]} s')
+
+    def _warm_up(self, controller: TrackingController) -> None:
+        """One step so numba compiles (or loads its cache) before the first real step."""
+        z3, z2 = np.zeros(3), np.zeros(2)
+        controller.step(z3, z2, z3, z2, z2)
+        controller.reset()
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """Validate all changes together; controller changes apply at the next step."""
+        values = dict(self._values)
+        for p in params:
+            values[p.name] = p.value
+        try:
+            settings = settings_from_values(ControllerSettings,
+                                            {k: values[k] for k in _CONTROLLER_KEYS})
+            sup_settings = _supervisor_settings(values)
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._values = values
+        if settings != self._sup.controller.settings:
+            self._pending_settings = settings
+        self._sup.settings = sup_settings
+        return SetParametersResult(successful=True)
+
+    # --- inputs ---------------------------------------------------------------------------
+    def _warn(self, key: str, text: str) -> None:
+        """Log a warning at most once per second per ``key`` (wall time)."""
+        now = time.monotonic()
+        if now - self._warned.get(key, -math.inf) >= 1.0:
+            self._warned[key] = now
+            self.get_logger().warning(text)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        t = stamp_to_ns(msg.header.stamp)
+        try:
+            t_ns, pose, _ = odometry_to_arrays(msg)
+            self._pose, self._pose_t = pose, t_ns
+        except InputError as exc:
+            self._warn('odom', f'odom ignored (last good pose kept): {exc}')
+        self._odom_seen = max(self._odom_seen, t)
+        self._try_step()
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        t = stamp_to_ns(msg.header.stamp)
+        try:
+            t_ns, omega = joint_state_to_wheel_velocity(msg, self._nominal)
+            self._omega, self._omega_t = np.asarray(omega, dtype=np.float64), t_ns
+        except InputError as exc:
+            self._warn('joint_states',
+                       f'joint_states ignored (last good wheel speeds kept): {exc}')
+        self._js_seen = max(self._js_seen, t)
+        self._try_step()
+
+    def _on_reference(self, data: bytes) -> None:
+        try:
+            t = cdr_stamp_ns(data)
+        except InputError as exc:
+            self._warn('reference_trajectory', f'reference_trajectory ignored: {exc}')
+            return
+        self._ref_seen = max(self._ref_seen, t)
+        try:
+            a = trajectory_cdr_to_arrays(data)
+            ref = reference_from_wire(a.t_ns, a.offsets_ns, a.states, a.velocities,
+                                      a.accelerations)
+        except InputError as exc:
+            self._warn('reference_trajectory',
+                       f'reference_trajectory ignored (last good plan kept): {exc}')
+        else:
+            if not self._sup.set_reference(ref):
+                self._warn('reference_order',
+                           f'reference_trajectory stamped {t} ns is older than the held plan')
+        if self._pending_t is not None and self._ref_seen >= self._pending_t:
+            self._wait_timer.cancel()
+            t_step, self._pending_t = self._pending_t, None
+            self._step(t_step)
+
+    # --- steps ----------------------------------------------------------------------------
+    def _try_step(self) -> None:
+        t = self._odom_seen
+        if t != self._js_seen or t <= self._last_step or self._pending_t is not None:
+            return
+        if self._pose is None or self._omega is None:
+            self._warn('no_state', 'no valid odometry/joint_states yet: no command')
+            return
+        if (self._lockstep and t % self._plan_period_ns == 0 and self._ref_seen < t
+                and self.count_publishers(self._ref_topic) > 0):
+            self._pending_t = t
+            self._pending_since = time.monotonic()
+            self._wait_timer.reset()
+            return
+        self._step(t)
+
+    def _on_wait_timeout(self) -> None:
+        self._wait_timer.cancel()
+        if self._pending_t is None:
+            return
+        t, self._pending_t = self._pending_t, None
+        self._warn('reference_wait',
+                   f'no /reference_trajectory stamped {t * 1e-9:.3f} s after '
+                   f'{time.monotonic() - self._pending_since:.2f} s: using the plan held')
+        self._step(t)
+
+    def _state_stale(self, t_ns: int) -> bool:
+        limit = self._values['odom_timeout']
+        return (ns_to_seconds(t_ns - self._pose_t) > limit
+                or ns_to_seconds(t_ns - self._omega_t) > limit)
+
+    def _step(self, t_ns: int) -> None:
+        self._last_step = t_ns
+        if self._pending_settings is not None:
+            settings, self._pending_settings = self._pending_settings, None
+            self._sup.controller = TrackingController(settings, self._nominal)
+            self.get_logger().info('controller settings changed: controller rebuilt')
+        t = ns_to_seconds(t_ns)
+        if self._state_stale(t_ns):
+            out = self._sup.hold(t)
+        else:
+            out = self._sup.step(t, self._pose, self._omega)
+        self._publish(t_ns, out)
+
+    def _on_watchdog_timer(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        if (now == 0 or self._pose is None or self._omega is None or now <= self._last_step
+                or now <= self._last_hold):
+            return
+        if self._state_stale(now):
+            # not _last_step: a state pair stamped `now` arriving next still gets its command
+            self._last_hold = now
+            self._warn('state_stale', f'state stale at t={now * 1e-9:.3f} s: zero torque')
+            self._publish(now, self._sup.hold(ns_to_seconds(now)))
+
+    def _publish(self, t_ns: int, out) -> None:
+        tau = out.torque
+        self._torque_pub.publish(wheel_torque_msg(t_ns, tau, self._nominal, self._frame))
+        self._cmd_pub.publish(cmd_vel_msg(out.cmd_velocity[0], out.cmd_velocity[1]))
+        self._dist_pub.publish(body_wrench_msg(t_ns, out.disturbance_estimate, self._frame))
+        changed = out.watchdog != self._watchdog
+        if not changed and (t_ns - self._last_diag) * 1e-9 < self._values['diagnostics_period']:
+            return
+        self._watchdog = out.watchdog
+        self._last_diag = t_ns
+        level = OK if out.watchdog == TRACKING else WARN
+        if out.watchdog != TRACKING:
+            self.get_logger().warning(f'watchdog: {out.watchdog} at t={t_ns * 1e-9:.3f} s',
+                                      throttle_duration_sec=1.0)
+        self._diag_pub.publish(diagnostic_array(t_ns, NAME, level, out.watchdog, {
+            'watchdog': out.watchdog,
+            'mode': self._values['mode'],
+            'saturated': bool(out.saturated),
+            'torque_r': float(tau[0]),
+            'torque_l': float(tau[1]),
+            'velocity_error_v': float(out.velocity_error[0]),
+            'velocity_error_omega': float(out.velocity_error[1]),
+            'reference_age_s': float(out.reference_age_s),
+            'state_stale': out.watchdog == STATE_STALE,
+        }))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``controller`` / ``ppc-controller``; returns the exit code."""
+    argv = list(sys.argv if argv is None else argv)
+    parse_help(argv, NAME, SUMMARY, SPECS)
+    return run_node(ControllerNode, with_default_params_file(argv, NAME))
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

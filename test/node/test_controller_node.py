@@ -1,0 +1,252 @@
+"""``controller`` node: one command per state stamp, same numbers as the in-process loop.
+
+The node runs as a subprocess with sim time. This test publishes /clock, /odom,
+/joint_states and /reference_trajectory and computes what every command must be with the
+pure TrackingSupervisor fed through the same conversions (independent of the node's
+message plumbing); torques are compared exactly (float64 on the wire). Every wait is bounded.
+"""
+
+import math
+import signal
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist, WrenchStamped
+from harness import NodeProcess, RosTestNode
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from ppc_ros.control import ControllerSettings, TrackingController
+from ppc_ros.conversions.diagnostics import parse_diagnostics
+from ppc_ros.conversions.state import (
+    joint_state_msg,
+    joint_state_to_wheel_velocity,
+    odometry_msg,
+    odometry_to_arrays,
+)
+from ppc_ros.conversions.time import stamp_to_ns
+from ppc_ros.conversions.trajectory import plan_to_trajectory_msg
+from ppc_ros.conversions.wrench import wheel_torque_msg
+from ppc_ros.model import VehicleParams
+from ppc_ros.planning.plan import Plan
+from ppc_ros.tracking_supervisor import TrackingSupervisor, reference_through_wire
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+TS = 10_000_000
+PARAMS = VehicleParams()
+SETTINGS = ControllerSettings()
+# Every control-law key explicitly, so the shipped (tuned) config/controller.yaml cannot
+# make the node differ from the expectation computed here.
+GAIN_ARGS = {k: (str(v).lower() if isinstance(v, bool) else repr(v))
+             for k, v in SETTINGS.to_dict().items()}
+
+
+def straight_plan(t_ns, x0=0.0, v=0.3, n=19, dt=0.1):
+    t0 = t_ns * 1e-9
+    times = t0 + dt * np.arange(n + 1)
+    states = np.column_stack([x0 + v * dt * np.arange(n + 1), np.zeros(n + 1), np.zeros(n + 1)])
+    vel = np.tile([v, 0.0], (n + 1, 1))
+    return Plan(times, states, vel, np.zeros((n, 2)), 'converged', 1, 0.0, 0.0, 0.0, 0.0)
+
+
+def make_test_node(name):
+    tn = RosTestNode(name)
+    for topic, typ in (('/clock', Clock), ('/odom', Odometry), ('/joint_states', JointState),
+                       ('/reference_trajectory', MultiDOFJointTrajectory)):
+        tn.publisher(topic, typ)
+    tn.collect('/wheel_torque', WrenchStamped)
+    tn.collect('/cmd_vel', Twist)
+    tn.collect('/disturbance_estimate', WrenchStamped)
+    tn.collect('/diagnostics', DiagnosticArray)
+    return tn
+
+
+def wait_ready(tn, proc):
+    tn.wait_for_node(proc, ['/odom', '/joint_states', '/reference_trajectory'],
+                     ['/wheel_torque', '/cmd_vel', '/disturbance_estimate', '/diagnostics'])
+
+
+def diag_values(tn):
+    return [d['values'] for m in tn.received['/diagnostics'] for d in parse_diagnostics(m)
+            if d['name'] == 'controller']
+
+
+class Loop:
+    """Publishes the state of step k and keeps the expected command of each stamp."""
+
+    def __init__(self, tn):
+        self.tn = tn
+        self.k = 0
+        self.expected = TrackingSupervisor(TrackingController(SETTINGS, PARAMS))
+        self.want = {}  # stamp -> expected WrenchStamped
+        self.last_pose = None
+
+    def state(self, k):
+        t = k * 0.01
+        pose = np.array([0.3 * t - 0.01, 0.02 * math.sin(t), 0.05 * math.cos(3 * t)])
+        return pose, np.array([0.28 + 0.01 * math.sin(5 * t), 0.02])
+
+    def reference(self, plan, t_ns):
+        self.tn.publish('/reference_trajectory', plan_to_trajectory_msg(t_ns, plan))
+        self.expected.set_reference(reference_through_wire(plan, t_ns))
+        self.tn.spin_for(0.2)
+
+    def step(self, n, odom_on=True, nan_odom=False, wall=0.003):
+        for _ in range(n):
+            t_ns = self.k * TS
+            pose, omega = self.state(self.k)
+            od = odometry_msg(t_ns, pose, np.array([omega[0], 0.0, omega[1]]))
+            js = joint_state_msg(t_ns, omega, np.zeros(2), PARAMS)
+            if nan_odom:
+                od.pose.pose.position.y = math.nan
+            self.tn.clock(t_ns)
+            if odom_on:
+                self.tn.publish('/odom', od)
+            self.tn.publish('/joint_states', js)
+            if odom_on:
+                # what the node parses (the same conversions), then the same supervisor
+                if not nan_odom:
+                    self.last_pose = odometry_to_arrays(od)[1]
+                w = joint_state_to_wheel_velocity(js, PARAMS)[1]
+                out = self.expected.step(t_ns * 1e-9, self.last_pose, w)
+                self.want[t_ns] = (wheel_torque_msg(t_ns, out.torque, PARAMS), out.watchdog)
+            self.tn.spin_for(wall)
+            self.k += 1
+
+
+def by_stamp(msgs):
+    return {stamp_to_ns(m.header.stamp): m for m in msgs}
+
+
+@pytest.fixture(scope='module')
+def realtime(ros_env):
+    proc = NodeProcess('ppc_ros.nodes.controller_node', GAIN_ARGS, ros_env)
+    tn = make_test_node('controller_rt_test')
+    try:
+        wait_ready(tn, proc)
+        yield proc, tn, Loop(tn)
+    finally:
+        tn.close()
+        if proc.alive():
+            proc.stop(signal.SIGKILL)
+
+
+def assert_commands_match(tn, loop, stamps):
+    got = by_stamp(tn.received['/wheel_torque'])
+    for t in stamps:
+        assert t in got, f'no /wheel_torque stamped {t}'
+        want = loop.want[t][0]
+        assert (got[t].wrench.force.x, got[t].wrench.torque.z) == \
+            (want.wrench.force.x, want.wrench.torque.z), f'command at {t} ns differs'
+        assert got[t].header.frame_id == 'base_link'
+
+
+def test_one_command_per_state_stamp_equal_to_the_in_process_supervisor(realtime):
+    proc, tn, loop = realtime
+    loop.step(50)  # no plan yet: a stop at the current pose
+    loop.reference(straight_plan(50 * TS), 50 * TS)
+    loop.step(50)  # tracking
+    loop.step(40)  # no new plan: stale after 0.3 s
+    tn.spin_for(0.3)
+    stamps = [k * TS for k in range(140)]
+    torques = tn.received['/wheel_torque']
+    # rate on sim time: exactly one command per plant step (100 per simulated second)
+    assert sorted(stamp_to_ns(m.header.stamp) for m in torques) == stamps
+    assert len(tn.received['/cmd_vel']) == 140
+    assert sorted(stamp_to_ns(m.header.stamp) for m in tn.received['/disturbance_estimate']) \
+        == stamps
+    assert_commands_match(tn, loop, stamps)
+    assert {loop.want[k * TS][1] for k in range(50)} == {'no_reference'}
+    assert {loop.want[k * TS][1] for k in range(50, 80)} == {'tracking'}
+    assert loop.want[139 * TS][1] == 'reference_stale'
+    watchdogs = [v['watchdog'] for v in diag_values(tn)]
+    assert watchdogs[0] == 'no_reference' and 'tracking' in watchdogs
+    assert watchdogs[-1] == 'reference_stale'
+    assert 10 <= len(watchdogs) <= 25  # ~10/s of sim time plus watchdog changes
+    vals = diag_values(tn)[-1]
+    for key in ('saturated', 'torque_r', 'torque_l', 'reference_age_s', 'mode', 'watchdog'):
+        assert key in vals
+    assert vals['mode'] == 'realtime'
+
+
+def test_malformed_input_is_logged_and_last_good_state_kept(realtime):
+    proc, tn, loop = realtime
+    loop.reference(straight_plan(loop.k * TS, x0=0.4), loop.k * TS)
+    bad = plan_to_trajectory_msg(loop.k * TS, straight_plan(loop.k * TS))
+    bad.joint_names = ['left_wheel_joint']
+    tn.publish('/reference_trajectory', bad)
+    nan_plan = plan_to_trajectory_msg(loop.k * TS, straight_plan(loop.k * TS))
+    nan_plan.points[3].velocities[0].linear.x = math.nan
+    tn.publish('/reference_trajectory', nan_plan)
+    tn.spin_for(0.2)
+    k0 = loop.k
+    loop.step(1, nan_odom=True)  # command from the last good pose
+    loop.step(5)
+    tn.spin_for(0.3)
+    assert proc.alive()
+    assert_commands_match(tn, loop, [k * TS for k in range(k0, loop.k)])
+    log = proc.log()
+    assert 'odom ignored' in log and 'must be finite' in log
+    assert 'reference_trajectory ignored' in log
+
+
+def test_stale_odometry_gives_zero_torque_then_recovers(realtime):
+    proc, tn, loop = realtime
+    k0 = loop.k
+    loop.step(40, odom_on=False)  # clock and joint states go on, odometry stops
+    tn.spin_for(0.3)
+    later = [m for m in tn.received['/wheel_torque'] if stamp_to_ns(m.header.stamp) > k0 * TS]
+    assert later, 'the watchdog must publish while the state is stale'
+    assert all(m.wrench.force.x == 0.0 and m.wrench.torque.z == 0.0 for m in later)
+    assert 'state_stale' in [v['watchdog'] for v in diag_values(tn)]
+    loop.expected.hold(loop.k * TS * 1e-9)  # what the node did: reset before the next step
+    k1 = loop.k
+    loop.step(10)
+    tn.spin_for(0.3)
+    assert_commands_match(tn, loop, [k * TS for k in range(k1, loop.k)])
+
+
+def test_sigint_exits_zero(realtime):
+    proc, tn, loop = realtime
+    assert proc.stop(signal.SIGINT) == 0, proc.log()
+
+
+def test_lockstep_waits_for_the_plan_of_a_planning_tick(ros_env):
+    proc = NodeProcess('ppc_ros.nodes.controller_node',
+                       {**GAIN_ARGS, 'mode': 'lockstep', 'reference_wait_timeout': 1.0},
+                       ros_env)
+    tn = make_test_node('controller_ls_test')
+    try:
+        wait_ready(tn, proc)
+        tn.spin_for(0.5)  # the node must see this test's /reference_trajectory publisher
+        loop = Loop(tn)
+        torques = tn.received['/wheel_torque']
+
+        def has(t):
+            return any(stamp_to_ns(m.header.stamp) == t for m in torques)
+
+        plan = straight_plan(0)
+        loop.expected.set_reference(reference_through_wire(plan, 0))
+        loop.step(1)  # k = 0, a planning tick, before its plan
+        tn.spin_for(0.4)
+        assert not has(0), 'computed a planning tick before its plan arrived'
+        tn.publish('/reference_trajectory', plan_to_trajectory_msg(0, plan))
+        tn.wait_until(lambda: has(0), 5.0, 'command at t=0 after the plan')
+        for _ in range(9):  # k = 1..9: no plan due, one command per step at once
+            loop.step(1)
+            t = (loop.k - 1) * TS
+            tn.wait_until(lambda t=t: has(t), 2.0, f'command at {t}')
+        loop.step(1)  # k = 10: the plan never comes; bounded wait, then the plan held
+        tn.wait_until(lambda: has(10 * TS), 5.0, 'command after the bounded wait')
+        assert 'no /reference_trajectory stamped 0.100' in proc.log()
+        tn.spin_for(0.1)
+        assert_commands_match(tn, loop, [k * TS for k in range(11)])
+        assert proc.stop(signal.SIGTERM) == 0, proc.log()
+    finally:
+        tn.close()
+        if proc.alive():
+            proc.stop(signal.SIGKILL)
