@@ -117,11 +117,22 @@ def run(args) -> dict:
                       f'median={out["median_ms"]:8.3f} ms p90={out["p90_ms"]:8.3f} ms '
                       f'reached={out["reached_goal"]} clear={out["min_clearance_m"]:+.4f} '
                       f'{out["status_counts"]}', flush=True)
+            # the IPOPT loops are capped: compare every solver over the same first K steps too
+            k_same = min(o['steps'] for o in row['solvers'].values())
+            for out in row['solvers'].values():
+                first = np.array(out['solve_ms'][1:k_same] or out['solve_ms'][:1])
+                out['same_steps'] = k_same
+                out['median_ms_same_steps'] = float(np.median(first))
+                out['p90_ms_same_steps'] = float(np.percentile(first, 90))
             ms_ref = row['solvers'].get('ipopt_ms')
             if ms_ref:
                 for out in row['solvers'].values():
                     out['ratio_median_to_ipopt_ms'] = out['median_ms'] / ms_ref['median_ms']
                     out['ratio_p90_to_ipopt_ms_median'] = out['p90_ms'] / ms_ref['median_ms']
+                    out['ratio_same_steps_median_to_ipopt_ms'] = \
+                        out['median_ms_same_steps'] / ms_ref['median_ms_same_steps']
+                    out['ratio_same_steps_p90_to_ipopt_ms_median'] = \
+                        out['p90_ms_same_steps'] / ms_ref['median_ms_same_steps']
             results.append(row)
     return {'command': ' '.join([Path(sys.executable).name] + sys.argv),
             'machine': os.uname().nodename, 'time_budget_s': PlannerSettings().time_budget_s,
@@ -130,18 +141,25 @@ def run(args) -> dict:
 
 def table(report: dict) -> str:
     """Markdown table of the report."""
-    lines = ['| scenario | N | solver | median ms | p90 ms | max ms | iters | ×IPOPT-MS | goal | '
-             'min clear m | final err m | steps | statuses |',
-             '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+    lines = ['| scenario | N | solver | median ms | p90 ms | max ms | iters | median/p90 ms, '
+             'first K steps | ×IPOPT-MS median (all / first K) | p90 / IPOPT-MS median '
+             '(first K) | goal | min clear m | final err m | steps | statuses |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+
+    def fmt(x):
+        return '' if x is None else f'{x:.3f}'
+
     for row in report['results']:
         for name, o in row['solvers'].items():
-            ratio = o.get('ratio_median_to_ipopt_ms')
             lines.append(
                 f"| {row['scenario']} | {row['horizon']} | {name} | {o['median_ms']:.3f} | "
                 f"{o['p90_ms']:.3f} | {o['max_ms']:.3f} | {o['median_iterations']:.0f} | "
-                f"{'' if ratio is None else f'{ratio:.3f}'} | {o['reached_goal']} | "
-                f"{o['min_clearance_m']:+.4f} | {o['final_position_error_m']:.4f} | "
-                f"{o['steps']} | {o['status_counts']} |")
+                f"{o['median_ms_same_steps']:.3f} / {o['p90_ms_same_steps']:.3f} "
+                f"(K={o['same_steps']}) | {fmt(o.get('ratio_median_to_ipopt_ms'))} / "
+                f"{fmt(o.get('ratio_same_steps_median_to_ipopt_ms'))} | "
+                f"{fmt(o.get('ratio_same_steps_p90_to_ipopt_ms_median'))} | "
+                f"{o['reached_goal']} | {o['min_clearance_m']:+.4f} | "
+                f"{o['final_position_error_m']:.4f} | {o['steps']} | {o['status_counts']} |")
     return '\n'.join(lines)
 
 
