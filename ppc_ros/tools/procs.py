@@ -33,6 +33,7 @@ __all__ = [
     'claim_domain_id',
     'ShmTracker',
     'domain_in_use',
+    'cpu_seconds',
 ]
 
 SHM_DIR = Path('/dev/shm')
@@ -113,6 +114,15 @@ class ProcessGroup:
         self.children.append(child)
         return child
 
+    def pause(self, child: Child) -> None:
+        """SIGSTOP the child's process group (its DDS threads too)."""
+        os.killpg(child.pid, signal.SIGSTOP)
+
+    def resume(self, child: Child) -> None:
+        """SIGCONT the child's process group."""
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(child.pid, signal.SIGCONT)
+
     def exited(self) -> list[Child]:
         """Children that have already exited."""
         return [c for c in self.children if not c.alive()]
@@ -124,6 +134,10 @@ class ProcessGroup:
         of them, then SIGTERM and ``sigterm_wait_s``, then SIGKILL.
         """
         targets = list(self.children if children is None else children)
+        for c in targets:  # a paused child cannot act on SIGINT
+            if c.alive():
+                with contextlib.suppress(ProcessLookupError, PermissionError):
+                    os.killpg(c.pid, signal.SIGCONT)
         for sig, wait_s in (
             (signal.SIGINT, self.sigint_wait_s),
             (signal.SIGTERM, self.sigterm_wait_s),
@@ -306,3 +320,14 @@ class ShmTracker:
     def leftovers(self) -> list[str]:
         """Our files still present (after :meth:`cleanup`, only ones in use by others)."""
         return sorted(p for p in self._candidates() if os.path.exists(p))
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time (s) a live process has used so far; None if it is gone."""
+    try:
+        with open(f'/proc/{pid}/stat') as fh:
+            fields_ = fh.read().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    ticks = os.sysconf('SC_CLK_TCK')
+    return (int(fields_[11]) + int(fields_[12])) / ticks

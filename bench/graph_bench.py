@@ -1,0 +1,137 @@
+"""Wall time per simulated second: in-process loop (ppc-sim) vs lockstep graph (ppc-graph).
+
+Both run the same scenario (default: the paper's dynamic four-obstacle case) for the same
+sim time in one invocation, side by side. The graph run records a bag (as ppc-graph always
+does); from it and from /proc the script also reports the per-step delivery budget: messages
+per topic per step and CPU ms per node per step. ``--realtime S`` adds a real-time run of
+S seconds at rate 1.0 and reports the plant's count of controller deadline misses.
+
+Usage::
+
+    python bench/graph_bench.py [--scenario paper_linear] [--sim-seconds 20] [--realtime 60]
+
+Targets (issue #5): in-process ≥ 100× real time; lockstep graph ≥ 8× on 2 cores with
+recording on; no controller deadline miss in 60 s of real time at rate 1.0.
+Writes ``bench/results/graph_bench.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def run_sim(scenario: str, seconds: float) -> dict:
+    from ppc_ros.sim import simulate
+
+    overrides = {'time_limit_s': seconds, 'sim.stop_at_goal': False}
+    simulate(scenario, {'time_limit_s': 0.5})  # numba cache load / compile, not timed
+    t0 = time.perf_counter()
+    cpu0 = time.process_time()
+    result = simulate(scenario, overrides)
+    wall = time.perf_counter() - t0
+    cpu = time.process_time() - cpu0
+    sim_t = result.summary['sim_time_s']
+    solve = result.summary['planner_solve_ms']
+    n_plans = sum(1 for d in result.plans if getattr(d.solved, 'solve_time_s', None) is not None)
+    solve_total = sum(float(d.solved.solve_time_s) for d in result.plans
+                      if getattr(d.solved, 'solve_time_s', None) is not None)
+    return {
+        'sim_time_s': sim_t,
+        'wall_time_s': wall,
+        'cpu_time_s': cpu,
+        'wall_per_sim_s': wall / sim_t,
+        'speed_vs_real_time': sim_t / wall,
+        'steps': result.steps,
+        'us_per_step': 1e6 * wall / max(result.steps, 1),
+        'planner_share_of_wall': solve_total / wall,
+        'planner_solves': n_plans,
+        'planner_solve_ms': solve,
+        'stop_reason': result.stop_reason,
+    }
+
+
+def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_root: Path) -> dict:
+    from ppc_ros.bags.reader import bag_summary
+    from ppc_ros.tools.graph import run_graph
+
+    summary, info = run_graph(scenario, {'time_limit_s': seconds, 'sim.stop_at_goal': False},
+                              mode=mode, rate=rate, bag_root=bag_root)
+    steps = max(int(round(info.sim_time_s / 0.01)), 1)
+    meta = bag_summary(info.bag)
+    per_step = {name: t.count / steps for name, t in sorted(meta.topics.items())}
+    cpu_ms = {name: 1e3 * s / steps for name, s in sorted((info.cpu_s or {}).items())}
+    out = {
+        'mode': mode,
+        'rate': rate,
+        'sim_time_s': info.sim_time_s,
+        'wall_time_s': info.run_wall_s,
+        'wall_per_sim_s': info.run_wall_s / max(info.sim_time_s, 1e-9),
+        'speed_vs_real_time': info.sim_time_s / max(info.run_wall_s, 1e-9),
+        'steps': steps,
+        'us_per_step': 1e6 * info.run_wall_s / steps,
+        'messages_per_step': per_step,
+        'deliveries_recorded_per_step': sum(per_step.values()),
+        'cpu_ms_per_step': cpu_ms,
+        'cpu_ms_per_step_total': sum(cpu_ms.values()),
+        'bag': str(info.bag),
+        'summary': summary,
+    }
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--scenario', default='paper_linear')
+    parser.add_argument('--sim-seconds', type=float, default=20.0)
+    parser.add_argument('--realtime', type=float, default=0.0,
+                        help='also run --realtime at rate 1.0 for this many seconds')
+    parser.add_argument('--bag-dir', default='/tmp/ppc_graph_bench_bags')
+    parser.add_argument('--out', default=str(HERE / 'results' / 'graph_bench.json'))
+    args = parser.parse_args()
+
+    results = {
+        'scenario': args.scenario,
+        'host': {'cpus': os.cpu_count(), 'machine': platform.machine(),
+                 'python': platform.python_version(),
+                 'load_avg_at_start': os.getloadavg()},
+        'targets': {'in_process_speed': 100.0, 'lockstep_graph_speed': 8.0,
+                    'realtime_deadline_misses': 0},
+    }
+    sim = run_sim(args.scenario, args.sim_seconds)
+    results['in_process'] = sim
+    print(f'ppc-sim:             {sim["speed_vs_real_time"]:7.1f}x real time '
+          f'({sim["us_per_step"]:.0f} us/step, planner {100 * sim["planner_share_of_wall"]:.0f}%'
+          ' of it)', flush=True)
+    graph = run_graph_once(args.scenario, args.sim_seconds, 'lockstep', 1.0, Path(args.bag_dir))
+    results['lockstep_graph'] = graph
+    print(f'ppc-graph --lockstep: {graph["speed_vs_real_time"]:7.1f}x real time '
+          f'({graph["us_per_step"]:.0f} us/step, {graph["deliveries_recorded_per_step"]:.2f} '
+          f'recorded messages/step, {graph["cpu_ms_per_step_total"]:.2f} CPU ms/step)',
+          flush=True)
+    results['ratio_in_process_over_graph'] = (sim['speed_vs_real_time']
+                                              / graph['speed_vs_real_time'])
+    print('  messages per step:', ', '.join(f'{k} {v:.2f}' for k, v in
+                                             graph['messages_per_step'].items() if v))
+    print('  CPU ms per step:  ', ', '.join(f'{k} {v:.3f}' for k, v in
+                                             graph['cpu_ms_per_step'].items()))
+    if args.realtime > 0:
+        rt = run_graph_once(args.scenario, args.realtime, 'realtime', 1.0, Path(args.bag_dir))
+        results['realtime_graph'] = rt
+        print(f'ppc-graph --realtime: {rt["speed_vs_real_time"]:.3f}x, deadline misses '
+              f'{rt["summary"].get("deadline_misses")}', flush=True)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2, default=str) + '\n')
+    print(f'wrote {out}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,697 @@
+"""``ppc-graph``: run a scenario on the whole DDS graph, record it, print the summary.
+
+Starts plant, obstacles, planner, controller and recorder, each its own process
+(``python -m <module> --ros-args --params-file <run>/params.yaml``) on a ROS_DOMAIN_ID no
+other run on this host uses, with localhost-only discovery (SPEC §10). Then:
+
+1. waits (bounded) until every node is up and every topic of the loop has its publishers and
+   subscribers (a probe node counts them);
+2. sends the goal on ``/goal_pose`` (transient local, repeated until the planner reports it);
+3. watches the latest ``/odom`` (a keep-last-1 subscription drained on a wall-clock poll, so
+   the watcher costs no Python work per step) until the goal is reached and the vehicle is
+   parked, the time limit passes, a child dies, or a collision is seen;
+4. stops every child: plant first, then the others, recorder last; each with SIGINT →
+   ≤ 5 s → SIGTERM → ≤ 3 s → SIGKILL, also when this script gets Ctrl-C/SIGTERM or raises
+   (children also carry PR_SET_PDEATHSIG, so they die with it even on SIGKILL); removes the
+   Fast DDS shared-memory files its children left;
+5. computes the summary from the recorded bag (``ppc_ros.metrics``) and prints it
+   (``--json`` for SPEC §6 JSON). Exit code 0 only when the goal was reached without collision.
+
+Modes: ``--lockstep`` (default; deterministic, the plant waits for each step's command and,
+on planning ticks, the trajectory; the run equals ``ppc-sim``) or ``--realtime [--rate R]``
+(the plant steps on a wall-clock timer scaled by R; the controller's deadline misses are
+reported).
+"""
+
+from __future__ import annotations
+
+import argparse
+import atexit
+import contextlib
+import os
+import signal
+import sys
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ppc_ros.errors import ConfigError
+from ppc_ros.sim import TS_NS, build
+from ppc_ros.tools.procs import ProcessGroup, ShmTracker, claim_domain_id, cpu_seconds
+from ppc_ros.tools.sim_cli import (
+    add_common_arguments,
+    parse_set,
+    print_summary,
+    summary_exit_code,
+)
+
+__all__ = ['main', 'GraphRun', 'NODES', 'TOPIC_EXPECTATIONS', 'run_graph']
+
+# node name -> module started with ``python -m``; order = start order.
+NODES: dict[str, str] = {
+    'recorder': 'ppc_ros.nodes.recorder_node',
+    'obstacles': 'sim_node.obstacle_node',
+    'planner': 'ppc_ros.nodes.planner_node',
+    'controller': 'ppc_ros.nodes.controller_node',
+    'plant': 'sim_node.plant_node',
+}
+
+# topic -> (minimum publishers, minimum subscribers), not counting this script's own probe.
+# Before the plant starts: every other node is up and subscribed (the recorder subscribes to
+# every topic, so it is in each subscriber count).
+BEFORE_PLANT: dict[str, tuple[int, int]] = {
+    '/odom': (0, 3),  # -> planner, controller, recorder
+    '/joint_states': (0, 2),  # -> controller, recorder
+    '/clock': (0, 2),  # -> obstacles, recorder (+ every use_sim_time time source)
+    '/obstacles': (1, 2),  # obstacles -> planner, recorder
+    '/reference_trajectory': (1, 2),  # planner -> controller, recorder
+    '/wheel_torque': (1, 1),  # controller -> recorder (the plant comes next)
+    '/goal_pose': (0, 2),  # (us) -> planner, recorder
+}
+# After the plant started: its publishers and its command subscription.
+WITH_PLANT: dict[str, tuple[int, int]] = {
+    '/odom': (1, 3),
+    '/joint_states': (1, 2),
+    '/clock': (1, 2),
+    '/wheel_torque': (1, 2),  # controller -> plant, recorder
+}
+TOPIC_EXPECTATIONS = {**BEFORE_PLANT, **WITH_PLANT}
+
+EXIT_TIMEOUT = 3  # the graph did not come up, stalled or a node died
+
+
+class GraphError(RuntimeError):
+    """The graph did not come up, stalled, or a node died; the message says which and why."""
+
+
+@dataclass
+class GraphRun:
+    """Where one run put its files and how it went (besides the summary)."""
+
+    run_id: str
+    domain_id: int
+    bag: Path
+    log_dir: Path
+    reason: str = ''
+    run_wall_s: float = 0.0
+    sim_time_s: float = 0.0
+    cpu_s: dict | None = None
+    exit_codes: dict | None = None
+    removed_shm: list | None = None
+    leftover_shm: list | None = None
+
+
+def _run_id(scenario_name: str) -> str:
+    stamp = datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%S')
+    return f'{scenario_name}_{stamp}_{os.getpid()}'
+
+
+def child_env(domain_id: int, log_dir: Path) -> dict[str, str]:
+    """Environment of every child: our domain, localhost discovery, logs in the run dir."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.pop('ROS_STATIC_PEERS', None)
+    env['ROS_LOG_DIR'] = str(log_dir / 'ros')
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def write_params_file(path: Path, params: Mapping[str, Mapping[str, Any]]) -> None:
+    """``{node: {param: value}}`` → a ``--params-file`` YAML (``node: ros__parameters:``)."""
+    data = {node: {'ros__parameters': dict(values)} for node, values in params.items()}
+    path.write_text(yaml.safe_dump(data, sort_keys=True), encoding='utf-8')
+
+
+# Runs a node module as ``__main__`` with ``run_node``'s executor default replaced: with
+# ``--executor single`` every node spins a SingleThreadedExecutor (see docs/system.md: the
+# EventsExecutor of the installed rclpy wheels never fires a callback on this host).
+_LAUNCH = (
+    'import runpy, sys\n'
+    'from ppc_ros.nodes import common\n'
+    'common.run_node.__defaults__ = (None, sys.argv[1])\n'
+    'module = sys.argv[2]\n'
+    'sys.argv = [module] + sys.argv[3:]\n'
+    "runpy.run_module(module, run_name='__main__', alter_sys=True)\n"
+)
+EXECUTORS = ('single', 'events')
+
+
+def node_command(node: str, params_file: Path, sim_time: bool,
+                 executor: str = 'single') -> list[str]:
+    """Command line of one node: its module as ``__main__`` spinning ``executor``.
+
+    Followed by ``--ros-args --params-file <file> [-p use_sim_time:=true]``.
+    """
+    if executor not in EXECUTORS:
+        raise ConfigError(f'executor must be one of {", ".join(EXECUTORS)}, got {executor!r}')
+    argv = [sys.executable, '-c', _LAUNCH, executor, NODES[node], '--ros-args',
+            '--params-file', str(params_file)]
+    if sim_time:
+        argv += ['-p', 'use_sim_time:=true']
+    return argv
+
+
+def _install_signal_handlers() -> dict:
+    """SIGTERM/SIGHUP raise SystemExit in the main thread so every ``finally`` runs."""
+
+    def _raise(signum, _frame):
+        raise SystemExit(128 + signum)
+
+    old = {}
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        with contextlib.suppress(ValueError, OSError):
+            old[sig] = signal.signal(sig, _raise)
+    return old
+
+
+class Probe:
+    """A node of our own on the run's domain: discovery counts, goal sender, /odom watcher.
+
+    The watcher is a keep-last-1 subscription that is never spun: :meth:`latest_odom` takes
+    the newest sample straight from the middleware, so the graph's step rate costs this
+    process nothing per message.
+    """
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from geometry_msgs.msg import PoseStamped
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import (
+            DurabilityPolicy,
+            HistoryPolicy,
+            QoSProfile,
+            ReliabilityPolicy,
+        )
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('ppc_graph_probe', context=self.context,
+                                      start_parameter_services=False)
+        goal_qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=1,
+            reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+        )
+        self.goal_pub = self.node.create_publisher(PoseStamped, '/goal_pose', goal_qos)
+        latest = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                            reliability=ReliabilityPolicy.BEST_EFFORT)
+        self._odom_type = Odometry
+        self.odom_sub = self.node.create_subscription(Odometry, '/odom', lambda _m: None,
+                                                      latest, raw=True)
+
+    def node_names(self) -> set[str]:
+        """Names of the nodes discovered on the domain."""
+        return set(self.node.get_node_names())
+
+    def missing_endpoints(self, expected: Mapping[str, tuple[int, int]]) -> list[str]:
+        """Topics whose publisher/subscriber counts (ours excluded) are below ``expected``."""
+        missing = []
+        for topic, (pubs, subs) in expected.items():
+            n_pub = self.node.count_publishers(topic) - (topic == '/goal_pose')
+            n_sub = self.node.count_subscribers(topic) - (topic == '/odom')
+            if n_pub < pubs or n_sub < subs:
+                missing.append(f'{topic} (publishers {n_pub}/{pubs}, subscribers {n_sub}/{subs})')
+        return missing
+
+    def send_goal(self, goal, timeout_s: float) -> None:
+        """Publish the goal pose and wait until every matched subscriber acknowledged it.
+
+        Raises:
+            GraphError: not acknowledged within ``timeout_s``.
+
+        """
+        from rclpy.duration import Duration
+
+        from ppc_ros.conversions.trajectory import goal_msg
+
+        self.goal_pub.publish(goal_msg(0, goal))
+        if not self.goal_pub.wait_for_all_acked(Duration(seconds=timeout_s)):
+            raise GraphError(f'/goal_pose not acknowledged by the planner within {timeout_s} s')
+
+    def latest_odom(self):
+        """(t_ns, pose (3,), twist (3,)) of the newest /odom, or None if none arrived since."""
+        from rclpy.serialization import deserialize_message
+
+        from ppc_ros.conversions.time import stamp_to_ns
+        from ppc_ros.geometry import quaternion_to_yaw
+
+        newest = None
+        while True:
+            try:
+                taken = self.odom_sub.handle.take_message(self._odom_type, True)
+            except Exception:  # noqa: BLE001 - rclpy raises RCLError variants
+                break
+            if taken is None:
+                break
+            newest = taken[0]
+        if newest is None:
+            return None
+        msg = deserialize_message(newest, self._odom_type)
+        p = msg.pose.pose
+        tw = msg.twist.twist
+        pose = (p.position.x, p.position.y, quaternion_to_yaw(
+            p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w))
+        return stamp_to_ns(msg.header.stamp), pose, (tw.linear.x, tw.linear.y, tw.angular.z)
+
+    def close(self) -> None:
+        """Destroy the node and shut its context down."""
+        with contextlib.suppress(Exception):
+            self.node.destroy_node()
+        with contextlib.suppress(Exception):
+            self._rclpy.try_shutdown(context=self.context)
+
+
+def settings_values(settings: Any) -> dict[str, Any]:
+    """A settings dataclass → ROS parameter values (vectors → float lists, None → [])."""
+    import dataclasses
+
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(settings):
+        value = getattr(settings, f.name)
+        if value is None:
+            value = []
+        elif isinstance(value, (bool, int, float, str)):
+            pass
+        else:
+            value = [float(v) for v in value]
+        out[f.name] = value
+    return out
+
+
+def _plant_parameters(c, mode: str, rate: float) -> dict[str, Any]:
+    """The plant node's parameters: start state, true vehicle, disturbance, pacing.
+
+    ``/clock`` is published only on obstacle ticks (``clock_divider``): every node takes
+    its time from message stamps (docs/lockstep.md), and the obstacle publisher needs the
+    clock only at its own period, so a per-step ``/clock`` would cost ~6 deliveries per
+    step (every ``use_sim_time`` node's time source) for nothing.
+    """
+    from sim_node.disturbance import spec_to_parameters
+
+    sc = c.scenario
+    p = c.plant_params
+    v0, w0 = sc.plant.get('initial_velocity', (0.0, 0.0))
+    out: dict[str, Any] = {
+        'mode': mode,
+        'rate': float(rate),
+        'control_period': TS_NS * 1e-9,
+        'substeps': 4,  # Plant's default max_substep = Ts / 4, as ppc_ros.sim uses
+        'initial_x': float(sc.start[0]),
+        'initial_y': float(sc.start[1]),
+        'initial_theta': float(sc.start[2]),
+        'initial_v': float(v0),
+        'initial_omega': float(w0),
+        'tau_max': p.tau_max,
+        'clock_divider': c.options.obstacle_every,
+    }
+    for name in ('b', 'r', 'd', 'm', 'm_w', 'J_c', 'J', 'J_m'):
+        out[f'vehicle.{name}'] = getattr(p, name)
+    out.update(spec_to_parameters(dict(sc.disturbance)))
+    return out
+
+
+def _obstacle_parameters(c) -> dict[str, Any]:
+    """The obstacle node's parameters: the scenario file and the obstacle rate."""
+    return {'scenario': str(c.scenario.path), 'rate': c.options.obstacle_rate_hz}
+
+
+def _controller_parameters(c, mode: str) -> dict[str, Any]:
+    """The controller node's parameters: its supervisor's watchdogs + ControllerSettings."""
+    from ppc_ros.tracking_supervisor import SupervisorSettings
+
+    sup = SupervisorSettings()  # what ppc_ros.sim's TrackingSupervisor uses
+    return {
+        'mode': mode,
+        'planner_period': 1.0 / c.options.planner_rate_hz,
+        'reference_timeout': sup.reference_timeout_s,
+        'brake_accel_v': sup.brake_accel_v,
+        'brake_accel_omega': sup.brake_accel_omega,
+        **settings_values(c.controller_settings),
+    }
+
+
+def node_parameters(c, mode: str, rate: float, bag: Path) -> dict[str, dict[str, Any]]:
+    """Every node's parameters for this run, from the same Components ``ppc-sim`` builds.
+
+    All algorithm settings are written out in full (not only the scenario's overrides), so
+    the nodes run with exactly the in-process loop's values whatever their shipped defaults.
+    """
+    sc, opts = c.scenario, c.options
+    period = 1.0 / opts.obstacle_rate_hz
+    from ppc_ros.planning_supervisor import PlanningPolicy
+
+    policy = PlanningPolicy()  # what ppc_ros.sim's PlanningSupervisor uses
+    planner = {
+        'mode': mode,
+        'odom_timeout': policy.odom_timeout_s,
+        'max_violation': policy.max_violation,
+        'rate': opts.planner_rate_hz,
+        'control_period': TS_NS * 1e-9,
+        'obstacle_period': period if mode == 'lockstep' else 0.0,
+        **settings_values(c.planner_settings),
+    }
+    recorder = {
+        'output': str(bag),
+        'scenario': str(sc.name),
+        'robot_radius': float(sc.robot_radius),
+        'goal_position_tolerance': float(sc.goal_tolerance['position_m']),
+        'goal_heading_tolerance': float(sc.goal_tolerance['heading_rad']),
+    }
+    return {
+        'planner': planner,
+        'recorder': recorder,
+        'obstacles': _obstacle_parameters(c),
+        'plant': _plant_parameters(c, mode, rate),
+        'controller': _controller_parameters(c, mode),
+    }
+
+
+def _log(text: str) -> None:
+    print(f'ppc-graph: {text}', file=sys.stderr, flush=True)
+
+
+def wait_ready(
+    probe: Probe,
+    group: ProcessGroup,
+    nodes: Sequence[str],
+    expected: Mapping[str, tuple[int, int]],
+    timeout_s: float,
+) -> None:
+    """Wait until ``nodes`` are discovered and the topics have their ``expected`` endpoints.
+
+    Raises:
+        GraphError: a child exited, or ``timeout_s`` passed (names what is missing).
+
+    """
+    deadline = time.monotonic() + timeout_s
+    while True:
+        _check_children(group)
+        names = probe.node_names()
+        missing_nodes = [n for n in nodes if n not in names]
+        missing = probe.missing_endpoints(expected) if not missing_nodes else []
+        if not missing_nodes and not missing:
+            return
+        if time.monotonic() > deadline:
+            what = (f'nodes not discovered: {", ".join(missing_nodes)}' if missing_nodes
+                    else 'endpoints missing: ' + '; '.join(missing))
+            raise GraphError(f'graph not ready after {timeout_s:.0f} s: {what}')
+        time.sleep(0.1)
+
+
+def _check_children(group: ProcessGroup) -> None:
+    for child in group.exited():
+        code = child.popen.returncode
+        raise GraphError(
+            f'node {child.name} exited early with code {code}; last log lines '
+            f'({child.log_path}):\n{child.tail()}'
+        )
+
+
+class Watcher:
+    """Decides when the run is over from the latest /odom (same tests as the sim loop)."""
+
+    def __init__(self, c) -> None:
+        from ppc_ros.sim import _PARKED_SPEED, _PARKED_YAW_RATE
+
+        sc = c.scenario
+        self.obstacles = c.obstacles
+        self.radii = [ob.radius + float(sc.robot_radius) for ob in c.obstacles]
+        self.goal = tuple(float(v) for v in sc.goal)
+        self.tol = (float(sc.goal_tolerance['position_m']),
+                    float(sc.goal_tolerance['heading_rad']))
+        self.parked = (_PARKED_SPEED, _PARKED_YAW_RATE)
+        self.limit_ns = int(round(float(sc.time_limit_s) * 1e9))
+
+    def verdict(self, t_ns: int, pose, twist) -> str:
+        """'' while running, else 'goal', 'collision' or 'time_limit'."""
+        from ppc_ros.sim import _at_goal_parked
+
+        t = t_ns * 1e-9
+        for ob, rr in zip(self.obstacles, self.radii, strict=True):
+            x, y = ob.state(t)[:2]
+            if (x - pose[0]) ** 2 + (y - pose[1]) ** 2 < rr * rr:
+                return 'collision'
+        if _at_goal_parked(pose, twist, *self.goal, *self.tol, *self.parked):
+            return 'goal'
+        if t_ns >= self.limit_ns:
+            return 'time_limit'
+        return ''
+
+
+def _summary_from_bag(c, bag: Path, wall_time_s: float, stop_t_ns: int | None) -> dict:
+    """SPEC §6 summary of the recorded bag, cut at the run's end event like ``ppc-sim``.
+
+    The plant keeps stepping for the moment the watcher needs to notice the end and stop it;
+    the series is cut at the first recorded sample where the in-process loop would have
+    stopped (goal reached and parked, collision, time limit), so both summaries describe
+    the same run.
+    """
+    from ppc_ros.bags.series import METRIC_TOPICS, load_bag_data
+    from ppc_ros.sim import summarise
+
+    sc = c.scenario
+    data = load_bag_data(bag, topics=METRIC_TOPICS)
+    series = data.run_series(float(sc.robot_radius))
+    series = cut_at_end(series, c)
+    series.wall_time_s = wall_time_s
+    series.scenario = sc.name
+    series.bag = str(bag)
+    if series.goal is None:
+        series.goal = np.asarray(sc.goal, dtype=float)
+    return summarise(sc, series)
+
+
+def cut_at_end(series, c):
+    """The RunSeries up to the first sample where the sim loop ends (goal, collision, limit)."""
+    from ppc_ros.metrics import RunSeries, clearances
+
+    sc = c.scenario
+    t = series.t
+    if t.shape[0] == 0:
+        return series
+    w = Watcher(c)
+    end = t.shape[0] - 1
+    clr = clearances(series)
+    hit = np.zeros(t.shape[0], dtype=bool)
+    if clr.size:
+        hit |= np.nan_to_num(clr, nan=np.inf).min(axis=1) < 0.0
+    limit = np.flatnonzero(np.rint(t * 1e9) >= w.limit_ns)
+    from ppc_ros.sim import _at_goal_parked
+
+    for k in range(t.shape[0]):
+        if hit[k] or _at_goal_parked(series.pose[k], series.twist[k], *w.goal, *w.tol,
+                                     *w.parked):
+            end = k
+            break
+    if limit.size:
+        end = min(end, int(limit[0]))
+    t_end = t[end]
+    keep_obs = series.obstacle_t <= t_end + 1e-12
+    keep_tq = series.torque_t <= t_end + 1e-12
+    keep_solve = series.solve_t <= t_end + 1e-12
+    return RunSeries(
+        t=t[: end + 1], pose=series.pose[: end + 1], twist=series.twist[: end + 1],
+        ref_pose=series.ref_pose[: end + 1], robot_radius=series.robot_radius,
+        goal=series.goal, obstacle_t=series.obstacle_t[keep_obs],
+        obstacles=series.obstacles[keep_obs], torque_t=series.torque_t[keep_tq],
+        torque=series.torque[keep_tq], solve_t=series.solve_t[keep_solve],
+        solve_time_s=series.solve_time_s[keep_solve], tau_max=float(sc.plant.get(
+            'params', {}).get('tau_max', series.tau_max)),
+        scenario=series.scenario, wall_time_s=series.wall_time_s, bag=series.bag,
+    )
+
+
+def run_graph(
+    scenario,
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    mode: str = 'lockstep',
+    rate: float = 1.0,
+    bag_root: Path | str = 'bags',
+    domain_id: int | None = None,
+    startup_timeout_s: float = 90.0,
+    stall_timeout_s: float = 30.0,
+    executor: str = 'single',
+    settle_s: float = 1.5,
+) -> tuple[dict, GraphRun]:
+    """Run ``scenario`` on the DDS graph; return (summary from the bag, run info).
+
+    Raises:
+        ConfigError: bad scenario or override (nothing was started).
+        GraphError: the graph did not come up, stalled, or a node died (everything stopped).
+
+    """
+    c = build(scenario, overrides)
+    sc = c.scenario
+    run_id = _run_id(sc.name)
+    bag = Path(bag_root).resolve() / run_id
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    log_dir = Path(tempfile.mkdtemp(prefix=f'ppc_graph_{run_id}_'))
+    lock = claim_domain_id(domain_id)
+    info = GraphRun(run_id=run_id, domain_id=lock.domain_id, bag=bag, log_dir=log_dir)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_LOG_DIR', str(log_dir / 'ros'))
+    env = child_env(lock.domain_id, log_dir)
+    params_file = log_dir / 'params.yaml'
+    write_params_file(params_file, node_parameters(c, mode, rate, bag))
+    group = ProcessGroup()
+    shm = ShmTracker(lock.domain_id)
+    probe: Probe | None = None
+    stopped = False
+
+    def stop_all() -> None:
+        nonlocal stopped
+        if stopped:
+            return
+        stopped = True
+        shm.scan(c.pid for c in group.children if c.alive())
+        codes = {}
+        by_name = {ch.name: ch for ch in group.children}
+        # The plant first (no new steps), then the loop's nodes, the recorder last so it
+        # has every message in flight when it closes the bag.
+        for names in (('plant',), ('controller', 'planner', 'obstacles'), ('recorder',)):
+            chosen = [by_name[n] for n in names if n in by_name]
+            if chosen:
+                if names == ('recorder',):
+                    time.sleep(0.3)
+                codes.update(group.stop(chosen))
+        if probe is not None:
+            probe.close()
+        info.exit_codes = codes
+        info.removed_shm = shm.cleanup()
+        info.leftover_shm = shm.leftovers()
+        lock.release()
+
+    atexit.register(stop_all)
+    old_handlers = _install_signal_handlers()
+    wall0 = time.monotonic()
+    try:
+        _log(f'run {run_id}: ROS_DOMAIN_ID={lock.domain_id}, mode {mode}, logs in {log_dir}')
+        # Start-up order (docs/system.md): everything but the plant; the goal (acknowledged);
+        # the controller paused; the plant, which publishes its t_0 state again every
+        # startup_republish_period until a command arrives; a settle time for every node to
+        # match the plant (the recorder above all: once the loop runs, a busy host delays
+        # discovery and the first seconds would go unrecorded); then the controller resumes
+        # and its answer to t_0 starts the loop. The planner has the goal before its first
+        # plan, and the controller (paused, but already matched with the planner) gets that
+        # t_0 plan when it resumes, exactly as the in-process loop's step 0.
+        others = [n for n in NODES if n != 'plant']
+        children = {}
+        for node in others:
+            children[node] = group.start(node, node_command(node, params_file, True, executor),
+                                         env, log_dir / f'{node}.log')
+        probe = Probe(lock.domain_id)
+        wait_ready(probe, group, others, BEFORE_PLANT, startup_timeout_s)
+        probe.send_goal(sc.goal, timeout_s=10.0)
+        group.pause(children['controller'])
+        try:
+            group.start('plant', node_command('plant', params_file, False, executor), env,
+                        log_dir / 'plant.log')
+            wait_ready(probe, group, list(NODES), WITH_PLANT, startup_timeout_s)
+            time.sleep(settle_s)
+        finally:
+            group.resume(children['controller'])
+        shm.scan(ch.pid for ch in group.children)
+        _log(f'graph up after {time.monotonic() - wall0:.1f} s; goal sent')
+        cpu0 = {ch.name: cpu_seconds(ch.pid) or 0.0 for ch in group.children}
+        cpu0['ppc-graph'] = time.process_time()
+        run_wall0 = time.monotonic()
+        watcher = Watcher(c)
+        last_t, last_progress = -1, time.monotonic()
+        while True:
+            _check_children(group)
+            odom = probe.latest_odom()
+            now = time.monotonic()
+            if odom is not None:
+                t_ns, pose, twist = odom
+                if t_ns > last_t:
+                    last_t, last_progress = t_ns, now
+                verdict = watcher.verdict(t_ns, pose, twist)
+                if verdict:
+                    info.reason = verdict
+                    break
+            if now - last_progress > stall_timeout_s:
+                raise GraphError(f'no /odom progress for {stall_timeout_s:.0f} s '
+                                 f'(last sim time {max(last_t, 0) * 1e-9:.2f} s)')
+            time.sleep(0.02)
+        run_wall = time.monotonic() - run_wall0
+        info.run_wall_s = run_wall
+        info.sim_time_s = max(last_t, 0) * 1e-9
+        info.cpu_s = {ch.name: (cpu_seconds(ch.pid) or 0.0) - cpu0[ch.name]
+                      for ch in group.children}
+        info.cpu_s['ppc-graph'] = time.process_time() - cpu0['ppc-graph']
+        shm.scan(ch.pid for ch in group.children if ch.alive())
+    finally:
+        stop_all()
+        atexit.unregister(stop_all)
+        for sig, handler in old_handlers.items():
+            with contextlib.suppress(ValueError, OSError):
+                signal.signal(sig, handler)
+    if not (bag / 'metadata.yaml').is_file():
+        raise GraphError(f'the recorder left no bag at {bag} (log: {log_dir / "recorder.log"})')
+    summary = _summary_from_bag(c, bag, run_wall, last_t)
+    return summary, info
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``ppc-graph``; returns the exit code."""
+    parser = argparse.ArgumentParser(
+        prog='ppc-graph',
+        description='Run a scenario on the whole DDS graph (plant, obstacles, planner, '
+        'controller, recorder; each its own process on an isolated localhost-only domain), '
+        'record it to bags/<scenario>_<time>/ and print the summary computed from the bag. '
+        'Exit code 0 only if the goal was reached without collision.',
+    )
+    add_common_arguments(parser)
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument('--lockstep', dest='mode', action='store_const', const='lockstep',
+                       help='deterministic: the plant waits for every command (default)')
+    group.add_argument('--realtime', dest='mode', action='store_const', const='realtime',
+                       help='wall-clock pacing at --rate times real time')
+    parser.set_defaults(mode='lockstep')
+    parser.add_argument('--rate', type=float, default=1.0,
+                        help='real-time factor of --realtime (default 1.0)')
+    parser.add_argument('--bag-dir', default='bags', help='where run bags go (default bags/)')
+    parser.add_argument('--domain-id', type=int, default=None,
+                        help='use this ROS_DOMAIN_ID instead of a free one')
+    parser.add_argument('--executor', choices=EXECUTORS, default='single',
+                        help='executor every node spins (default single; see docs/system.md)')
+    parser.add_argument('--startup-timeout', type=float, default=90.0,
+                        help='seconds to wait for the graph to come up (default 90)')
+    args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+    if not (args.rate > 0.0):
+        parser.error(f'--rate must be > 0, got {args.rate}')
+    try:
+        summary, info = run_graph(
+            args.scenario, parse_set(args.overrides), mode=args.mode, rate=args.rate,
+            bag_root=args.bag_dir, domain_id=args.domain_id,
+            startup_timeout_s=args.startup_timeout, executor=args.executor,
+        )
+    except ConfigError as exc:
+        print(f'ppc-graph: error: {exc}', file=sys.stderr)
+        return 2
+    except GraphError as exc:
+        print(f'ppc-graph: error: {exc}', file=sys.stderr)
+        return EXIT_TIMEOUT
+    except KeyboardInterrupt:
+        print('ppc-graph: interrupted; every node stopped', file=sys.stderr)
+        return 130
+    print_summary(summary, args.json)
+    if not args.json:
+        print(f'\nbag: {info.bag}\nfigures: ppc-bag plot {info.bag} '
+              f'(PNG files go to {info.bag / "figures"})')
+    if info.leftover_shm:
+        _log(f'shared-memory files still in use by others: {", ".join(info.leftover_shm)}')
+    return summary_exit_code(summary)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
