@@ -123,11 +123,27 @@ def _is_known(msgtype: str) -> bool:
     return msgtype in jazzy_typestore().fielddefs
 
 
+def _mcap_type_hashes(path: Path) -> dict[str, str]:
+    """Topic → ``topic_type_hash`` from an MCAP file's channel metadata (rosbag2 Jazzy)."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    try:
+        with path.open('rb') as f:
+            summary = make_reader(f).get_summary()
+    except (McapError, OSError, ValueError):
+        return {}
+    if summary is None:
+        return {}
+    return {c.topic: c.metadata.get('topic_type_hash', '') for c in summary.channels.values()}
+
+
 def _summary(path: Path, reader: Reader) -> BagSummary:
     files = [path]
     if path.is_dir():
         files = sorted(path.glob('*.mcap')) + sorted(path.glob('*.db3'))
     topics: dict[str, TopicMeta] = {}
+    hashes = {} if path.is_dir() else _mcap_type_hashes(path)
     for conn in sorted(reader.connections, key=lambda c: c.topic):
         prev = topics.get(conn.topic)
         qos = dump_qos_v9(list(conn.ext.offered_qos_profiles))
@@ -142,7 +158,7 @@ def _summary(path: Path, reader: Reader) -> BagSummary:
             msgtype=conn.msgtype,
             count=conn.msgcount,
             qos=qos,
-            type_hash=conn.digest or '',
+            type_hash=conn.digest or hashes.get(conn.topic, ''),
             serialization_format=conn.ext.serialization_format,
             known=_is_known(conn.msgtype),
         )
