@@ -151,3 +151,40 @@ def test_sigkill_loses_at_most_about_a_second(ros_env, tmp_path):
     assert sum(len(v) for v in got.values()) == result.recovered
     for topic, msgs in got.items():
         assert msgs == want[topic][: len(msgs)], f'{topic}: recovered messages differ'
+
+
+def test_record_all_discovers_topics_and_adapts_to_best_effort(ros_env, tmp_path):
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    out = tmp_path / 'rec'
+    rec = _recorder(out, ros_env, 'topics:=[/odom]', 'record_all:=true',
+                    'discovery_period:=0.1')
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('record_all_talker', context=context)
+    try:
+        pub = node.create_publisher(
+            String, '/chatter', QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+        deadline = time.monotonic() + 60
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert pub.get_subscription_count() > 0, 'recorder never subscribed to /chatter'
+        time.sleep(0.5)  # matching is symmetric only after both sides discovered each other
+        for i in range(50):
+            pub.publish(String(data=f'hello {i}'))
+            time.sleep(0.01)
+        time.sleep(1.0)
+        code, log = _stop(rec, signal.SIGINT)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        if rec.poll() is None:
+            rec.kill()
+    assert code == 0, log
+    got = [m.data for _, m, _ in read_messages(out, topics=['/chatter'])]
+    assert got == [f'hello {i}' for i in range(50)]
+    meta = bag_summary(out).topics['/chatter']
+    assert meta.qos[0]['reliability'] == 'best_effort'
+    assert meta.type_hash == jazzy_typestore().hash_rihs01('std_msgs/msg/String')
