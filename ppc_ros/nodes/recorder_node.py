@@ -259,9 +259,9 @@ def make_recorder_node():
 def _run(argv: list[str]) -> int:
     """``common.run_node`` with a ``spin_once`` loop.
 
-    rclpy 7.1's C++ EventsExecutor ``spin()`` busy-waits (≈45 % CPU idle, measured) and does
-    not return on SIGINT/SIGTERM; ``spin_once(timeout)`` in a loop on ``rclpy.ok()`` costs
-    ≈7 % idle and stops on both.
+    rclpy 7.1's C++ EventsExecutor ``spin()`` busy-waits (≈40 % of a core while idle,
+    measured) and does not return on SIGINT/SIGTERM; ``spin_once(timeout)`` in a loop on
+    ``rclpy.ok()`` costs ≈0.3 % idle and stops on both.
     """
     from ppc_ros.nodes.common import ensure_local_dds
 
