@@ -15,10 +15,14 @@ timer, adds no sampling delay and gives the same sequence of steps on every run.
 ``reference_wait_timeout`` s of wall time (then it computes with the plan it has and warns).
 
 Watchdogs: a plan older than ``reference_timeout`` (sim time) is replaced by a stop at the
-current pose within ``brake_accel_v``/``brake_accel_omega``; when the state is older than
-``odom_timeout`` a timer on the node clock publishes zero torque (stamped now) and the
-controller is reset before it runs again; a NaN or malformed message is logged (throttled)
-and the last good value kept. The logic lives in
+current pose within ``brake_accel_v``/``brake_accel_omega``; a state older than
+``odom_timeout`` gives zero torque and the controller is reset before it runs again — at a
+step when the last good odometry or joint state is that much older than the step's stamp
+(malformed messages), and in ``realtime`` also from a timer on the node clock when the state
+stops arriving (published stamped now). A NaN or malformed message is logged (throttled)
+and the last good value kept. In ``lockstep`` the node reads no clock at all (every time is
+a message stamp), so it runs the same with or without ``use_sim_time``; without it, it does
+not subscribe to /clock (one delivered message less per plant step). The logic lives in
 :class:`ppc_ros.tracking_supervisor.TrackingSupervisor` (no ROS), shared with the in-process
 loop.
 """
@@ -172,7 +176,10 @@ class ControllerNode(Node):
         self._wait_timer = self.create_timer(
             max(v['reference_wait_timeout'], 1e-3), self._on_wait_timeout,
             clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
-        self.create_timer(0.5 * v['odom_timeout'], self._on_watchdog_timer)
+        if not self._lockstep:
+            # Lockstep reads no clock (every time is a stamp; the plant waits for each command,
+            # so stale stamps are caught in _step): no timer, and no need for /clock.
+            self.create_timer(0.5 * v['odom_timeout'], self._on_watchdog_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f'controller ready: mode={v["mode"]} Ts={settings.control_period}'
                                f' s planner_period={v["planner_period"]} s')

@@ -16,6 +16,10 @@ Modes (``docs/lockstep.md``):
   the latest multiple of ``obstacle_period`` ≤ t_k has not arrived, it waits for it (at most
   ``obstacle_wait_timeout`` s of wall time, then plans without it and warns).
 
+In ``lockstep`` the node reads no clock (plan times are /odom stamps, the obstacle wait is
+bounded in wall time), so it runs the same with or without ``use_sim_time``; without it, it
+does not subscribe to /clock (one delivered message less per plant step).
+
 The inputs, staleness rules and the braking fallback live in
 :class:`ppc_ros.planning_supervisor.PlanningSupervisor` (no ROS), shared with the in-process
 loop.

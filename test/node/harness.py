@@ -29,8 +29,9 @@ STARTUP_TIMEOUT = 180.0  # s: the planner's first start compiles numba kernels
 class NodeProcess:
     """``python -m <module> --ros-args ...`` with stdout/stderr captured to a file."""
 
-    def __init__(self, module: str, params: dict, env: dict) -> None:
-        args = [sys.executable, '-m', module, '--ros-args', '-p', 'use_sim_time:=true']
+    def __init__(self, module: str, params: dict, env: dict, sim_time: bool = True) -> None:
+        args = [sys.executable, '-m', module, '--ros-args',
+                '-p', f'use_sim_time:={"true" if sim_time else "false"}']
         for k, v in params.items():
             args += ['-p', f'{k}:={v}']
         fd, name = tempfile.mkstemp(prefix='ppc_node_', suffix='.log')
@@ -109,6 +110,22 @@ class RosTestNode:
             if time.monotonic() > end:
                 raise AssertionError(f'timed out after {timeout} s waiting for {what}')
             self.executor.spin_once(timeout_sec=0.01)
+
+    def set_parameters(self, node_name: str, values: dict, timeout: float = 10.0) -> list:
+        """Call ``/<node_name>/set_parameters``; return the SetParametersResult list."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        client = self.node.create_client(SetParameters, f'/{node_name}/set_parameters')
+        try:
+            self.wait_until(client.service_is_ready, timeout, f'{node_name}/set_parameters')
+            req = SetParameters.Request(
+                parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
+            future = client.call_async(req)
+            self.wait_until(future.done, timeout, 'set_parameters response')
+            return list(future.result().results)
+        finally:
+            self.node.destroy_client(client)
 
     def wait_for_node(self, proc: NodeProcess, sub_topics: list[str], pub_topics: list[str],
                       timeout: float = STARTUP_TIMEOUT) -> None:

@@ -210,6 +210,20 @@ def test_stale_odometry_gives_zero_torque_then_recovers(realtime):
     assert_commands_match(tn, loop, [k * TS for k in range(k1, loop.k)])
 
 
+def test_parameters_validated_at_run_time(realtime):
+    proc, tn, loop = realtime
+    ok, = tn.set_parameters('controller', {'reference_timeout': 0.5})
+    assert ok.successful
+    bad, = tn.set_parameters('controller', {'eso_bandwidth': 300.0})  # x Ts = 3 > 2
+    assert not bad.successful and 'eso_bandwidth' in bad.reason
+    out_of_range, = tn.set_parameters('controller', {'k_v': 500.0})
+    assert not out_of_range.successful
+    read_only, = tn.set_parameters('controller', {'control_period': 0.02})
+    assert not read_only.successful
+    ok, = tn.set_parameters('controller', {'reference_timeout': 0.3})
+    assert ok.successful and proc.alive()
+
+
 def test_sigint_exits_zero(realtime):
     proc, tn, loop = realtime
     assert proc.stop(signal.SIGINT) == 0, proc.log()

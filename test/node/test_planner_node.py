@@ -185,6 +185,30 @@ def test_stale_odometry_brakes(realtime):
     assert diag_values(tn)[-1]['fallback_reason'] == ''
 
 
+def test_parameters_validated_at_run_time(realtime):
+    proc, tn, drv = realtime
+    ok, = tn.set_parameters('planner', {'v_max': 0.4})
+    assert ok.successful
+    bad, = tn.set_parameters('planner', {'workspace': [0.0, 0.2, 0.0, 5.0]})  # < 2 r wide
+    assert not bad.successful and 'workspace' in bad.reason
+    read_only, = tn.set_parameters('planner', {'horizon': 30})
+    assert not read_only.successful
+    drv.step(20)  # the new settings apply at the next tick
+    tn.spin_for(0.2)
+    assert proc.alive() and 'planner rebuilt' in proc.log()
+    ok, = tn.set_parameters('planner', {'v_max': 0.45})
+    assert ok.successful
+
+
+def test_bad_start_parameter_exits_2_naming_it(ros_env):
+    proc = NodeProcess('ppc_ros.nodes.planner_node', {'q_pose': '[1.0,2.0]'}, ros_env)
+    try:
+        proc.proc.wait(timeout=120)
+    finally:
+        code = proc.stop(signal.SIGKILL)
+    assert code == 2 and 'q_pose' in proc.log()
+
+
 def test_sigint_exits_zero(realtime):
     proc, tn, drv = realtime
     assert proc.stop(signal.SIGINT) == 0, proc.log()
