@@ -61,6 +61,9 @@ __all__ = [
 TS_NS = 10_000_000
 """Control period Ts = 0.01 s in integer nanoseconds (the plant's step)."""
 
+DETERMINISTIC_BUDGET_S = 10.0
+"""Planner wall-time budget (s) of deterministic runs: far above any solve's duration."""
+
 # Override keys: ``section.field`` for the dict-valued scenario sections and the loop's own
 # options, plain names for the scenario's scalar fields.
 _SECTIONS = ('planner', 'controller', 'plant', 'disturbance', 'goal_tolerance', 'sim')
@@ -77,6 +80,11 @@ class SimOptions:
         wire: pass every value through the message round trips the graph applies.
         stop_at_goal: end the run once the goal is reached and the vehicle parked.
         stop_on_collision: end the run at the first collision.
+        deterministic: raise the planner's wall-time budget to ``DETERMINISTIC_BUDGET_S``
+            so that no solve ends on wall time: the run then depends on nothing but its
+            inputs (the same for ``ppc-graph --lockstep``, which therefore equals this loop
+            even on a loaded host). False keeps the configured budget (what a real-time
+            graph has).
 
     """
 
@@ -85,6 +93,7 @@ class SimOptions:
     wire: bool = True
     stop_at_goal: bool = True
     stop_on_collision: bool = True
+    deterministic: bool = True
 
     def __post_init__(self) -> None:
         for name in ('planner_rate_hz', 'obstacle_rate_hz'):
@@ -98,7 +107,7 @@ class SimOptions:
                     f'(e.g. 100, 50, 20, 10, 5), got {value!r}'
                 )
             object.__setattr__(self, name, float(value))
-        for name in ('wire', 'stop_at_goal', 'stop_on_collision'):
+        for name in ('wire', 'stop_at_goal', 'stop_on_collision', 'deterministic'):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f'sim.{name}: expected true/false, got {getattr(self, name)!r}')
 
@@ -311,6 +320,36 @@ def summarise(sc, run_series) -> dict:
     )
 
 
+class _RecordingController:
+    """Wraps the TrackingController to keep the reference the supervisor handed it.
+
+    The supervisor samples the reference it tracks (plan or stop) once per step; recording
+    that sample here avoids sampling it a second time for the tracking error.
+    """
+
+    __slots__ = ('controller', 'ref_pose', 'ref_velocity')
+
+    def __init__(self, controller) -> None:
+        self.controller = controller
+        self.ref_pose = None
+        self.ref_velocity = None
+
+    @property
+    def settings(self):
+        """The wrapped controller's settings."""
+        return self.controller.settings
+
+    def reset(self) -> None:
+        """Reset the wrapped controller."""
+        self.controller.reset()
+
+    def step(self, pose, wheel_velocity, ref_pose, ref_velocity, ref_accel):
+        """Record the reference, then run the wrapped controller's step."""
+        self.ref_pose = ref_pose
+        self.ref_velocity = ref_velocity
+        return self.controller.step(pose, wheel_velocity, ref_pose, ref_velocity, ref_accel)
+
+
 def _series_arrays(n: int, m: int) -> dict[str, NDArray]:
     """Preallocated per-step arrays (row k = step k at t_k; filled up to the run's length)."""
     return {
@@ -404,6 +443,8 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
     planner_dict = shipped_settings('planner', PlannerSettings)
     planner_dict.update({'robot_radius': float(sc.robot_radius), 'workspace': sc.workspace})
     planner_dict.update(sc.planner)
+    if opts.deterministic:
+        planner_dict['time_budget_s'] = DETERMINISTIC_BUDGET_S
     controller_dict = shipped_settings('controller', ControllerSettings)
     controller_dict.update(sc.controller)
     try:
@@ -464,7 +505,8 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     v0, w0 = sc.plant.get('initial_velocity', (0.0, 0.0))
     state = plant.reset(pose=tuple(float(v) for v in sc.start), velocity=(v0, w0), t=0.0)
     planning = PlanningSupervisor(NmpcPlanner(c.planner_settings), c.planner_settings)
-    tracking = TrackingSupervisor(TrackingController(c.controller_settings, nominal=c.nominal))
+    recorder = _RecordingController(TrackingController(c.controller_settings, nominal=c.nominal))
+    tracking = TrackingSupervisor(recorder)
     goal = np.asarray(sc.goal, dtype=np.float64)
     wire = opts.wire
     planning.set_goal((goal[0], goal[1], wire_yaw(goal[2])) if wire else goal)
@@ -481,7 +523,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     p_true, p_nom = c.plant_params, c.nominal
     tol_p = float(sc.goal_tolerance['position_m'])
     tol_h = float(sc.goal_tolerance['heading_rad'])
-    radii = np.array([ob.radius for ob in obstacles]) + float(sc.robot_radius)
+    radii2 = (np.array([ob.radius for ob in obstacles]) + float(sc.robot_radius)) ** 2
     gx, gy, gth = float(goal[0]), float(goal[1]), float(goal[2])
     parked_v, parked_w = _PARKED_SPEED, _PARKED_YAW_RATE
     plans: list = []
@@ -503,10 +545,10 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
         obstacle_array(obstacles, t, obs_now)
         ob_a[k] = obs_now
         # Stop checks at t_k on the true state (the graph's watcher sees the same).
-        if m:
+        if m and opts.stop_on_collision:
             dx = obs_now[:, 0] - pose[0]
             dy = obs_now[:, 1] - pose[1]
-            if opts.stop_on_collision and np.any(dx * dx + dy * dy < radii * radii):
+            if (dx * dx + dy * dy - radii2).min() < 0.0:
                 stop_reason = 'collision'
                 break
         if opts.stop_at_goal and _at_goal_parked(pose, tw, gx, gy, gth, tol_p, tol_h,
@@ -529,11 +571,9 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
             if decision.plan is not None:
                 tracking.set_reference(reference_through_wire(decision.plan, t_ns))
         out = tracking.step(t, pose_in, wv_in)
-        ref = tracking.reference
-        if ref is not None and out.watchdog == 'tracking':
-            r_pose, r_vel, _ = ref.sample(t)
-            rp_a[k] = r_pose
-            rv_a[k] = r_vel
+        if out.watchdog == 'tracking':
+            rp_a[k] = recorder.ref_pose
+            rv_a[k] = recorder.ref_velocity
         tau = out.torque
         tc_a[k] = tau
         cv_a[k] = out.cmd_velocity

@@ -85,6 +85,9 @@ WITH_PLANT: dict[str, tuple[int, int]] = {
 TOPIC_EXPECTATIONS = {**BEFORE_PLANT, **WITH_PLANT}
 
 EXIT_TIMEOUT = 3  # the graph did not come up, stalled or a node died
+# Lockstep waits (wall time) of the nodes: long, so a loaded host slows a run down instead of
+# making it take a different path; the watcher's stall timeout is longer still.
+LOCKSTEP_WAIT_S = 20.0
 
 
 class GraphError(RuntimeError):
@@ -311,6 +314,7 @@ def _plant_parameters(c, mode: str, rate: float) -> dict[str, Any]:
         'initial_omega': float(w0),
         'tau_max': p.tau_max,
         'clock_divider': c.options.obstacle_every,
+        'lockstep_timeout': LOCKSTEP_WAIT_S,
     }
     for name in ('b', 'r', 'd', 'm', 'm_w', 'J_c', 'J', 'J_m'):
         out[f'vehicle.{name}'] = getattr(p, name)
@@ -331,6 +335,7 @@ def _controller_parameters(c, mode: str) -> dict[str, Any]:
     return {
         'mode': mode,
         'planner_period': 1.0 / c.options.planner_rate_hz,
+        'reference_wait_timeout': LOCKSTEP_WAIT_S,
         'reference_timeout': sup.reference_timeout_s,
         'brake_accel_v': sup.brake_accel_v,
         'brake_accel_omega': sup.brake_accel_omega,
@@ -356,6 +361,7 @@ def node_parameters(c, mode: str, rate: float, bag: Path) -> dict[str, dict[str,
         'rate': opts.planner_rate_hz,
         'control_period': TS_NS * 1e-9,
         'obstacle_period': period if mode == 'lockstep' else 0.0,
+        'obstacle_wait_timeout': LOCKSTEP_WAIT_S,
         **settings_values(c.planner_settings),
     }
     recorder = {
@@ -518,7 +524,7 @@ def run_graph(
     bag_root: Path | str = 'bags',
     domain_id: int | None = None,
     startup_timeout_s: float = 90.0,
-    stall_timeout_s: float = 30.0,
+    stall_timeout_s: float = 3 * LOCKSTEP_WAIT_S,
     executor: str = 'single',
     settle_s: float = 1.5,
 ) -> tuple[dict, GraphRun]:
@@ -529,6 +535,9 @@ def run_graph(
         GraphError: the graph did not come up, stalled, or a node died (everything stopped).
 
     """
+    overrides = dict(overrides or {})
+    if mode == 'realtime':
+        overrides.setdefault('sim.deterministic', False)  # a real-time graph keeps its budget
     c = build(scenario, overrides)
     sc = c.scenario
     run_id = _run_id(sc.name)
@@ -669,6 +678,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     if not (args.rate > 0.0):
         parser.error(f'--rate must be > 0, got {args.rate}')
+    # Fast DDS writes its own log lines to file descriptor 1; keep stdout for the summary
+    # (so ``--json`` output parses) by pointing fd 1 at stderr while DDS runs.
+    sys.stdout.flush()
+    summary_out = os.fdopen(os.dup(1), 'w')
+    os.dup2(2, 1)
+    try:
+        return _main(args, summary_out)
+    finally:
+        summary_out.close()
+
+
+def _main(args: argparse.Namespace, summary_out) -> int:
     try:
         summary, info = run_graph(
             args.scenario, parse_set(args.overrides), mode=args.mode, rate=args.rate,
@@ -684,10 +705,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print('ppc-graph: interrupted; every node stopped', file=sys.stderr)
         return 130
-    print_summary(summary, args.json)
-    if not args.json:
-        print(f'\nbag: {info.bag}\nfigures: ppc-bag plot {info.bag} '
-              f'(PNG files go to {info.bag / "figures"})')
+    with contextlib.redirect_stdout(summary_out):
+        print_summary(summary, args.json)
+        if not args.json:
+            print(f'\nbag: {info.bag}\nfigures: ppc-bag plot {info.bag} '
+                  f'(PNG files go to {info.bag / "plots"})')
     if info.leftover_shm:
         _log(f'shared-memory files still in use by others: {", ".join(info.leftover_shm)}')
     return summary_exit_code(summary)
