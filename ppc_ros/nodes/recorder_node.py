@@ -256,47 +256,13 @@ def make_recorder_node():
     return RecorderNode()
 
 
-def _run(argv: list[str]) -> int:
-    """``common.run_node`` with a ``spin_once`` loop.
-
-    rclpy 7.1's C++ EventsExecutor ``spin()`` busy-waits (≈40 % of a core while idle,
-    measured) and does not return on SIGINT/SIGTERM; ``spin_once(timeout)`` in a loop on
-    ``rclpy.ok()`` costs ≈0.3 % idle and stops on both.
-    """
-    from ppc_ros.nodes.common import ensure_local_dds
-
-    ensure_local_dds()
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental import EventsExecutor
-
-    rclpy.init(args=argv)
-    node = None
-    try:
-        try:
-            node = make_recorder_node()
-        except ParameterError as exc:
-            print(f'error: {exc}', file=sys.stderr)
-            return 2
-        ex = EventsExecutor()
-        ex.add_node(node)
-        while rclpy.ok():
-            ex.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point (``ros2 run ppc_ros recorder`` / ``ppc-recorder``)."""
+    from ppc_ros.nodes.common import run_node
+
     argv = list(sys.argv if argv is None else argv)
     parse_help(argv, NODE_NAME, __doc__.splitlines()[0], PARAMS)
-    return _run(argv)
+    return run_node(make_recorder_node, argv)
 
 
 if __name__ == '__main__':
