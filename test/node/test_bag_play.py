@@ -121,3 +121,26 @@ def test_bad_rate_is_one_line_error(ros_env):
                           timeout=60)
     assert proc.returncode == 1
     assert proc.stderr.strip().count('\n') == 0 and '--rate' in proc.stderr
+
+
+def test_loop_repeats_until_sigint(ros_env):
+    import signal
+
+    col = Collector({'/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'})
+    proc = _play(ros_env, '--loop', '--rate', '10', '--topics', '/diagnostics',
+                 '--wait-subscribers', '60')
+    try:
+        deadline = time.monotonic() + 90
+        once = len(_recorded(topics=['/diagnostics'])['/diagnostics'])
+        while len(col.got['/diagnostics']) < 2 * once + 5 and time.monotonic() < deadline:
+            col.executor.spin_once(timeout_sec=0.05)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0, proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        col.close()
+    got = col.got['/diagnostics']
+    assert len(got) >= 2 * once + 5  # played more than twice
+    want = _recorded(topics=['/diagnostics'])['/diagnostics']
+    assert got[: 2 * once] == want + want  # each pass replays the bag in order
