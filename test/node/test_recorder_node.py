@@ -188,3 +188,34 @@ def test_record_all_discovers_topics_and_adapts_to_best_effort(ros_env, tmp_path
     meta = bag_summary(out).topics['/chatter']
     assert meta.qos[0]['reliability'] == 'best_effort'
     assert meta.type_hash == jazzy_typestore().hash_rihs01('std_msgs/msg/String')
+
+
+def test_shipped_yaml_declares_every_parameter_with_its_default():
+    from ppc_ros.nodes.recorder_node import PARAMS
+
+    path = Path(__file__).resolve().parents[2] / 'config' / 'recorder.yaml'
+    values = yaml.safe_load(path.read_text())['recorder']['ros__parameters']
+    assert set(values) == {p.name for p in PARAMS}
+    for p in PARAMS:
+        assert values[p.name] == p.default, p.name
+
+
+def test_params_file_and_default_output_name(ros_env, tmp_path):
+    config = Path(__file__).resolve().parents[2] / 'config' / 'recorder.yaml'
+    rec = subprocess.Popen(
+        [sys.executable, '-m', 'ppc_ros.nodes.recorder_node', '--ros-args', '--params-file',
+         str(config), '-p', 'scenario:=paper_linear'],
+        env=ros_env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not list((tmp_path / 'bags').glob('paper_linear_*')):
+            time.sleep(0.1)
+        time.sleep(1.0)
+        code, log = _stop(rec, signal.SIGINT)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    assert code == 0, log
+    (bag,) = list((tmp_path / 'bags').glob('paper_linear_*'))
+    assert (bag / 'metadata.yaml').exists()
+    assert bag_summary(bag, allow_empty=True).custom_data['ppc_ros.scenario'] == 'paper_linear'
