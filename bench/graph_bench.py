@@ -124,8 +124,10 @@ def main() -> int:
     if args.realtime > 0:
         rt = run_graph_once(args.scenario, args.realtime, 'realtime', 1.0, Path(args.bag_dir))
         results['realtime_graph'] = rt
-        print(f'ppc-graph --realtime: {rt["speed_vs_real_time"]:.3f}x, deadline misses '
-              f'{rt["summary"].get("deadline_misses")}', flush=True)
+        dl = rt['summary'].get('controller_deadlines') or {}
+        print(f'ppc-graph --realtime: {rt["speed_vs_real_time"]:.3f}x, controller deadline '
+              f'misses {dl.get("deadline_misses")} of {dl.get("steps_measured")} steps, '
+              f'latency {dl.get("latency_ms")}', flush=True)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2, default=str) + '\n')

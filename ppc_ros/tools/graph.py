@@ -103,6 +103,7 @@ class GraphRun:
     bag: Path
     log_dir: Path
     reason: str = ''
+    deadlines: dict | None = None
     run_wall_s: float = 0.0
     sim_time_s: float = 0.0
     cpu_s: dict | None = None
@@ -209,6 +210,69 @@ class Probe:
         self._odom_type = Odometry
         self.odom_sub = self.node.create_subscription(Odometry, '/odom', lambda _m: None,
                                                       latest, raw=True)
+
+    def monitor_deadlines(self, period_s: float) -> None:
+        """Real-time mode: measure the controller's latency per step from middleware stamps.
+
+        For the state stamped t_k, latency = (wall time this process received the
+        ``/wheel_torque`` stamped t_k) − (wall time the plant published ``/odom`` stamped
+        t_k, its DDS source timestamp). The plant steps again ``period_s`` after it
+        published, so a latency above ``period_s`` is a deadline miss: the plant applied the
+        previous command to step k. (Received here, not at the plant: same host, same
+        transport.)
+        """
+        from geometry_msgs.msg import WrenchStamped
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                         reliability=ReliabilityPolicy.RELIABLE)
+        self._deadline_period_ns = int(round(period_s * 1e9))
+        self._odom_sent: dict[int, int] = {}
+        self.latencies_ns: list[int] = []
+        self._cmd_type = WrenchStamped
+        self._state_sub = self.node.create_subscription(Odometry, '/odom', lambda _m: None, qos,
+                                                        raw=True)
+        self._cmd_sub = self.node.create_subscription(WrenchStamped, '/wheel_torque',
+                                                      lambda _m: None, qos, raw=True)
+
+    def drain_deadlines(self) -> None:
+        """Take every queued /odom and /wheel_torque and record the latencies."""
+        import struct
+
+        if not hasattr(self, '_state_sub'):
+            return
+        for sub, typ, is_cmd in ((self._state_sub, self._odom_type, False),
+                                 (self._cmd_sub, self._cmd_type, True)):
+            while True:
+                try:
+                    taken = sub.handle.take_message(typ, True)
+                except Exception:  # noqa: BLE001 - rclpy raises RCLError variants
+                    break
+                if taken is None:
+                    break
+                data, info = taken
+                sec, nsec = struct.unpack_from('<iI', data, 4)
+                stamp = sec * 1_000_000_000 + nsec
+                if is_cmd:
+                    sent = self._odom_sent.pop(stamp, None)
+                    if sent is not None:
+                        self.latencies_ns.append(int(info['received_timestamp']) - sent)
+                else:
+                    self._odom_sent[stamp] = int(info['source_timestamp'])
+
+    def deadline_report(self) -> dict:
+        """Steps measured, deadline misses and latency percentiles (ms)."""
+        lat = np.asarray(self.latencies_ns, dtype=float) * 1e-6
+        if lat.size == 0:
+            return {'steps_measured': 0, 'deadline_misses': None}
+        return {
+            'steps_measured': int(lat.size),
+            'deadline_s': self._deadline_period_ns * 1e-9,
+            'deadline_misses': int(np.sum(lat > self._deadline_period_ns * 1e-6)),
+            'latency_ms': {'median': float(np.median(lat)),
+                           'p99': float(np.percentile(lat, 99)), 'max': float(lat.max())},
+        }
 
     def node_names(self) -> set[str]:
         """Names of the nodes discovered on the domain."""
@@ -600,15 +664,22 @@ def run_graph(
         probe = Probe(lock.domain_id)
         wait_ready(probe, group, others, BEFORE_PLANT, startup_timeout_s)
         probe.send_goal(sc.goal, timeout_s=10.0)
-        group.pause(children['controller'])
+        # (Real time: the plant's timer starts stepping at once, so pausing gates nothing.)
+        paused = mode == 'lockstep'
+        if paused:
+            group.pause(children['controller'])
         try:
             group.start('plant', node_command('plant', params_file, False, executor), env,
                         log_dir / 'plant.log')
             wait_ready(probe, group, list(NODES), WITH_PLANT, startup_timeout_s)
-            time.sleep(settle_s)
+            if paused:
+                time.sleep(settle_s)
         finally:
-            group.resume(children['controller'])
+            if paused:
+                group.resume(children['controller'])
         shm.scan(ch.pid for ch in group.children)
+        if mode == 'realtime':
+            probe.monitor_deadlines(TS_NS * 1e-9 / rate)
         _log(f'graph up after {time.monotonic() - wall0:.1f} s; goal sent')
         cpu0 = {ch.name: cpu_seconds(ch.pid) or 0.0 for ch in group.children}
         cpu0['ppc-graph'] = time.process_time()
@@ -617,6 +688,7 @@ def run_graph(
         last_t, last_progress = -1, time.monotonic()
         while True:
             _check_children(group)
+            probe.drain_deadlines()
             odom = probe.latest_odom()
             now = time.monotonic()
             if odom is not None:
@@ -632,6 +704,9 @@ def run_graph(
                                  f'(last sim time {max(last_t, 0) * 1e-9:.2f} s)')
             time.sleep(0.02)
         run_wall = time.monotonic() - run_wall0
+        probe.drain_deadlines()
+        if mode == 'realtime':
+            info.deadlines = probe.deadline_report()
         info.run_wall_s = run_wall
         info.sim_time_s = max(last_t, 0) * 1e-9
         info.cpu_s = {ch.name: (cpu_seconds(ch.pid) or 0.0) - cpu0[ch.name]
@@ -647,6 +722,8 @@ def run_graph(
     if not (bag / 'metadata.yaml').is_file():
         raise GraphError(f'the recorder left no bag at {bag} (log: {log_dir / "recorder.log"})')
     summary = _summary_from_bag(c, bag, run_wall, last_t)
+    if info.deadlines is not None:
+        summary['controller_deadlines'] = info.deadlines
     return summary, info
 
 
