@@ -102,6 +102,9 @@ def run(args) -> dict:
             for solver_name in args.solvers:
                 if solver_name == 'panoc':
                     solver = NmpcPlanner(settings)
+                    # load the numba cache before the loop, as the node does at start-up
+                    solver.plan(0.0, scenario.start, (0.0, 0.0), scenario.goal, None)
+                    solver.reset()
                     steps = args.max_steps
                 else:
                     from bench.casadi_ocp import IpoptPlanner

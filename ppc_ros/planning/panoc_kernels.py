@@ -13,6 +13,9 @@ One iteration at the iterate u with step γ:
   φ_γ(u⁺) ≤ φ_γ(u) − σ‖r‖², σ = (1 − γL)/(4γ); if no τ ≥ 2⁻¹⁰ is accepted, u⁺ = ū (τ = 0,
   always a descent step when L is a valid local Lipschitz constant).
 
+Wall time: with a deadline, the solver stops (TIME_LIMIT) as soon as one more iteration as
+long as the longest one so far would overrun it, so a solve ends before its deadline.
+
 The initial L is a finite-difference estimate ‖∇f(u + δ) − ∇f(u)‖/‖δ‖ with
 δᵢ = max(1e-6·|uᵢ|, 1e-6) (OpEn's rule), γ = 0.95/L. The returned point is the last ū,
 so it always lies in the box.
@@ -179,6 +182,8 @@ def make_panoc(cost, cost_grad, cache: bool = True):
 
         count = 0
         newest = m - 1
+        longest = 0
+        t_last = 0
         status = MAX_ITERATIONS
         rinf = math.inf
         f_half = f
@@ -205,9 +210,15 @@ def make_panoc(cost, cost_grad, cache: bool = True):
             if it >= max_iterations:
                 status = MAX_ITERATIONS
                 break
-            if deadline_ns > 0 and monotonic_ns() >= deadline_ns:
-                status = TIME_LIMIT
-                break
+            if deadline_ns > 0:
+                # stop when another iteration as long as the longest so far would overrun
+                now = monotonic_ns()
+                if it > 0:
+                    longest = max(longest, now - t_last)
+                t_last = now
+                if now + longest >= deadline_ns:
+                    status = TIME_LIMIT
+                    break
             it += 1
             fbe = f - rg + 0.5 * rr / gamma
 

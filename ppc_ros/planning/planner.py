@@ -23,6 +23,8 @@ from ppc_ros.planning.settings import PlannerSettings
 _STATUS = {pk.CONVERGED: 'converged', pk.MAX_ITERATIONS: 'max_iterations',
            pk.TIME_LIMIT: 'time_limit', ok.INFEASIBLE: 'infeasible'}
 _INITIAL_OBSTACLE_CAPACITY = 20
+_PLAN_RESERVE_NS = 100_000
+_RESET_VIOLATION_FACTOR = 100.0
 
 
 def _shift_rows(a: NDArray[np.float64], shift: int) -> None:
@@ -47,9 +49,9 @@ class NmpcPlanner:
     goal moves by more than ``goal_reset_distance``, time goes backwards, the shift is ≥ N,
     or after a fallback. The ALM multipliers are warm-started the same way (shifted per
     stage; kept while the obstacle count is unchanged). The penalty restarts at
-    c_prev/growth after a converged plan, at c_prev after one that ran out of time or
-    iterations (the outer loop continues where it stopped), always bounded to
-    [penalty_initial, penalty_max]; after an ``infeasible`` plan penalty and multipliers
+    c_prev/growth, bounded to [penalty_initial, penalty_max], after a plan that ended
+    within 100·constraint_tolerance of feasibility (converged, or out of time/iterations
+    close to it); after an ``infeasible`` plan or a larger violation penalty and multipliers
     restart from ``penalty_initial`` and 0, so neither can compound across failed solves.
     """
 
@@ -72,6 +74,9 @@ class NmpcPlanner:
         self._u = np.zeros(nu)
         self._allocate_obstacles(_INITIAL_OBSTACLE_CAPACITY)
         self._use_turn_rate = s.obstacle_model == 'constant_turn_rate'
+        # the kernel's deadline keeps 100 µs (at most half the budget) for packing the Plan
+        budget_ns = int(s.time_budget_s * 1e9)
+        self._budget_ns = max(budget_ns // 2, budget_ns - _PLAN_RESERVE_NS)
         self.reset()
 
     def _allocate_obstacles(self, capacity: int) -> None:
@@ -177,7 +182,7 @@ class NmpcPlanner:
         ok.solve_ocp(self._u, self._lo, self._hi, d, self._work, self._vec, self._mem_s,
                      self._mem_y, self._mem_rho, self._mem_alpha, self._obstacles, count,
                      self._use_turn_rate, s.tolerance, s.max_iterations,
-                     int(s.time_budget_s * 1e9), self._penalty_next, s.penalty_max,
+                     self._budget_ns, self._penalty_next, s.penalty_max,
                      s.penalty_growth, s.multiplier_max, s.max_outer_iterations,
                      s.constraint_tolerance,
                      self._states, self._out)
@@ -195,13 +200,14 @@ class NmpcPlanner:
                         solve_time_s=time.perf_counter() - start)
         self._has_warm = True
         penalty = float(out[ok.O_PENALTY])
-        if code == ok.INFEASIBLE:
+        violation = float(out[ok.O_VIOLATION])
+        if code == ok.INFEASIBLE or violation > _RESET_VIOLATION_FACTOR * s.constraint_tolerance:
+            # far from feasible: multipliers and penalty say nothing useful about the next plan
             self._penalty_next = s.penalty_initial
             self._multipliers_prev = None
         else:
-            # converged: relax c by one growth step; out of time/iterations: continue there
-            relaxed = penalty / s.penalty_growth if code == pk.CONVERGED else penalty
-            self._penalty_next = min(max(relaxed, s.penalty_initial), s.penalty_max)
+            self._penalty_next = min(max(penalty / s.penalty_growth, s.penalty_initial),
+                                     s.penalty_max)
             self._save_multipliers(count)
         states = self._states
         return Plan(times=t + s.dt * np.arange(self._n + 1), states=states[:, :3].copy(),
