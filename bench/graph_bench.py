@@ -30,7 +30,8 @@ HERE = Path(__file__).resolve().parent
 def run_sim(scenario: str, seconds: float) -> dict:
     from ppc_ros.sim import simulate
 
-    overrides = {'time_limit_s': seconds, 'sim.stop_at_goal': False}
+    overrides = {'time_limit_s': seconds, 'sim.stop_at_goal': False,
+                 'sim.stop_on_collision': False}
     simulate(scenario, {'time_limit_s': 0.5})  # numba cache load / compile, not timed
     t0 = time.perf_counter()
     cpu0 = time.process_time()
@@ -61,8 +62,9 @@ def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_ro
     from ppc_ros.bags.reader import bag_summary
     from ppc_ros.tools.graph import run_graph
 
-    summary, info = run_graph(scenario, {'time_limit_s': seconds, 'sim.stop_at_goal': False},
-                              mode=mode, rate=rate, bag_root=bag_root)
+    overrides = {'time_limit_s': seconds, 'sim.stop_at_goal': False,
+                 'sim.stop_on_collision': False}
+    summary, info = run_graph(scenario, overrides, mode=mode, rate=rate, bag_root=bag_root)
     steps = max(int(round(info.sim_time_s / 0.01)), 1)
     meta = bag_summary(info.bag)
     per_step = {name: t.count / steps for name, t in sorted(meta.topics.items())}

@@ -118,11 +118,13 @@ def _run_id(scenario_name: str) -> str:
 
 
 def child_env(domain_id: int, log_dir: Path) -> dict[str, str]:
-    """Environment of every child: our domain, localhost discovery, logs in the run dir."""
+    """Environment of every child: our domain, localhost discovery, logs in the run dir.
+
+    Discovery stays on this host unless the user set ROS_AUTOMATIC_DISCOVERY_RANGE.
+    """
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(domain_id)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.pop('ROS_STATIC_PEERS', None)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')  # unless the user chose
     env['ROS_LOG_DIR'] = str(log_dir / 'ros')
     env['PYTHONUNBUFFERED'] = '1'
     return env
@@ -499,17 +501,21 @@ class Watcher:
                     float(sc.goal_tolerance['heading_rad']))
         self.parked = (_PARKED_SPEED, _PARKED_YAW_RATE)
         self.limit_ns = int(round(float(sc.time_limit_s) * 1e9))
+        self.stop_at_goal = c.options.stop_at_goal
+        self.stop_on_collision = c.options.stop_on_collision
 
     def verdict(self, t_ns: int, pose, twist) -> str:
         """'' while running, else 'goal', 'collision' or 'time_limit'."""
         from ppc_ros.sim import _at_goal_parked
 
         t = t_ns * 1e-9
-        for ob, rr in zip(self.obstacles, self.radii, strict=True):
-            x, y = ob.state(t)[:2]
-            if (x - pose[0]) ** 2 + (y - pose[1]) ** 2 < rr * rr:
-                return 'collision'
-        if _at_goal_parked(pose, twist, *self.goal, *self.tol, *self.parked):
+        if self.stop_on_collision:
+            for ob, rr in zip(self.obstacles, self.radii, strict=True):
+                x, y = ob.state(t)[:2]
+                if (x - pose[0]) ** 2 + (y - pose[1]) ** 2 < rr * rr:
+                    return 'collision'
+        if self.stop_at_goal and _at_goal_parked(pose, twist, *self.goal, *self.tol,
+                                                 *self.parked):
             return 'goal'
         if t_ns >= self.limit_ns:
             return 'time_limit'
@@ -551,14 +557,14 @@ def cut_at_end(series, c):
     end = t.shape[0] - 1
     clr = clearances(series)
     hit = np.zeros(t.shape[0], dtype=bool)
-    if clr.size:
+    if clr.size and w.stop_on_collision:
         hit |= np.nan_to_num(clr, nan=np.inf).min(axis=1) < 0.0
     limit = np.flatnonzero(np.rint(t * 1e9) >= w.limit_ns)
     from ppc_ros.sim import _at_goal_parked
 
     for k in range(t.shape[0]):
-        if hit[k] or _at_goal_parked(series.pose[k], series.twist[k], *w.goal, *w.tol,
-                                     *w.parked):
+        if hit[k] or (w.stop_at_goal and _at_goal_parked(
+                series.pose[k], series.twist[k], *w.goal, *w.tol, *w.parked)):
             end = k
             break
     if limit.size:
@@ -608,7 +614,10 @@ def run_graph(
     bag = Path(bag_root).resolve() / run_id
     bag.parent.mkdir(parents=True, exist_ok=True)
     log_dir = Path(tempfile.mkdtemp(prefix=f'ppc_graph_{run_id}_'))
-    lock = claim_domain_id(domain_id)
+    try:
+        lock = claim_domain_id(domain_id)
+    except RuntimeError as exc:
+        raise GraphError(str(exc)) from None
     info = GraphRun(run_id=run_id, domain_id=lock.domain_id, bag=bag, log_dir=log_dir)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_LOG_DIR', str(log_dir / 'ros'))
