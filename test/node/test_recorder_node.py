@@ -47,6 +47,37 @@ def _play_cmd(*extra: str) -> list[str]:
             '--wait-subscribers', '60', *extra]
 
 
+def _on_disk(mcap: Path) -> int:
+    """Messages in the complete chunks of a bag still being written (no footer yet)."""
+    from mcap.exceptions import McapError
+    from mcap.records import Message
+    from mcap.stream_reader import StreamReader
+
+    n = 0
+    if not mcap.exists():
+        return 0
+    with mcap.open('rb') as f:
+        try:
+            for rec in StreamReader(f).records:
+                n += isinstance(rec, Message)
+        except (McapError, EOFError, ValueError):
+            pass
+    return n
+
+
+def _wait_on_disk(mcap: Path, expected: int, timeout: float = 60.0) -> int:
+    """Wait (bounded) until the recorder has flushed ``expected`` messages.
+
+    Under load it may still be draining its DDS queues when the player exits.
+    """
+    deadline = time.monotonic() + timeout
+    n = _on_disk(mcap)
+    while n < expected and time.monotonic() < deadline:
+        time.sleep(0.25)
+        n = _on_disk(mcap)
+    return n
+
+
 def _stop(proc: subprocess.Popen, sig: int) -> tuple[int, str]:
     proc.send_signal(sig)
     try:
@@ -80,7 +111,7 @@ def test_records_every_message_at_4x_rate_and_closes_on_sigint(ros_env, tmp_path
         play = subprocess.run(_play_cmd('--rate', '4'), env=ros_env, capture_output=True,
                               text=True, timeout=120)
         assert play.returncode == 0, play.stderr
-        time.sleep(1.0)  # let the last messages arrive
+        _wait_on_disk(out / 'rec.mcap', bag_summary(FIXTURE).message_count)
         code, log = _stop(rec, signal.SIGINT)
     finally:
         if rec.poll() is None:
@@ -111,7 +142,7 @@ def test_sigterm_closes_the_bag(ros_env, tmp_path):
         play = subprocess.run(_play_cmd('--rate', '8', '--topics', '/odom', '/goal_pose'),
                               env=ros_env, capture_output=True, text=True, timeout=120)
         assert play.returncode == 0, play.stderr
-        time.sleep(1.0)
+        _wait_on_disk(out / 'rec.mcap', 602)
         code, log = _stop(rec, signal.SIGTERM)
     finally:
         if rec.poll() is None:
