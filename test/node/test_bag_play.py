@@ -54,9 +54,14 @@ class Collector:
         deadline = time.monotonic() + timeout
         while proc.poll() is None and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.05)
-        end = time.monotonic() + 1.0  # drain what is in flight
-        while time.monotonic() < end:
+        # drain what is in flight: until nothing new arrives for 1 s (bounded)
+        end = time.monotonic() + 30.0
+        last, quiet_since = -1, time.monotonic()
+        while time.monotonic() < end and time.monotonic() - quiet_since < 1.0:
             self.executor.spin_once(timeout_sec=0.05)
+            n = sum(len(v) for v in self.got.values())
+            if n != last:
+                last, quiet_since = n, time.monotonic()
 
     def close(self) -> None:
         self.executor.shutdown()
