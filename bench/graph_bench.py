@@ -58,19 +58,22 @@ def run_sim(scenario: str, seconds: float) -> dict:
     }
 
 
-def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_root: Path) -> dict:
+def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_root: Path,
+                   executor: str = 'events') -> dict:
     from ppc_ros.bags.reader import bag_summary
     from ppc_ros.tools.graph import run_graph
 
     overrides = {'time_limit_s': seconds, 'sim.stop_at_goal': False,
                  'sim.stop_on_collision': False}
-    summary, info = run_graph(scenario, overrides, mode=mode, rate=rate, bag_root=bag_root)
+    summary, info = run_graph(scenario, overrides, mode=mode, rate=rate, bag_root=bag_root,
+                              executor=executor)
     steps = max(int(round(info.sim_time_s / 0.01)), 1)
     meta = bag_summary(info.bag)
     per_step = {name: t.count / steps for name, t in sorted(meta.topics.items())}
     cpu_ms = {name: 1e3 * s / steps for name, s in sorted((info.cpu_s or {}).items())}
     out = {
         'mode': mode,
+        'executor': executor,
         'rate': rate,
         'sim_time_s': info.sim_time_s,
         'wall_time_s': info.run_wall_s,
@@ -94,6 +97,8 @@ def main() -> int:
     parser.add_argument('--sim-seconds', type=float, default=20.0)
     parser.add_argument('--realtime', type=float, default=0.0,
                         help='also run --realtime at rate 1.0 for this many seconds')
+    parser.add_argument('--executors', default='events,single',
+                        help='node executors to compare in lockstep (comma separated)')
     parser.add_argument('--bag-dir', default='/tmp/ppc_graph_bench_bags')
     parser.add_argument('--out', default=str(HERE / 'results' / 'graph_bench.json'))
     args = parser.parse_args()
@@ -111,18 +116,20 @@ def main() -> int:
     print(f'ppc-sim:             {sim["speed_vs_real_time"]:7.1f}x real time '
           f'({sim["us_per_step"]:.0f} us/step, planner {100 * sim["planner_share_of_wall"]:.0f}%'
           ' of it)', flush=True)
-    graph = run_graph_once(args.scenario, args.sim_seconds, 'lockstep', 1.0, Path(args.bag_dir))
-    results['lockstep_graph'] = graph
-    print(f'ppc-graph --lockstep: {graph["speed_vs_real_time"]:7.1f}x real time '
-          f'({graph["us_per_step"]:.0f} us/step, {graph["deliveries_recorded_per_step"]:.2f} '
-          f'recorded messages/step, {graph["cpu_ms_per_step_total"]:.2f} CPU ms/step)',
-          flush=True)
-    results['ratio_in_process_over_graph'] = (sim['speed_vs_real_time']
-                                              / graph['speed_vs_real_time'])
-    print('  messages per step:', ', '.join(f'{k} {v:.2f}' for k, v in
-                                             graph['messages_per_step'].items() if v))
-    print('  CPU ms per step:  ', ', '.join(f'{k} {v:.3f}' for k, v in
-                                             graph['cpu_ms_per_step'].items()))
+    for executor in [e for e in args.executors.split(',') if e]:
+        graph = run_graph_once(args.scenario, args.sim_seconds, 'lockstep', 1.0,
+                               Path(args.bag_dir), executor)
+        results[f'lockstep_graph_{executor}'] = graph
+        print(f'ppc-graph --lockstep ({executor}): {graph["speed_vs_real_time"]:6.1f}x real '
+              f'time ({graph["us_per_step"]:.0f} us/step, '
+              f'{graph["deliveries_recorded_per_step"]:.2f} recorded messages/step, '
+              f'{graph["cpu_ms_per_step_total"]:.2f} CPU ms/step)', flush=True)
+        results[f'ratio_in_process_over_graph_{executor}'] = (
+            sim['speed_vs_real_time'] / graph['speed_vs_real_time'])
+        print('  messages per step:', ', '.join(f'{k} {v:.2f}' for k, v in
+                                                 graph['messages_per_step'].items() if v))
+        print('  CPU ms per step:  ', ', '.join(f'{k} {v:.3f}' for k, v in
+                                                 graph['cpu_ms_per_step'].items()))
     if args.realtime > 0:
         rt = run_graph_once(args.scenario, args.realtime, 'realtime', 1.0, Path(args.bag_dir))
         results['realtime_graph'] = rt

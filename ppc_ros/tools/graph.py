@@ -136,30 +136,33 @@ def write_params_file(path: Path, params: Mapping[str, Mapping[str, Any]]) -> No
     path.write_text(yaml.safe_dump(data, sort_keys=True), encoding='utf-8')
 
 
-# Runs a node module as ``__main__`` with ``run_node``'s executor default replaced: with
-# ``--executor single`` every node spins a SingleThreadedExecutor (see docs/system.md: the
-# EventsExecutor of the installed rclpy wheels never fires a callback on this host).
-_LAUNCH = (
+# ``--executor single`` runs a node module as ``__main__`` with ``run_node``'s executor
+# default replaced by the SingleThreadedExecutor (for comparisons, docs/system.md); the
+# default ``events`` starts ``python -m <module>`` as is.
+_LAUNCH_SINGLE = (
     'import runpy, sys\n'
     'from ppc_ros.nodes import common\n'
-    'common.run_node.__defaults__ = (None, sys.argv[1])\n'
-    'module = sys.argv[2]\n'
-    'sys.argv = [module] + sys.argv[3:]\n'
+    "common.run_node.__defaults__ = (None, 'single')\n"
+    'module = sys.argv[1]\n'
+    'sys.argv = [module] + sys.argv[2:]\n'
     "runpy.run_module(module, run_name='__main__', alter_sys=True)\n"
 )
-EXECUTORS = ('single', 'events')
+EXECUTORS = ('events', 'single')
 
 
 def node_command(node: str, params_file: Path, sim_time: bool,
-                 executor: str = 'single') -> list[str]:
-    """Command line of one node: its module as ``__main__`` spinning ``executor``.
+                 executor: str = 'events') -> list[str]:
+    """``python -m <module> --ros-args --params-file <file> [-p use_sim_time:=true]``.
 
-    Followed by ``--ros-args --params-file <file> [-p use_sim_time:=true]``.
+    With ``executor='single'`` the module runs through ``_LAUNCH_SINGLE`` instead.
     """
     if executor not in EXECUTORS:
         raise ConfigError(f'executor must be one of {", ".join(EXECUTORS)}, got {executor!r}')
-    argv = [sys.executable, '-c', _LAUNCH, executor, NODES[node], '--ros-args',
-            '--params-file', str(params_file)]
+    if executor == 'single':
+        argv = [sys.executable, '-c', _LAUNCH_SINGLE, NODES[node]]
+    else:
+        argv = [sys.executable, '-m', NODES[node]]
+    argv += ['--ros-args', '--params-file', str(params_file)]
     if sim_time:
         argv += ['-p', 'use_sim_time:=true']
     return argv
@@ -595,7 +598,7 @@ def run_graph(
     domain_id: int | None = None,
     startup_timeout_s: float = 90.0,
     stall_timeout_s: float = 3 * LOCKSTEP_WAIT_S,
-    executor: str = 'single',
+    executor: str = 'events',
     settle_s: float = 1.5,
 ) -> tuple[dict, GraphRun]:
     """Run ``scenario`` on the DDS graph; return (summary from the bag, run info).
@@ -757,8 +760,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--bag-dir', default='bags', help='where run bags go (default bags/)')
     parser.add_argument('--domain-id', type=int, default=None,
                         help='use this ROS_DOMAIN_ID instead of a free one')
-    parser.add_argument('--executor', choices=EXECUTORS, default='single',
-                        help='executor every node spins (default single; see docs/system.md)')
+    parser.add_argument('--executor', choices=EXECUTORS, default='events',
+                        help="executor every node spins: the nodes' EventsExecutor (default) "
+                        'or SingleThreadedExecutor (for comparison)')
     parser.add_argument('--startup-timeout', type=float, default=90.0,
                         help='seconds to wait for the graph to come up (default 90)')
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
