@@ -95,7 +95,7 @@ class Loop:
         self.expected.set_reference(reference_through_wire(plan, t_ns))
         self.tn.spin_for(0.2)
 
-    def step(self, n, odom_on=True, nan_odom=False, wall=0.003):
+    def step(self, n, odom_on=True, nan_odom=False, wall=0.001, wait=True):
         for _ in range(n):
             t_ns = self.k * TS
             pose, omega = self.state(self.k)
@@ -114,8 +114,13 @@ class Loop:
                 w = joint_state_to_wheel_velocity(js, PARAMS)[1]
                 out = self.expected.step(t_ns * 1e-9, self.last_pose, w)
                 self.want[t_ns] = (wheel_torque_msg(t_ns, out.torque, PARAMS), out.watchdog)
+                if wait:  # paced by the node: no wall-time assumption about its latency
+                    self.tn.wait_until(lambda t=t_ns: t in self.stamps(), 10.0, f'cmd {t_ns}')
             self.tn.spin_for(wall)
             self.k += 1
+
+    def stamps(self):
+        return {stamp_to_ns(m.header.stamp) for m in self.tn.received['/wheel_torque']}
 
 
 def by_stamp(msgs):
@@ -245,16 +250,13 @@ def test_lockstep_waits_for_the_plan_of_a_planning_tick(ros_env):
 
         plan = straight_plan(0)
         loop.expected.set_reference(reference_through_wire(plan, 0))
-        loop.step(1)  # k = 0, a planning tick, before its plan
+        loop.step(1, wait=False)  # k = 0, a planning tick, before its plan
         tn.spin_for(0.4)
         assert not has(0), 'computed a planning tick before its plan arrived'
         tn.publish('/reference_trajectory', plan_to_trajectory_msg(0, plan))
         tn.wait_until(lambda: has(0), 5.0, 'command at t=0 after the plan')
-        for _ in range(9):  # k = 1..9: no plan due, one command per step at once
-            loop.step(1)
-            t = (loop.k - 1) * TS
-            tn.wait_until(lambda t=t: has(t), 2.0, f'command at {t}')
-        loop.step(1)  # k = 10: the plan never comes; bounded wait, then the plan held
+        loop.step(9)  # k = 1..9: no plan due, one command per step, each awaited
+        loop.step(1, wait=False)  # k = 10: the plan never comes; bounded wait, then held
         tn.wait_until(lambda: has(10 * TS), 5.0, 'command after the bounded wait')
         assert 'no /reference_trajectory stamped 0.100' in proc.log()
         tn.spin_for(0.1)

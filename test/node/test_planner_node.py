@@ -61,9 +61,12 @@ class Driver:
         self.pose = (0.0, 0.0, 0.0)
         self.v = 0.0
 
-    def step(self, n, odom_on=True, obstacles_on=True, nan_odom=False, wall_per_step=0.004):
+    def step(self, n, odom_on=True, obstacles_on=True, nan_odom=False, wall_per_step=0.004,
+             wait_plans=False):
+        traj = self.tn.received['/reference_trajectory']
         for _ in range(n):
             t = self.k * TS
+            n_plans = len(traj)
             self.tn.clock(t)
             if odom_on:
                 msg = odom(t, self.pose, self.v)
@@ -73,6 +76,9 @@ class Driver:
             if obstacles_on and t % TICK == 0:
                 self.tn.publish('/obstacles', obstacles_to_pointcloud(
                     t, OBSTACLES, np.array([1], dtype=np.uint32)))
+            if wait_plans and t % TICK == 0:
+                # paced by the node (no wall-time assumption): its timer fires at this tick
+                self.tn.wait_until(lambda n=n_plans: len(traj) > n, 10.0, f'plan at {t}')
             self.tn.spin_for(wall_per_step)
             self.k += 1
 
@@ -94,12 +100,15 @@ def realtime(ros_env):
 def test_realtime_plans_at_rate_on_sim_time(realtime):
     proc, tn, drv = realtime
     tn.publish('/goal_pose', goal_msg(0, (3.0, 4.0, 0.0)))
-    drv.step(5)
     traj = tn.received['/reference_trajectory']
+    for _ in range(100):  # until discovery has delivered odometry and a first plan came
+        drv.step(10)
+        if traj and diag_values(tn) and diag_values(tn)[-1]['fallback_reason'] == '':
+            break
     traj.clear()
     tn.received['/plan'].clear()
     t_start = drv.k * TS
-    drv.step(200)  # 2 s of sim time
+    drv.step(200, wait_plans=True)  # 2 s of sim time
     tn.spin_for(0.3)
     t_end = drv.k * TS
     stamps = np.array([stamp_to_ns(m.header.stamp) for m in traj])
