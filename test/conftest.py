@@ -10,12 +10,17 @@ import tempfile
 
 import pytest
 
+from ppc_ros.tools.procs import claim_domain_id
+
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-if 'PPC_TEST_DOMAIN_ID' not in os.environ:
-    # A per-run id (0..101 and 215..232 are the valid Fast DDS ids on Linux); seeded by pid so
-    # concurrent runs on one machine are very unlikely to share one.
-    os.environ['PPC_TEST_DOMAIN_ID'] = str(random.Random(os.getpid()).randint(1, 100))
-os.environ['ROS_DOMAIN_ID'] = os.environ['PPC_TEST_DOMAIN_ID']
+# The run's domain id is claimed with the same host-wide lock files ppc-graph uses, so the
+# graphs the tests start (which claim their own free id) and concurrent test runs never
+# share it. PPC_TEST_DOMAIN_ID pins it.
+_pinned = os.environ.get('PPC_TEST_DOMAIN_ID')
+_DOMAIN = claim_domain_id(int(_pinned) if _pinned else None,
+                          rng=random.Random(os.getpid()))
+os.environ['PPC_TEST_DOMAIN_ID'] = str(_DOMAIN.domain_id)
+os.environ['ROS_DOMAIN_ID'] = str(_DOMAIN.domain_id)
 _LOG_DIR = tempfile.mkdtemp(prefix='ppc_ros_test_log_')
 os.environ['ROS_LOG_DIR'] = _LOG_DIR
 os.environ.setdefault('PYTHONUNBUFFERED', '1')
