@@ -15,7 +15,7 @@ import yaml
 from ppc_ros.errors import ConfigError
 
 # (low, high, low_inclusive) per numeric field; high is inclusive.
-_RANGES: dict[str, tuple[float, float, bool]] = {
+PARAMETER_RANGES: dict[str, tuple[float, float, bool]] = {
     'k_x': (0.0, 100.0, False),
     'k_y': (0.0, 1000.0, True),
     'k_theta': (0.0, 100.0, True),
@@ -74,7 +74,7 @@ class ControllerSettings:
     def __post_init__(self) -> None:
         if not isinstance(self.use_eso, bool):
             raise ConfigError(f'ControllerSettings.use_eso: expected a bool, got {self.use_eso!r}')
-        for name, (low, high, low_inclusive) in _RANGES.items():
+        for name, (low, high, low_inclusive) in PARAMETER_RANGES.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ConfigError(f'ControllerSettings.{name}: expected a number, got {value!r}')

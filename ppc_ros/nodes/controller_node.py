@@ -46,7 +46,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from ppc_ros.control import ControllerSettings, TrackingController
-from ppc_ros.control.settings import _RANGES as _CONTROLLER_RANGES
+from ppc_ros.control.settings import PARAMETER_RANGES as _CONTROLLER_RANGES
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
 from ppc_ros.conversions.state import joint_state_to_wheel_velocity, odometry_to_arrays
 from ppc_ros.conversions.time import stamp_to_ns
