@@ -56,8 +56,23 @@ def parse_set(items: Sequence[str]) -> dict[str, Any]:
     return out
 
 
+class _ListScenarios(argparse.Action):
+    """``--list``: print the shipped scenario names and exit 0."""
+
+    def __init__(self, option_strings, dest, **kwargs) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        from ppc_ros.scenario import list_scenarios
+
+        print('\n'.join(list_scenarios()))
+        parser.exit(0)
+
+
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     """The options ``ppc-sim`` and ``ppc-graph`` share."""
+    parser.add_argument('--list', action=_ListScenarios,
+                        help='print the shipped scenario names and exit')
     parser.add_argument(
         '--scenario', required=True, help='shipped scenario name (see --list) or a YAML path'
     )

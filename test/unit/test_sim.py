@@ -224,6 +224,9 @@ def test_cli_json_and_exit_codes():
     assert missing.returncode == 2 and 'no_such_scenario' in missing.stderr
     text = _cli('--scenario', 'paper_static', '--set', 'time_limit_s=0.5')
     assert text.returncode == 1 and 'min_clearance_m' in text.stdout
+    listed = _cli('--list')
+    assert listed.returncode == 0
+    assert set(SMALL_SCENARIOS) <= set(listed.stdout.split())
 
 
 @pytest.mark.slow
