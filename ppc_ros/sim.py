@@ -563,7 +563,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
         else:
             pose_in, wv_in = pose, wv
         if k % obs_every == 0:
-            planning.set_obstacles(t_ns, obs_now)
+            planning.set_obstacles(t_ns, obs_now)  # the supervisor copies it
         if k % plan_every == 0:
             planning.set_odometry(t_ns, pose_in, (float(tw[0]), float(tw[2])))
             decision = planning.plan(t_ns)
