@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 DEFAULT_ROBOT_RADIUS = 0.3
-DEFAULT_GOAL_TOLERANCE = {'position_m': 0.1, 'heading_rad': 0.2}
+DEFAULT_GOAL_TOLERANCE = {'position_m': 0.05, 'heading_rad': 0.05}  # issue #5 defaults
 DISTURBANCE_PROFILES = ('paper', 'pwl', 'constant', 'none')
 MOTION_TYPES = ('static', 'linear', 'arc', 'weave', 'spline')
 _UINT32_MAX = 2**32 - 1
