@@ -294,7 +294,13 @@ class PlantNode(Node):
             return
         self._accept(tau)
         self._started = True
-        self._advance()
+        try:
+            self._advance()
+        except Exception:
+            # a SIGINT/SIGTERM shut the context down mid-step: publishing fails, which is
+            # the normal end of the run, not an error worth a FATAL log
+            if self.context.ok():
+                raise
 
     def _accept(self, tau: np.ndarray) -> None:
         self._cmd = tau
