@@ -83,12 +83,12 @@ def closed_loop(solver, scenario, max_steps: int, dt: float) -> dict:
             'solve_ms': [round(float(x), 4) for x in ms]}
 
 
-def scenario_settings(scenario, horizon: int) -> PlannerSettings:
-    """PlannerSettings of the scenario at horizon N (dt 0.1 s)."""
+def scenario_settings(scenario, horizon: int, extra: dict | None = None) -> PlannerSettings:
+    """PlannerSettings of the scenario at horizon N (dt 0.1 s), plus ``extra`` overrides."""
     overrides = {k: v for k, v in (scenario.planner or {}).items() if k != 'horizon'}
     return PlannerSettings.from_dict({**overrides, 'horizon': horizon, 'dt': 0.1,
                                       'robot_radius': scenario.robot_radius,
-                                      'workspace': scenario.workspace})
+                                      'workspace': scenario.workspace, **(extra or {})})
 
 
 def run(args) -> dict:
@@ -97,7 +97,7 @@ def run(args) -> dict:
     for name in args.scenarios:
         scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{name}.yaml')
         for n in args.horizons:
-            settings = scenario_settings(scenario, n)
+            settings = scenario_settings(scenario, n, args.planner)
             row = {'scenario': name, 'horizon': n, 'solvers': {}}
             for solver_name in args.solvers:
                 if solver_name == 'panoc':
@@ -206,6 +206,8 @@ def main(argv=None) -> int:
     parser.add_argument('--ipopt-steps', type=json.loads,
                         default=DEFAULT_IPOPT_STEPS,
                         help='JSON {"N": steps} cap for the IPOPT closed loops')
+    parser.add_argument('--planner', type=json.loads, default={},
+                        help='JSON PlannerSettings overrides for every solver')
     parser.add_argument('--startup', action='store_true', help='only measure start-up')
     parser.add_argument('--out', type=Path, default=ROOT / 'bench' / 'results'
                         / 'planner_bench.json')

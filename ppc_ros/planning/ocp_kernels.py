@@ -15,7 +15,8 @@ penalty method) is P_c = (c/2)·Σ_{k=1}^{N} Σ_j max(0, g_j(s_k))² over the co
 
     |v| − v̄_k ≤ 0,  |ω| − ω̄_k ≤ 0,  v̄_k = max(v_max, |v_0| − k·dt·a_v,max) (ω alike:
     the limit itself unless the robot starts above it and must brake first),
-    (r_robot + r_h) − ‖(x, y) − o_h(t_k)‖ ≤ 0 for every obstacle h (o_h predicted),
+    (r_robot + r_h + m_c) − ‖(x, y) − o_h(t_k)‖ ≤ 0 for every obstacle h (o_h predicted,
+    m_c the clearance margin covering the motion between stages and the tracking error),
     x_min + r_robot − x ≤ 0, x − x_max + r_robot ≤ 0, and the same in y (workspace Ψ);
     the position constraints from k = 2 (the stage-1 position is fixed by the current
     state: no input can change it).
@@ -69,7 +70,8 @@ D_PENALTY = 30
 D_M = 31
 D_AMAX = 32  # a_v_max, a_ω_max (2)
 D_GCS = 34  # cos θ_g, sin θ_g (2), see set_goal
-D_HEADER = 36
+D_MARGIN = 36  # clearance margin (m) added to every obstacle's radius
+D_HEADER = 37
 # then M·(N+1)·2 predicted obstacle centres [(h·(N+1) + k)·2 + {0, 1}], then M radii.
 
 # ``out`` entries of solve_ocp.
@@ -88,20 +90,151 @@ def set_goal(data, goal) -> None:
 
 
 def work_size(horizon: int) -> int:
-    """Length of the ``work`` vector ocp_cost_grad needs: states (N+1)·5, cos/sin (N+1)·2."""
-    return 7 * (horizon + 1)
+    """Length of ``work``: states (N+1)·5, cos/sin (N+1)·2, then u = D·z (2N)."""
+    return 7 * (horizon + 1) + 2 * horizon
 
 
 def data_size(horizon: int, max_obstacles: int) -> int:
     """Length of the ``data`` vector for N stages and up to M obstacles."""
     return D_HEADER + max_obstacles * (horizon + 1) * 2 + max_obstacles \
-        + 6 * horizon + max_obstacles * horizon
+        + 6 * horizon + max_obstacles * horizon + 4 * (horizon + 1) + max_obstacles \
+        + 2 * horizon
 
 
 @njit(cache=True)
 def _multiplier_base(n, m):
     """Index of the first ALM multiplier in ``data`` (layout in the module docstring)."""
     return D_HEADER + m * (n + 1) * 2 + m
+
+
+@njit(cache=True)
+def _relax_base(n, m):
+    """Index of the first relaxation in ``data``: 4 per stage (walls), then 1 per obstacle."""
+    return D_HEADER + m * (n + 1) * 2 + m + 6 * n + m * n
+
+
+@njit(cache=True)
+def _scale_base(n, m):
+    """Index of the preconditioner D (2N, interleaved like u) in ``data``."""
+    return _relax_base(n, m) + 4 * (n + 1) + m
+
+
+@njit(cache=True)
+def set_scaling(data):
+    """Diagonal preconditioner u = D·z from the Gauss–Newton diagonal of J (O(N)).
+
+    A change of a_k moves v_j (j > k) by dt and the position by ≈ dt²·(j − k − 1); a change
+    of a_ω,k moves ω_j by dt, θ_j by ≈ dt²·(j − k − 1) and the position by
+    ≈ v̂·dt³·(j − k − 1)(j − k)/2 (v̂ = max(|v_0|, v_max/2)). With L = N − k − 1 stages after
+    stage k + 1 … N − 1 and q̂ = (q_x + q_y)/2,
+
+        H_v,k = 2 r_v + 2dt²(q_v·L + q_v,N) + 2dt⁴(q̂·Σ_{i<L} i² + q̂_N·L²),
+        H_ω,k = 2 r_ω + 2dt²(q_ω·L + q_ω,N) + 2dt⁴(q_θ·Σ i² + q_θ,N·L²)
+                + 2 v̂² dt⁶ (q̂·Σ_{i<L} (i(i+1)/2)² + q̂_N·(L(L+1)/2)²),
+
+    and D = 1/√H per component. The box on u is the box on z divided by D.
+    """
+    n = int(data[D_N])
+    m = int(data[D_M])
+    dt = data[D_DT]
+    dt2 = dt * dt
+    dt4 = dt2 * dt2
+    base = _scale_base(n, m)
+    qp = 0.5 * (data[D_Q] + data[D_Q + 1])
+    qpn = 0.5 * (data[D_QN] + data[D_QN + 1])
+    vh = max(abs(data[D_X0 + 3]), 0.5 * data[D_VMAX])
+    s2 = 0.0  # Σ_{i<L} i²
+    s4 = 0.0  # Σ_{i<L} (i(i+1)/2)²
+    for k in range(n - 1, -1, -1):
+        big_l = n - k - 1
+        if big_l > 0:
+            i = big_l - 1
+            s2 += i * i
+            s4 += (0.5 * i * (i + 1)) ** 2
+        tl = 0.5 * big_l * (big_l + 1)
+        hv = 2.0 * data[D_R] + 2.0 * dt2 * (data[D_QV] * big_l + data[D_QNV]) \
+            + 2.0 * dt4 * (qp * s2 + qpn * big_l * big_l)
+        hw = 2.0 * data[D_R + 1] + 2.0 * dt2 * (data[D_QV + 1] * big_l + data[D_QNV + 1]) \
+            + 2.0 * dt4 * (data[D_Q + 2] * s2 + data[D_QN + 2] * big_l * big_l) \
+            + 2.0 * vh * vh * dt4 * dt2 * (qp * s4 + qpn * tl * tl)
+        data[base + 2 * k] = 1.0 / math.sqrt(max(hv, 1e-12))
+        data[base + 2 * k + 1] = 1.0 / math.sqrt(max(hw, 1e-12))
+
+
+@njit(cache=True)
+def _unscale(z, data, u):
+    """u = D·z."""
+    n = int(data[D_N])
+    base = _scale_base(n, int(data[D_M]))
+    for i in range(2 * n):
+        u[i] = data[base + i] * z[i]
+
+
+@njit(cache=True)
+def ocp_cost_z(z, data, work):
+    """J(D·z) (the preconditioned cost PANOC minimises)."""
+    n = int(data[D_N])
+    u = work[7 * (n + 1): 7 * (n + 1) + 2 * n]
+    _unscale(z, data, u)
+    return _cost(u, data, data[D_PENALTY])
+
+
+@njit(cache=True)
+def ocp_cost_grad_z(z, data, work, grad):
+    """J(D·z) and its gradient D·∇J(D·z)."""
+    n = int(data[D_N])
+    u = work[7 * (n + 1): 7 * (n + 1) + 2 * n]
+    _unscale(z, data, u)
+    f = ocp_cost_grad(u, data, work, grad)
+    base = _scale_base(n, int(data[D_M]))
+    for i in range(2 * n):
+        grad[i] *= data[base + i]
+    return f
+
+
+@njit(cache=True)
+def set_relaxation(data):
+    """Relax the position constraints by what braking cannot avoid (keeps the OCP feasible).
+
+    Braking rollout from the initial state: |v_k| = max(|v_0| − k·dt·a_v,max, 0) (ω alike),
+    Euler poses p_k^b. Walls: e_{k,w} = max(0, g_w(p_k^b)) per stage k (a robot pushed past
+    a wall by skid may stay there, not go further). Obstacles: e_h = max(0, g_h(p_2^b)),
+    the first stage an input reaches, for every stage (from inside an obstacle's margin the
+    plan must not go deeper than braking would, and must leave it). Stage 1 is fixed by the
+    initial state; with e = 0 (the usual case) the constraints are the plain ones.
+    """
+    n = int(data[D_N])
+    m = int(data[D_M])
+    dt = data[D_DT]
+    rr = data[D_RADIUS]
+    base = _relax_base(n, m)
+    x = data[D_X0]
+    y = data[D_X0 + 1]
+    th = data[D_X0 + 2]
+    v = data[D_X0 + 3]
+    om = data[D_X0 + 4]
+    stride = (n + 1) * 2
+    rad = D_HEADER + m * stride
+    for k in range(n + 1):
+        if data[D_HAS_WS] > 0.0:
+            data[base + 4 * k] = max(0.0, data[D_WS] + rr - x)
+            data[base + 4 * k + 1] = max(0.0, x - data[D_WS + 1] + rr)
+            data[base + 4 * k + 2] = max(0.0, data[D_WS + 2] + rr - y)
+            data[base + 4 * k + 3] = max(0.0, y - data[D_WS + 3] + rr)
+        else:
+            for w in range(4):
+                data[base + 4 * k + w] = 0.0
+        if k == 2 or (k == n and n < 2):
+            for h in range(m):
+                j = D_HEADER + h * stride + min(k, n) * 2
+                dist = math.sqrt((x - data[j]) ** 2 + (y - data[j + 1]) ** 2 + _DIST_EPS)
+                data[base + 4 * (n + 1) + h] = max(0.0, rr + data[rad + h] + data[D_MARGIN]
+                                                   - dist)
+        x, y, th = x + dt * v * math.cos(th), y + dt * v * math.sin(th), th + dt * om
+        sv = 1.0 if v > 0.0 else -1.0
+        v = sv * max(abs(v) - dt * data[D_AMAX], 0.0)
+        sw = 1.0 if om > 0.0 else -1.0
+        om = sw * max(abs(om) - dt * data[D_AMAX + 1], 0.0)
 
 
 @njit(cache=True)
@@ -200,28 +333,32 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
         stride = (n + 1) * 2
         rad = D_HEADER + m * stride
         yo = yb + 6 * n + k - 1
+        eb = _relax_base(n, m)
+        eo = eb + 4 * (n + 1)
         for h in range(m if k >= 2 else 0):
             j = D_HEADER + h * stride + k * 2
             dx = x - data[j]
             dy = y - data[j + 1]
             dist = math.sqrt(dx * dx + dy * dy + _DIST_EPS)
-            p, dp = _alm_term(rr + data[rad + h] - dist, data[yo + h * n], penalty)
+            p, dp = _alm_term(rr + data[rad + h] + data[D_MARGIN] - data[eo + h] - dist,
+                              data[yo + h * n], penalty)
             if dp > 0.0:
                 c += p
                 gx -= dp * dx / dist
                 gy -= dp * dy / dist
         if data[D_HAS_WS] > 0.0 and k >= 2:
             yw = yb + 2 * n + 4 * (k - 1)
-            p, dp = _alm_term(data[D_WS] + rr - x, data[yw], penalty)
+            ew = eb + 4 * k
+            p, dp = _alm_term(data[D_WS] + rr - x - data[ew], data[yw], penalty)
             c += p
             gx -= dp
-            p, dp = _alm_term(x - data[D_WS + 1] + rr, data[yw + 1], penalty)
+            p, dp = _alm_term(x - data[D_WS + 1] + rr - data[ew + 1], data[yw + 1], penalty)
             c += p
             gx += dp
-            p, dp = _alm_term(data[D_WS + 2] + rr - y, data[yw + 2], penalty)
+            p, dp = _alm_term(data[D_WS + 2] + rr - y - data[ew + 2], data[yw + 2], penalty)
             c += p
             gy -= dp
-            p, dp = _alm_term(y - data[D_WS + 3] + rr, data[yw + 3], penalty)
+            p, dp = _alm_term(y - data[D_WS + 3] + rr - data[ew + 3], data[yw + 3], penalty)
             c += p
             gy += dp
     return c, gx, gy, gt, gv, gw
@@ -251,6 +388,12 @@ def _cost(u, data, penalty):
     c, _, _, _, _, _ = _state_terms(n, n, x, y, math.cos(th), math.sin(th), v, om, data,
                                     penalty)
     return total + c
+
+
+@njit(cache=True)
+def ocp_cost_no_penalty(u, data):
+    """J(u) of eq. 9 without the penalty terms."""
+    return _cost(u, data, 0.0)
 
 
 @njit(cache=True)
@@ -336,21 +479,24 @@ def _constraint(k, n, m, j, x, y, v, om, data):
         return abs(v) - _speed_limit(k, data, 0), yb + k - 1
     if j == 1:
         return abs(om) - _speed_limit(k, data, 1), yb + n + k - 1
+    eb = _relax_base(n, m)
     if j < 6:
         w = j - 2
         yw = yb + 2 * n + 4 * (k - 1) + w
+        e = data[eb + 4 * k + w]
         if w == 0:
-            return data[D_WS] + rr - x, yw
+            return data[D_WS] + rr - x - e, yw
         if w == 1:
-            return x - data[D_WS + 1] + rr, yw
+            return x - data[D_WS + 1] + rr - e, yw
         if w == 2:
-            return data[D_WS + 2] + rr - y, yw
-        return y - data[D_WS + 3] + rr, yw
+            return data[D_WS + 2] + rr - y - e, yw
+        return y - data[D_WS + 3] + rr - e, yw
     h = j - 6
     stride = (n + 1) * 2
     i = D_HEADER + h * stride + k * 2
     dist = math.sqrt((x - data[i]) ** 2 + (y - data[i + 1]) ** 2 + _DIST_EPS)
-    return rr + data[D_HEADER + m * stride + h] - dist, yb + 6 * n + h * n + k - 1
+    return (rr + data[D_HEADER + m * stride + h] + data[D_MARGIN] - data[eb + 4 * (n + 1) + h]
+            - dist, yb + 6 * n + h * n + k - 1)
 
 
 @njit(cache=True)
@@ -394,7 +540,7 @@ def max_violation(u, data, states):
     return worst
 
 
-_panoc = make_panoc(ocp_cost, ocp_cost_grad, cache=True)
+_panoc = make_panoc(ocp_cost_z, ocp_cost_grad_z, cache=True)
 
 
 @njit(cache=True)
@@ -420,6 +566,19 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
     t0 = monotonic_ns()
     deadline = t0 + budget_ns if budget_ns > 0 else 0
     predict_obstacles(obstacles, obstacle_count, data, use_turn_rate)
+    set_relaxation(data)
+    set_scaling(data)
+    n = int(data[D_N])
+    sb = _scale_base(n, obstacle_count)
+    nu = 2 * n
+    z = np.empty(nu)
+    zlo = np.empty(nu)
+    zhi = np.empty(nu)
+    for i in range(nu):
+        dsc = data[sb + i]
+        z[i] = u[i] / dsc
+        zlo[i] = lo[i] / dsc
+        zhi[i] = hi[i] / dsc
     info = np.empty(N_INFO)
     c = min(max(penalty_start, 1e-12), penalty_max)
     iterations = 0
@@ -433,10 +592,12 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         outer += 1
         data[D_PENALTY] = c
         eps = max(tol, inner_tol)
-        inner = _panoc(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, eps,
+        inner = _panoc(z, zlo, zhi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, eps,
                        max_iterations - iterations, deadline, info)
         iterations += int(info[INFO_ITERATIONS])
         residual = info[INFO_RESIDUAL]
+        for i in range(nu):
+            u[i] = min(hi[i], max(lo[i], data[sb + i] * z[i]))
         if inner == NOT_FINITE:
             status = NOT_FINITE
             break

@@ -72,6 +72,7 @@ class NmpcPlanner:
         self._states = np.zeros((n + 1, 5))
         self._out = np.zeros(ok.N_OUT)
         self._u = np.zeros(nu)
+        self._warm_u = np.zeros(nu)
         self._allocate_obstacles(_INITIAL_OBSTACLE_CAPACITY)
         self._use_turn_rate = s.obstacle_model == 'constant_turn_rate'
         # the kernel's deadline keeps 100 µs (at most half the budget) for packing the Plan
@@ -97,6 +98,7 @@ class NmpcPlanner:
         d[ok.D_AMAX] = s.a_v_max
         d[ok.D_AMAX + 1] = s.a_omega_max
         d[ok.D_RADIUS] = s.robot_radius
+        d[ok.D_MARGIN] = s.clearance_margin
         if s.workspace is not None:
             d[ok.D_HAS_WS] = 1.0
             d[ok.D_WS:ok.D_WS + 4] = s.workspace
@@ -175,6 +177,7 @@ class NmpcPlanner:
         count = self._load_obstacles(obstacles)
         self._initial_guess(t, goal)
         self._load_multipliers(count)
+        self._warm_u[:] = self._u
         d = self._data
         d[ok.D_X0:ok.D_X0 + 3] = pose
         d[ok.D_X0 + 3:ok.D_X0 + 5] = velocity
@@ -201,6 +204,25 @@ class NmpcPlanner:
         self._has_warm = True
         penalty = float(out[ok.O_PENALTY])
         violation = float(out[ok.O_VIOLATION])
+        if code != pk.CONVERGED and violation > s.constraint_tolerance:
+            safer = self._safer_candidate(velocity, violation)
+            if safer is not None:
+                # publish the safer candidate; the solve's own iterate stays the warm start
+                # (its progress carries over to the next plan)
+                u_safe = safer[0]
+                states = np.empty_like(self._states)
+                ok.rollout(u_safe, d, states)
+                self._save_multipliers(count)
+                self._penalty_next = min(max(penalty / s.penalty_growth, s.penalty_initial),
+                                         s.penalty_max)
+                return Plan(times=t + s.dt * np.arange(self._n + 1),
+                            states=states[:, :3].copy(), velocities=states[:, 3:].copy(),
+                            accelerations=u_safe.reshape(self._n, 2).copy(),
+                            status='fallback', iterations=int(out[ok.O_ITERATIONS]),
+                            residual=float(out[ok.O_RESIDUAL]),
+                            cost=float(ok.ocp_cost_no_penalty(u_safe, d)),
+                            max_violation=safer[1], solve_time_s=time.perf_counter() - start,
+                            penalty=0.0, outer_iterations=int(out[ok.O_OUTER]))
         if code == ok.INFEASIBLE or violation > _RESET_VIOLATION_FACTOR * s.constraint_tolerance:
             # far from feasible: multipliers and penalty say nothing useful about the next plan
             self._penalty_next = s.penalty_initial
@@ -217,6 +239,41 @@ class NmpcPlanner:
                     cost=float(out[ok.O_COST]), max_violation=float(out[ok.O_VIOLATION]),
                     solve_time_s=time.perf_counter() - start, penalty=penalty,
                     outer_iterations=int(out[ok.O_OUTER]))
+
+    def _candidates(self, velocity: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+        """Fallback input sequences: the warm start (previous plan shifted), braking, fleeing.
+
+        Braking: each velocity to 0 at the acceleration limit. Fleeing forward / backward:
+        a_v at the limit towards ±v_max (then held there), ω braked to 0.
+        """
+        s = self.settings
+        n, dt = self._n, s.dt
+        out = [self._warm_u.copy()]
+        for target in (0.0, s.v_max, -s.v_max):
+            u = np.empty((n, 2))
+            v, w = float(velocity[0]), float(velocity[1])
+            for k in range(n):
+                u[k, 0] = min(s.a_v_max, max(-s.a_v_max, (target - v) / dt))
+                u[k, 1] = min(s.a_omega_max, max(-s.a_omega_max, -w / dt))
+                v += dt * u[k, 0]
+                w += dt * u[k, 1]
+            out.append(u.reshape(-1))
+        return out
+
+    def _safer_candidate(self, velocity: NDArray[np.float64],
+                         violation: float) -> tuple[NDArray[np.float64], float] | None:
+        """The candidate with the least constraint violation if it beats the solve's.
+
+        Evaluated on the same predicted obstacles, margin and workspace as the solve; the
+        solve is kept unless a candidate violates less by more than constraint_tolerance.
+        """
+        best = None
+        best_violation = violation - self.settings.constraint_tolerance
+        for u in self._candidates(velocity):
+            g = float(ok.max_violation(u, self._data, self._states))
+            if g < best_violation:
+                best, best_violation = u, g
+        return None if best is None else (best, best_violation)
 
     def _load_obstacles(self, obstacles: ArrayLike | None) -> int:
         if obstacles is None:

@@ -42,6 +42,11 @@ class PlannerSettings:
         a_v_max: |a_v| limit (m/s², > 0), enforced exactly by projection.
         a_omega_max: |a_ω| limit (rad/s², > 0), enforced exactly by projection.
         robot_radius: robot disc radius for clearance and workspace (m, ≥ 0).
+        clearance_margin: extra distance (m, ≥ 0) the planned stage positions keep from
+            every obstacle disc: clearance is only enforced at the stage points, and between
+            them the relative chord of length L = (v_max + v_obs)·dt cuts into the disc by up
+            to r − √(r² − L²/4) (≈ 2 mm at 0.85 m/s, dt 0.1, r = 0.5 m); the tracking error
+            of the controller (≤ 6 mm measured in ppc-sim) and constraint_tolerance add to it.
         workspace: (x_min, x_max, y_min, y_max) the robot disc must stay in (m), or None.
         tolerance: PANOC stop on ‖R_γ‖∞ = ‖u − T_γ(u)‖∞/γ (gradient units, > 0).
         max_iterations: cap on PANOC iterations per plan, summed over outer iterations (≥ 1).
@@ -67,13 +72,14 @@ class PlannerSettings:
     q_pose: tuple[float, float, float] = (6.0, 11.0, 0.02)
     q_velocity: tuple[float, float] = (0.02, 0.02)
     r_accel: tuple[float, float] = (0.04, 0.04)
-    q_terminal_pose: tuple[float, float, float] = (60.0, 110.0, 2.0)
+    q_terminal_pose: tuple[float, float, float] = (60.0, 110.0, 20.0)
     q_terminal_velocity: tuple[float, float] = (1.0, 1.0)
     v_max: float = 0.45
     omega_max: float = math.radians(45.0)
     a_v_max: float = 3.0
     a_omega_max: float = math.radians(45.0)
     robot_radius: float = 0.3
+    clearance_margin: float = 0.03
     workspace: tuple[float, float, float, float] | None = None
     tolerance: float = 0.3
     max_iterations: int = 5000
@@ -108,6 +114,11 @@ class PlannerSettings:
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0:
             raise ConfigError(f'robot_radius: expected a finite number >= 0, got {value!r}')
         setf('robot_radius', float(value))
+        value = self.clearance_margin
+        if not isinstance(value, (int, float)) or isinstance(value, bool) \
+                or not math.isfinite(value) or value < 0.0:
+            raise ConfigError(f'clearance_margin: expected a finite number >= 0, got {value!r}')
+        setf('clearance_margin', float(value))
         if not (isinstance(self.penalty_growth, (int, float)) and self.penalty_growth > 1.0
                 and math.isfinite(self.penalty_growth)):
             raise ConfigError(f'penalty_growth: expected a number > 1, got '

@@ -48,6 +48,13 @@ def reference_cost_grad(u, prob):
         return 0.5 * c * e**2, c * e
 
     k = np.arange(n + 1)
+    # relaxation by what braking cannot avoid: braking rollout |v_k| = max(|v_0| − k dt a, 0)
+    vb = np.sign(x0[3]) * np.maximum(abs(x0[3]) - k * dt * s.a_v_max, 0.0)
+    wb = np.sign(x0[4]) * np.maximum(abs(x0[4]) - k * dt * s.a_omega_max, 0.0)
+    thb = x0[2] + dt * np.r_[0.0, np.cumsum(wb[:-1])]
+    xb = x0[0] + dt * np.r_[0.0, np.cumsum(vb[:-1] * np.cos(thb[:-1]))]
+    yb = x0[1] + dt * np.r_[0.0, np.cumsum(vb[:-1] * np.sin(thb[:-1]))]
+    margin = s.clearance_margin
     v_lim = np.maximum(s.v_max, abs(x0[3]) - k * dt * s.a_v_max)
     w_lim = np.maximum(s.omega_max, abs(x0[4]) - k * dt * s.a_omega_max)
     p, d = alm(np.abs(v) - v_lim, ymul['v'])
@@ -59,14 +66,18 @@ def reference_cost_grad(u, prob):
     for h in range(obs_pred.shape[0]):
         dx, dy = x - obs_pred[h, :, 0], y - obs_pred[h, :, 1]
         dist = np.sqrt(dx**2 + dy**2 + 1e-12)
-        p, d = alm(s.robot_radius + obs_r[h] - dist, ymul['obs'][h], first=2)
+        e = max(0.0, s.robot_radius + obs_r[h] + margin
+                - math.hypot(xb[2] - obs_pred[h, 2, 0], yb[2] - obs_pred[h, 2, 1]))
+        p, d = alm(s.robot_radius + obs_r[h] + margin - e - dist, ymul['obs'][h], first=2)
         J += p.sum()
         gx, gy = gx - d * dx / dist, gy - d * dy / dist
     xmin, xmax, ymin, ymax = s.workspace
     rr = s.robot_radius
-    for g, sign, target in ((xmin + rr - x, -1, 'x'), (x - xmax + rr, 1, 'x'),
-                            (ymin + rr - y, -1, 'y'), (y - ymax + rr, 1, 'y')):
-        p, d = alm(g, np.zeros(n + 1), first=2)
+    for g, gb, sign, target in ((xmin + rr - x, xmin + rr - xb, -1, 'x'),
+                                (x - xmax + rr, xb - xmax + rr, 1, 'x'),
+                                (ymin + rr - y, ymin + rr - yb, -1, 'y'),
+                                (y - ymax + rr, yb - ymax + rr, 1, 'y')):
+        p, d = alm(g - np.maximum(gb, 0.0), np.zeros(n + 1), first=2)
         J += p.sum()
         if target == 'x':
             gx = gx + sign * d
@@ -99,6 +110,7 @@ def make_problem(n=15, seed=0, penalty=50.0):
     buf = np.zeros((20, 6))
     buf[:2] = obstacles
     ok.predict_obstacles(buf, 2, data, False)
+    ok.set_relaxation(data)
     data[ok.D_PENALTY] = penalty
     m = 2
     base = ok.D_HEADER + m * (n + 1) * 2 + m
@@ -124,6 +136,7 @@ def test_kernel_matches_numpy_reference(seed, fast):
     if fast:  # starting above the velocity limits: the braking envelope is active
         prob['x0'][3:5] = [0.9, -1.2]
         data[ok.D_X0 + 3:ok.D_X0 + 5] = [0.9, -1.2]
+        ok.set_relaxation(data)
     work = np.zeros(ok.work_size(15))
     grad = np.zeros_like(u)
     f = ok.ocp_cost_grad(u, data, work, grad)
@@ -131,6 +144,18 @@ def test_kernel_matches_numpy_reference(seed, fast):
     assert f == pytest.approx(f_ref, rel=1e-12)
     np.testing.assert_allclose(grad, g_ref, rtol=1e-10, atol=1e-10 * np.abs(g_ref).max())
     assert ok.ocp_cost(u, data, work) == pytest.approx(f, rel=1e-13)
+    # the instance has a relaxed obstacle (braking cannot leave its margin at stage 2)
+    relax = data[ok._relax_base(15, 2):ok._relax_base(15, 2) + 4 * 16 + 2]
+    assert relax[-2:].max() > 0.0
+    # preconditioned cost: J(D·z) and D·∇J(D·z)
+    ok.set_scaling(data)
+    dsc = data[ok._scale_base(15, 2):ok._scale_base(15, 2) + 30]
+    assert np.all(dsc > 0.0) and dsc.max() / dsc.min() > 5.0
+    gz = np.zeros_like(u)
+    fz = ok.ocp_cost_grad_z(u / dsc, data, work, gz)
+    assert fz == pytest.approx(f_ref, rel=1e-12)
+    np.testing.assert_allclose(gz, dsc * g_ref, rtol=1e-10, atol=1e-10 * np.abs(g_ref).max())
+    assert ok.ocp_cost_z(u / dsc, data, work) == pytest.approx(f, rel=1e-12)
 
 
 @pytest.mark.parametrize('seed', [0, 3])

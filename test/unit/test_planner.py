@@ -103,7 +103,8 @@ def test_time_budget_is_honoured():
     planner.plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], OBSTACLES)  # load/compile
     planner.reset()
     plan = planner.plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], OBSTACLES)
-    assert plan.status == 'time_limit'
+    # out of time; a candidate violating less than the unfinished solve may replace it
+    assert plan.status in ('time_limit', 'fallback')
     assert plan.solve_time_s < 0.02 + 0.03
 
 
@@ -111,10 +112,11 @@ def test_penalty_stays_bounded_through_infeasible_solves_and_recovers():
     """The compounding-penalty failure: infeasible solves must not poison later ones."""
     s = PlannerSettings(horizon=19, penalty_max=1e6, max_outer_iterations=8)
     planner = NmpcPlanner(s)
-    inside = np.array([[0.0, 0.0, 0.0, 0.0, 0.5]])  # robot centre inside an obstacle
+    # an obstacle running into the robot at 3 m/s: no plan can avoid it
     for k in range(5):
-        plan = planner.plan(0.1 * k, [0, 0, 0], [0, 0], [3, 4, 0], inside)
-        assert plan.status in ('infeasible', 'max_iterations', 'time_limit')
+        ram = np.array([[2.0 - 0.3 * k, 0.0, -3.0, 0.0, 0.5]])
+        plan = planner.plan(0.1 * k, [0, 0, 0], [0, 0], [3, 4, 0], ram)
+        assert plan.status in ('infeasible', 'max_iterations', 'time_limit', 'fallback')
         assert plan.max_violation > 1e-3
         assert plan.penalty <= s.penalty_max
         assert np.all(np.abs(plan.accelerations) <= [s.a_v_max, s.a_omega_max])
@@ -124,6 +126,23 @@ def test_penalty_stays_bounded_through_infeasible_solves_and_recovers():
     assert free.max_violation <= 1e-3
     assert free.states[-1, 1] > 0.2  # a fresh plan towards the goal, not a stale one
     assert free.solve_time_s < s.time_budget_s + 0.03
+
+
+def test_start_inside_a_margin_or_past_a_wall_is_feasible_and_gets_no_worse():
+    """What braking cannot avoid is allowed (the OCP stays feasible), no more than that."""
+    s = PlannerSettings(horizon=19, workspace=WORKSPACE)
+    # static obstacle 0.01 m inside the clearance margin, robot at rest facing it
+    r_need = s.robot_radius + 0.2 + s.clearance_margin
+    obstacle = np.array([[0.0 + r_need - 0.01, 0.0, 0.0, 0.0, 0.2]])
+    plan = NmpcPlanner(s).plan(0.0, [0, 0, 0], [0, 0], [-0.2, 0.0, 0.0], obstacle)
+    assert plan.status == 'converged'
+    dist = np.hypot(plan.states[:, 0] - obstacle[0, 0], plan.states[:, 1])
+    assert dist.min() >= r_need - 0.01 - s.constraint_tolerance
+    # pushed 5 mm past the x_min wall (by skid): allowed to stay, not to go further
+    x0 = WORKSPACE[0] + s.robot_radius - 0.005
+    plan = NmpcPlanner(s).plan(0.0, [x0, 1.0, math.pi], [0.1, 0.0], [1.0, 1.0, 0.0], None)
+    assert plan.status == 'converged'
+    assert plan.states[2:, 0].min() >= x0 - 0.1 * 0.1 * 1.0 - s.constraint_tolerance
 
 
 def test_warm_start_and_goal_change():
