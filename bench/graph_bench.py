@@ -2,13 +2,26 @@
 
 Both run the same scenario (default: the paper's dynamic four-obstacle case) for the same
 sim time in one invocation, side by side. The graph run records a bag (as ppc-graph always
-does); from it and from /proc the script also reports the per-step delivery budget: messages
-per topic per step and CPU ms per node per step. ``--realtime S`` adds a real-time run of
-S seconds at rate 1.0 and reports the plant's count of controller deadline misses.
+does); from it, from the graph's subscriber counts and from /proc the script also reports
+the per-step delivery budget: messages per topic per step, receivers per topic, deliveries
+(messages × receivers) per step, and CPU ms per node per step. The lockstep graph runs once
+per ``--variants`` entry (delivery budgets, ``ppc_ros.tools.graph.DeliveryBudget``), so the
+levers are compared in one run:
+
+* ``full``: every topic every step, the watcher on /odom (the budget before issue #5);
+* ``dividers``: /cmd_vel, /disturbance, /disturbance_estimate every 5th step;
+* ``lean``: dividers + the watcher on the plant's /diagnostics (ppc-graph's default);
+* ``lean_nice``: lean + the recorder at nice 10.
+
+The planner's solve time (from the bag's planner diagnostics) is reported per step too, with
+the speed the graph would reach without it (wall − Σ solve; solves sit on the critical
+path in lockstep). ``--realtime S`` adds a real-time run of S seconds at rate 1.0 (default
+budget) and reports the controller deadline misses.
 
 Usage::
 
     python bench/graph_bench.py [--scenario paper_linear] [--sim-seconds 20] [--realtime 60]
+        [--variants full,dividers,lean,lean_nice] [--executors events,single]
 
 Targets (issue #5): in-process ≥ 100× real time; lockstep graph ≥ 8× on 2 cores with
 recording on; no controller deadline miss in 60 s of real time at rate 1.0.
@@ -25,6 +38,16 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+
+VARIANTS = {  # name -> DeliveryBudget keyword arguments
+    'full': {'viewer_divider': 1, 'watch': 'odom'},
+    'dividers': {'viewer_divider': 5, 'watch': 'odom'},
+    'lean': {'viewer_divider': 5, 'watch': 'diagnostics'},
+    'lean_nice': {'viewer_divider': 5, 'watch': 'diagnostics', 'recorder_nice': 10},
+    'lean_pin': {'viewer_divider': 5, 'watch': 'diagnostics', 'pin_loop': True},
+    'lean_nice_pin': {'viewer_divider': 5, 'watch': 'diagnostics', 'recorder_nice': 10,
+                      'pin_loop': True},
+}
 
 
 def run_sim(scenario: str, seconds: float) -> dict:
@@ -59,21 +82,32 @@ def run_sim(scenario: str, seconds: float) -> dict:
 
 
 def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_root: Path,
-                   executor: str = 'events') -> dict:
+                   executor: str = 'events', variant: str = 'lean') -> dict:
     from ppc_ros.bags.reader import bag_summary
-    from ppc_ros.tools.graph import run_graph
+    from ppc_ros.bags.series import load_bag_data
+    from ppc_ros.tools.graph import DeliveryBudget, run_graph
 
     overrides = {'time_limit_s': seconds, 'sim.stop_at_goal': False,
                  'sim.stop_on_collision': False}
+    budget = DeliveryBudget(**VARIANTS[variant])
     summary, info = run_graph(scenario, overrides, mode=mode, rate=rate, bag_root=bag_root,
-                              executor=executor)
-    steps = max(int(round(info.sim_time_s / 0.01)), 1)
+                              executor=executor, budget=budget)
+    steps = max(int(round(info.sim_time_s / 0.01)), 1)  # the watched window (CPU, wall)
     meta = bag_summary(info.bag)
-    per_step = {name: t.count / steps for name, t in sorted(meta.topics.items())}
+    # the bag also holds the steps the plant made while the watcher stopped the run
+    bag_steps = max(meta.topics['/odom'].count if '/odom' in meta.topics else steps, 1)
+    per_step = {name: t.count / bag_steps for name, t in sorted(meta.topics.items())}
+    subs = info.subscribers or {}
+    # the recorder subscribes to every topic; the counts were taken with every node up
+    receivers = {name: subs.get(name, 0) for name in per_step}
+    deliveries = {name: per_step[name] * receivers[name] for name in per_step}
     cpu_ms = {name: 1e3 * s / steps for name, s in sorted((info.cpu_s or {}).items())}
+    solve_s = float(load_bag_data(info.bag, topics=['/diagnostics']).solve_time_s.sum())
     out = {
         'mode': mode,
         'executor': executor,
+        'variant': variant,
+        'budget': VARIANTS[variant],
         'rate': rate,
         'sim_time_s': info.sim_time_s,
         'wall_time_s': info.run_wall_s,
@@ -83,8 +117,14 @@ def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_ro
         'us_per_step': 1e6 * info.run_wall_s / steps,
         'messages_per_step': per_step,
         'deliveries_recorded_per_step': sum(per_step.values()),
+        'receivers': receivers,
+        'deliveries_per_step': deliveries,
+        'deliveries_per_step_total': sum(deliveries.values()),
         'cpu_ms_per_step': cpu_ms,
         'cpu_ms_per_step_total': sum(cpu_ms.values()),
+        'planner_solve_ms_per_step': 1e3 * solve_s / steps,
+        'cpu_ms_per_step_without_solves': sum(cpu_ms.values()) - 1e3 * solve_s / steps,
+        'speed_without_solves': info.sim_time_s / max(info.run_wall_s - solve_s, 1e-9),
         'bag': str(info.bag),
         'summary': summary,
     }
@@ -98,7 +138,11 @@ def main() -> int:
     parser.add_argument('--realtime', type=float, default=0.0,
                         help='also run --realtime at rate 1.0 for this many seconds')
     parser.add_argument('--executors', default='events,single',
-                        help='node executors to compare in lockstep (comma separated)')
+                        help='node executors to compare in lockstep (comma separated); '
+                        'the variants run with the first, the others with the lean budget')
+    parser.add_argument('--variants', default=','.join(VARIANTS),
+                        help='delivery budgets to compare in lockstep (comma separated, of '
+                        f'{", ".join(VARIANTS)})')
     parser.add_argument('--bag-dir', default='/tmp/ppc_graph_bench_bags')
     parser.add_argument('--out', default=str(HERE / 'results' / 'graph_bench.json'))
     args = parser.parse_args()
@@ -116,20 +160,28 @@ def main() -> int:
     print(f'ppc-sim:             {sim["speed_vs_real_time"]:7.1f}x real time '
           f'({sim["us_per_step"]:.0f} us/step, planner {100 * sim["planner_share_of_wall"]:.0f}%'
           ' of it)', flush=True)
-    for executor in [e for e in args.executors.split(',') if e]:
+    executors = [e for e in args.executors.split(',') if e]
+    runs = [(executors[0], v) for v in args.variants.split(',') if v]
+    runs += [(e, 'lean') for e in executors[1:]]
+    for executor, variant in runs:
         graph = run_graph_once(args.scenario, args.sim_seconds, 'lockstep', 1.0,
-                               Path(args.bag_dir), executor)
-        results[f'lockstep_graph_{executor}'] = graph
-        print(f'ppc-graph --lockstep ({executor}): {graph["speed_vs_real_time"]:6.1f}x real '
-              f'time ({graph["us_per_step"]:.0f} us/step, '
-              f'{graph["deliveries_recorded_per_step"]:.2f} recorded messages/step, '
-              f'{graph["cpu_ms_per_step_total"]:.2f} CPU ms/step)', flush=True)
-        results[f'ratio_in_process_over_graph_{executor}'] = (
+                               Path(args.bag_dir), executor, variant)
+        key = f'lockstep_graph_{executor}_{variant}'
+        results[key] = graph
+        print(f'ppc-graph --lockstep ({executor}, {variant}): '
+              f'{graph["speed_vs_real_time"]:6.1f}x real time '
+              f'({graph["us_per_step"]:.0f} us/step, '
+              f'{graph["deliveries_per_step_total"]:.2f} deliveries/step, '
+              f'{graph["cpu_ms_per_step_total"]:.2f} CPU ms/step, of which planner solves '
+              f'{graph["planner_solve_ms_per_step"]:.2f}; without solves '
+              f'{graph["speed_without_solves"]:.1f}x)', flush=True)
+        results[f'ratio_in_process_over_{key}'] = (
             sim['speed_vs_real_time'] / graph['speed_vs_real_time'])
-        print('  messages per step:', ', '.join(f'{k} {v:.2f}' for k, v in
-                                                 graph['messages_per_step'].items() if v))
-        print('  CPU ms per step:  ', ', '.join(f'{k} {v:.3f}' for k, v in
-                                                 graph['cpu_ms_per_step'].items()))
+        print('  deliveries per step:', ', '.join(
+            f'{k} {graph["messages_per_step"][k]:.2f}x{graph["receivers"][k]}'
+            for k, v in graph['deliveries_per_step'].items() if v))
+        print('  CPU ms per step:    ', ', '.join(f'{k} {v:.3f}' for k, v in
+                                                   graph['cpu_ms_per_step'].items()))
     if args.realtime > 0:
         rt = run_graph_once(args.scenario, args.realtime, 'realtime', 1.0, Path(args.bag_dir))
         results['realtime_graph'] = rt

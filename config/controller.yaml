@@ -15,6 +15,9 @@ controller:
     brake_accel_omega: 0.7853981633974483  # rad/s^2
     diagnostics_period: 0.1       # s (sim) between /diagnostics (and on watchdog changes)
     base_frame: base_link
+    # publish /cmd_vel, /disturbance_estimate (viewers/bags only) on every n-th step
+    cmd_vel_divider: 1
+    disturbance_estimate_divider: 1
     # --- control law (ControllerSettings): k_x, k_y, k_theta written by ppc-tune ------------
     # ppc-tune: seed 0, references straight,circle,figure_eight,reversing, paper disturbance, ISE 0.4301 -> 0.3636
     k_x: 8.41505448491715

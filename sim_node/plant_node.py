@@ -7,7 +7,9 @@ Publishes, for every step k at t_k = k·Ts (integer ns; each topic every ``*_div
 saturated torques), ``/disturbance`` (geometry_msgs/WrenchStamped: the true lumped
 disturbance M·Ω̇ − B·sat(τ) as a body wrench F (N), T (N·m), comparable to the
 controller's ``/disturbance_estimate``) and ``/diagnostics`` every ``diagnostics_period``
-(with the true η1, η2, μ, τdR, τdL). Subscribes ``/wheel_torque``
+(with the true η1, η2, μ, τdR, τdL and the true state: pose x, y (m), θ (rad) in ``odom``,
+body twist vx, vy (m/s), ωz (rad/s) — a low-rate progress feed; ``ppc-graph`` watches it
+instead of taking every ``/odom``). Subscribes ``/wheel_torque``
 (geometry_msgs/WrenchStamped, frame ``base_link``: F = force.x, T = torque.z, converted back
 to wheel torques τ = B⁻¹[F, T] and saturated by the plant).
 
@@ -376,6 +378,8 @@ class PlantNode(Node):
         if new_timeouts:
             problems.append(f'{new_timeouts} lockstep timeouts')
         eta1, eta2, mu = (float(x) for x in state.slip)
+        x, y, theta = (float(q) for q in state.pose)
+        vx, vy, wz = (float(q) for q in state.body_twist)
         self._diag_pub.publish(diagnostic_array(
             t_ns, NAME, WARN if problems else OK, '; '.join(problems) or 'running', {
                 'mode': self._values['mode'],
@@ -387,6 +391,12 @@ class PlantNode(Node):
                 'lockstep_timeouts': self._timeouts,
                 'deadman': self._deadman,
                 'saturated': state.saturated,
+                'x': x,
+                'y': y,
+                'theta': theta,
+                'vx': vx,
+                'vy': vy,
+                'wz': wz,
                 'eta1': eta1,
                 'eta2': eta2,
                 'mu': mu,

@@ -5,8 +5,13 @@ rclpy side) with the same value conversions the graph uses: headings through
 ``geometry.quaternion_to_yaw``, wheel rates through ``model.wheel_rates_to_velocity``,
 wrenches through ``model.wrench_to_wheel_torques``, stamps as integer ns.
 
-Times are sim time in seconds from the header stamps. ``/cmd_vel`` (a Twist, no header) is
-placed at the stamp of the latest ``/odom`` logged before it.
+Times are sim time in seconds from the header stamps. ``/cmd_vel`` (a Twist, no header)
+comes from the controller right after its ``/wheel_torque`` of the same step, on every n-th
+step (``/cmd_vel:n`` in the bag's ``ppc_ros.publish_dividers`` metadata, default 1: stamps
+t_k with k mod n = 0, k = t_k // Ts, Ts the median ``/wheel_torque`` stamp spacing): when
+the counts agree, the j-th ``/cmd_vel`` gets the stamp of the j-th such ``/wheel_torque``.
+Otherwise (other publishers, lost messages) it is placed at the stamp of the latest
+``/odom`` logged before it.
 
 The tracked reference at each odom stamp t is, in order of preference: ``/reference_pose``
 (PoseStamped, if the controller publishes its sampled reference), otherwise the latest
@@ -336,7 +341,11 @@ def load_bag_data(
                               stacklevel=2)
     sec = 1.0 / _NS
     _batched_series(data, batched, np.asarray(odom_log, dtype=np.int64), params)
-    if cv_log and data.odom_log_ns.shape[0]:
+    paired = _cmd_vel_stamps(data, len(cv))
+    if paired is not None:
+        data.cmd_vel_t = paired
+        data.cmd_vel = _stack(cv, 2)
+    elif cv_log and data.odom_log_ns.shape[0]:
         idx = np.searchsorted(data.odom_log_ns, np.asarray(cv_log), side='right') - 1
         keep = idx >= 0
         data.cmd_vel_t = data.odom_t[idx[keep]]
@@ -355,6 +364,34 @@ def load_bag_data(
     data.solve_t = np.asarray(s_t, dtype=np.int64) * sec
     data.solve_time_s = np.asarray(s_v, dtype=float)
     return data
+
+
+def publish_dividers(custom: dict[str, str]) -> dict[str, int]:
+    """``ppc_ros.publish_dividers`` metadata (``'/topic:n,...'``) → topic → n (≥ 1)."""
+    out = {}
+    for item in custom.get('ppc_ros.publish_dividers', '').split(','):
+        topic, _, n = item.partition(':')
+        if topic and n.strip().isdigit() and int(n) >= 1:
+            out[topic.strip()] = int(n)
+    return out
+
+
+def _cmd_vel_stamps(data: BagData, count: int) -> NDArray | None:
+    """Stamps (s) of the ``count`` /cmd_vel messages from the /wheel_torque they follow.
+
+    None when they cannot be paired one to one (see the module docstring).
+    """
+    if count == 0 or data.torque_cmd_t.shape[0] < 2:
+        return None
+    n = publish_dividers(data.custom).get('/cmd_vel', 1)
+    t_ns = np.rint(data.torque_cmd_t * _NS).astype(np.int64)
+    ts = int(np.median(np.diff(np.sort(t_ns))))
+    if ts <= 0:
+        return None
+    eligible = t_ns[(t_ns // ts) % n == 0]
+    if eligible.shape[0] != count:
+        return None
+    return eligible * (1.0 / _NS)
 
 
 def _batched_series(data: BagData, raws: dict[str, list], odom_log: np.ndarray,

@@ -6,6 +6,9 @@ motion) and ``/reference_trajectory`` (trajectory_msgs/MultiDOFJointTrajectory, 
 with the NumPy CDR codec). Publishes ``/wheel_torque`` (geometry_msgs/WrenchStamped, body
 F and T of the saturated wheel torques), ``/cmd_vel`` (geometry_msgs/Twist, û_c),
 ``/disturbance_estimate`` (geometry_msgs/WrenchStamped, M0·ẑ) and ``/diagnostics``.
+``/cmd_vel`` and ``/disturbance_estimate`` feed viewers and bags only: with
+``cmd_vel_divider`` / ``disturbance_estimate_divider`` = n they go out only for stamps t_k
+with k mod n = 0 (default 1: every step); ``/wheel_torque`` always goes out every step.
 
 When it computes (both modes): once per state stamp t_k, as soon as ``/odom`` and
 ``/joint_states`` stamped t_k have both arrived; the command is stamped t_k. This needs no
@@ -98,6 +101,11 @@ NODE_SPECS = [
               'time; always on a watchdog change)', 's', 0.0, 60.0),
     ParamSpec('base_frame', 'base_link', 'frame of /wheel_torque and /disturbance_estimate',
               read_only=True),
+    ParamSpec('cmd_vel_divider', 1, 'publish /cmd_vel on every n-th step (stamps t_k with '
+              'k mod n = 0; it feeds viewers and bags only); 1 = every step', '', 1, 100000),
+    ParamSpec('disturbance_estimate_divider', 1, 'publish /disturbance_estimate on every '
+              'n-th step (k mod n = 0; viewers and bags only); 1 = every step', '', 1,
+              100000),
 ]
 _UNITS = {
     'k_x': '1/s', 'k_y': 'rad/m^2', 'k_theta': 'rad/m', 'k_theta_rest': '1/s', 'k_v': '1/s',
@@ -141,6 +149,7 @@ class ControllerNode(Node):
             raise ParameterError(
                 f"parameter 'planner_period': {v['planner_period']} s is not a multiple of "
                 f'control_period {settings.control_period} s')
+        self._ts_ns = ts_ns
         self._nominal = VehicleParams()
         self._frame = v['base_frame']
         self._pending_settings: ControllerSettings | None = None
@@ -317,8 +326,12 @@ class ControllerNode(Node):
     def _publish(self, t_ns: int, out) -> None:
         tau = out.torque
         self._torque_pub.publish(wheel_torque_msg(t_ns, tau, self._nominal, self._frame))
-        self._cmd_pub.publish(cmd_vel_msg(out.cmd_velocity[0], out.cmd_velocity[1]))
-        self._dist_pub.publish(body_wrench_msg(t_ns, out.disturbance_estimate, self._frame))
+        k = t_ns // self._ts_ns  # step index of the stamp (watchdog holds: the step before)
+        if k % self._values['cmd_vel_divider'] == 0:
+            self._cmd_pub.publish(cmd_vel_msg(out.cmd_velocity[0], out.cmd_velocity[1]))
+        if k % self._values['disturbance_estimate_divider'] == 0:
+            self._dist_pub.publish(body_wrench_msg(t_ns, out.disturbance_estimate,
+                                                   self._frame))
         changed = out.watchdog != self._watchdog
         if not changed and (t_ns - self._last_diag) * 1e-9 < self._values['diagnostics_period']:
             return

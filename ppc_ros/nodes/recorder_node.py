@@ -65,6 +65,10 @@ PARAMS = [
               'metrics', unit='m', low=1e-6, high=100.0, read_only=True),
     ParamSpec('goal_heading_tolerance', 0.05, 'goal heading tolerance stored for the bag '
               'metrics', unit='rad', low=1e-6, high=3.15, read_only=True),
+    ParamSpec('publish_dividers', '', "the run's publish dividers ('/topic:n,...': topic "
+              'published on every n-th step), stored in metadata custom_data '
+              '(ppc_ros.publish_dividers); empty = every topic at its full rate',
+              read_only=True),
 ]
 
 _ENUM_NAMES = {
@@ -129,6 +133,8 @@ def make_recorder_node():
                 'ppc_ros.goal_heading_tolerance': repr(float(p['goal_heading_tolerance'])),
                 'ppc_ros.log_clock': 'sim' if use_sim else 'wall',
             }
+            if p['publish_dividers']:
+                custom['ppc_ros.publish_dividers'] = p['publish_dividers']
             try:
                 self.writer = BagWriter(out, flush_period_s=p['flush_period'],
                                         custom_data=custom, compress=p['compression'])

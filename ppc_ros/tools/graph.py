@@ -7,9 +7,10 @@ other run on this host uses, with localhost-only discovery (SPEC §10). Then:
 1. waits (bounded) until every node is up and every topic of the loop has its publishers and
    subscribers (a probe node counts them);
 2. sends the goal on ``/goal_pose`` (transient local, repeated until the planner reports it);
-3. watches the latest ``/odom`` (a keep-last-1 subscription drained on a wall-clock poll, so
-   the watcher costs no Python work per step) until the goal is reached and the vehicle is
-   parked, the time limit passes, a child dies, or a collision is seen;
+3. watches the true state the plant reports in its ``/diagnostics`` at the obstacle period
+   (:class:`DeliveryBudget`; not ``/odom``, which would cost a delivery every step) until the
+   goal is reached and the vehicle is parked, the time limit passes, a child dies, or a
+   collision is seen;
 4. stops every child: plant first, then the others, recorder last; each with SIGINT →
    ≤ 5 s → SIGTERM → ≤ 3 s → SIGKILL, also when this script gets Ctrl-C/SIGTERM or raises
    (children also carry PR_SET_PDEATHSIG, so they die with it even on SIGKILL); removes the
@@ -52,7 +53,7 @@ from ppc_ros.tools.sim_cli import (
     summary_exit_code,
 )
 
-__all__ = ['main', 'GraphRun', 'NODES', 'TOPIC_EXPECTATIONS', 'run_graph']
+__all__ = ['main', 'DeliveryBudget', 'GraphRun', 'NODES', 'TOPIC_EXPECTATIONS', 'run_graph']
 
 # node name -> module started with ``python -m``; order = start order.
 NODES: dict[str, str] = {
@@ -94,6 +95,62 @@ class GraphError(RuntimeError):
     """The graph did not come up, stalled, or a node died; the message says which and why."""
 
 
+# Topics that only viewers and bags consume; the loop's own (/odom, /joint_states,
+# /wheel_torque) always go out every step.
+VIEWER_TOPICS = ('/cmd_vel', '/disturbance', '/disturbance_estimate')
+WATCH_SOURCES = ('diagnostics', 'odom')
+
+
+@dataclass(frozen=True)
+class DeliveryBudget:
+    """Which messages a run delivers per 10 ms step (docs/system.md, "delivery budget").
+
+    Attributes:
+        viewer_divider: ``/cmd_vel``, ``/disturbance`` and ``/disturbance_estimate`` go out
+            on every n-th step only (stamps t_k with k mod n = 0): 5 → 20 Hz, which still
+            resolves the paper's slowest-changing signals (disturbance frequencies ≤ 0.4
+            rad/s) and the command's transients (ESO bandwidth 40 rad/s ≈ 6 Hz) in the
+            figures. 1 = every step. The choice is stored in the bag's metadata
+            (``ppc_ros.publish_dividers``).
+        watch: where the watcher reads the run's progress: ``'diagnostics'`` (the plant's
+            ``/diagnostics`` with the true state, published at the obstacle period: ≈0.3
+            deliveries per step to ppc-graph, counting the other nodes' diagnostics) or
+            ``'odom'`` (every ``/odom``: one delivery per step).
+        recorder_nice: nice increment of the recorder process (0 = none; > 0 lets the
+            loop's nodes go first on a busy host, the recorder's queue absorbs the delay).
+        pin_loop: put plant and controller (the per-step critical path) on the last CPU
+            and every other node on the remaining ones (needs ≥ 2 CPUs; else ignored).
+
+    """
+
+    viewer_divider: int = 5
+    watch: str = 'diagnostics'
+    recorder_nice: int = 0
+    pin_loop: bool = False
+
+    def cpus(self, node: str) -> set[int] | None:
+        """CPUs ``node`` may run on (None = any)."""
+        allowed = sorted(os.sched_getaffinity(0))
+        if not self.pin_loop or len(allowed) < 2:
+            return None
+        return {allowed[-1]} if node in ('plant', 'controller') else set(allowed[:-1])
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.viewer_divider, int) and 1 <= self.viewer_divider <= 100000):
+            raise ConfigError(f'DeliveryBudget.viewer_divider: must be an int in [1, 100000], '
+                              f'got {self.viewer_divider!r}')
+        if self.watch not in WATCH_SOURCES:
+            raise ConfigError(f'DeliveryBudget.watch: must be one of '
+                              f'{", ".join(WATCH_SOURCES)}, got {self.watch!r}')
+        if not (isinstance(self.recorder_nice, int) and 0 <= self.recorder_nice <= 19):
+            raise ConfigError(f'DeliveryBudget.recorder_nice: must be an int in [0, 19], '
+                              f'got {self.recorder_nice!r}')
+
+    def dividers(self) -> dict[str, int]:
+        """Topic → publish divider of the viewer-only topics."""
+        return dict.fromkeys(VIEWER_TOPICS, self.viewer_divider)
+
+
 @dataclass
 class GraphRun:
     """Where one run put its files and how it went (besides the summary)."""
@@ -110,6 +167,7 @@ class GraphRun:
     exit_codes: dict | None = None
     removed_shm: list | None = None
     leftover_shm: list | None = None
+    subscribers: dict | None = None  # topic -> subscriptions at run start (ppc-graph's too)
 
 
 def _run_id(scenario_name: str) -> str:
@@ -182,14 +240,16 @@ def _install_signal_handlers() -> dict:
 
 
 class Probe:
-    """A node of our own on the run's domain: discovery counts, goal sender, /odom watcher.
+    """A node of our own on the run's domain: discovery counts, goal sender, state watcher.
 
-    The watcher is a keep-last-1 subscription that is never spun: :meth:`latest_odom` takes
-    the newest sample straight from the middleware, so the graph's step rate costs this
-    process nothing per message.
+    The watcher is a subscription that is never spun: :meth:`latest_state` takes the queued
+    samples straight from the middleware on a wall-clock poll. With ``watch='diagnostics'``
+    it reads the plant's ``/diagnostics`` (true pose and twist at the obstacle period), so
+    the step rate costs this process no delivery; with ``'odom'`` it takes a keep-last-1
+    ``/odom`` (one delivery per step, no Python work).
     """
 
-    def __init__(self, domain_id: int) -> None:
+    def __init__(self, domain_id: int, watch: str = 'diagnostics') -> None:
         import rclpy
         from geometry_msgs.msg import PoseStamped
         from nav_msgs.msg import Odometry
@@ -212,9 +272,21 @@ class Probe:
         self.goal_pub = self.node.create_publisher(PoseStamped, '/goal_pose', goal_qos)
         latest = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                             reliability=ReliabilityPolicy.BEST_EFFORT)
+        from diagnostic_msgs.msg import DiagnosticArray
+
         self._odom_type = Odometry
-        self.odom_sub = self.node.create_subscription(Odometry, '/odom', lambda _m: None,
-                                                      latest, raw=True)
+        self._watch = watch
+        if watch == 'odom':
+            self._watch_type = Odometry
+            self._watch_topic = '/odom'
+        else:
+            # several nodes publish /diagnostics: keep enough to find the plant's newest
+            latest = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                                reliability=ReliabilityPolicy.BEST_EFFORT)
+            self._watch_type = DiagnosticArray
+            self._watch_topic = '/diagnostics'
+        self.watch_sub = self.node.create_subscription(
+            self._watch_type, self._watch_topic, lambda _m: None, latest, raw=True)
 
     def monitor_deadlines(self, period_s: float) -> None:
         """Real-time mode: measure the controller's latency per step from middleware stamps.
@@ -279,6 +351,11 @@ class Probe:
                            'p99': float(np.percentile(lat, 99)), 'max': float(lat.max())},
         }
 
+    def subscriber_counts(self) -> dict[str, int]:
+        """Topic → number of subscriptions on the domain (this watcher's included)."""
+        return {name: self.node.count_subscribers(name)
+                for name, _ in self.node.get_topic_names_and_types()}
+
     def node_names(self) -> set[str]:
         """Names of the nodes discovered on the domain."""
         return set(self.node.get_node_names())
@@ -288,7 +365,7 @@ class Probe:
         missing = []
         for topic, (pubs, subs) in expected.items():
             n_pub = self.node.count_publishers(topic) - (topic == '/goal_pose')
-            n_sub = self.node.count_subscribers(topic) - (topic == '/odom')
+            n_sub = self.node.count_subscribers(topic) - (topic == self._watch_topic)
             if n_pub < pubs or n_sub < subs:
                 missing.append(f'{topic} (publishers {n_pub}/{pubs}, subscribers {n_sub}/{subs})')
         return missing
@@ -308,25 +385,52 @@ class Probe:
         if not self.goal_pub.wait_for_all_acked(Duration(seconds=timeout_s)):
             raise GraphError(f'/goal_pose not acknowledged by the planner within {timeout_s} s')
 
-    def latest_odom(self):
-        """(t_ns, pose (3,), twist (3,)) of the newest /odom, or None if none arrived since."""
+    def _take_all(self) -> list:
+        out = []
+        while True:
+            try:
+                taken = self.watch_sub.handle.take_message(self._watch_type, True)
+            except Exception:  # noqa: BLE001 - rclpy raises RCLError variants
+                break
+            if taken is None:
+                break
+            out.append(taken[0])
+        return out
+
+    def latest_state(self):
+        """(t_ns, pose (3,), twist (vx, vy, ωz)) of the newest state seen, or None.
+
+        From the plant's ``/diagnostics`` (``watch='diagnostics'``) or ``/odom``.
+        """
+        raws = self._take_all()
+        if self._watch == 'odom':
+            return self._odom_state(raws[-1]) if raws else None
+        from ppc_ros.bags import cdr
+
+        newest = None
+        for raw in raws:
+            try:
+                t_ns, statuses = cdr.diagnostics(raw)
+            except Exception:  # noqa: BLE001, S112 - a malformed message is skipped
+                continue
+            for _, name, values in statuses:
+                if name != 'plant' or (newest is not None and t_ns <= newest[0]):
+                    continue
+                try:
+                    pose = tuple(float(values[k]) for k in ('x', 'y', 'theta'))
+                    twist = tuple(float(values[k]) for k in ('vx', 'vy', 'wz'))
+                except (KeyError, ValueError):
+                    continue
+                newest = (t_ns, pose, twist)
+        return newest
+
+    def _odom_state(self, raw):
         from rclpy.serialization import deserialize_message
 
         from ppc_ros.conversions.time import stamp_to_ns
         from ppc_ros.geometry import quaternion_to_yaw
 
-        newest = None
-        while True:
-            try:
-                taken = self.odom_sub.handle.take_message(self._odom_type, True)
-            except Exception:  # noqa: BLE001 - rclpy raises RCLError variants
-                break
-            if taken is None:
-                break
-            newest = taken[0]
-        if newest is None:
-            return None
-        msg = deserialize_message(newest, self._odom_type)
+        msg = deserialize_message(raw, self._odom_type)
         p = msg.pose.pose
         tw = msg.twist.twist
         pose = (p.position.x, p.position.y, quaternion_to_yaw(
@@ -358,14 +462,18 @@ def settings_values(settings: Any) -> dict[str, Any]:
     return out
 
 
-def _plant_parameters(c, mode: str, rate: float) -> dict[str, Any]:
+def _plant_parameters(c, mode: str, rate: float,
+                      budget: DeliveryBudget | None = None) -> dict[str, Any]:
     """The plant node's parameters: start state, true vehicle, disturbance, pacing.
 
     ``/clock`` is published only on obstacle ticks (``clock_divider``): every node takes
     its time from message stamps (docs/lockstep.md), and the obstacle publisher needs the
     clock only at its own period, so a per-step ``/clock`` would cost ~6 deliveries per
-    step (every ``use_sim_time`` node's time source) for nothing.
+    step (every ``use_sim_time`` node's time source) for nothing. ``/disturbance`` goes out
+    every ``budget.viewer_divider`` steps; ``/diagnostics`` (the watcher's progress feed)
+    at the obstacle period.
     """
+    budget = budget or DeliveryBudget()
     from sim_node.disturbance import spec_to_parameters
 
     sc = c.scenario
@@ -383,8 +491,11 @@ def _plant_parameters(c, mode: str, rate: float) -> dict[str, Any]:
         'initial_omega': float(w0),
         'tau_max': p.tau_max,
         'clock_divider': c.options.obstacle_every,
+        'disturbance_divider': budget.viewer_divider,
         'lockstep_timeout': LOCKSTEP_WAIT_S,
     }
+    if budget.watch == 'diagnostics':
+        out['diagnostics_period'] = c.options.obstacle_every * TS_NS * 1e-9
     for name in ('b', 'r', 'd', 'm', 'm_w', 'J_c', 'J', 'J_m'):
         out[f'vehicle.{name}'] = getattr(p, name)
     out.update(spec_to_parameters(dict(sc.disturbance)))
@@ -396,10 +507,12 @@ def _obstacle_parameters(c) -> dict[str, Any]:
     return {'scenario': str(c.scenario.path), 'rate': c.options.obstacle_rate_hz}
 
 
-def _controller_parameters(c, mode: str) -> dict[str, Any]:
-    """The controller node's parameters: its supervisor's watchdogs + ControllerSettings."""
+def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None
+                           ) -> dict[str, Any]:
+    """The controller node's parameters: watchdogs, publish dividers, ControllerSettings."""
     from ppc_ros.tracking_supervisor import SupervisorSettings
 
+    budget = budget or DeliveryBudget()
     sup = SupervisorSettings()  # what ppc_ros.sim's TrackingSupervisor uses
     return {
         'mode': mode,
@@ -408,17 +521,21 @@ def _controller_parameters(c, mode: str) -> dict[str, Any]:
         'reference_timeout': sup.reference_timeout_s,
         'brake_accel_v': sup.brake_accel_v,
         'brake_accel_omega': sup.brake_accel_omega,
+        'cmd_vel_divider': budget.viewer_divider,
+        'disturbance_estimate_divider': budget.viewer_divider,
         **settings_values(c.controller_settings),
     }
 
 
-def node_parameters(c, mode: str, rate: float, bag: Path) -> dict[str, dict[str, Any]]:
+def node_parameters(c, mode: str, rate: float, bag: Path,
+                    budget: DeliveryBudget | None = None) -> dict[str, dict[str, Any]]:
     """Every node's parameters for this run, from the same Components ``ppc-sim`` builds.
 
     All algorithm settings are written out in full (not only the scenario's overrides), so
     the nodes run with exactly the in-process loop's values whatever their shipped defaults.
     """
     sc, opts = c.scenario, c.options
+    budget = budget or DeliveryBudget()
     period = 1.0 / opts.obstacle_rate_hz
     from ppc_ros.planning_supervisor import PlanningPolicy
 
@@ -439,13 +556,14 @@ def node_parameters(c, mode: str, rate: float, bag: Path) -> dict[str, dict[str,
         'robot_radius': float(sc.robot_radius),
         'goal_position_tolerance': float(sc.goal_tolerance['position_m']),
         'goal_heading_tolerance': float(sc.goal_tolerance['heading_rad']),
+        'publish_dividers': ','.join(f'{t}:{n}' for t, n in budget.dividers().items()),
     }
     return {
         'planner': planner,
         'recorder': recorder,
         'obstacles': _obstacle_parameters(c),
-        'plant': _plant_parameters(c, mode, rate),
-        'controller': _controller_parameters(c, mode),
+        'plant': _plant_parameters(c, mode, rate, budget),
+        'controller': _controller_parameters(c, mode, budget),
     }
 
 
@@ -600,8 +718,12 @@ def run_graph(
     stall_timeout_s: float = 3 * LOCKSTEP_WAIT_S,
     executor: str = 'events',
     settle_s: float = 1.5,
+    budget: DeliveryBudget | None = None,
 ) -> tuple[dict, GraphRun]:
     """Run ``scenario`` on the DDS graph; return (summary from the bag, run info).
+
+    ``budget`` chooses the per-step deliveries (default :class:`DeliveryBudget`: viewer
+    topics at 20 Hz, the watcher on the plant's /diagnostics).
 
     Raises:
         ConfigError: bad scenario or override (nothing was started).
@@ -609,6 +731,7 @@ def run_graph(
 
     """
     overrides = dict(overrides or {})
+    budget = budget or DeliveryBudget()
     if mode == 'realtime':
         overrides.setdefault('sim.deterministic', False)  # a real-time graph keeps its budget
     c = build(scenario, overrides)
@@ -626,7 +749,7 @@ def run_graph(
     os.environ.setdefault('ROS_LOG_DIR', str(log_dir / 'ros'))
     env = child_env(lock.domain_id, log_dir)
     params_file = log_dir / 'params.yaml'
-    write_params_file(params_file, node_parameters(c, mode, rate, bag))
+    write_params_file(params_file, node_parameters(c, mode, rate, bag, budget))
     group = ProcessGroup()
     shm = ShmTracker(lock.domain_id)
     probe: Probe | None = None
@@ -671,9 +794,11 @@ def run_graph(
         others = [n for n in NODES if n != 'plant']
         children = {}
         for node in others:
-            children[node] = group.start(node, node_command(node, params_file, True, executor),
-                                         env, log_dir / f'{node}.log')
-        probe = Probe(lock.domain_id)
+            children[node] = group.start(
+                node, node_command(node, params_file, True, executor), env,
+                log_dir / f'{node}.log', nice=budget.recorder_nice if node == 'recorder' else 0,
+                cpus=budget.cpus(node))
+        probe = Probe(lock.domain_id, budget.watch)
         wait_ready(probe, group, others, BEFORE_PLANT, startup_timeout_s)
         probe.send_goal(sc.goal, timeout_s=10.0)
         # (Real time: the plant's timer starts stepping at once, so pausing gates nothing.)
@@ -682,7 +807,7 @@ def run_graph(
             group.pause(children['controller'])
         try:
             group.start('plant', node_command('plant', params_file, False, executor), env,
-                        log_dir / 'plant.log')
+                        log_dir / 'plant.log', cpus=budget.cpus('plant'))
             wait_ready(probe, group, list(NODES), WITH_PLANT, startup_timeout_s)
             if paused:
                 time.sleep(settle_s)
@@ -690,6 +815,7 @@ def run_graph(
             if paused:
                 group.resume(children['controller'])
         shm.scan(ch.pid for ch in group.children)
+        info.subscribers = probe.subscriber_counts()
         if mode == 'realtime':
             probe.monitor_deadlines(TS_NS * 1e-9 / rate)
         _log(f'graph up after {time.monotonic() - wall0:.1f} s; goal sent')
@@ -701,10 +827,10 @@ def run_graph(
         while True:
             _check_children(group)
             probe.drain_deadlines()
-            odom = probe.latest_odom()
+            state = probe.latest_state()
             now = time.monotonic()
-            if odom is not None:
-                t_ns, pose, twist = odom
+            if state is not None:
+                t_ns, pose, twist = state
                 if t_ns > last_t:
                     last_t, last_progress = t_ns, now
                 verdict = watcher.verdict(t_ns, pose, twist)
@@ -712,7 +838,7 @@ def run_graph(
                     info.reason = verdict
                     break
             if now - last_progress > stall_timeout_s:
-                raise GraphError(f'no /odom progress for {stall_timeout_s:.0f} s '
+                raise GraphError(f'no sim-time progress for {stall_timeout_s:.0f} s '
                                  f'(last sim time {max(last_t, 0) * 1e-9:.2f} s)')
             time.sleep(0.02)
         run_wall = time.monotonic() - run_wall0

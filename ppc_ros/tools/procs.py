@@ -97,8 +97,23 @@ class ProcessGroup:
         argv: Sequence[str],
         env: Mapping[str, str],
         log_path: Path | None = None,
+        nice: int = 0,
+        cpus: Iterable[int] | None = None,
     ) -> Child:
-        """Start ``argv`` in its own session with ``env``; output goes to ``log_path``."""
+        """Start ``argv`` in its own session with ``env``; output goes to ``log_path``.
+
+        ``nice`` > 0 lowers the child's scheduling priority and ``cpus`` restricts it to
+        those CPUs (both set between fork and exec, so every thread it starts inherits them).
+        """
+        cpu_set = set(cpus) if cpus is not None else None
+
+        def _setup() -> None:  # between fork and exec
+            _die_with_parent()
+            if nice:
+                os.nice(nice)
+            if cpu_set:
+                os.sched_setaffinity(0, cpu_set)
+
         log_file = open(log_path, 'wb') if log_path is not None else None  # noqa: SIM115
         out = log_file if log_file is not None else subprocess.DEVNULL
         popen = subprocess.Popen(
@@ -108,7 +123,7 @@ class ProcessGroup:
             stdout=out,
             stderr=subprocess.STDOUT,
             start_new_session=True,
-            preexec_fn=_die_with_parent,  # noqa: PLW1509 - no threads exist at this point
+            preexec_fn=_setup,  # noqa: PLW1509 - no threads exist at this point
         )
         child = Child(name, popen, log_path, log_file)
         self.children.append(child)

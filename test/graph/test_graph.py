@@ -106,6 +106,14 @@ def test_lockstep_graph_equals_the_in_process_loop(tmp_path):
     for key in ('reached_goal', 'collision', 'time_to_goal_s', 'sim_time_s'):
         assert summary[key] == sim.summary[key], key
     assert summary['min_clearance_m'] == pytest.approx(sim.summary['min_clearance_m'], abs=1e-9)
+    # the delivery budget: the loop's topics every step, the viewer-only ones every 5th step
+    # (recorded in the bag's metadata)
+    assert data.custom['ppc_ros.publish_dividers'] == \
+        '/cmd_vel:5,/disturbance:5,/disturbance_estimate:5'
+    assert np.array_equal(np.diff(k), np.ones(k.shape[0] - 1, dtype=int))
+    for t in (data.dist_t, data.dist_est_t):
+        kd = np.rint(t * 100).astype(int)
+        assert kd.shape[0] >= 0.9 * k.shape[0] / 5 and np.all(kd % 5 == 0)
 
 
 @pytest.mark.parametrize('name', SMALL_SCENARIOS)

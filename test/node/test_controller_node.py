@@ -235,8 +235,10 @@ def test_sigint_exits_zero(realtime):
 
 
 def test_lockstep_waits_for_the_plan_of_a_planning_tick(ros_env):
+    # (also: the viewer-only topics on every n-th step with the publish dividers)
     proc = NodeProcess('ppc_ros.nodes.controller_node',
-                       {**GAIN_ARGS, 'mode': 'lockstep', 'reference_wait_timeout': 1.0},
+                       {**GAIN_ARGS, 'mode': 'lockstep', 'reference_wait_timeout': 1.0,
+                        'cmd_vel_divider': 3, 'disturbance_estimate_divider': 4},
                        ros_env)
     tn = make_test_node('controller_ls_test')
     try:
@@ -261,6 +263,10 @@ def test_lockstep_waits_for_the_plan_of_a_planning_tick(ros_env):
         assert 'no /reference_trajectory stamped 0.100' in proc.log()
         tn.spin_for(0.1)
         assert_commands_match(tn, loop, [k * TS for k in range(11)])
+        # /wheel_torque every step; /cmd_vel for k = 0, 3, 6, 9; the estimate for 0, 4, 8
+        assert len(tn.received['/cmd_vel']) == 4
+        assert sorted(stamp_to_ns(m.header.stamp)
+                      for m in tn.received['/disturbance_estimate']) == [0, 4 * TS, 8 * TS]
         assert proc.stop(signal.SIGTERM) == 0, proc.log()
     finally:
         tn.close()

@@ -172,6 +172,15 @@ def test_realtime_topics_rates_commands_faults_and_sigint(ros_env, probe, proces
     assert diags and diags[-1]['name'] == 'plant'
     assert int(diags[-1]['values']['commands_rejected']) >= 3
     assert set(diags[-1]['values']) >= {'tau_d_r', 'tau_d_l', 'eta1', 'eta2', 'mu'}
+    # the diagnostics carry the true state of their stamp, equal to that step's /odom
+    odom_at = {stamp_to_ns(m.header.stamp): m for m in rx['/odom']}
+    matched = [d for d in diags if d['t_ns'] in odom_at]
+    assert matched
+    for d in matched:
+        _, pose, twist = odometry_to_arrays(odom_at[d['t_ns']])
+        got = [float(d['values'][k]) for k in ('x', 'y', 'theta', 'vx', 'vy', 'wz')]
+        assert got[:2] == pose[:2].tolist() and got[3:] == twist.tolist()
+        assert math.remainder(got[2] - pose[2], 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
     assert plant.stop(signal.SIGINT) == 0, plant.output
     assert 'rejected' in plant.output
 
