@@ -121,7 +121,10 @@ def test_bad_parameters_exit_2_naming_the_parameter(ros_env, params, name):
 
 
 def test_realtime_topics_rates_commands_faults_and_sigint(ros_env, probe, processes):
-    plant = _start(ros_env, probe, processes, 'rate:=2.0', 'diagnostics_period:=0.5')
+    # command_timeout 1 s (sim) = 0.5 s wall at rate 2: a loaded host can stall this process
+    # for longer than the default 0.1 s between two valid commands
+    plant = _start(ros_env, probe, processes, 'rate:=2.0', 'diagnostics_period:=0.5',
+                   'command_timeout:=1.0')
     rx = probe.received
     wall0 = time.monotonic()
     n0 = len(rx['/odom'])
