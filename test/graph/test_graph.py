@@ -110,10 +110,11 @@ def test_lockstep_graph_equals_the_in_process_loop(tmp_path):
     # (recorded in the bag's metadata)
     assert data.custom['ppc_ros.publish_dividers'] == \
         '/cmd_vel:5,/disturbance:5,/disturbance_estimate:5'
-    assert np.array_equal(np.diff(k), np.ones(k.shape[0] - 1, dtype=int))
+    steps = np.unique(k)  # (t_0 is re-published until the loop starts)
+    assert np.array_equal(steps, np.arange(steps[0], steps[-1] + 1))
     for t in (data.dist_t, data.dist_est_t):
         kd = np.rint(t * 100).astype(int)
-        assert kd.shape[0] >= 0.9 * k.shape[0] / 5 and np.all(kd % 5 == 0)
+        assert kd.shape[0] >= 0.9 * steps.shape[0] / 5 and np.all(kd % 5 == 0)
 
 
 @pytest.mark.parametrize('name', SMALL_SCENARIOS)
