@@ -3,7 +3,8 @@
 Same problem as ``ppc_ros.planning.ocp_kernels``: Euler reference robot, cost
 Σ_{k<N} ℓ(s_k; Q, Q̄) + a_kᵀRa_k + ℓ(s_N; Q_N, Q̄_N) with the heading term
 q_θ·2(1 − cos(θ − θ_g)); hard constraints |a| ≤ a_max (bounds), |v_k| ≤ v_max, |ω_k| ≤ ω_max,
-‖p_k − o_h(t_k)‖ ≥ r_robot + r_h + clearance_margin (constant-velocity prediction) and the
+‖p_k − o_h(t_k)‖ ≥ r_robot + r_h + clearance_margin + τ·max(0, closing speed) (constant-velocity
+prediction; τ = clearance_closing_time) and the
 workspace, k = 1..N (no braking relaxation: from a start IPOPT cannot leave, it reports
 infeasible).
 Single shooting: decision a only, states are expressions. Multiple shooting: decision
@@ -89,6 +90,7 @@ class IpoptPlanner:
         cost += ell(states[n], s.q_terminal_pose, s.q_terminal_velocity)
         rr = s.robot_radius
         margin = s.clearance_margin
+        tau = s.clearance_closing_time
         for k in range(1, n + 1):
             sk = states[k]
             g += [sk[3], sk[4]]
@@ -99,8 +101,10 @@ class IpoptPlanner:
                 o = p[8 + 5 * h: 13 + 5 * h]
                 ox = o[0] + o[2] * t
                 oy = o[1] + o[3] * t
-                g.append(ca.sqrt((sk[0] - ox) ** 2 + (sk[1] - oy) ** 2 + 1e-12)
-                         - (rr + margin + o[4]))
+                dist = ca.sqrt((sk[0] - ox) ** 2 + (sk[1] - oy) ** 2 + 1e-12)
+                closing = -((sk[0] - ox) * (sk[3] * ca.cos(sk[2]) - o[2])
+                            + (sk[1] - oy) * (sk[3] * ca.sin(sk[2]) - o[3])) / dist
+                g.append(dist - (rr + margin + o[4] + tau * ca.fmax(0.0, closing)))
                 lbg.append(0.0)
                 ubg.append(ca.inf)
             if s.workspace is not None:

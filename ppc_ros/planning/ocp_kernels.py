@@ -71,7 +71,8 @@ D_M = 31
 D_AMAX = 32  # a_v_max, a_ω_max (2)
 D_GCS = 34  # cos θ_g, sin θ_g (2), see set_goal
 D_MARGIN = 36  # clearance margin (m) added to every obstacle's radius
-D_HEADER = 37
+D_CLOSING = 37  # closing-speed time τ (s): margin τ·max(0, closing speed)
+D_HEADER = 38
 # then M·(N+1)·2 predicted obstacle centres [(h·(N+1) + k)·2 + {0, 1}], then M radii.
 
 # ``out`` entries of solve_ocp.
@@ -193,14 +194,57 @@ def ocp_cost_grad_z(z, data, work, grad):
 
 
 @njit(cache=True)
+def _closing_margin(k, n, j, dx, dy, dist, cth, sth, v, data):
+    """τ·max(0, ċ) and its gradient (x, y, θ, v): ċ the speed the robot closes on obstacle h.
+
+    ċ = −u·(v(cos θ, sin θ) − ȯ_h(t_k)), u = (p − o_h)/‖p − o_h‖, ȯ_h by a finite difference
+    of the predicted centres (index j of o_h(t_k) in ``data``).
+    """
+    tau = data[D_CLOSING]
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    dt = data[D_DT]
+    if k < n:
+        ovx = (data[j + 2] - data[j]) / dt
+        ovy = (data[j + 3] - data[j + 1]) / dt
+    else:
+        ovx = (data[j] - data[j - 2]) / dt
+        ovy = (data[j + 1] - data[j - 1]) / dt
+    ux = dx / dist
+    uy = dy / dist
+    wx = v * cth - ovx
+    wy = v * sth - ovy
+    closing = -(ux * wx + uy * wy)
+    if closing <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    cx = -((1.0 - ux * ux) * wx - ux * uy * wy) / dist
+    cy = -(-ux * uy * wx + (1.0 - uy * uy) * wy) / dist
+    ct = v * (ux * sth - uy * cth)
+    cv = -(ux * cth + uy * sth)
+    return tau * closing, tau * cx, tau * cy, tau * ct, tau * cv
+
+
+@njit(cache=True)
+def _obstacle_relaxation(e, k, data):
+    """Relaxation of an obstacle's clearance at stage k ≥ 2: max(0, e − (k − 2)·dt·v_max/2).
+
+    It shrinks along the horizon, so a plan starting inside an obstacle's margin must leave
+    it (at v_max/2) instead of staying at the braking depth — a constant relaxation would
+    ratchet the robot towards the obstacle tick after tick.
+    """
+    return max(0.0, e - (k - 2) * data[D_DT] * 0.5 * data[D_VMAX])
+
+
+@njit(cache=True)
 def set_relaxation(data):
     """Relax the position constraints by what braking cannot avoid (keeps the OCP feasible).
 
     Braking rollout from the initial state: |v_k| = max(|v_0| − k·dt·a_v,max, 0) (ω alike),
     Euler poses p_k^b. Walls: e_{k,w} = max(0, g_w(p_k^b)) per stage k (a robot pushed past
-    a wall by skid may stay there, not go further). Obstacles: e_h = max(0, g_h(p_2^b)),
-    the first stage an input reaches, for every stage (from inside an obstacle's margin the
-    plan must not go deeper than braking would, and must leave it). Stage 1 is fixed by the
+    a wall by skid may stay there, not go further). Obstacles: e_h = max(0, g_h(p_2^b)) at
+    stage 2, the first stage an input reaches, shrinking by dt·v_max/2 per later stage (from
+    inside an obstacle's margin the plan must leave it; see _obstacle_relaxation). Stage 1 is
+    fixed by the
     initial state; with e = 0 (the usual case) the constraints are the plain ones.
     """
     n = int(data[D_N])
@@ -340,12 +384,16 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
             dx = x - data[j]
             dy = y - data[j + 1]
             dist = math.sqrt(dx * dx + dy * dy + _DIST_EPS)
-            p, dp = _alm_term(rr + data[rad + h] + data[D_MARGIN] - data[eo + h] - dist,
+            mc, mx, my, mt, mv = _closing_margin(k, n, j, dx, dy, dist, cth, sth, v, data)
+            p, dp = _alm_term(rr + data[rad + h] + data[D_MARGIN] + mc
+                              - _obstacle_relaxation(data[eo + h], k, data) - dist,
                               data[yo + h * n], penalty)
             if dp > 0.0:
                 c += p
-                gx -= dp * dx / dist
-                gy -= dp * dy / dist
+                gx += dp * (mx - dx / dist)
+                gy += dp * (my - dy / dist)
+                gt += dp * mt
+                gv += dp * mv
         if data[D_HAS_WS] > 0.0 and k >= 2:
             yw = yb + 2 * n + 4 * (k - 1)
             ew = eb + 4 * k
@@ -471,7 +519,7 @@ def ocp_cost_grad(u, data, work, grad):
 
 
 @njit(cache=True)
-def _constraint(k, n, m, j, x, y, v, om, data):
+def _constraint(k, n, m, j, x, y, th, v, om, data):
     """Constraint j at stage k: g_j(s_k) (≤ 0 is feasible) and its multiplier index."""
     yb = _multiplier_base(n, m)
     rr = data[D_RADIUS]
@@ -494,9 +542,13 @@ def _constraint(k, n, m, j, x, y, v, om, data):
     h = j - 6
     stride = (n + 1) * 2
     i = D_HEADER + h * stride + k * 2
-    dist = math.sqrt((x - data[i]) ** 2 + (y - data[i + 1]) ** 2 + _DIST_EPS)
-    return (rr + data[D_HEADER + m * stride + h] + data[D_MARGIN] - data[eb + 4 * (n + 1) + h]
-            - dist, yb + 6 * n + h * n + k - 1)
+    dx = x - data[i]
+    dy = y - data[i + 1]
+    dist = math.sqrt(dx * dx + dy * dy + _DIST_EPS)
+    mc, _, _, _, _ = _closing_margin(k, n, i, dx, dy, dist, math.cos(th), math.sin(th), v, data)
+    return (rr + data[D_HEADER + m * stride + h] + data[D_MARGIN] + mc
+            - _obstacle_relaxation(data[eb + 4 * (n + 1) + h], k, data) - dist,
+            yb + 6 * n + h * n + k - 1)
 
 
 @njit(cache=True)
@@ -521,7 +573,7 @@ def constraint_update(u, data, states, penalty, multiplier_max, update):
         for j in range(6 + m if k >= 2 else 2):
             if 2 <= j < 6 and not has_ws:
                 continue
-            g, iy = _constraint(k, n, m, j, x, y, v, om, data)
+            g, iy = _constraint(k, n, m, j, x, y, states[k, 2], v, om, data)
             if g > worst:
                 worst = g
             ym = data[iy]

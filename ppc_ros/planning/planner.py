@@ -99,6 +99,7 @@ class NmpcPlanner:
         d[ok.D_AMAX + 1] = s.a_omega_max
         d[ok.D_RADIUS] = s.robot_radius
         d[ok.D_MARGIN] = s.clearance_margin
+        d[ok.D_CLOSING] = s.clearance_closing_time
         if s.workspace is not None:
             d[ok.D_HAS_WS] = 1.0
             d[ok.D_WS:ok.D_WS + 4] = s.workspace

@@ -47,6 +47,10 @@ class PlannerSettings:
             them the relative chord of length L = (v_max + v_obs)·dt cuts into the disc by up
             to r − √(r² − L²/4) (≈ 2 mm at 0.85 m/s, dt 0.1, r = 0.5 m); the tracking error
             of the controller (≤ 6 mm measured in ppc-sim) and constraint_tolerance add to it.
+        clearance_closing_time: τ (s, ≥ 0): the clearance also grows by τ·max(0, ċ), ċ the
+            speed at which the planned robot closes on the predicted obstacle (m/s): a robot
+            that brakes later or slower than planned (torque limits, tracking lag) keeps
+            distance in proportion to the approach speed; 0 turns it off.
         workspace: (x_min, x_max, y_min, y_max) the robot disc must stay in (m), or None.
         tolerance: PANOC stop on ‖R_γ‖∞ = ‖u − T_γ(u)‖∞/γ (gradient units, > 0).
         max_iterations: cap on PANOC iterations per plan, summed over outer iterations (≥ 1).
@@ -80,6 +84,7 @@ class PlannerSettings:
     a_omega_max: float = math.radians(45.0)
     robot_radius: float = 0.3
     clearance_margin: float = 0.03
+    clearance_closing_time: float = 0.15
     workspace: tuple[float, float, float, float] | None = None
     tolerance: float = 0.3
     max_iterations: int = 5000
@@ -119,6 +124,12 @@ class PlannerSettings:
                 or not math.isfinite(value) or value < 0.0:
             raise ConfigError(f'clearance_margin: expected a finite number >= 0, got {value!r}')
         setf('clearance_margin', float(value))
+        value = self.clearance_closing_time
+        if not isinstance(value, (int, float)) or isinstance(value, bool) \
+                or not math.isfinite(value) or value < 0.0:
+            raise ConfigError(f'clearance_closing_time: expected a finite number >= 0, got '
+                              f'{value!r}')
+        setf('clearance_closing_time', float(value))
         if not (isinstance(self.penalty_growth, (int, float)) and self.penalty_growth > 1.0
                 and math.isfinite(self.penalty_growth)):
             raise ConfigError(f'penalty_growth: expected a number > 1, got '

@@ -63,14 +63,30 @@ def reference_cost_grad(u, prob):
     p, d = alm(np.abs(w) - w_lim, ymul['w'])
     J += p.sum()
     gw = gw + d * np.sign(w)
+    tau = s.clearance_closing_time
     for h in range(obs_pred.shape[0]):
         dx, dy = x - obs_pred[h, :, 0], y - obs_pred[h, :, 1]
         dist = np.sqrt(dx**2 + dy**2 + 1e-12)
         e = max(0.0, s.robot_radius + obs_r[h] + margin
                 - math.hypot(xb[2] - obs_pred[h, 2, 0], yb[2] - obs_pred[h, 2, 1]))
-        p, d = alm(s.robot_radius + obs_r[h] + margin - e - dist, ymul['obs'][h], first=2)
+        e = np.maximum(0.0, e - (k - 2) * dt * 0.5 * s.v_max)  # shrinks from stage 2 on
+        # closing-speed margin τ·max(0, ċ), ċ = −u·(v(cos θ, sin θ) − ȯ), ȯ by differences
+        ov = np.diff(obs_pred[h], axis=0) / dt
+        ov = np.vstack([ov, ov[-1:]])
+        ux, uy = dx / dist, dy / dist
+        wx, wy = v * np.cos(th) - ov[:, 0], v * np.sin(th) - ov[:, 1]
+        closing = -(ux * wx + uy * wy)
+        on = tau * (closing > 0)
+        mc = on * closing
+        p, d = alm(s.robot_radius + obs_r[h] + margin + mc - e - dist, ymul['obs'][h], first=2)
         J += p.sum()
-        gx, gy = gx - d * dx / dist, gy - d * dy / dist
+        # ∂ċ/∂p from u = (p − o)/‖p − o‖, ∂ċ/∂θ, ∂ċ/∂v
+        cx = -((1 - ux**2) * wx - ux * uy * wy) / dist
+        cy = -(-ux * uy * wx + (1 - uy**2) * wy) / dist
+        ct = v * (ux * np.sin(th) - uy * np.cos(th))
+        cv = -(ux * np.cos(th) + uy * np.sin(th))
+        gx, gy = gx + d * (on * cx - ux), gy + d * (on * cy - uy)
+        gt, gv = gt + d * on * ct, gv + d * on * cv
     xmin, xmax, ymin, ymax = s.workspace
     rr = s.robot_radius
     for g, gb, sign, target in ((xmin + rr - x, xmin + rr - xb, -1, 'x'),
