@@ -25,6 +25,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -47,14 +48,16 @@ def closed_loop(solver, scenario, max_steps: int, dt: float) -> dict:
     pose = np.asarray(scenario.start, dtype=float).copy()
     vel = np.zeros(2)
     tol = scenario.goal_tolerance
-    times, iters, statuses = [], [], {}
+    times, cpu, iters, statuses = [], [], [], {}
     min_clear = math.inf
     reached = False
     steps = 0
     for k in range(max_steps):
         t = k * dt
         obs = obstacle_array(obstacles, t)
+        cpu0 = time.thread_time()
         res = solver.plan(t, pose, vel, goal, obs)
+        cpu.append(time.thread_time() - cpu0)
         times.append(res.solve_time_s)
         iters.append(res.iterations)
         statuses[res.status] = statuses.get(res.status, 0) + 1
@@ -80,7 +83,8 @@ def closed_loop(solver, scenario, max_steps: int, dt: float) -> dict:
             'first_solve_ms': float(ms[0]), 'median_ms': float(np.median(warm)),
             'p90_ms': float(np.percentile(warm, 90)), 'max_ms': float(warm.max()),
             'median_iterations': float(np.median(iters)), 'status_counts': statuses,
-            'solve_ms': [round(float(x), 4) for x in ms]}
+            'solve_ms': [round(float(x), 4) for x in ms],
+            'solve_cpu_ms': [round(float(x) * 1e3, 4) for x in cpu]}
 
 
 def scenario_settings(scenario, horizon: int, extra: dict | None = None) -> PlannerSettings:
@@ -113,8 +117,17 @@ def run(args) -> dict:
                     steps = min(args.max_steps, args.ipopt_steps.get(n, args.max_steps))
                 out = closed_loop(solver, scenario, steps, settings.dt)
                 if solver_name == 'panoc':
-                    out['over_budget'] = int(sum(ms > settings.time_budget_s * 1e3
-                                                 for ms in out['solve_ms']))
+                    # wall time over the budget, and how much of it was CPU (thread) time:
+                    # the rest is the OS descheduling the process on the shared machine
+                    budget_ms = settings.time_budget_s * 1e3
+                    pairs = zip(out['solve_ms'], out['solve_cpu_ms'], strict=True)
+                    over = [(w, c) for w, c in pairs if w > budget_ms]
+                    out['over_budget'] = len(over)
+                    out['over_budget_cpu'] = int(sum(c > budget_ms for _, c in over))
+                    out['max_overrun_wall_ms'] = max((w - budget_ms for w, _ in over),
+                                                     default=0.0)
+                    out['max_overrun_cpu_ms'] = max((c - budget_ms for _, c in over),
+                                                    default=0.0)
                 row['solvers'][solver_name] = out
                 print(f'{name:13s} N={n:3d} {solver_name:9s} steps={out["steps"]:4d} '
                       f'median={out["median_ms"]:8.3f} ms p90={out["p90_ms"]:8.3f} ms '
@@ -146,8 +159,9 @@ def table(report: dict) -> str:
     """Markdown table of the report."""
     lines = ['| scenario | N | solver | median ms | p90 ms | max ms | iters | median/p90 ms, '
              'first K steps | ×IPOPT-MS median (all / first K) | p90 / IPOPT-MS median '
-             '(first K) | goal | min clear m | final err m | steps | statuses |',
-             '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+             '(first K) | goal | min clear m | final err m | steps | over budget (wall / '
+             'CPU) | statuses |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
 
     def fmt(x):
         return '' if x is None else f'{x:.3f}'
@@ -162,7 +176,9 @@ def table(report: dict) -> str:
                 f"{fmt(o.get('ratio_same_steps_median_to_ipopt_ms'))} | "
                 f"{fmt(o.get('ratio_same_steps_p90_to_ipopt_ms_median'))} | "
                 f"{o['reached_goal']} | {o['min_clearance_m']:+.4f} | "
-                f"{o['final_position_error_m']:.4f} | {o['steps']} | {o['status_counts']} |")
+                f"{o['final_position_error_m']:.4f} | {o['steps']} | "
+                f"{o.get('over_budget', '')} / {o.get('over_budget_cpu', '')} | "
+                f"{o['status_counts']} |")
     return '\n'.join(lines)
 
 
