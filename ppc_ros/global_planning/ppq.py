@@ -103,6 +103,7 @@ def ppq_dijkstra(
     prv = np.empty(n, dtype=np.int64)
     bucket = np.empty(n, dtype=np.int64)
     head = np.empty(n_buckets, dtype=np.int64)
-    kern.ppq_kernel(arr, g, width, n_buckets, dist, nxt, prv, bucket, head, kern.D_ROW, kern.D_COL,
-                 kern.STEP)
+    tail = np.empty(n_buckets, dtype=np.int64)
+    kern.ppq_kernel(arr, g, width, n_buckets, dist, nxt, prv, bucket, head, tail, kern.D_ROW,
+                    kern.D_COL, kern.STEP)
     return dist.reshape(arr.shape)

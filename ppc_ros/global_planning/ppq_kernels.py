@@ -2,8 +2,9 @@
 
 The queue is a ring of ``n_buckets`` buckets. A node with label d sits in the bucket of
 absolute index ⌊d / Δ⌋ (Δ = ``width``), slot ``⌊d / Δ⌋ mod n_buckets``; inside a bucket the
-nodes form an unordered doubly linked list (``nxt``/``prv``), so insertion, removal and a
-move to another bucket (when a label improves) are O(1). Every queued label lies in
+nodes are not ordered by label: they form a doubly linked list (``nxt``/``prv``) taken
+first-in first-out, so insertion, removal and a move to another bucket (when a label
+improves) are O(1). Every queued label lies in
 [kΔ, (k + 1)Δ + w_max) while bucket k is processed, so ``n_buckets = ⌊w_max / Δ⌋ + 2`` slots
 never alias.
 
@@ -11,7 +12,9 @@ Exactness: a bucket is processed until it is empty, and a node whose label impro
 (re)inserted, possibly into the current bucket; the loop ends when no node is queued, so
 every edge satisfies d(v) ≤ d(u) + w(u, v) and every label is the length of a real path:
 the labels are the shortest distances for any Δ > 0. With Δ ≤ the smallest edge weight no
-node is ever re-inserted (Dinitz's bound); larger Δ trades re-insertions for fewer buckets.
+node is ever re-inserted (Dinitz's bound); larger Δ trades re-insertions for fewer
+buckets (FIFO inside a bucket keeps those few; a stack would re-label long chains over and
+over).
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ STEP = np.array([SQRT2, 1.0, SQRT2, 1.0, 1.0, SQRT2, 1.0, SQRT2])
 
 
 @njit(cache=True)
-def _unlink(node, nxt, prv, head, slot):
+def _unlink(node, nxt, prv, head, tail, slot):
     p = prv[node]
     n = nxt[node]
     if p >= 0:
@@ -39,21 +42,25 @@ def _unlink(node, nxt, prv, head, slot):
         head[slot] = n
     if n >= 0:
         prv[n] = p
+    else:
+        tail[slot] = p
 
 
 @njit(cache=True)
-def _push(node, slot, nxt, prv, head):
-    h = head[slot]
-    nxt[node] = h
-    prv[node] = -1
-    if h >= 0:
-        prv[h] = node
-    head[slot] = node
+def _append(node, slot, nxt, prv, head, tail):
+    t = tail[slot]
+    prv[node] = t
+    nxt[node] = -1
+    if t >= 0:
+        nxt[t] = node
+    else:
+        head[slot] = node
+    tail[slot] = node
 
 
 @njit(cache=True)
-def ppq_kernel(cost, goals, width, n_buckets, dist, nxt, prv, bucket, head, d_row, d_col,
-               step):
+def ppq_kernel(cost, goals, width, n_buckets, dist, nxt, prv, bucket, head, tail, d_row,
+               d_col, step):
     """Fill ``dist`` (H·W,) with the cost-to-go to the nearest goal; return pops done.
 
     Args:
@@ -63,7 +70,7 @@ def ppq_kernel(cost, goals, width, n_buckets, dist, nxt, prv, bucket, head, d_ro
         n_buckets: ring size, ⌊w_max / Δ⌋ + 2 with w_max the largest finite edge weight.
         dist: (H·W,) float64 output (row-major).
         nxt, prv, bucket: (H·W,) int64 workspace (linked lists; absolute bucket or −1).
-        head: (n_buckets,) int64 workspace.
+        head, tail: (n_buckets,) int64 workspace (first/last node of each bucket).
         d_row, d_col, step: the 8-neighbourhood offsets and step lengths.
 
     Edge weight between neighbours u, v: step · (cost[u] + cost[v]) / 2.
@@ -78,13 +85,14 @@ def ppq_kernel(cost, goals, width, n_buckets, dist, nxt, prv, bucket, head, d_ro
         bucket[i] = -1
     for i in range(n_buckets):
         head[i] = -1
+        tail[i] = -1
     queued = 0
     for g in range(goals.shape[0]):
         node = goals[g, 0] * w + goals[g, 1]
         if bucket[node] < 0:
             dist[node] = 0.0
             bucket[node] = 0
-            _push(node, 0, nxt, prv, head)
+            _append(node, 0, nxt, prv, head, tail)
             queued += 1
     k = 0
     pops = 0
@@ -92,7 +100,7 @@ def ppq_kernel(cost, goals, width, n_buckets, dist, nxt, prv, bucket, head, d_ro
         slot = k % n_buckets
         while head[slot] >= 0:  # process the bucket until it is empty
             u = head[slot]
-            _unlink(u, nxt, prv, head, slot)
+            _unlink(u, nxt, prv, head, tail, slot)
             bucket[u] = -1
             queued -= 1
             pops += 1
@@ -116,10 +124,10 @@ def ppq_kernel(cost, goals, width, n_buckets, dist, nxt, prv, bucket, head, d_ro
                     if bucket[v] >= 0:
                         if bucket[v] == b:
                             continue
-                        _unlink(v, nxt, prv, head, bucket[v] % n_buckets)
+                        _unlink(v, nxt, prv, head, tail, bucket[v] % n_buckets)
                     else:
                         queued += 1
                     bucket[v] = b
-                    _push(v, b % n_buckets, nxt, prv, head)
+                    _append(v, b % n_buckets, nxt, prv, head, tail)
         k += 1
     return pops
