@@ -58,6 +58,35 @@ def descend(
     raise InputError('dist: descent did not reach a goal')
 
 
+def nearest_reachable(
+    dist: NDArray[np.float64], cell: tuple[int, int], max_cells: float
+) -> tuple[int, int] | None:
+    """The cell with finite D closest (Euclidean, in cells) to ``cell`` within ``max_cells``.
+
+    ``cell`` itself when D is finite there; None when no such cell exists. Lets a robot that
+    stands inside the inflation band (D = inf) start from the nearest cell it can leave by.
+    Ties go to the smaller D.
+    """
+    h, w = dist.shape
+    r, c = int(cell[0]), int(cell[1])
+    if 0 <= r < h and 0 <= c < w and math.isfinite(dist[r, c]):
+        return r, c
+    k = int(math.floor(max_cells))
+    r0, r1 = max(0, r - k), min(h, r + k + 1)
+    c0, c1 = max(0, c - k), min(w, c + k + 1)
+    if r0 >= r1 or c0 >= c1:
+        return None
+    win = dist[r0:r1, c0:c1]
+    rr, cc = np.mgrid[r0:r1, c0:c1]
+    sep = np.hypot(rr - r, cc - c)
+    ok = np.isfinite(win) & (sep <= max_cells)
+    if not ok.any():
+        return None
+    order = np.lexsort((np.where(ok, win, np.inf).ravel(), np.where(ok, sep, np.inf).ravel()))
+    i = order[0]
+    return int(rr.ravel()[i]), int(cc.ravel()[i])
+
+
 def path_length(xy: NDArray[np.float64]) -> float:
     """Sum of segment lengths of a polyline (N, 2) (m)."""
     xy = np.asarray(xy, dtype=np.float64)

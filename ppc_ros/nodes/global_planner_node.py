@@ -17,7 +17,8 @@ Topics:
 * ``/odom`` (nav_msgs/Odometry, best effort, so it hears reliable publishers too): the pose.
   No tf is used: the ``odom_frame_id`` frame is taken to coincide with ``frame_id``
   (the simulator's world frame). A malformed message (NaN, wrong frame) is logged
-  (throttled) and ignored.
+  (throttled) and ignored. A robot inside the inflation band starts its plan from the
+  nearest cell (within inflation_radius + 1.5 cells) from which a destination is reachable.
 * ``/diagnostics``: solve time of the PPQ-Dijkstra, descent time, destination chosen, path
   length and cost; WARN when the robot is off the map or no destination is reachable.
 
@@ -50,7 +51,13 @@ from ppc_ros.conversions.state import odometry_to_arrays
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.global_planning import ppq_dijkstra
 from ppc_ros.global_planning.grid import OccupancyMap, cost_grid, load_map
-from ppc_ros.global_planning.path import descend, path_headings, path_length, world_path
+from ppc_ros.global_planning.path import (
+    descend,
+    nearest_reachable,
+    path_headings,
+    path_length,
+    world_path,
+)
 from ppc_ros.nodes.common import (
     ParameterError,
     ParamSpec,
@@ -231,6 +238,13 @@ class GlobalPlannerNode(Node):
         try:
             if not sol.grid.contains(*cell):
                 raise InputError(f'robot at ({xy[0]:.3f}, {xy[1]:.3f}) m is off the map')
+            # inside the inflation band D = inf: start from the nearest cell that has a way out
+            snap = nearest_reachable(sol.dist, cell,
+                                     self._values['inflation_radius'] / sol.grid.resolution + 1.5)
+            if snap is None:
+                raise InputError(f'no destination is reachable from ({xy[0]:.3f}, '
+                                 f'{xy[1]:.3f}) m')
+            cell = snap
             cells = descend(sol.dist, sol.cost, cell)
         except InputError as exc:
             self.get_logger().warning(f'no global plan: {exc}', throttle_duration_sec=1.0)

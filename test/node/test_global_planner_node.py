@@ -108,6 +108,16 @@ def test_map_plan_replan_params_and_sigint(ros_env):
         tn.wait_until(lambda: len(plans) >= 3, 20, 'plan to the new destination')
         _, xy, _ = path_to_arrays(plans[2])
         np.testing.assert_allclose(xy[-1], (-2.0, -8.0), atol=1e-12)
+
+        # 0.2 m from building A, inside the 0.5 m inflation band: planned from the nearest
+        # cell with a way out
+        assert np.isinf(cost[grid.world_to_cell(3.8, 0.0)])
+        tn.publish('/odom', _odom(3.8, 0.0, 4_000_000_000))
+        tn.wait_until(lambda: len(plans) >= 4, 20, 'plan from inside the inflation band')
+        _, xy, _ = path_to_arrays(plans[3])
+        np.testing.assert_allclose(xy[[0, -1]], [(3.8, 0.0), (-2.0, -8.0)], atol=1e-12)
+        cells = np.array([grid.world_to_cell(x, y) for x, y in xy[1:]])
+        assert np.isfinite(cost[cells[:, 0], cells[:, 1]]).all()
     finally:
         tn.close()
         code = proc.stop(signal.SIGINT)

@@ -18,7 +18,13 @@ from ppc_ros.global_planning.grid import (
     read_pgm,
     write_pgm,
 )
-from ppc_ros.global_planning.path import descend, path_headings, path_length, world_path
+from ppc_ros.global_planning.path import (
+    descend,
+    nearest_reachable,
+    path_headings,
+    path_length,
+    world_path,
+)
 from ppc_ros.resources import config_path
 
 
@@ -66,6 +72,17 @@ def test_descent_from_unreachable_or_off_grid_raises():
         descend(d, cost, (0, 4))
     with pytest.raises(InputError, match='outside'):
         descend(d, cost, (9, 0))
+
+
+def test_nearest_reachable_snaps_out_of_the_inflation_band():
+    cost = np.ones((9, 9))
+    cost[:, 3:6] = np.inf  # a wall three cells wide, goal on its left
+    d = ppq_dijkstra(cost, [(4, 0)])
+    assert nearest_reachable(d, (4, 1), 2.0) == (4, 1)
+    assert nearest_reachable(d, (4, 3), 1.0) == (4, 2)
+    assert nearest_reachable(d, (4, 4), 1.5) is None  # the right side is cut off, left is 2
+    assert nearest_reachable(d, (4, 4), 2.0) == (4, 2)
+    assert nearest_reachable(d, (20, 20), 3.0) is None
 
 
 def test_pgm_round_trip_with_comment(tmp_path):
