@@ -22,6 +22,7 @@ EXECUTABLES = {
     'planner': 'ppc_ros.nodes.planner_node:main',
     'controller': 'ppc_ros.nodes.controller_node:main',
     'recorder': 'ppc_ros.nodes.recorder_node:main',
+    'global_planner': 'ppc_ros.nodes.global_planner_node:main',
     'graph': 'ppc_ros.tools.graph:main',
     'sim': 'ppc_ros.tools.sim_cli:main',
     'tune': 'ppc_ros.tools.tune:main',
