@@ -242,23 +242,25 @@ class NmpcPlanner:
                     outer_iterations=int(out[ok.O_OUTER]))
 
     def _candidates(self, velocity: NDArray[np.float64]) -> list[NDArray[np.float64]]:
-        """Fallback input sequences: the warm start (previous plan shifted), braking, fleeing.
+        """Fallback input sequences: the warm start (previous plan shifted) and 9 manoeuvres.
 
-        Braking: each velocity to 0 at the acceleration limit. Fleeing forward / backward:
-        a_v at the limit towards ±v_max (then held there), ω braked to 0.
+        Every combination of v → {0, +v_max, −v_max} and ω → {0, +ω_max, −ω_max}, each
+        reached at the acceleration limit and then held: braking (0, 0), fleeing forward or
+        backward, straight or turning.
         """
         s = self.settings
         n, dt = self._n, s.dt
         out = [self._warm_u.copy()]
-        for target in (0.0, s.v_max, -s.v_max):
-            u = np.empty((n, 2))
-            v, w = float(velocity[0]), float(velocity[1])
-            for k in range(n):
-                u[k, 0] = min(s.a_v_max, max(-s.a_v_max, (target - v) / dt))
-                u[k, 1] = min(s.a_omega_max, max(-s.a_omega_max, -w / dt))
-                v += dt * u[k, 0]
-                w += dt * u[k, 1]
-            out.append(u.reshape(-1))
+        for v_target in (0.0, s.v_max, -s.v_max):
+            for w_target in (0.0, s.omega_max, -s.omega_max):
+                u = np.empty((n, 2))
+                v, w = float(velocity[0]), float(velocity[1])
+                for k in range(n):
+                    u[k, 0] = min(s.a_v_max, max(-s.a_v_max, (v_target - v) / dt))
+                    u[k, 1] = min(s.a_omega_max, max(-s.a_omega_max, (w_target - w) / dt))
+                    v += dt * u[k, 0]
+                    w += dt * u[k, 1]
+                out.append(u.reshape(-1))
         return out
 
     def _safer_candidate(self, velocity: NDArray[np.float64],
