@@ -50,11 +50,18 @@ VARIANTS = {  # name -> DeliveryBudget keyword arguments
 }
 
 
-def run_sim(scenario: str, seconds: float) -> dict:
+def _overrides(seconds: float, planner_iterations: int) -> dict:
+    out = {'time_limit_s': seconds, 'sim.stop_at_goal': False, 'sim.stop_on_collision': False}
+    if planner_iterations > 0:  # the loop's own cost: every plan one PANOC iteration
+        out['planner.max_iterations'] = planner_iterations
+        out['planner.max_outer_iterations'] = 1
+    return out
+
+
+def run_sim(scenario: str, seconds: float, planner_iterations: int = 0) -> dict:
     from ppc_ros.sim import simulate
 
-    overrides = {'time_limit_s': seconds, 'sim.stop_at_goal': False,
-                 'sim.stop_on_collision': False}
+    overrides = _overrides(seconds, planner_iterations)
     simulate(scenario, {'time_limit_s': 0.5})  # numba cache load / compile, not timed
     t0 = time.perf_counter()
     cpu0 = time.process_time()
@@ -82,13 +89,13 @@ def run_sim(scenario: str, seconds: float) -> dict:
 
 
 def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_root: Path,
-                   executor: str = 'events', variant: str = 'lean') -> dict:
+                   executor: str = 'events', variant: str = 'lean',
+                   planner_iterations: int = 0) -> dict:
     from ppc_ros.bags.reader import bag_summary
     from ppc_ros.bags.series import load_bag_data
     from ppc_ros.tools.graph import DeliveryBudget, run_graph
 
-    overrides = {'time_limit_s': seconds, 'sim.stop_at_goal': False,
-                 'sim.stop_on_collision': False}
+    overrides = _overrides(seconds, planner_iterations)
     budget = DeliveryBudget(**VARIANTS[variant])
     summary, info = run_graph(scenario, overrides, mode=mode, rate=rate, bag_root=bag_root,
                               executor=executor, budget=budget)
@@ -143,6 +150,12 @@ def main() -> int:
     parser.add_argument('--variants', default=','.join(VARIANTS),
                         help='delivery budgets to compare in lockstep (comma separated, of '
                         f'{", ".join(VARIANTS)})')
+    parser.add_argument('--repeat', type=int, default=1,
+                        help='run the lockstep list this many times (interleaved); the '
+                        'median run of each is reported, every speed is listed')
+    parser.add_argument('--planner-iterations', type=int, default=0,
+                        help='cap every plan at this many PANOC iterations (0 = as '
+                        "configured); 1 isolates the graph's own cost from the planner")
     parser.add_argument('--bag-dir', default='/tmp/ppc_graph_bench_bags')
     parser.add_argument('--out', default=str(HERE / 'results' / 'graph_bench.json'))
     args = parser.parse_args()
@@ -154,8 +167,9 @@ def main() -> int:
                  'load_avg_at_start': os.getloadavg()},
         'targets': {'in_process_speed': 100.0, 'lockstep_graph_speed': 8.0,
                     'realtime_deadline_misses': 0},
+        'planner_iterations': args.planner_iterations or 'as configured',
     }
-    sim = run_sim(args.scenario, args.sim_seconds)
+    sim = run_sim(args.scenario, args.sim_seconds, args.planner_iterations)
     results['in_process'] = sim
     print(f'ppc-sim:             {sim["speed_vs_real_time"]:7.1f}x real time '
           f'({sim["us_per_step"]:.0f} us/step, planner {100 * sim["planner_share_of_wall"]:.0f}%'
@@ -163,11 +177,12 @@ def main() -> int:
     executors = [e for e in args.executors.split(',') if e]
     runs = [(executors[0], v) for v in args.variants.split(',') if v]
     runs += [(e, 'lean') for e in executors[1:]]
-    for executor, variant in runs:
+    done: dict[str, list] = {}
+    for executor, variant in runs * max(args.repeat, 1):
         graph = run_graph_once(args.scenario, args.sim_seconds, 'lockstep', 1.0,
-                               Path(args.bag_dir), executor, variant)
+                               Path(args.bag_dir), executor, variant, args.planner_iterations)
         key = f'lockstep_graph_{executor}_{variant}'
-        results[key] = graph
+        done.setdefault(key, []).append(graph)
         print(f'ppc-graph --lockstep ({executor}, {variant}): '
               f'{graph["speed_vs_real_time"]:6.1f}x real time '
               f'({graph["us_per_step"]:.0f} us/step, '
@@ -175,15 +190,21 @@ def main() -> int:
               f'{graph["cpu_ms_per_step_total"]:.2f} CPU ms/step, of which planner solves '
               f'{graph["planner_solve_ms_per_step"]:.2f}; without solves '
               f'{graph["speed_without_solves"]:.1f}x)', flush=True)
-        results[f'ratio_in_process_over_{key}'] = (
-            sim['speed_vs_real_time'] / graph['speed_vs_real_time'])
         print('  deliveries per step:', ', '.join(
             f'{k} {graph["messages_per_step"][k]:.2f}x{graph["receivers"][k]}'
             for k, v in graph['deliveries_per_step'].items() if v))
         print('  CPU ms per step:    ', ', '.join(f'{k} {v:.3f}' for k, v in
                                                    graph['cpu_ms_per_step'].items()))
+    for key, graphs in done.items():
+        graphs.sort(key=lambda g: g['speed_vs_real_time'])
+        results[key] = graphs[len(graphs) // 2]
+        results[key + '_speeds'] = [g['speed_vs_real_time'] for g in graphs]
+        results[key + '_speeds_without_solves'] = [g['speed_without_solves'] for g in graphs]
+        results[f'ratio_in_process_over_{key}'] = (
+            sim['speed_vs_real_time'] / results[key]['speed_vs_real_time'])
     if args.realtime > 0:
-        rt = run_graph_once(args.scenario, args.realtime, 'realtime', 1.0, Path(args.bag_dir))
+        rt = run_graph_once(args.scenario, args.realtime, 'realtime', 1.0, Path(args.bag_dir),
+                            planner_iterations=args.planner_iterations)
         results['realtime_graph'] = rt
         dl = rt['summary'].get('controller_deadlines') or {}
         print(f'ppc-graph --realtime: {rt["speed_vs_real_time"]:.3f}x, controller deadline '
