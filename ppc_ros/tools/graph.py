@@ -889,6 +889,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--executor', choices=EXECUTORS, default='events',
                         help="executor every node spins: the nodes' EventsExecutor (default) "
                         'or SingleThreadedExecutor (for comparison)')
+    parser.add_argument('--viewer-divider', type=int, default=DeliveryBudget.viewer_divider,
+                        help='publish /cmd_vel, /disturbance and /disturbance_estimate (viewers '
+                        'and the bag only) on every n-th step (default 5 = 20 Hz; 1 = every '
+                        'step); /odom, /joint_states and /wheel_torque always every step')
     parser.add_argument('--startup-timeout', type=float, default=90.0,
                         help='seconds to wait for the graph to come up (default 90)')
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
@@ -911,6 +915,7 @@ def _main(args: argparse.Namespace, summary_out) -> int:
             args.scenario, parse_set(args.overrides), mode=args.mode, rate=args.rate,
             bag_root=args.bag_dir, domain_id=args.domain_id,
             startup_timeout_s=args.startup_timeout, executor=args.executor,
+            budget=DeliveryBudget(viewer_divider=args.viewer_divider),
         )
     except ConfigError as exc:
         print(f'ppc-graph: error: {exc}', file=sys.stderr)
