@@ -31,3 +31,5 @@ recorder:
     robot_radius: 0.3          # m
     goal_position_tolerance: 0.05  # m
     goal_heading_tolerance: 0.05   # rad
+    # '/topic:n,...' publish dividers of the run, stored as custom_data ppc_ros.publish_dividers
+    publish_dividers: ''
