@@ -107,6 +107,7 @@ class NmpcPlanner:
     def reset(self) -> None:
         """Drop the warm start (next plan starts from u = 0 at the initial penalty)."""
         self._has_warm = False
+        self._published_fallback = False
         self._t_prev = 0.0
         self._goal_prev = np.full(3, np.nan)
         self._penalty_next = self.settings.penalty_initial
@@ -122,6 +123,10 @@ class NmpcPlanner:
                  or abs(math.remainder(goal[2] - self._goal_prev[2], 2 * math.pi))
                  > s.goal_reset_distance)
         shift = round((t - self._t_prev) / s.dt) if not moved else 0
+        if self._published_fallback and shift > 0:
+            # the robot followed a fallback, not the solve's first stages: the unfinished
+            # iterate, unshifted, is the closer guess (it keeps the solver's progress)
+            shift = 0
         if moved or shift < 0 or shift >= n or not np.all(np.isfinite(self._u)):
             self._u[:] = 0.0
             self._penalty_next = s.penalty_initial
@@ -203,10 +208,12 @@ class NmpcPlanner:
                         residual=math.nan, cost=math.nan, max_violation=math.nan,
                         solve_time_s=time.perf_counter() - start)
         self._has_warm = True
+        self._published_fallback = False
         penalty = float(out[ok.O_PENALTY])
         violation = float(out[ok.O_VIOLATION])
-        if code != pk.CONVERGED and violation > s.constraint_tolerance:
+        if code != pk.CONVERGED and violation > s.fallback_violation:
             safer = self._safer_candidate(velocity, violation)
+            self._published_fallback = safer is not None
             if safer is not None:
                 # publish the safer candidate; the solve's own iterate stays the warm start
                 # (its progress carries over to the next plan)
@@ -214,8 +221,8 @@ class NmpcPlanner:
                 states = np.empty_like(self._states)
                 ok.rollout(u_safe, d, states)
                 self._save_multipliers(count)
-                self._penalty_next = min(max(penalty / s.penalty_growth, s.penalty_initial),
-                                         s.penalty_max)
+                # unfinished: continue the ALM where it stopped (same penalty)
+                self._penalty_next = min(max(penalty, s.penalty_initial), s.penalty_max)
                 return Plan(times=t + s.dt * np.arange(self._n + 1),
                             states=states[:, :3].copy(), velocities=states[:, 3:].copy(),
                             accelerations=u_safe.reshape(self._n, 2).copy(),
@@ -229,8 +236,9 @@ class NmpcPlanner:
             self._penalty_next = s.penalty_initial
             self._multipliers_prev = None
         else:
-            self._penalty_next = min(max(penalty / s.penalty_growth, s.penalty_initial),
-                                     s.penalty_max)
+            # converged: relax the penalty for the next problem; unfinished: continue
+            relax = s.penalty_growth if code == pk.CONVERGED else 1.0
+            self._penalty_next = min(max(penalty / relax, s.penalty_initial), s.penalty_max)
             self._save_multipliers(count)
         states = self._states
         return Plan(times=t + s.dt * np.arange(self._n + 1), states=states[:, :3].copy(),

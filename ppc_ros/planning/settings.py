@@ -69,6 +69,11 @@ class PlannerSettings:
             column, the turn rate in rad/s, when given).
         goal_reset_distance: a goal that moves more than this (m, or its heading by more
             than this in rad) drops the warm start (> 0).
+        fallback_violation: a plan that did not converge and violates a constraint by more
+            than this (m, m/s or rad/s; > 0) is replaced by the least-violating fallback
+            candidate (shifted previous plan, braking, fleeing); below it the unfinished plan
+            is used (with the 3 cm clearance margin a 1 cm violation keeps ≥ 1 cm true
+            clearance after the ≈ 9 mm between-sample and tracking allowance).
     """
 
     horizon: int = 19
@@ -98,6 +103,7 @@ class PlannerSettings:
     max_outer_iterations: int = 10
     obstacle_model: str = 'constant_velocity'
     goal_reset_distance: float = 1e-3
+    fallback_violation: float = 0.01
 
     def __post_init__(self) -> None:
         def setf(name: str, value: Any) -> None:
@@ -109,7 +115,7 @@ class PlannerSettings:
                 raise ConfigError(f'{name}: expected an integer >= 1, got {value!r}')
         for name in ('dt', 'v_max', 'omega_max', 'a_v_max', 'a_omega_max', 'tolerance',
                      'time_budget_s', 'constraint_tolerance', 'penalty_initial',
-                     'multiplier_max', 'goal_reset_distance'):
+                     'multiplier_max', 'goal_reset_distance', 'fallback_violation'):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) \
                     or not math.isfinite(value) or value <= 0.0:
