@@ -72,8 +72,9 @@ class PlannerSettings:
         fallback_violation: a plan that did not converge and violates a constraint by more
             than this (m, m/s or rad/s; > 0) is replaced by the least-violating fallback
             candidate (shifted previous plan, braking, fleeing); below it the unfinished plan
-            is used (with the 3 cm clearance margin a 1 cm violation keeps ≥ 1 cm true
-            clearance after the ≈ 9 mm between-sample and tracking allowance).
+            is used. Default = constraint_tolerance's default (safest; measured: 0.01 let
+            N = 150 plans out of the time-limited start but gave 2 grazing collisions in
+            ppc-sim with a_v_max = 1).
     """
 
     horizon: int = 19
@@ -103,7 +104,7 @@ class PlannerSettings:
     max_outer_iterations: int = 10
     obstacle_model: str = 'constant_velocity'
     goal_reset_distance: float = 1e-3
-    fallback_violation: float = 0.01
+    fallback_violation: float = 1e-3
 
     def __post_init__(self) -> None:
         def setf(name: str, value: Any) -> None:
