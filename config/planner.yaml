@@ -25,7 +25,10 @@ planner:
     r_accel: [0.04, 0.04]
     v_max: 0.45                   # m/s
     omega_max: 0.7853981633974483 # rad/s (45 deg/s)
-    a_v_max: 3.0                  # m/s^2
+    # m/s^2; the paper's box is 3.0, but the plant's torque limit allows at most
+    # 2*tau_max/(r*m_e) = 1.3 m/s^2 straight-line braking: plans at 3.0 are followed late
+    # and were the largest cause of collisions in ppc-sim (docs/planner.md)
+    a_v_max: 1.0
     a_omega_max: 0.7853981633974483  # rad/s^2 (45 deg/s^2)
     robot_radius: 0.3             # m
     # workspace: [x_min, x_max, y_min, y_max]   # m; unset = no workspace constraint

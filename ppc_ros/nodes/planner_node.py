@@ -98,10 +98,13 @@ _PLANNER_RANGES = {
     'constraint_tolerance': (1e-9, 1.0), 'penalty_initial': (1e-9, 1e12),
     'penalty_growth': (1.0, 1e6), 'penalty_max': (1e-9, 1e15),
     'max_outer_iterations': (1, 1000), 'goal_reset_distance': (1e-9, 100.0),
+    'multiplier_max': (1e-9, 1e15), 'clearance_margin': (0.0, 1.0),
+    'clearance_closing_time': (0.0, 2.0), 'fallback_violation': (1e-9, 1.0),
 }
 _PLANNER_UNITS = {
     'dt': 's', 'v_max': 'm/s', 'omega_max': 'rad/s', 'a_v_max': 'm/s^2',
     'a_omega_max': 'rad/s^2', 'robot_radius': 'm', 'workspace': 'm', 'time_budget_s': 's',
+    'clearance_margin': 'm', 'clearance_closing_time': 's',
 }
 PLANNER_SPECS = settings_param_specs(
     PlannerSettings, _PLANNER_RANGES, read_only=('horizon', 'lbfgs_memory'), units=_PLANNER_UNITS
