@@ -30,3 +30,8 @@ os.environ.setdefault('PYTHONUNBUFFERED', '1')
 def ros_env() -> dict:
     """Environment for child processes that start rclpy."""
     return dict(os.environ)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Give the run's domain id back."""
+    _DOMAIN.release()

@@ -177,6 +177,18 @@ class Player:
         if delay > 0:
             time.sleep(delay)
 
+    def wait_for_delivery(self, timeout_s: float = 5.0) -> bool:
+        """Wait (bounded) until reliable subscribers acknowledged every message published.
+
+        Without it the process can exit while the last samples are still in flight.
+        """
+        from rclpy.duration import Duration
+
+        pubs = list(self.publishers.values())
+        if self.clock_pub is not None:
+            pubs.append(self.clock_pub)
+        return all(p.wait_for_all_acked(Duration(seconds=timeout_s)) for p in pubs)
+
     def play(self, ok=lambda: True) -> int:
         """Play once, or repeatedly with ``loop`` while ``ok()``; return messages published."""
         while True:
@@ -202,6 +214,7 @@ def play_main(path: str, options: PlayOptions) -> int:
         if options.wait_subscribers_s > 0 and not player.wait_for_subscribers():
             node.get_logger().warning('not every topic has a subscriber; playing anyway')
         n = player.play(ok=rclpy.ok)
+        player.wait_for_delivery()
         print(f'published {n} messages from {path}', file=sys.stderr)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
