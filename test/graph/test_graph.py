@@ -159,7 +159,8 @@ def test_two_runs_at_once_do_not_interfere(tmp_path):
     assert sa['sim_time_s'] == sb['sim_time_s']
 
 
-def test_sigint_stops_every_process_and_cleans_up(tmp_path):
+def _start_graph_until_up(tmp_path) -> tuple[subprocess.Popen, str]:
+    """Start a lockstep paper_linear ppc-graph; return it and its stderr up to 'graph up'."""
     proc = subprocess.Popen(_graph_cmd('--bag-dir', str(tmp_path), '--scenario', 'paper_linear',
                                        '--lockstep'),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -172,7 +173,11 @@ def test_sigint_stops_every_process_and_cleans_up(tmp_path):
         lines.append(line)
         if 'graph up' in line:
             break
-    text = ''.join(lines)
+    return proc, ''.join(lines)
+
+
+def test_sigint_stops_every_process_and_cleans_up(tmp_path):
+    proc, text = _start_graph_until_up(tmp_path)
     assert 'graph up' in text, text
     log_dir = _log_dir(text)
     domain = _domain(text)
@@ -188,19 +193,8 @@ def test_sigint_stops_every_process_and_cleans_up(tmp_path):
 
 
 def test_a_dying_node_stops_the_run(tmp_path):
-    proc = subprocess.Popen(_graph_cmd('--bag-dir', str(tmp_path), '--scenario', 'paper_linear',
-                                       '--lockstep'),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    lines = []
-    deadline = time.monotonic() + 180
-    while time.monotonic() < deadline:
-        line = proc.stderr.readline()
-        if not line:
-            break
-        lines.append(line)
-        if 'graph up' in line:
-            break
-    log_dir = _log_dir(''.join(lines))
+    proc, text = _start_graph_until_up(tmp_path)
+    log_dir = _log_dir(text)
     planner = [p for p in _processes_mentioning(str(log_dir))
                if 'planner_node' in open(f'/proc/{p}/cmdline', 'rb').read().decode(errors='ignore')]
     assert planner
