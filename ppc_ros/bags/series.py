@@ -13,11 +13,30 @@ the counts agree, the j-th ``/cmd_vel`` gets the stamp of the j-th such ``/wheel
 Otherwise (other publishers, lost messages) it is placed at the stamp of the latest
 ``/odom`` logged before it.
 
-The tracked reference at each odom stamp t is, in order of preference: ``/reference_pose``
-(PoseStamped, if the controller publishes its sampled reference), otherwise the latest
-``/reference_trajectory`` with stamp ≤ t sampled like ``ReferenceTrajectory.sample``:
-stage k with t_k ≤ t < t_{k+1}, pose X_k + (t − t_k)·S(θ_k)Ω_k, velocity Ω_k + (t − t_k)·a_k,
-the last stage held after the end.
+The tracked reference at each odom stamp t is ``/reference_pose`` (PoseStamped) if the
+controller publishes its sampled reference; otherwise it is rebuilt exactly as the controller
+holds and samples it (``tracking_supervisor``, the class the controller node and the
+in-process loop both run):
+
+* each ``/reference_trajectory`` becomes the ``ReferenceTrajectory`` of
+  ``tracking_supervisor.reference_from_wire`` (stage times ``ns_to_seconds(stamp + offset)``,
+  headings through ``quaternion_to_yaw``); messages the controller would reject (fewer than
+  two points, a point without exactly one transform, velocity and acceleration, non-finite
+  values, non-unit quaternions, non-increasing offsets) are skipped;
+* the plan held at t is the newest-stamped one with stamp ≤ t (the controller keeps the
+  newest plan it received; in lockstep and in-process it has the plan stamped t_k before
+  its step at t_k);
+* it is sampled with ``ReferenceTrajectory.sample_many`` (the vectorised
+  ``ReferenceTrajectory.sample`` the controller calls, same floating-point operations);
+* no reference (NaN) where the controller tracked none of the plans: before the first
+  plan, where the held plan is older than ``reference_timeout_s`` (the controller then
+  tracks a stop; ``SupervisorSettings`` default), and, when the bag holds ``/wheel_torque``,
+  at odom stamps without a ``/wheel_torque`` of the same stamp (the controller did not run
+  there, e.g. the last sample of an in-process run).
+
+``/odom`` and ``/joint_states`` samples that repeat a stamp (the plant re-publishes t_0
+until a lockstep graph starts) are kept once, the last received, so each plant step counts
+once in the metrics, as in the in-process loop.
 """
 
 from __future__ import annotations
@@ -36,9 +55,11 @@ from numpy.typing import NDArray
 from ppc_ros.bags import cdr
 from ppc_ros.bags.reader import bag_summary, read_messages
 from ppc_ros.bags.writer import jazzy_typestore
+from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.geometry import quaternion_to_yaw
 from ppc_ros.metrics import RunSeries
 from ppc_ros.model import VehicleParams, wheel_rates_to_velocity, wrench_to_wheel_torques
+from ppc_ros.tracking_supervisor import SupervisorSettings, reference_from_wire
 
 DEFAULT_ROBOT_RADIUS = 0.3
 
@@ -57,8 +78,8 @@ TOPIC_TYPES = {
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 METRIC_TOPICS = (
-    '/odom', '/joint_states', '/reference_trajectory', '/reference_pose', '/obstacles',
-    '/goal_pose', '/diagnostics',
+    '/odom', '/joint_states', '/wheel_torque', '/reference_trajectory', '/reference_pose',
+    '/obstacles', '/goal_pose', '/diagnostics',
 )
 WHEEL_JOINTS = ('right_wheel_joint', 'left_wheel_joint')
 _NS = 1_000_000_000
@@ -66,15 +87,43 @@ _NS = 1_000_000_000
 _PF = {1: 'i1', 2: 'u1', 3: 'i2', 4: 'u2', 5: 'i4', 6: 'u4', 7: 'f4', 8: 'f8'}
 
 
-@dataclass
+@dataclass(frozen=True)
 class Plan:
-    """One received /reference_trajectory: stage times (s, absolute), poses, Ω, accelerations."""
+    """One received /reference_trajectory as the controller node holds it.
 
-    t: float
-    times: NDArray[np.float64]
-    states: NDArray[np.float64]
-    velocities: NDArray[np.float64]
-    accelerations: NDArray[np.float64]
+    Attributes:
+        t_ns: header stamp (ns) = plan time.
+        reference: ``tracking_supervisor.reference_from_wire`` of the message's fields.
+
+    """
+
+    t_ns: int
+    reference: ReferenceTrajectory
+
+    @property
+    def t(self) -> float:
+        """Plan time (s), ``ns_to_seconds(t_ns)``."""
+        return self.reference.t0
+
+    @property
+    def times(self) -> NDArray[np.float64]:
+        """(n,) absolute stage times (s)."""
+        return self.reference.times
+
+    @property
+    def states(self) -> NDArray[np.float64]:
+        """(n, 3) stage poses x, y (m), θ (rad)."""
+        return self.reference.states
+
+    @property
+    def velocities(self) -> NDArray[np.float64]:
+        """(n, 2) stage velocities v (m/s), ω (rad/s)."""
+        return self.reference.velocities
+
+    @property
+    def accelerations(self) -> NDArray[np.float64]:
+        """(n − 1, 2) accelerations a_v (m/s²), a_ω (rad/s²) on each stage interval."""
+        return self.reference.accelerations
 
 
 @dataclass
@@ -109,8 +158,19 @@ class BagData:
     solve_time_s: NDArray = field(default_factory=lambda: np.zeros(0))
 
     def reference_at(self, t: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-        """(K, 3) reference pose and (K, 2) reference Ω tracked at times ``t`` (NaN if none)."""
-        return sample_reference(self.plans, t)
+        """(K, 3) reference pose and (K, 2) reference Ω tracked at times ``t`` (NaN if none).
+
+        The module docstring's rules: the held plan sampled like the controller, NaN where
+        the controller tracked no plan (no /wheel_torque stamped t, when the bag has any).
+        """
+        t = np.asarray(t, dtype=float)
+        pose, omega = sample_reference(self.plans, t)
+        if self.torque_cmd_t.shape[0]:
+            ran = np.isin(np.rint(t * _NS).astype(np.int64),
+                          np.rint(self.torque_cmd_t * _NS).astype(np.int64))
+            pose[~ran] = np.nan
+            omega[~ran] = np.nan
+        return pose, omega
 
     def run_series(self, robot_radius: float | None = None) -> RunSeries:
         """The metrics' input built from this recording."""
@@ -176,56 +236,56 @@ def parse_pointcloud(msg) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     return arr, ids
 
 
-def parse_plan(msg) -> Plan:
-    """/reference_trajectory (MultiDOFJointTrajectory, one joint) → :class:`Plan`."""
-    t0 = _ns(msg.header.stamp)
-    n = len(msg.points)
-    times = np.empty(n)
-    states = np.empty((n, 3))
-    vel = np.zeros((n, 2))
-    acc = np.zeros((n, 2))
-    for k, pt in enumerate(msg.points):
-        times[k] = (t0 + _ns(pt.time_from_start)) / _NS
-        tf = pt.transforms[0]
-        states[k] = (tf.translation.x, tf.translation.y, _yaw(tf.rotation))
-        if pt.velocities:
-            vel[k] = (pt.velocities[0].linear.x, pt.velocities[0].angular.z)
-        if pt.accelerations:
-            acc[k] = (pt.accelerations[0].linear.x, pt.accelerations[0].angular.z)
-    return Plan(t0 / _NS, times, states, vel, acc)
+def plan_from_cdr(raw) -> Plan:
+    """Serialized /reference_trajectory → :class:`Plan`, as the controller node decodes it.
 
+    Raises:
+        ValueError: a message the controller rejects (see the module docstring).
 
-def plan_from_cdr(raw) -> Plan | None:
-    """Serialized /reference_trajectory → :class:`Plan` (None when it has no point)."""
+    """
     t0, points = cdr.trajectory(raw)
     n = len(points)
-    if n == 0:
-        return None
-    times = np.empty(n)
-    states = np.empty((n, 3))
-    vel = np.zeros((n, 2))
-    acc = np.zeros((n, 2))
+    if n < 2:
+        raise ValueError(f'reference_trajectory: need at least 2 points, got {n}')
+    offsets = np.empty(n, dtype=np.int64)
+    xyq = np.empty((n, 6))
+    vel = np.empty((n, 2))
+    acc = np.empty((n, 2))
     for k, (offset, tf, tw, ac) in enumerate(points):
-        times[k] = (t0 + offset) / _NS
-        if tf is None:
-            raise ValueError('trajectory point without a transform')
-        states[k] = (tf[0], tf[1], quaternion_to_yaw(tf[3], tf[4], tf[5], tf[6]))
-        if tw is not None:
-            vel[k] = (tw[0], tw[5])
-        if ac is not None:
-            acc[k] = (ac[0], ac[5])
-    return Plan(t0 / _NS, times, states, vel, acc)
+        if tf is None or tw is None or ac is None:
+            raise ValueError(f'reference_trajectory: point {k} needs a transform, velocity '
+                             'and acceleration')
+        offsets[k] = offset
+        xyq[k] = (tf[0], tf[1], tf[3], tf[4], tf[5], tf[6])
+        vel[k] = (tw[0], tw[5])
+        acc[k] = (ac[0], ac[5])
+    if not (np.all(np.isfinite(xyq)) and np.all(np.isfinite(vel)) and np.all(np.isfinite(acc))):
+        raise ValueError('reference_trajectory: non-finite value')
+    if offsets[0] < 0 or np.any(np.diff(offsets) <= 0):
+        raise ValueError('reference_trajectory: time_from_start must be >= 0 and increasing')
+    norms = np.einsum('ij,ij->i', xyq[:, 2:], xyq[:, 2:])
+    if np.any(np.abs(norms - 1.0) > 1e-6):
+        raise ValueError('reference_trajectory: rotation quaternions must be unit')
+    states = np.empty((n, 3))
+    states[:, :2] = xyq[:, :2]
+    for k in range(n):
+        states[k, 2] = quaternion_to_yaw(*xyq[k, 2:].tolist())
+    return Plan(t0, reference_from_wire(t0, offsets, states, vel, acc[: n - 1]))
 
 
 def sample_reference(
-    plans: list[Plan], t: NDArray[np.float64]
+    plans: list[Plan], t: NDArray[np.float64], timeout_s: float | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Reference pose (K, 3) and Ω (K, 2) at times ``t`` from the latest plan with stamp ≤ t.
+    """Reference pose (K, 3) and Ω (K, 2) at times ``t`` from the plan the controller holds.
 
-    Within a plan: stage k with t_k ≤ t < t_{k+1}; Ω(t) = Ω_k + (t − t_k) a_k;
-    X(t) = X_k + (t − t_k)·S(θ_k)Ω_k (the planner's Euler model); after the last stage the
-    last pose and Ω are held. NaN where no plan has arrived yet.
+    The held plan is the newest-stamped one with stamp ≤ t (``plans`` sorted by stamp; of
+    equal stamps the later received); it is sampled with ``ReferenceTrajectory.sample_many``.
+    NaN before the first plan and where the held plan's age t − t_plan exceeds
+    ``timeout_s`` (default: ``SupervisorSettings().reference_timeout_s``, where the
+    controller switches to a stop).
     """
+    if timeout_s is None:
+        timeout_s = SupervisorSettings().reference_timeout_s
     t = np.asarray(t, dtype=float)
     pose = np.full((t.shape[0], 3), np.nan)
     omega = np.full((t.shape[0], 2), np.nan)
@@ -233,20 +293,11 @@ def sample_reference(
         return pose, omega
     stamps = np.array([p.t for p in plans])
     which = np.searchsorted(stamps, t, side='right') - 1
-    for j in np.unique(which[which >= 0]):
-        sel = np.flatnonzero(which == j)
-        p = plans[j]
-        ts = t[sel]
-        k = np.clip(np.searchsorted(p.times, ts, side='right') - 1, 0, p.times.shape[0] - 1)
-        last = k == p.times.shape[0] - 1
-        dt = np.where(last, 0.0, ts - p.times[k])
-        x = p.states[k]
-        w = p.velocities[k]
-        a = np.where(last[:, None], 0.0, p.accelerations[k])
-        pose[sel, 0] = x[:, 0] + dt * np.cos(x[:, 2]) * w[:, 0]
-        pose[sel, 1] = x[:, 1] + dt * np.sin(x[:, 2]) * w[:, 0]
-        pose[sel, 2] = x[:, 2] + dt * w[:, 1]
-        omega[sel] = w + dt[:, None] * a
+    held = which >= 0
+    held[held] = t[held] - stamps[which[held]] <= timeout_s
+    for j in np.unique(which[held]):
+        sel = np.flatnonzero(held & (which == j))
+        pose[sel], omega[sel], _ = plans[j].reference.sample_many(t[sel])
     return pose, omega
 
 
@@ -309,9 +360,7 @@ def load_bag_data(
                 cv_log.append(log_ns)
                 cv.append(cdr.twist(raw))
             elif topic == '/reference_trajectory':
-                plan = plan_from_cdr(raw)
-                if plan is not None:
-                    data.plans.append(plan)
+                data.plans.append(plan_from_cdr(raw))
             elif topic == '/diagnostics':
                 t, statuses = cdr.diagnostics(raw)
                 for _, name, values in statuses:
@@ -394,13 +443,20 @@ def _cmd_vel_stamps(data: BagData, count: int) -> NDArray | None:
     return eligible * (1.0 / _NS)
 
 
+def _last_per_stamp(t_ns: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Indices sorting ``t_ns`` with one entry per stamp: the last received of equal stamps."""
+    order = np.argsort(t_ns, kind='stable')
+    ts = t_ns[order]
+    return order[np.append(ts[1:] != ts[:-1], True)]
+
+
 def _batched_series(data: BagData, raws: dict[str, list], odom_log: np.ndarray,
                     params: VehicleParams) -> None:
     """Fill the high-rate series from serialized messages with :func:`cdr.batch`."""
     sec = 1.0 / _NS
     if raws['/odom']:
         t, (p, tw), _ = cdr.batch(raws['/odom'], cdr.odometry)
-        order = np.argsort(t, kind='stable')
+        order = _last_per_stamp(t)
         yaw = [quaternion_to_yaw(*q) for q in p[:, 3:7].tolist()]
         data.odom_t = t[order] * sec
         data.odom_log_ns = odom_log[order]
@@ -419,12 +475,14 @@ def _batched_series(data: BagData, raws: dict[str, list], odom_log: np.ndarray,
         if not ok.all():
             warnings.warn(f'{data.path}: {int((~ok).sum())} /joint_states messages without '
                           f'{" and ".join(WHEEL_JOINTS)} skipped', stacklevel=3)
-        rows = np.arange(n)[ok]
-        data.wheel_t = t[ok] * sec
-        v, w = wheel_rates_to_velocity(params, vel[rows, right[ok]], vel[rows, left[ok]])
+        rows = np.flatnonzero(ok)
+        rows = rows[_last_per_stamp(t[rows])]
+        data.wheel_t = t[rows] * sec
+        v, w = wheel_rates_to_velocity(params, vel[rows, right[rows]], vel[rows, left[rows]])
         data.wheel_velocity = np.column_stack([v, w])
         if eff.shape[1]:
-            data.applied_torque = np.column_stack([eff[rows, right[ok]], eff[rows, left[ok]]])
+            data.applied_torque = np.column_stack([eff[rows, right[rows]],
+                                                   eff[rows, left[rows]]])
         else:
             data.applied_torque = np.full((rows.shape[0], 2), np.nan)
     if raws['/wheel_torque']:
