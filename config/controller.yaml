@@ -30,3 +30,11 @@ controller:
     use_eso: true
     control_period: 0.01
     tau_max: 10.0
+    nominal_mass_scale: 1.0
+    nominal_inertia_scale: 1.0
+    # lateral-skid compensation (docs/controller.md §2b); skid_observer_bandwidth 0 = off
+    skid_observer_bandwidth: 5.0  # rad/s, mu estimate from the pose
+    skid_lever_gain: 5.0          # s, along-track lever at v_r ~ 0 while turning
+    skid_crab_speed: 0.1          # m/s, regularisation of the crab angle at v_r -> 0
+    skid_lever_leak: 0.5          # 1/s, lever decay where it is not needed
+    skid_lever_cross_gain: 0.5    # 1/s, cross-track feedback through the lever

@@ -7,6 +7,7 @@ preallocated workspace; this class owns the settings and the workspace.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +38,9 @@ class ControlOutput:
         saturated: True when at least one wheel torque was clipped at ±tau_max.
         cmd_accel: dû_c/dt, the feed-forward (m/s², rad/s²).
         pose_error: body-frame pose error e = R(θ)(Xr − X) of eq. 18 (m, m, rad).
+        skid_estimate: μ̂, the lateral skid velocity estimated from the pose (m/s).
+        skid_offset: (e1*, e3*), the equilibrium the EPKC regulates e to against the skid
+            (m, rad); e2* = 0.
 
     """
 
@@ -47,6 +51,8 @@ class ControlOutput:
     saturated: bool
     cmd_accel: NDArray[np.float64]
     pose_error: NDArray[np.float64]
+    skid_estimate: float
+    skid_offset: NDArray[np.float64]
 
 
 def _vector(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
@@ -74,10 +80,12 @@ class TrackingController:
         s = self.settings
         m0, i0 = nominal_inertia(self.nominal, s.nominal_mass_scale, s.nominal_inertia_scale)
         l1, l2 = eso_gains(s.eso_bandwidth, s.control_period)
+        a_mu = -math.expm1(-s.skid_observer_bandwidth * s.control_period)
         self._params, self._state, self._out = kernels.new_workspace()
         self._params[:] = (
             s.k_x, s.k_y, s.k_theta, s.k_theta_rest, s.k_v, s.k_omega, float(s.use_eso),
             s.control_period, s.tau_max, m0, i0, self.nominal.b, self.nominal.r, l1, l2,
+            a_mu, s.skid_lever_gain, s.skid_crab_speed, s.skid_lever_leak, s.skid_lever_cross_gain,
         )
         self.reset()
 
@@ -122,4 +130,4 @@ class TrackingController:
                              f'ref_accel={ref_accel!r}')
         out = self._out.copy()
         return ControlOutput(out[0:2], out[2:4], out[4:6], out[6:8], bool(out[8]), out[9:11],
-                             out[11:14])
+                             out[11:14], float(out[14]), out[15:17])

@@ -11,16 +11,21 @@ Layouts (indices into the float64 arrays):
     0 k_x (1/s), 1 k_y (rad/m²), 2 k_theta (rad/m), 3 k_theta_rest (1/s),
     4 K_v (1/s), 5 K_omega (1/s), 6 use_eso (0/1), 7 Ts (s), 8 tau_max (N·m),
     9 m0 (kg), 10 I0 (kg·m²), 11 b0 half track (m), 12 r0 wheel radius (m),
-    13 l1 (–), 14 l2 (1/s)  — the discrete ESO gains of :func:`eso_gains`.
+    13 l1 (–), 14 l2 (1/s)  — the discrete ESO gains of :func:`eso_gains`;
+    15 a_μ = 1 − exp(−ω_μ Ts) (–), the skid observer's smoothing (0: skid compensation off),
+    16 γ lever gain (s), 17 ε_v crab regularisation speed (m/s), 18 β lever leak (1/s),
+    19 k_l lever cross-track gain (1/s).
 ``state`` (``STATE_SIZE``):
     0, 1 Ω̂ = (v̂, ω̂); 2, 3 ẑ (m/s², rad/s²); 4, 5 M0⁻¹B0·sat(τ) applied in the last
     period (m/s², rad/s²); 6 initialised flag; 7, 8 û_c estimate of the command observer;
     9, 10 ŵ, the part of dû_c/dt the analytic formula misses; 11, 12 the analytic dû_c/dt
-    of the previous step.
+    of the previous step; 13, 14, 15 the previous pose (x, y, θ) of the skid observer;
+    16 μ̂ (m/s); 17 e1* the along-track lever offset (m).
 ``out`` (``OUT_SIZE``):
     0, 1 τ = (τR, τL) saturated (N·m); 2, 3 û_c = (v_c, ω_c); 4, 5 M0·ẑ = (F, T) (N, N·m);
     6, 7 δ = Ω − û_c; 8 saturated flag; 9, 10 the feed-forward dû_c/dt used (analytic + ŵ
-    with the ESO on, analytic only with it off); 11, 12, 13 body-frame error e.
+    with the ESO on, analytic only with it off); 11, 12, 13 body-frame error e;
+    14 μ̂ (m/s); 15, 16 the skid offsets (e1* (m), e3* (rad)) the EPKC regulates e to.
 """
 
 from __future__ import annotations
@@ -30,9 +35,16 @@ import math
 import numpy as np
 from numba import njit
 
-PARAM_SIZE = 15
-STATE_SIZE = 13
-OUT_SIZE = 14
+PARAM_SIZE = 20
+STATE_SIZE = 18
+OUT_SIZE = 17
+
+#: Bound on sin e3* of the crab feed-forward (30°).
+CRAB_SIN_MAX = 0.5
+#: Bound on the along-track lever offset |e1*| (m).
+LEVER_MAX = 0.3
+#: Turn rate (rad/s) below which the lever leaks (q = ω_r²/(ω_r² + LEVER_RATE_MIN²)).
+LEVER_RATE_MIN = 0.05
 
 STATUS_OK = 0
 STATUS_NON_FINITE = 1
@@ -156,6 +168,65 @@ def torque_law(vc, wc, dvc, dwc, v, w, zv, zw, use_eso, kv, kw, m0, i0, b0, r0, 
 
 
 @njit(cache=True)
+def skid_measurement(x0, y0, th0, x1, y1, th1, ts):
+    """Lateral body velocity over one period from two poses (m/s).
+
+    μ_meas = h⊥(θ_m)·(p1 − p0)/Ts with the midpoint heading θ_m = θ0 + wrap(θ1 − θ0)/2 and
+    h⊥(θ) = (−sin θ, cos θ). For constant (v, μ, ω) over the period it equals
+    μ·sinc(ωTs/2) exactly (the forward motion projects to zero), i.e. μ to 1e-6 at
+    ω = 0.5 rad/s, Ts = 0.01 s.
+    """
+    thm = th0 + 0.5 * wrap_angle(th1 - th0)
+    return (-math.sin(thm) * (x1 - x0) + math.cos(thm) * (y1 - y0)) / ts
+
+
+@njit(cache=True)
+def skid_offsets(mu_hat, lever, vr, wr, eps_v):
+    """Equilibrium the EPKC is shifted to against a lateral skid μ̂ (docs/controller.md §2b).
+
+    With the skid the cross-track error obeys ė2 = −ω e1 + v_r sin e3 − μ: it can be held
+    by a heading (crab) offset when moving, or by an along-track offset e1 (the lever) when
+    rotating. Given the lever e1*, the crab takes what is left, regularised at v_r → 0:
+
+        s3 = sat((μ̂ + ω_r e1*) v_r / (v_r² + ε_v²), ±CRAB_SIN_MAX),   e3* = asin s3,
+        r  = μ̂ + ω_r e1* − v_r s3        (the part neither offset holds, m/s).
+
+    Returns (e3*, r).
+    """
+    s3 = (mu_hat + wr * lever) * vr / (vr * vr + eps_v * eps_v)
+    if s3 > CRAB_SIN_MAX:
+        s3 = CRAB_SIN_MAX
+    elif s3 < -CRAB_SIN_MAX:
+        s3 = -CRAB_SIN_MAX
+    return math.asin(s3), mu_hat + wr * lever - vr * s3
+
+
+@njit(cache=True)
+def lever_update(lever, residual, e2, vr, wr, gamma, beta, eps_v, k_l, ts):
+    """Explicit-Euler step of the along-track lever e1* (m), clipped to ±LEVER_MAX.
+
+        ė1* = −γ g ω_r (r − k_l e2) − β (1 − g q) e1*,
+        g = ε_v²/(v_r² + ε_v²),   q = ω_r²/(ω_r² + LEVER_RATE_MIN²).
+
+    The first term is gradient descent on g (r − k_l e2)²/2 (∂r/∂e1* = ω_r at v_r = 0): the
+    lever grows only while the reference turns slowly (g ≈ 1 near v_r = 0; at speed the
+    crab holds the skid and r is only its regularisation deficit), towards
+    e1* = (k_l e2 − μ̂)/ω_r at v_r = 0 (rate γω_r²), which makes ė2 = −ω e1 − μ ≈ −k_l e2.
+    The leak β acts where the lever is not the right tool (g q ≈ 0: moving, or not
+    turning), so no offset outlives a turn in place.
+    """
+    gate = eps_v * eps_v / (vr * vr + eps_v * eps_v)
+    turning = wr * wr / (wr * wr + LEVER_RATE_MIN * LEVER_RATE_MIN)
+    lever = lever + ts * (-gamma * gate * wr * (residual - k_l * e2)
+                          - beta * (1.0 - gate * turning) * lever)
+    if lever > LEVER_MAX:
+        return LEVER_MAX
+    if lever < -LEVER_MAX:
+        return -LEVER_MAX
+    return lever
+
+
+@njit(cache=True)
 def _all_finite(a) -> bool:
     for i in range(a.shape[0]):
         if not math.isfinite(a[i]):
@@ -165,7 +236,13 @@ def _all_finite(a) -> bool:
 
 @njit(cache=True)
 def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out) -> int:
-    """One control period: EPKC → ESO updates → torque law; fills ``out``, updates ``state``.
+    """One control period: skid offsets → EPKC → ESO updates → torque law; fills ``out``.
+
+    The skid observer (:func:`skid_measurement`, first-order smoothing a_μ) gives μ̂; the
+    EPKC regulates e to the skid equilibrium (e1*, e2 = 0, e3*) of :func:`skid_offsets`
+    instead of 0, i.e. it sees (e1 − e1*, e2, e3 − e3*); the lever e1* then steps by
+    :func:`lever_update`. With a_μ = 0 (``skid_observer_bandwidth`` 0) μ̂ = e1* = e3* = 0:
+    the plain EPKC.
 
     Two observers of the same design (:func:`eso_update`, gains l1, l2) split the paper's
     z_D of eq. 27: the ESO on Ω estimates the physical lumped disturbance ẑ; the command
@@ -183,11 +260,28 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
     v = omega[0]
     w = omega[1]
     e1, e2, e3 = body_error(pose[0], pose[1], pose[2], ref_pose[0], ref_pose[1], ref_pose[2])
-    vc, wc, dvc, dwc = epkc(e1, e2, e3, ref_vel[0], ref_vel[1], ref_acc[0], ref_acc[1], v, w,
-                            params[0], params[1], params[2], params[3])
     ts = params[7]
     l1 = params[13]
     l2 = params[14]
+    vr = ref_vel[0]
+    wr = ref_vel[1]
+    if state[6] == 0.0:
+        state[16] = 0.0
+        state[17] = 0.0
+    else:
+        meas = skid_measurement(state[13], state[14], state[15], pose[0], pose[1], pose[2], ts)
+        state[16] += params[15] * (meas - state[16])
+    state[13] = pose[0]
+    state[14] = pose[1]
+    state[15] = pose[2]
+    lever = state[17]
+    e3s = 0.0
+    if params[15] > 0.0:
+        e3s, residual = skid_offsets(state[16], lever, vr, wr, params[17])
+        state[17] = lever_update(lever, residual, e2, vr, wr, params[16], params[18],
+                                 params[17], params[19], ts)
+    vc, wc, dvc, dwc = epkc(e1 - lever, e2, wrap_angle(e3 - e3s), vr, wr, ref_acc[0],
+                            ref_acc[1], v, w, params[0], params[1], params[2], params[3])
     if state[6] == 0.0:
         state[0] = v
         state[1] = w
@@ -233,6 +327,9 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
     out[11] = e1
     out[12] = e2
     out[13] = e3
+    out[14] = state[16]
+    out[15] = lever
+    out[16] = e3s
     return STATUS_OK
 
 

@@ -27,6 +27,11 @@ PARAMETER_RANGES: dict[str, tuple[float, float, bool]] = {
     'tau_max': (0.0, 1000.0, False),
     'nominal_mass_scale': (0.1, 10.0, True),
     'nominal_inertia_scale': (0.1, 10.0, True),
+    'skid_observer_bandwidth': (0.0, 1000.0, True),
+    'skid_lever_gain': (0.0, 1000.0, True),
+    'skid_crab_speed': (0.0, 10.0, False),
+    'skid_lever_leak': (0.0, 100.0, True),
+    'skid_lever_cross_gain': (0.0, 100.0, True),
 }
 
 # ω_o·Ts above this puts both observer poles below exp(−2) ≈ 0.14 per step: the observer
@@ -55,6 +60,17 @@ class ControllerSettings:
         tau_max: per-wheel torque saturation (N·m).
         nominal_mass_scale: M0[0] = scale · m_e(nominal) (model error on purpose, if ≠ 1).
         nominal_inertia_scale: M0[1] = scale · I_e(nominal).
+        skid_observer_bandwidth: ω_μ (rad/s) of the lateral-skid estimate μ̂ from the pose
+            (first-order smoothing 1 − exp(−ω_μ Ts) per step); 0 turns the skid
+            compensation off (plain EPKC).
+        skid_lever_gain: γ (s) of the along-track lever ė1* = −γ ω_r r − β e1*, which holds
+            the skid while the reference turns at v_r ≈ 0 (rate γ ω_r²); 0 = no lever.
+        skid_crab_speed: ε_v (m/s), regularisation of the crab feed-forward
+            sin e3* = (μ̂ + ω_r e1*) v_r / (v_r² + ε_v²) at v_r → 0.
+        skid_lever_leak: β (1/s), decay of the lever where it is not needed (moving, or
+            not turning).
+        skid_lever_cross_gain: k_l (1/s), cross-track feedback through the lever at v_r ≈ 0:
+            the lever aims at e1* = (k_l e2 − μ̂)/ω_r so that ė2 ≈ −k_l e2.
 
     """
 
@@ -70,6 +86,11 @@ class ControllerSettings:
     tau_max: float = 10.0
     nominal_mass_scale: float = 1.0
     nominal_inertia_scale: float = 1.0
+    skid_observer_bandwidth: float = 5.0
+    skid_lever_gain: float = 5.0
+    skid_crab_speed: float = 0.1
+    skid_lever_leak: float = 0.5
+    skid_lever_cross_gain: float = 0.5
 
     def __post_init__(self) -> None:
         if not isinstance(self.use_eso, bool):

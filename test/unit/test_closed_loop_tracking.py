@@ -3,8 +3,10 @@
 Errors are reference − actual in the *reference robot's* frame (along-track x, cross-track
 y, heading θ; ``TrackingRun.error_ref``). Targets: the paper's Fig. 4d std, x ≤ 1 cm,
 y ≤ 1.3 cm, θ ≤ 0.009 rad, evaluated after the 5 s start from rest (straight: 5–16 s, its
-constant-speed part); see docs/controller.md for why the skid makes the start, turning in
-place and the v_r = 0 crossing of the reversing segment exempt, and what is checked there.
+constant-speed part). Turning in place meets them with the skid lever, at the along-track
+offset μ/ω_r the skid forces on any controller that holds the heading; the reversing
+segment cannot (docs/controller.md §8: the crab angle flips sign at v_r = 0), and what is
+checked there instead.
 """
 
 from pathlib import Path
@@ -94,13 +96,39 @@ def test_reversing_and_turning_in_place_meet_targets_without_lateral_skid(tuned,
     assert np.all(std <= TARGET), std
 
 
-def test_reversing_under_paper_disturbance_stays_bounded(tuned):
-    run = run_tracking(reference_profile('reversing'), tuned)
+def test_turn_in_place_meets_std_at_the_offset_the_skid_forces(tuned):
+    """Turning in place under the skid, the lever holds the forced offset steady.
+
+    Holding θ = θ_r at v_r = 0, the lateral position b obeys ḃ = μ − ω_r a (a: along the
+    heading), so mean(a) = μ/ω_r (6 cm at 0.5 rad/s) for every controller.
+    """
+    ref = reference_profile('turn_in_place')
+    run = run_tracking(ref, tuned)
     check_torques(run)
-    assert np.max(np.hypot(run.error_ref[:, 0], run.error_ref[:, 1])) <= 0.12
-    # heading: the crab angle arcsin(μ/v_r) needed against the 3 cm/s skid flips through
-    # v_r = 0; it stays well short of a lost heading
-    assert np.max(np.abs(run.error_ref[:, 2])) <= 0.5
+    win = tracking_stats(run, 5.0)
+    std = np.array(win['error_ref']['std'])
+    assert np.all(std <= TARGET), std                        # measured 0.48, 0.44 cm, 4e-5
+    mean = np.array(win['error_ref']['mean'])
+    assert mean[0] == pytest.approx(-0.03 / 0.5, abs=0.005), mean   # measured −6.3 cm
+    assert abs(mean[1]) <= 0.01, mean                          # measured −0.2 cm
+    plain = run_tracking(ref, tuned.replace(skid_observer_bandwidth=0.0))
+    plain_std = np.array(tracking_stats(plain, 5.0)['error_ref']['std'])
+    assert plain_std[1] >= 4.0 * TARGET[1], plain_std         # measured 7.5 cm
+
+
+def test_reversing_under_paper_disturbance_stays_bounded_and_skid_compensation_helps(tuned):
+    ref = reference_profile('reversing')
+    run = run_tracking(ref, tuned)
+    check_torques(run)
+    assert np.max(np.hypot(run.error_ref[:, 0], run.error_ref[:, 1])) <= 0.08
+    # heading: the crab angle arcsin(μ/v_r) needed against the 3 cm/s skid flips sign
+    # through v_r = 0 (±0.1 rad at 0.3 m/s); it stays well short of a lost heading
+    assert np.max(np.abs(run.error_ref[:, 2])) <= 0.4
+    std = np.array(tracking_stats(run, 5.0)['error_ref']['std'])
+    plain = run_tracking(ref, tuned.replace(skid_observer_bandwidth=0.0))
+    plain_std = np.array(tracking_stats(plain, 5.0)['error_ref']['std'])
+    assert std[1] <= 0.7 * plain_std[1], (std, plain_std)   # measured 1.5 vs 2.4 cm
+    assert std[2] <= plain_std[2], (std, plain_std)          # measured 0.136 vs 0.148 rad
 
 
 def test_turn_in_place_heading_needs_the_rest_gain(tuned):

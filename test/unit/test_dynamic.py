@@ -30,6 +30,35 @@ class NumpyController:
         self.uc_hat = None
         self.w_hat = np.zeros(2)
         self.duc_prev = np.zeros(2)
+        self.prev_pose = None
+        self.mu_hat = 0.0
+        self.lever = 0.0
+
+    def skid(self, pose, e2, vr, wr):
+        """docs/controller.md §2b: μ̂ from the pose, crab e3* and lever e1* (before update)."""
+        s = self.s
+        ts = s.control_period
+        if self.prev_pose is not None:
+            dth = math.atan2(math.sin(pose[2] - self.prev_pose[2]),
+                             math.cos(pose[2] - self.prev_pose[2]))
+            thm = self.prev_pose[2] + 0.5 * dth
+            d = pose[:2] - self.prev_pose[:2]
+            meas = (-math.sin(thm) * d[0] + math.cos(thm) * d[1]) / ts
+            self.mu_hat += (1.0 - math.exp(-s.skid_observer_bandwidth * ts)) * (meas - self.mu_hat)
+        self.prev_pose = np.array(pose, dtype=float)
+        if s.skid_observer_bandwidth == 0.0:
+            return 0.0, 0.0
+        eps = s.skid_crab_speed
+        demand = self.mu_hat + wr * self.lever
+        s3 = float(np.clip(demand * vr / (vr**2 + eps**2), -0.5, 0.5))
+        r = demand - vr * s3
+        g = eps**2 / (vr**2 + eps**2)
+        q = wr**2 / (wr**2 + 0.05**2)
+        lever = self.lever
+        new = lever + ts * (-s.skid_lever_gain * g * wr * (r - s.skid_lever_cross_gain * e2)
+                            - s.skid_lever_leak * (1.0 - g * q) * lever)
+        self.lever = float(np.clip(new, -0.3, 0.3))
+        return lever, math.asin(s3)
 
     def observe(self, y_hat, z_hat, u, y):
         pred = y_hat + self.s.control_period * (u + z_hat)
@@ -42,8 +71,11 @@ class NumpyController:
         rot = np.array([[math.cos(th), math.sin(th)], [-math.sin(th), math.cos(th)]])
         e12 = rot @ (ref[:2] - pose[:2])
         e3 = math.atan2(math.sin(ref[2] - th), math.cos(ref[2] - th))
-        e = np.array([e12[0], e12[1], e3])
         vr, wr = vel
+        e1s, e3s = self.skid(pose, e12[1], vr, wr)
+        e12 = e12 - np.array([e1s, 0.0])
+        e3 = math.atan2(math.sin(e3 - e3s), math.cos(e3 - e3s))
+        e = np.array([e12[0], e12[1], e3])
         g = s.k_theta * abs(vr) + s.k_theta_rest
         uc = np.array([vr * math.cos(e3) + s.k_x * e[0],
                        wr + s.k_y * vr * e[1] + g * math.sin(e3)])
@@ -70,21 +102,28 @@ class NumpyController:
         tau = np.linalg.solve(self.b0, self.m0 @ acc_cmd)
         tau_sat = np.clip(tau, -s.tau_max, s.tau_max)
         self.u_prev = np.linalg.solve(self.m0, self.b0 @ tau_sat)
-        return tau_sat, uc, self.m0 @ self.z_hat, delta, bool(np.any(tau != tau_sat))
+        return (tau_sat, uc, self.m0 @ self.z_hat, delta, bool(np.any(tau != tau_sat)),
+                self.mu_hat, (e1s, e3s))
 
 
 @pytest.mark.parametrize('use_eso', [True, False])
 def test_controller_kernel_matches_numpy_transcription(use_eso):
     s = ControllerSettings(k_x=2.5, k_y=30.0, k_theta=3.0, k_theta_rest=0.5, k_v=8.0,
                            k_omega=12.0, eso_bandwidth=35.0, use_eso=use_eso,
-                           nominal_mass_scale=0.8, nominal_inertia_scale=1.3)
+                           nominal_mass_scale=0.8, nominal_inertia_scale=1.3,
+                           skid_observer_bandwidth=20.0, skid_lever_gain=30.0,
+                           skid_crab_speed=0.2, skid_lever_leak=0.7,
+                           skid_lever_cross_gain=2.0)
     nominal = VehicleParams(m=45.0, b=0.7)
     ctl = TrackingController(s, nominal)
     ref_ctl = NumpyController(s, nominal)
     rng = np.random.default_rng(7)
     n_sat = 0
+    n_lever = 0
+    pose = np.zeros(3)
     for _ in range(300):
-        pose = rng.uniform([-2, -2, -3], [2, 2, 3])
+        # a random walk with lateral steps, so μ̂ and the lever are exercised
+        pose = pose + rng.normal(0, [0.004, 0.004, 0.02])
         ref = pose + rng.normal(0, [0.05, 0.05, 0.1])
         if rng.uniform() < 0.1:
             ref = pose + rng.normal(0, 2.0, 3)  # large errors -> saturation
@@ -92,14 +131,18 @@ def test_controller_kernel_matches_numpy_transcription(use_eso):
         vel = rng.uniform([-0.45, -0.7], [0.45, 0.7])
         acc = rng.uniform(-1, 1, 2)
         out = ctl.step(pose, omega, ref, vel, acc)
-        tau, uc, dist, delta, sat = ref_ctl.step(pose, omega, ref, vel, acc)
+        tau, uc, dist, delta, sat, mu_hat, offset = ref_ctl.step(pose, omega, ref, vel, acc)
         np.testing.assert_allclose(out.torque, tau, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(out.cmd_velocity, uc, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(out.disturbance_estimate, dist, rtol=1e-8, atol=1e-8)
         np.testing.assert_allclose(out.velocity_error, delta, atol=1e-12)
         assert out.saturated == sat
+        assert out.skid_estimate == pytest.approx(mu_hat, rel=1e-12, abs=1e-14)
+        np.testing.assert_allclose(out.skid_offset, offset, rtol=1e-12, atol=1e-14)
         n_sat += sat
+        n_lever += abs(offset[0]) > 1e-3
     assert n_sat > 5
+    assert n_lever > 50
 
 
 def test_unsaturated_torque_realises_the_commanded_acceleration():
