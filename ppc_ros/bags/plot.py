@@ -7,7 +7,8 @@ One file per figure plus ``report.png`` (all of them and the metrics on one page
 * ``torques.png`` — commanded wheel torques τR, τL with the ±τ_max limits (Fig. 4a).
 * ``velocities.png`` — reference vs actual (wheel-derived) v and ω, plus û_c (Fig. 4b).
 * ``accelerations.png`` — the planner's first-stage accelerations a_v, a_ω with the
-  box limits (Fig. 4c).
+  box limits the run used (:func:`acceleration_limits`; no line when they are unknown)
+  (Fig. 4c).
 * ``tracking_error.png`` — box plots of the x, y, θ tracking errors (Fig. 4d).
 * ``disturbance.png`` — ESO estimate vs true lumped disturbance (force, torque).
 * ``solve_time.png`` — planner solve time over time and its histogram.
@@ -31,8 +32,8 @@ from ppc_ros.metrics import compute_summary, goal_time, tracking_errors
 DPI = 100
 FIGSIZE = (9.0, 6.0)  # inches → 900 × 600 px per figure
 REPORT_SIZE = (24.0, 12.0)  # → 2400 × 1200 px
-A_V_MAX = 3.0  # m/s², SPEC §3 default
-A_OMEGA_MAX = math.radians(45.0)  # rad/s²
+# custom_data keys of the planner's acceleration box (m/s², rad/s²), when the run stored them
+LIMIT_KEYS = ('ppc_ros.planner.a_v_max', 'ppc_ros.planner.a_omega_max')
 ROBOT_COLOR = 'tab:blue'
 REF_COLOR = 'tab:orange'
 
@@ -163,22 +164,70 @@ def draw_velocities(fig, data: BagData) -> None:
     axes[1].set_xlabel('time [s]')
 
 
+def _scenario_limits(name: str) -> tuple[float, float] | None:
+    """(a_v_max, a_ω_max) a run of scenario ``name`` without overrides plans with.
+
+    ``ppc_ros.sim.build``: the shipped ``config/planner.yaml`` under the scenario's
+    ``planner`` section — the settings ``ppc-sim`` and ``ppc-graph`` give the planner.
+    None when the scenario cannot be loaded.
+    """
+    from ppc_ros.errors import ConfigError
+    from ppc_ros.sim import build
+
+    try:
+        s = build(name).planner_settings
+    except (ConfigError, OSError, ValueError):
+        return None
+    return float(s.a_v_max), float(s.a_omega_max)
+
+
+def acceleration_limits(data: BagData) -> tuple[tuple[float, float] | None, str]:
+    """The planner's acceleration box (a_v_max m/s², a_ω_max rad/s²) of the run, and its source.
+
+    In order: the run's values in ``custom_data`` (:data:`LIMIT_KEYS`); else the scenario's
+    (``ppc_ros.scenario``, :func:`_scenario_limits`, which cannot see run overrides). The
+    planner enforces the box exactly (projection), so a limit some recorded plan exceeds is
+    not the run's: then, or without any source, the limits are None and the text says why.
+    """
+    custom = data.custom
+    limits, source = None, 'limits not recorded in the bag'
+    try:
+        if all(k in custom for k in LIMIT_KEYS):
+            limits = (float(custom[LIMIT_KEYS[0]]), float(custom[LIMIT_KEYS[1]]))
+            source = 'recorded'
+    except ValueError:
+        limits = None
+    name = custom.get('ppc_ros.scenario')
+    if limits is None and name:
+        limits = _scenario_limits(name)
+        source = (f'scenario {name}, shipped planner.yaml' if limits is not None
+                  else f'limits unknown: scenario {name} not found')
+    if limits is not None and data.plans:
+        peak = np.max(np.abs(np.concatenate([p.accelerations for p in data.plans])), axis=0)
+        if np.any(peak > np.asarray(limits) * (1.0 + 1e-9)):
+            return None, f'limits unknown: plans exceed the {source} box'
+    return limits, source
+
+
 def draw_accelerations(fig, data: BagData) -> None:
-    """First-stage planned accelerations of every plan with the box limits."""
+    """First-stage planned accelerations of every plan with the run's box limits."""
     if not data.plans:
         _missing(fig, '/reference_trajectory')
         return
     t = np.array([p.t for p in data.plans])
     acc = np.array([p.accelerations[0] for p in data.plans])
     axes = fig.subplots(2, 1, sharex=True)
-    limits = (A_V_MAX, A_OMEGA_MAX)
+    limits, source = acceleration_limits(data)
     for k, (ax, name, unit) in enumerate(
         zip(axes, ('a_v', 'a_ω'), ('m/s²', 'rad/s²'), strict=True)
     ):
         ax.step(t, acc[:, k], where='post', color=REF_COLOR, label=f'planned {name}')
-        for s in (1, -1):
-            ax.axhline(s * limits[k], color='k', ls='--', lw=1,
-                       label=f'±{limits[k]:.3g} {unit} limit' if s == 1 else None)
+        if limits is None:
+            ax.plot([], [], ' ', label=f'no limit line ({source})')
+        else:
+            for s in (1, -1):
+                ax.axhline(s * limits[k], color='k', ls='--', lw=1,
+                           label=f'±{limits[k]:.3g} {unit} limit ({source})' if s == 1 else None)
         ax.set_ylabel(f'{name} [{unit}]')
         ax.grid(True, alpha=0.3)
         ax.legend(loc='upper right', fontsize=8)
