@@ -36,5 +36,5 @@ controller:
     skid_observer_bandwidth: 5.0  # rad/s, mu estimate from the pose
     skid_lever_gain: 5.0          # s, along-track lever at v_r ~ 0 while turning
     skid_crab_speed: 0.1          # m/s, regularisation of the crab angle at v_r -> 0
-    skid_lever_leak: 0.5          # 1/s, lever decay where it is not needed
+    skid_lever_leak: 1.0          # 1/s, lever decay where it is not needed
     skid_lever_cross_gain: 0.5    # 1/s, cross-track feedback through the lever

@@ -89,7 +89,7 @@ class ControllerSettings:
     skid_observer_bandwidth: float = 5.0
     skid_lever_gain: float = 5.0
     skid_crab_speed: float = 0.1
-    skid_lever_leak: float = 0.5
+    skid_lever_leak: float = 1.0
     skid_lever_cross_gain: float = 0.5
 
     def __post_init__(self) -> None:
