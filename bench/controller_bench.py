@@ -8,11 +8,16 @@ Part 1 times ``TrackingController.step`` (inputs → ``ControlOutput``, median o
 inputs recorded from a real run; target ≤ 30 µs), the bare kernel, ``ReferenceTrajectory
 .sample``, ``Plant.step`` and one whole in-process loop step (real-time factor = Ts / step).
 Part 2 runs plant + controller on every reference profile under the paper's disturbance,
-with the tuned gains of ``config/controller.yaml`` and the untuned defaults, ESO on and off,
-and prints the tracking-error std (reference frame: along-track, cross-track, heading) over
-the evaluation window (after 5 s; straight: 5–16 s, the constant-speed part) and over the
-whole run, plus the world-frame std, velocity-error RMS, ESO error against the plant's lumped
-disturbance, torque peak, and the ESO-off/on ratios, side by side.
+with the tuned gains of ``config/controller.yaml``, the untuned defaults, and the tuned gains
+with the skid compensation off (``plain``: the EPKC of the paper), ESO on and off, and prints
+the tracking-error std (reference frame: along-track, cross-track, heading) over the
+evaluation window (after 5 s; straight: 5–16 s, the constant-speed part) and over the whole
+run, the window mean, the world-frame std, velocity-error RMS, ESO error against the plant's
+lumped disturbance, the skid estimate's error, torque peak, and the ESO-off/on ratios, side
+by side. Part 3 computes, per reference and window, the least-squares bound of
+:mod:`ppc_ros.control.skid_bound` (the smallest J = Σ std_i²/σ_i² any controller can reach
+under the constant skid; J > 3 means some axis must miss), with the means free and with the
+along-track mean held at 0, next to the J the tuned controller reaches.
 """
 
 from __future__ import annotations
@@ -28,7 +33,8 @@ import numpy as np
 
 from ppc_ros.control import ControllerSettings, TrackingController, kernels
 from ppc_ros.control.closed_loop import run_tracking, tracking_stats
-from ppc_ros.control.trajectories import PROFILES, reference_profile
+from ppc_ros.control.skid_bound import skid_spread_bound
+from ppc_ros.control.trajectories import PROFILES, profile_velocity, reference_profile
 from sim_node.plant import Plant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,12 +103,12 @@ def timing(settings: ControllerSettings, n: int) -> dict:
     }
 
 
-def tracking_table(tuned: ControllerSettings, untuned: ControllerSettings) -> list[dict]:
+def tracking_table(variants: dict[str, ControllerSettings]) -> list[dict]:
     rows = []
     for name in PROFILES:
         ref = reference_profile(name)
         start, end = WINDOWS.get(name, DEFAULT_WINDOW)
-        for label, s in (('tuned', tuned), ('untuned', untuned)):
+        for label, s in variants.items():
             per = {}
             for eso in (True, False):
                 run = run_tracking(ref, s.replace(use_eso=eso))
@@ -113,12 +119,14 @@ def tracking_table(tuned: ControllerSettings, untuned: ControllerSettings) -> li
                     'reference': name, 'gains': label, 'eso': eso,
                     'window_s': win['window_s'],
                     'std_ref_window': win['error_ref']['std'],
+                    'mean_ref_window': win['error_ref']['mean'],
                     'std_ref_full': full['error_ref']['std'],
                     'rms_ref_window': win['error_ref']['rms'],
                     'std_world_window': win['error_world']['std'],
                     'velocity_error_rms': win['velocity_error']['rms'],
                     'eso_rms_error': win['eso_rms_error'],
                     'lumped_rms': win['lumped_rms'],
+                    'skid_rms_error': win['skid_rms_error'],
                     'torque_max_abs': full['torque_max_abs'],
                     'saturation_fraction': full['saturation_fraction'],
                     'meets_target_window': bool(np.all(
@@ -131,6 +139,30 @@ def tracking_table(tuned: ControllerSettings, untuned: ControllerSettings) -> li
             rows[-2]['eso_off_over_on_velocity_rms'] = (
                 np.array(per[False]['velocity_error']['rms'])
                 / np.array(per[True]['velocity_error']['rms'])).tolist()
+    return rows
+
+
+def bound_table(tuned: ControllerSettings, mu: float = 0.03) -> list[dict]:
+    """The skid spread bound per reference window next to what the tuned controller reaches."""
+    sigma = np.array(TARGET_STD)
+    rows = []
+    for name in PROFILES:
+        start, end = WINDOWS.get(name, DEFAULT_WINDOW)
+        run = run_tracking(reference_profile(name), tuned)
+        win = tracking_stats(run, start, end)
+        k0, k1 = (int(round(t / run.period)) for t in win['window_s'])
+        v, w, _, _ = profile_velocity(name, run.times[k0:k1])
+        free = skid_spread_bound(v, w, mu, sigma)
+        pinned = skid_spread_bound(v, w, mu, sigma, pinned_mean=(0.0, None, None))
+        std = np.array(win['error_ref']['std'])
+        rows.append({
+            'reference': name, 'window_s': win['window_s'],
+            'achieved_std': std.tolist(), 'achieved_J': float(np.sum(std**2 / sigma**2)),
+            'bound_free_J': free.normalized, 'bound_free_std': free.std.tolist(),
+            'bound_free_mean': free.mean.tolist(),
+            'bound_along_mean0_J': pinned.normalized,
+            'bound_along_mean0_std': pinned.std.tolist(),
+        })
     return rows
 
 
@@ -154,25 +186,41 @@ def main(argv=None) -> int:
         print(f'{key:30s} {t[key]:8.2f} µs')
     print(f'{"closed_loop_realtime_factor":30s} {t["closed_loop_realtime_factor"]:8.0f} ×')
     print(f'controller step / 30 µs target = {t["controller_step_us_median"] / 30.0:.2f}')
-    rows = tracking_table(tuned, untuned)
+    plain = tuned.replace(skid_observer_bandwidth=0.0)
+    rows = tracking_table({'tuned': tuned, 'untuned': untuned, 'plain': plain})
     print('\n== tracking error std, reference frame (x cm, y cm, θ rad); '
           'target 1.0 1.3 0.009 ==')
-    print(f'{"reference":14s} {"gains":8s} eso  {"window std":22s} {"full-run std":22s} '
-          f'{"world std (win)":22s} {"vel-err rms":16s} {"ESO err (N,Nm)":16s} τmax  off/on rms')
+    print('(plain = tuned gains, skid compensation off)')
+    print(f'{"reference":14s} {"gains":8s} eso  {"window std":22s} {"window mean":22s} '
+          f'{"full-run std":22s} {"world std (win)":22s} {"vel-err rms":16s} '
+          f'{"ESO err (N,Nm)":16s} τmax  off/on rms')
     for r in rows:
         ratio = r.get('eso_off_over_on_rms_ref')
         print(f'{r["reference"]:14s} {r["gains"]:8s} {"on " if r["eso"] else "off"}  '
-              f'{_fmt(r["std_ref_window"]):22s} {_fmt(r["std_ref_full"]):22s} '
+              f'{_fmt(r["std_ref_window"]):22s} {_fmt(r["mean_ref_window"]):22s} '
+              f'{_fmt(r["std_ref_full"]):22s} '
               f'{_fmt(r["std_world_window"]):22s} '
               f'{_fmt(r["velocity_error_rms"], (1, 1), 4):16s} '
               f'{_fmt(r["eso_rms_error"], (1, 1), 3):16s} {r["torque_max_abs"]:5.2f} '
               f'{_fmt(ratio, (1, 1, 1), 2) if ratio else ""}')
+    skid_err = max(r['skid_rms_error'] for r in rows if r['gains'] == 'tuned')
+    print(f'skid estimate μ̂ − μ RMS over the windows (tuned): ≤ {skid_err:.2e} m/s')
+    bounds = bound_table(tuned)
+    print('\n== skid spread bound J = Σ std_i²/σ_i² (J > 3: some axis must miss) ==')
+    print(f'{"reference":14s} {"achieved J":>10s} {"bound J":>9s} {"bound std":22s} '
+          f'{"bound mean":22s} {"bound J, along mean 0":>22s}')
+    for b in bounds:
+        print(f'{b["reference"]:14s} {b["achieved_J"]:10.3f} {b["bound_free_J"]:9.3f} '
+              f'{_fmt(b["bound_free_std"]):22s} {_fmt(b["bound_free_mean"]):22s} '
+              f'{b["bound_along_mean0_J"]:22.3f}')
     result = {
         'command': 'bench/controller_bench.py' + (' --quick' if args.quick else ''),
         'machine': platform.platform(), 'python': platform.python_version(),
         'tuned_gains': list(tuned.gains), 'untuned_gains': list(untuned.gains),
+        'variants': {'tuned': 'config/controller.yaml', 'untuned': 'default k_x, k_y, k_theta',
+                     'plain': 'tuned, skid_observer_bandwidth 0 (skid compensation off)'},
         'settings': tuned.to_dict(), 'timing': t, 'target_std': TARGET_STD,
-        'tracking': rows,
+        'tracking': rows, 'skid_bound': bounds,
     }
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(result, indent=1) + '\n')

@@ -34,7 +34,11 @@ DIVERGENCE_LIMIT_M = 5.0
 
 @dataclass(frozen=True)
 class TrackingRun:
-    """Time series of one closed-loop tracking run (row k = control instant t_k)."""
+    """Time series of one closed-loop tracking run (row k = control instant t_k).
+
+    ``skid_estimate`` is the controller's μ̂ (m/s), ``skid_truth`` the plant's μ at t_k and
+    ``skid_offset`` the (e1*, e3*) the EPKC regulated to (m, rad).
+    """
 
     times: NDArray[np.float64]
     pose: NDArray[np.float64]
@@ -52,6 +56,9 @@ class TrackingRun:
     error_body: NDArray[np.float64]
     diverged: bool
     period: float
+    skid_estimate: NDArray[np.float64]
+    skid_offset: NDArray[np.float64]
+    skid_truth: NDArray[np.float64]
 
 
 def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -103,6 +110,10 @@ def run_tracking(
     est = np.empty((n, 2))
     lumped = np.empty((n, 2))
     sat = np.zeros(n, dtype=bool)
+    mu_hat = np.full(n, np.nan)
+    mu_true = np.empty(n)
+    offset = np.full((n, 2), np.nan)
+    dist = plant.disturbance
     diverged = False
     limit2 = DIVERGENCE_LIMIT_M**2
     k_end = n
@@ -111,6 +122,7 @@ def run_tracking(
         omega[k] = state.wheel_velocity
         applied[k] = state.applied_torque
         lumped[k] = state.lumped_disturbance
+        mu_true[k] = dist.eval(state.t)[2]
         dx = ref_pose[k, 0] - state.pose[0]
         dy = ref_pose[k, 1] - state.pose[1]
         if not (dx * dx + dy * dy <= limit2):
@@ -126,6 +138,8 @@ def run_tracking(
         torque[k] = out.torque
         est[k] = out.disturbance_estimate
         sat[k] = out.saturated
+        mu_hat[k] = out.skid_estimate
+        offset[k] = out.skid_offset
         state = plant.step(out.torque, ts)
 
     sl = slice(0, k_end)
@@ -143,7 +157,8 @@ def run_tracking(
         ref_velocity=ref_vel[sl], cmd_velocity=cmd[sl], torque=torque[sl],
         applied_torque=applied[sl], disturbance_estimate=est[sl], lumped_disturbance=lumped[sl],
         saturated=sat[sl], error_world=d, error_ref=error_ref, error_body=error_body,
-        diverged=diverged, period=ts,
+        diverged=diverged, period=ts, skid_estimate=mu_hat[sl], skid_offset=offset[sl],
+        skid_truth=mu_true[sl],
     )
 
 
@@ -164,7 +179,7 @@ def tracking_stats(run: TrackingRun, start_s: float = 0.0, end_s: float | None =
     Std/mean/max-abs of the pose errors in the reference and world frames and of the
     velocity error δ = Ω − û_c; torque peak and saturation fraction over the whole run;
     ``eso_rms_error`` and ``lumped_rms``: RMS of (M0·ẑ − lumped truth) and of the truth per
-    channel (N, N·m).
+    channel (N, N·m); ``skid_rms_error``: RMS of μ̂ − μ (m/s).
     """
     n = run.times.shape[0]
     k0 = min(int(round(start_s / run.period)), max(0, n - 1))
@@ -188,4 +203,6 @@ def tracking_stats(run: TrackingRun, start_s: float = 0.0, end_s: float | None =
         'saturation_fraction': float(run.saturated.mean()),
         'eso_rms_error': np.sqrt(np.mean(err_est**2, axis=0)).tolist(),
         'lumped_rms': np.sqrt(np.mean(run.lumped_disturbance[sl] ** 2, axis=0)).tolist(),
+        'skid_rms_error': float(np.sqrt(np.mean((run.skid_estimate[sl]
+                                                  - run.skid_truth[sl]) ** 2))),
     }
