@@ -90,7 +90,7 @@ def run_sim(scenario: str, seconds: float, planner_iterations: int = 0) -> dict:
 
 def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_root: Path,
                    executor: str = 'events', variant: str = 'lean',
-                   planner_iterations: int = 0) -> dict:
+                   planner_iterations: int = 0, domain_id: int | None = None) -> dict:
     from ppc_ros.bags.reader import bag_summary
     from ppc_ros.bags.series import load_bag_data
     from ppc_ros.tools.graph import DeliveryBudget, run_graph
@@ -98,7 +98,8 @@ def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_ro
     overrides = _overrides(seconds, planner_iterations)
     budget = DeliveryBudget(**VARIANTS[variant])
     summary, info = run_graph(scenario, overrides, mode=mode, rate=rate, bag_root=bag_root,
-                              executor=executor, budget=budget)
+                              executor=executor, budget=budget,
+                              domain_id=domain_id)
     steps = max(int(round(info.sim_time_s / 0.01)), 1)  # the watched window (CPU, wall)
     meta = bag_summary(info.bag)
     # the bag also holds the steps the plant made while the watcher stopped the run
@@ -156,6 +157,8 @@ def main() -> int:
     parser.add_argument('--planner-iterations', type=int, default=0,
                         help='cap every plan at this many PANOC iterations (0 = as '
                         "configured); 1 isolates the graph's own cost from the planner")
+    parser.add_argument('--domain-id', type=int, default=None,
+                        help='ROS_DOMAIN_ID of every graph run (default: a free one)')
     parser.add_argument('--bag-dir', default='/tmp/ppc_graph_bench_bags')
     parser.add_argument('--out', default=str(HERE / 'results' / 'graph_bench.json'))
     args = parser.parse_args()
@@ -180,7 +183,8 @@ def main() -> int:
     done: dict[str, list] = {}
     for executor, variant in runs * max(args.repeat, 1):
         graph = run_graph_once(args.scenario, args.sim_seconds, 'lockstep', 1.0,
-                               Path(args.bag_dir), executor, variant, args.planner_iterations)
+                               Path(args.bag_dir), executor, variant, args.planner_iterations,
+                               args.domain_id)
         key = f'lockstep_graph_{executor}_{variant}'
         done.setdefault(key, []).append(graph)
         print(f'ppc-graph --lockstep ({executor}, {variant}): '
@@ -204,7 +208,8 @@ def main() -> int:
             sim['speed_vs_real_time'] / results[key]['speed_vs_real_time'])
     if args.realtime > 0:
         rt = run_graph_once(args.scenario, args.realtime, 'realtime', 1.0, Path(args.bag_dir),
-                            planner_iterations=args.planner_iterations)
+                            planner_iterations=args.planner_iterations,
+                            domain_id=args.domain_id)
         results['realtime_graph'] = rt
         dl = rt['summary'].get('controller_deadlines') or {}
         print(f'ppc-graph --realtime: {rt["speed_vs_real_time"]:.3f}x, controller deadline '

@@ -52,9 +52,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
-from ppc_ros.conversions.state import joint_state_msg, odometry_msg
-from ppc_ros.conversions.time import clock_msg
-from ppc_ros.conversions.wrench import body_wrench_msg, wheel_torques_from_msg
+from ppc_ros.conversions.state import joint_state_cdr, odometry_cdr
+from ppc_ros.conversions.time import clock_cdr
+from ppc_ros.conversions.wrench import body_wrench_cdr, wheel_torques_from_cdr
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
 from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
@@ -229,17 +229,16 @@ class PlantNode(Node):
         self._last_diag_ns: int | None = None
         self._diag_wall = (time.monotonic(), 0)
 
-        # one message object per topic, refilled each step (publish serialises it at once)
-        self._odom_msg = Odometry()
-        self._js_msg = JointState()
-        self._dist_msg = WrenchStamped()
+        # The per-step topics go out as bytes built by the struct CDR codecs and the command
+        # comes in raw (no message objects: ≈0.1 ms less per step than rclpy's conversions).
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._clock_pub = self.create_publisher(ClockMsg, 'clock', reliable)
         self._odom_pub = self.create_publisher(Odometry, 'odom', reliable)
         self._js_pub = self.create_publisher(JointState, 'joint_states', reliable)
         self._dist_pub = self.create_publisher(WrenchStamped, 'disturbance', reliable)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
-        self.create_subscription(WrenchStamped, 'wheel_torque', self._on_command, reliable)
+        self.create_subscription(WrenchStamped, 'wheel_torque', self._on_command, reliable,
+                                 raw=True)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self._lockstep:
             check = min(0.05, v['lockstep_timeout'] / 4, v['startup_republish_period'] / 2)
@@ -276,9 +275,9 @@ class PlantNode(Node):
     def _t_ns(self) -> int:
         return self._k * self._ts_ns
 
-    def _on_command(self, msg: WrenchStamped) -> None:
+    def _on_command(self, data: bytes) -> None:
         try:
-            stamp, tau = wheel_torques_from_msg(msg, self._params, self._base_frame)
+            stamp, tau = wheel_torques_from_cdr(data, self._params, self._base_frame)
         except InputError as exc:
             self._rejected += 1
             self._warn(f'/wheel_torque rejected (last valid command kept): {exc}')
@@ -346,19 +345,19 @@ class PlantNode(Node):
 
     def _publish(self, state: PlantState, force: bool = False) -> None:
         t_ns, k, v = self._t_ns, self._k, self._values
+        # /clock first: on obstacle ticks the obstacle publisher → planner → controller chain
+        # starts from it; then the controller's inputs; then what only viewers and bags use.
         if force or k % v['clock_divider'] == 0:
-            self._clock_pub.publish(clock_msg(t_ns))
+            self._clock_pub.publish(clock_cdr(t_ns))
         if force or k % v['odom_divider'] == 0:
-            self._odom_pub.publish(odometry_msg(t_ns, state.pose, state.body_twist,
-                                                self._odom_frame, self._base_frame,
-                                                out=self._odom_msg))
+            self._odom_pub.publish(odometry_cdr(t_ns, state.pose, state.body_twist,
+                                                self._odom_frame, self._base_frame))
         if force or k % v['joint_states_divider'] == 0:
-            self._js_pub.publish(joint_state_msg(t_ns, state.wheel_velocity,
-                                                 state.applied_torque, self._params,
-                                                 out=self._js_msg))
+            self._js_pub.publish(joint_state_cdr(t_ns, state.wheel_velocity,
+                                                 state.applied_torque, self._params))
         if force or k % v['disturbance_divider'] == 0:
-            self._dist_pub.publish(body_wrench_msg(t_ns, state.lumped_disturbance,
-                                                   self._base_frame, out=self._dist_msg))
+            self._dist_pub.publish(body_wrench_cdr(t_ns, state.lumped_disturbance,
+                                                   self._base_frame))
         self._last_publish_wall = time.monotonic()
         period_ns = v['diagnostics_period'] * _NS
         if self._last_diag_ns is None or t_ns - self._last_diag_ns >= period_ns:

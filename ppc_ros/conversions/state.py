@@ -15,17 +15,35 @@ Wire format:
 Readers give back arrays (heading through ``geometry.quaternion_to_yaw``, Ω through
 ``model.wheel_rates_to_velocity``) and raise ``InputError`` on NaN, a wrong frame or missing
 joints.
+
+Two codecs give the same bytes and values: message objects (:func:`odometry_msg`,
+:func:`odometry_to_arrays`, :func:`joint_state_msg`, :func:`joint_state_to_arrays`) and a
+struct CDR codec for the per-step hot path (publish bytes, raw subscriptions):
+:func:`odometry_cdr`, :func:`odometry_cdr_to_arrays`, :func:`joint_state_cdr`,
+:func:`joint_state_cdr_to_arrays`. rclpy's deserialisation of an Odometry costs ≈40 µs, the
+CDR reader ≈5 µs.
 """
 
 from __future__ import annotations
 
 import math
+import struct
+from functools import lru_cache
 
 import numpy as np
 from nav_msgs.msg import Odometry
 from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
 
+from ppc_ros.conversions.cdr import (
+    ENCAP_LE,
+    Reader,
+    check_finite,
+    is_little_endian_cdr,
+    pad,
+    stamp_bytes,
+    string_bytes,
+)
 from ppc_ros.conversions.time import ns_to_stamp, stamp_to_ns
 from ppc_ros.errors import InputError
 from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion
@@ -44,6 +62,11 @@ __all__ = [
     'joint_state_msg',
     'joint_state_to_arrays',
     'joint_state_to_wheel_velocity',
+    'odometry_cdr',
+    'odometry_cdr_to_arrays',
+    'joint_state_cdr',
+    'joint_state_cdr_to_arrays',
+    'joint_state_cdr_to_wheel_velocity',
 ]
 
 
@@ -176,3 +199,161 @@ def joint_state_to_wheel_velocity(
     """JointState → ``(t_ns, Ω (2,) [v, ω])`` (see :func:`joint_state_to_arrays`)."""
     t_ns, omega, _ = joint_state_to_arrays(msg, params)
     return t_ns, omega
+
+
+# --- CDR codec (XCDR1 little endian; layouts in ppc_ros.conversions.cdr) -------------------
+#
+# Odometry: stamp, frame_id, child_frame_id, [pad to 8], pose 7 f64 (position xyz,
+# orientation xyzw), 36 f64 covariance, twist 6 f64 (linear xyz, angular xyz), 36 f64.
+# JointState: stamp, frame_id (''), names, position[], velocity[], effort[].
+
+_ZEROS36 = bytes(8 * 36)
+_POSE = struct.Struct('<7d')
+_TWIST = struct.Struct('<6d')
+
+
+@lru_cache(maxsize=16)
+def _odometry_layout(frame_id: str, child_frame_id: str) -> bytes:
+    """The bytes between the stamp and the pose (frame ids and padding)."""
+    mid = string_bytes(frame_id)
+    mid += bytes(pad(8 + len(mid), 4))
+    mid += string_bytes(child_frame_id)
+    return mid + bytes(pad(8 + len(mid), 8))
+
+
+def odometry_cdr(
+    t_ns: int,
+    pose: NDArray[np.float64],
+    body_twist: NDArray[np.float64],
+    frame_id: str = 'odom',
+    child_frame_id: str = 'base_link',
+) -> bytes:
+    """Serialised Odometry, the bytes ``serialize_message(odometry_msg(...))`` gives."""
+    qx, qy, qz, qw = yaw_to_quaternion(float(pose[2]))
+    return b''.join((
+        ENCAP_LE, stamp_bytes(t_ns), _odometry_layout(frame_id, child_frame_id),
+        _POSE.pack(float(pose[0]), float(pose[1]), 0.0, qx, qy, qz, qw), _ZEROS36,
+        _TWIST.pack(float(body_twist[0]), float(body_twist[1]), 0.0, 0.0, 0.0,
+                    float(body_twist[2])), _ZEROS36,
+    ))
+
+
+def odometry_cdr_to_arrays(
+    data: bytes, frame_id: str = 'odom', child_frame_id: str = 'base_link'
+) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
+    """Serialised Odometry → ``(t_ns, pose, twist)`` as :func:`odometry_to_arrays` gives.
+
+    Data in another encapsulation is deserialised with rclpy first.
+
+    Raises:
+        InputError: as :func:`odometry_to_arrays`, or truncated data.
+
+    """
+    if not is_little_endian_cdr(data):
+        return odometry_to_arrays(_deserialise(data, Odometry, 'odometry'), frame_id,
+                                  child_frame_id)
+    r = Reader(data, 'odometry')
+    t_ns = r.stamp_ns()
+    frame = r.string()
+    child = r.string()
+    if frame != frame_id:
+        raise InputError(f'odometry header.frame_id: expected {frame_id!r}, got {frame!r}')
+    if child != child_frame_id:
+        raise InputError(f'odometry child_frame_id: expected {child_frame_id!r}, '
+                         f'got {child!r}')
+    px, py, _, qx, qy, qz, qw = r.f64(7)
+    r.skip(8 * 36)
+    vx, vy, _, _, _, wz = r.f64(6)
+    r.skip(8 * 36)
+    check_finite('odometry pose', (px, py, qx, qy, qz, qw))
+    check_finite('odometry twist', (vx, vy, wz))
+    if qx * qx + qy * qy + qz * qz + qw * qw < 1e-12:
+        raise InputError('odometry pose.orientation: zero quaternion')
+    return (t_ns, np.array([px, py, quaternion_to_yaw(qx, qy, qz, qw)]),
+            np.array([vx, vy, wz]))
+
+
+@lru_cache(maxsize=4)
+def _joint_state_names() -> bytes:
+    """frame_id '' and the two wheel joint names, from offset 8 (after the stamp)."""
+    out = string_bytes('')
+    out += bytes(pad(8 + len(out), 4)) + struct.pack('<I', len(WHEEL_JOINTS))
+    for name in WHEEL_JOINTS:
+        out += bytes(pad(8 + len(out), 4)) + string_bytes(name)
+    return out + bytes(pad(8 + len(out), 4)) + struct.pack('<I', 0)  # position: empty
+
+
+def joint_state_cdr(
+    t_ns: int,
+    wheel_velocity: NDArray[np.float64],
+    applied_torque: NDArray[np.float64],
+    params: VehicleParams,
+) -> bytes:
+    """Serialised JointState, the bytes ``serialize_message(joint_state_msg(...))`` gives."""
+    names = _joint_state_names()
+    rate_r, rate_l = velocity_to_wheel_rates(params, float(wheel_velocity[0]),
+                                             float(wheel_velocity[1]))
+    pos = 8 + len(names)  # velocity count at pos (4-aligned), then 8-aligned values
+    gap = bytes(pad(pos + 4, 8))
+    # effort count after 16 bytes of velocity: same alignment as the velocity count
+    return b''.join((ENCAP_LE, stamp_bytes(t_ns), names, b'\x02\x00\x00\x00', gap,
+                     struct.pack('<2d', rate_r, rate_l), b'\x02\x00\x00\x00', gap,
+                     struct.pack('<2d', float(applied_torque[0]), float(applied_torque[1]))))
+
+
+def joint_state_cdr_to_arrays(
+    data: bytes, params: VehicleParams
+) -> tuple[int, NDArray[np.float64], NDArray[np.float64] | None]:
+    """Serialised JointState → ``(t_ns, Ω, effort or None)`` as :func:`joint_state_to_arrays`.
+
+    Raises:
+        InputError: as :func:`joint_state_to_arrays`, or truncated data.
+
+    """
+    if not is_little_endian_cdr(data):
+        return joint_state_to_arrays(_deserialise(data, JointState, 'joint_states'), params)
+    r = Reader(data, 'joint_states')
+    t_ns = r.stamp_ns()
+    r.string()  # frame_id
+    n = r.u32()
+    if n > len(data):
+        raise InputError(f'joint_states: {n} names exceed the data')
+    names = [r.string() for _ in range(n)]
+    r.f64_seq()  # position
+    velocity = r.f64_seq()
+    effort_all = r.f64_seq()
+    idx = []
+    for joint in WHEEL_JOINTS:
+        if joint not in names:
+            raise InputError(f'joint_states: joint {joint!r} missing (got {names!r})')
+        idx.append(names.index(joint))
+    if len(velocity) != n:
+        raise InputError(f'joint_states velocity: expected {n} values (one per name), got '
+                         f'{len(velocity)}')
+    rate_r, rate_l = velocity[idx[0]], velocity[idx[1]]
+    check_finite('joint_states velocity', (rate_r, rate_l))
+    effort = None
+    if effort_all:
+        if len(effort_all) != n:
+            raise InputError(f'joint_states effort: expected {n} values (one per name) or '
+                             f'none, got {len(effort_all)}')
+        effort = np.array([effort_all[idx[0]], effort_all[idx[1]]])
+        check_finite('joint_states effort', effort)
+    return t_ns, np.array(wheel_rates_to_velocity(params, rate_r, rate_l)), effort
+
+
+def joint_state_cdr_to_wheel_velocity(
+    data: bytes, params: VehicleParams
+) -> tuple[int, NDArray[np.float64]]:
+    """Serialised JointState → ``(t_ns, Ω (2,) [v, ω])``."""
+    t_ns, omega, _ = joint_state_cdr_to_arrays(data, params)
+    return t_ns, omega
+
+
+def _deserialise(data: bytes, msg_type, what: str):
+    from rclpy.serialization import deserialize_message
+
+    try:
+        return deserialize_message(bytes(data), msg_type)
+    except Exception as exc:  # noqa: BLE001 - the C deserialiser raises bare exceptions
+        raise InputError(f'{what}: cannot deserialise ({exc})') from None

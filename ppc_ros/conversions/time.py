@@ -5,6 +5,8 @@ from __future__ import annotations
 from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 
+from ppc_ros.conversions.cdr import ENCAP_LE, stamp_bytes
+
 _NS = 1_000_000_000
 
 
@@ -22,3 +24,8 @@ def stamp_to_ns(stamp: Time) -> int:
 def clock_msg(t_ns: int) -> Clock:
     """rosgraph_msgs/Clock at ``t_ns``."""
     return Clock(clock=ns_to_stamp(t_ns))
+
+
+def clock_cdr(t_ns: int) -> bytes:
+    """Serialised rosgraph_msgs/Clock at ``t_ns`` (the bytes of ``clock_msg``)."""
+    return ENCAP_LE + stamp_bytes(t_ns)

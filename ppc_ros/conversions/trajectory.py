@@ -41,6 +41,7 @@ from nav_msgs.msg import Path
 from numpy.typing import NDArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from ppc_ros.conversions.cdr import ENCAP_LE, pad, string_bytes
 from ppc_ros.conversions.time import ns_to_stamp, stamp_to_ns
 from ppc_ros.errors import InputError
 from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion
@@ -205,7 +206,6 @@ def trajectory_msg_to_arrays(msg: MultiDOFJointTrajectory) -> TrajectoryArrays:
 # A point that starts 8-aligned is 184 bytes; one that starts at 4 mod 8 has no pad after
 # its first count and is 180 bytes; either way every following point starts 8-aligned.
 
-_ENCAP = b'\x00\x01\x00\x00'
 _POINT = np.dtype(
     [
         ('n_tr', '<u4'), ('pad0', '<u4'), ('tr', '<f8', (7,)),
@@ -215,16 +215,6 @@ _POINT = np.dtype(
     ]
 )
 assert _POINT.itemsize == 184
-
-
-def _cdr_string(s: str, pos: int) -> bytes:
-    """CDR string at offset ``pos`` (4-aligned): length incl. NUL, bytes, NUL."""
-    raw = s.encode('utf-8') + b'\x00'
-    return struct.pack('<I', len(raw)) + raw
-
-
-def _pad(pos: int, align: int) -> int:
-    return (-pos) % align
 
 
 def plan_to_trajectory_cdr(t_ns: int, plan: Any, frame_id: str = 'odom') -> bytes:
@@ -237,11 +227,11 @@ def plan_to_trajectory_cdr(t_ns: int, plan: Any, frame_id: str = 'odom') -> byte
     offsets = stage_offsets_ns(times)
     t_ns = int(t_ns)
     head = bytearray(struct.pack('<iI', t_ns // _NS, t_ns % _NS))
-    head += _cdr_string(frame_id, len(head))
-    head += b'\x00' * _pad(len(head), 4)
+    head += string_bytes(frame_id)
+    head += b'\x00' * pad(len(head), 4)
     head += struct.pack('<I', 1)
-    head += _cdr_string(JOINT, len(head))
-    head += b'\x00' * _pad(len(head), 4)
+    head += string_bytes(JOINT)
+    head += b'\x00' * pad(len(head), 4)
     head += struct.pack('<I', n)
     pts = np.zeros(n, dtype=_POINT)
     pts['n_tr'] = 1
@@ -263,11 +253,11 @@ def plan_to_trajectory_cdr(t_ns: int, plan: Any, frame_id: str = 'odom') -> byte
     if len(head) % 8 == 4:
         # The first point starts at 4 mod 8: its transform count needs no padding after it.
         body = body[:4] + body[8:]
-    return _ENCAP + bytes(head) + body
+    return ENCAP_LE + bytes(head) + body
 
 
 def _read_string(data: memoryview, pos: int) -> tuple[str, int]:
-    pos += _pad(pos, 4)
+    pos += pad(pos, 4)
     (length,) = struct.unpack_from('<I', data, pos)
     pos += 4
     if length < 1 or pos + length > len(data):
@@ -291,7 +281,7 @@ def trajectory_cdr_to_arrays(data: bytes) -> TrajectoryArrays:
     try:
         sec, nsec = struct.unpack_from('<iI', buf, 0)
         frame_id, pos = _read_string(buf, 8)
-        pos += _pad(pos, 4)
+        pos += pad(pos, 4)
         (n_names,) = struct.unpack_from('<I', buf, pos)
         pos += 4
         names = []
@@ -300,7 +290,7 @@ def trajectory_cdr_to_arrays(data: bytes) -> TrajectoryArrays:
             names.append(name)
         if names != [JOINT]:
             raise InputError(f'reference_trajectory: joint_names must be [{JOINT!r}], got {names}')
-        pos += _pad(pos, 4)
+        pos += pad(pos, 4)
         (n,) = struct.unpack_from('<I', buf, pos)
         pos += 4
     except struct.error as exc:

@@ -8,16 +8,31 @@
   ignored when read (a differential drive cannot apply them), but must be finite.
 * ``/disturbance`` (plant truth) and ``/disturbance_estimate`` (ESO): a body wrench
   [F, T] (N, N·m) in ``base_link`` in the same two fields.
+
+The struct CDR codec (:func:`body_wrench_cdr`, :func:`wheel_torque_cdr`,
+:func:`body_wrench_from_cdr`, :func:`wheel_torques_from_cdr`) gives the same bytes and values
+without message objects, for publishing bytes and raw subscriptions on the per-step path.
 """
 
 from __future__ import annotations
 
 import math
+import struct
+from functools import lru_cache
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from numpy.typing import NDArray
 
+from ppc_ros.conversions.cdr import (
+    ENCAP_LE,
+    Reader,
+    check_finite,
+    is_little_endian_cdr,
+    pad,
+    stamp_bytes,
+    string_bytes,
+)
 from ppc_ros.conversions.time import ns_to_stamp, stamp_to_ns
 from ppc_ros.errors import InputError
 from ppc_ros.model import VehicleParams, wheel_torques_to_wrench, wrench_to_wheel_torques
@@ -27,6 +42,11 @@ __all__ = [
     'body_wrench_from_msg',
     'wheel_torque_msg',
     'wheel_torques_from_msg',
+    'body_wrench_cdr',
+    'body_wrench_from_cdr',
+    'wheel_torque_cdr',
+    'wheel_torques_from_cdr',
+    'twist_cdr',
 ]
 
 
@@ -92,3 +112,75 @@ def wheel_torques_from_msg(
     """
     t_ns, (force, torque) = body_wrench_from_msg(msg, frame_id)
     return t_ns, np.array(wrench_to_wheel_torques(params, float(force), float(torque)))
+
+
+# --- CDR codec: stamp, frame_id, [pad to 8], force xyz, torque xyz (6 float64) -----------
+_WRENCH = struct.Struct('<6d')
+
+
+@lru_cache(maxsize=16)
+def _frame_bytes(frame_id: str) -> bytes:
+    out = string_bytes(frame_id)
+    return out + bytes(pad(8 + len(out), 8))
+
+
+def body_wrench_cdr(t_ns: int, wrench: NDArray[np.float64], frame_id: str = 'base_link') -> bytes:
+    """Serialised WrenchStamped, the bytes of ``serialize_message(body_wrench_msg(...))``."""
+    return b''.join((ENCAP_LE, stamp_bytes(t_ns), _frame_bytes(frame_id),
+                     _WRENCH.pack(float(wrench[0]), 0.0, 0.0, 0.0, 0.0, float(wrench[1]))))
+
+
+def wheel_torque_cdr(
+    t_ns: int,
+    tau: NDArray[np.float64],
+    params: VehicleParams,
+    frame_id: str = 'base_link',
+) -> bytes:
+    """Wheel torques (τR, τL) (N·m) → serialised WrenchStamped [F, T] = B τ at ``t_ns``."""
+    return body_wrench_cdr(
+        t_ns, wheel_torques_to_wrench(params, float(tau[0]), float(tau[1])), frame_id)
+
+
+def body_wrench_from_cdr(
+    data: bytes, frame_id: str = 'base_link'
+) -> tuple[int, NDArray[np.float64]]:
+    """Serialised WrenchStamped → ``(t_ns, [F, T])`` as :func:`body_wrench_from_msg`.
+
+    Raises:
+        InputError: as :func:`body_wrench_from_msg`, or truncated data.
+
+    """
+    if not is_little_endian_cdr(data):
+        from rclpy.serialization import deserialize_message
+
+        try:
+            msg = deserialize_message(bytes(data), WrenchStamped)
+        except Exception as exc:  # noqa: BLE001 - the C deserialiser raises bare exceptions
+            raise InputError(f'wrench: cannot deserialise ({exc})') from None
+        return body_wrench_from_msg(msg, frame_id)
+    r = Reader(data, 'wrench')
+    t_ns = r.stamp_ns()
+    frame = r.string()
+    if frame != frame_id:
+        raise InputError(f'wrench header.frame_id: expected {frame_id!r}, got {frame!r}')
+    w = r.f64(6)
+    check_finite('wrench', w)
+    return t_ns, np.array([w[0], w[5]])
+
+
+def wheel_torques_from_cdr(
+    data: bytes, params: VehicleParams, frame_id: str = 'base_link'
+) -> tuple[int, NDArray[np.float64]]:
+    """Serialised WrenchStamped → ``(t_ns, (τR, τL) = B⁻¹[F, T])`` (N·m, not saturated).
+
+    Raises:
+        InputError: as :func:`wheel_torques_from_msg`, or truncated data.
+
+    """
+    t_ns, (force, torque) = body_wrench_from_cdr(data, frame_id)
+    return t_ns, np.array(wrench_to_wheel_torques(params, float(force), float(torque)))
+
+
+def twist_cdr(v: float, omega: float) -> bytes:
+    """Serialised geometry_msgs/Twist with linear.x = v (m/s), angular.z = ω (rad/s)."""
+    return ENCAP_LE + _WRENCH.pack(float(v), 0.0, 0.0, 0.0, 0.0, float(omega))

@@ -51,10 +51,9 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from ppc_ros.control import ControllerSettings, TrackingController
 from ppc_ros.control.settings import PARAMETER_RANGES as _CONTROLLER_RANGES
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
-from ppc_ros.conversions.state import joint_state_to_wheel_velocity, odometry_to_arrays
-from ppc_ros.conversions.time import stamp_to_ns
-from ppc_ros.conversions.trajectory import cdr_stamp_ns, cmd_vel_msg, trajectory_cdr_to_arrays
-from ppc_ros.conversions.wrench import body_wrench_msg, wheel_torque_msg
+from ppc_ros.conversions.state import joint_state_cdr_to_wheel_velocity, odometry_cdr_to_arrays
+from ppc_ros.conversions.trajectory import cdr_stamp_ns, trajectory_cdr_to_arrays
+from ppc_ros.conversions.wrench import body_wrench_cdr, twist_cdr, wheel_torque_cdr
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.geometry import ns_to_seconds
 from ppc_ros.model import VehicleParams
@@ -178,8 +177,10 @@ class ControllerNode(Node):
         self._dist_pub = self.create_publisher(WrenchStamped, 'disturbance_estimate', reliable)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
         self._ref_topic = self.resolve_topic_name('reference_trajectory')
-        self.create_subscription(Odometry, 'odom', self._on_odom, reliable)
-        self.create_subscription(JointState, 'joint_states', self._on_joint_states, reliable)
+        # raw subscriptions + the struct CDR codecs: no message objects on the per-step path
+        self.create_subscription(Odometry, 'odom', self._on_odom, reliable, raw=True)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, reliable,
+                                 raw=True)
         self.create_subscription(MultiDOFJointTrajectory, 'reference_trajectory',
                                  self._on_reference, reliable, raw=True)
         self._wait_timer = self.create_timer(
@@ -224,20 +225,29 @@ class ControllerNode(Node):
             self._warned[key] = now
             self.get_logger().warning(text)
 
-    def _on_odom(self, msg: Odometry) -> None:
-        t = stamp_to_ns(msg.header.stamp)
+    def _on_odom(self, data: bytes) -> None:
         try:
-            t_ns, pose, _ = odometry_to_arrays(msg)
+            t = cdr_stamp_ns(data)
+        except InputError as exc:
+            self._warn('odom', f'odom ignored (last good pose kept): {exc}')
+            return
+        try:
+            t_ns, pose, _ = odometry_cdr_to_arrays(data)
             self._pose, self._pose_t = pose, t_ns
         except InputError as exc:
             self._warn('odom', f'odom ignored (last good pose kept): {exc}')
         self._odom_seen = max(self._odom_seen, t)
         self._try_step()
 
-    def _on_joint_states(self, msg: JointState) -> None:
-        t = stamp_to_ns(msg.header.stamp)
+    def _on_joint_states(self, data: bytes) -> None:
         try:
-            t_ns, omega = joint_state_to_wheel_velocity(msg, self._nominal)
+            t = cdr_stamp_ns(data)
+        except InputError as exc:
+            self._warn('joint_states',
+                       f'joint_states ignored (last good wheel speeds kept): {exc}')
+            return
+        try:
+            t_ns, omega = joint_state_cdr_to_wheel_velocity(data, self._nominal)
             self._omega, self._omega_t = np.asarray(omega, dtype=np.float64), t_ns
         except InputError as exc:
             self._warn('joint_states',
@@ -325,12 +335,12 @@ class ControllerNode(Node):
 
     def _publish(self, t_ns: int, out) -> None:
         tau = out.torque
-        self._torque_pub.publish(wheel_torque_msg(t_ns, tau, self._nominal, self._frame))
+        self._torque_pub.publish(wheel_torque_cdr(t_ns, tau, self._nominal, self._frame))
         k = t_ns // self._ts_ns  # step index of the stamp (watchdog holds: the step before)
         if k % self._values['cmd_vel_divider'] == 0:
-            self._cmd_pub.publish(cmd_vel_msg(out.cmd_velocity[0], out.cmd_velocity[1]))
+            self._cmd_pub.publish(twist_cdr(out.cmd_velocity[0], out.cmd_velocity[1]))
         if k % self._values['disturbance_estimate_divider'] == 0:
-            self._dist_pub.publish(body_wrench_msg(t_ns, out.disturbance_estimate,
+            self._dist_pub.publish(body_wrench_cdr(t_ns, out.disturbance_estimate,
                                                    self._frame))
         changed = out.watchdog != self._watchdog
         if not changed and (t_ns - self._last_diag) * 1e-9 < self._values['diagnostics_period']:

@@ -40,13 +40,12 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
 from ppc_ros.conversions.obstacles import pointcloud_to_obstacles
-from ppc_ros.conversions.state import odometry_to_arrays
+from ppc_ros.conversions.state import odometry_cdr_to_arrays
 from ppc_ros.conversions.trajectory import (
     cdr_stamp_ns,
     goal_to_array,
@@ -236,8 +235,7 @@ class PlannerNode(Node):
             return
         self._odom_parsed_t = self._odom_raw_t
         try:
-            msg = deserialize_message(self._odom_raw, Odometry)
-            t_ns, pose, twist = odometry_to_arrays(msg)
+            t_ns, pose, twist = odometry_cdr_to_arrays(self._odom_raw, self._frame)
             self._sup.set_odometry(t_ns, pose, (twist[0], twist[2]))
         except InputError as exc:
             self._warn('odom', f'odom ignored (last good state kept): {exc}')
