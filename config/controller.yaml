@@ -19,10 +19,10 @@ controller:
     cmd_vel_divider: 1
     disturbance_estimate_divider: 1
     # --- control law (ControllerSettings): k_x, k_y, k_theta written by ppc-tune ------------
-    # ppc-tune: seed 0, references straight,circle,figure_eight,reversing, paper disturbance, ISE 0.4301 -> 0.3636
-    k_x: 8.41505448491715
-    k_y: 51.21288843681318
-    k_theta: 5.15795556175337
+    # ppc-tune: seed 0, references straight,circle,figure_eight,reversing, paper disturbance, ISE 0.3395 -> 0.3189
+    k_x: 9.710863605792854
+    k_y: 16.724386468302875
+    k_theta: 6.380469935038705
     k_theta_rest: 1.0
     k_v: 10.0
     k_omega: 10.0
