@@ -50,6 +50,9 @@ VARIANTS = {  # name -> DeliveryBudget keyword arguments
 }
 
 
+UNRECORDED_WITH_ODOM = ('/plant_state',)
+
+
 def _overrides(seconds: float, planner_iterations: int) -> dict:
     out = {'time_limit_s': seconds, 'sim.stop_at_goal': False, 'sim.stop_on_collision': False}
     if planner_iterations > 0:  # the loop's own cost: every plan one PANOC iteration
@@ -106,7 +109,13 @@ def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_ro
     bag_steps = max(meta.topics['/odom'].count if '/odom' in meta.topics else steps, 1)
     per_step = {name: t.count / bag_steps for name, t in sorted(meta.topics.items())}
     subs = info.subscribers or {}
-    # the recorder subscribes to every topic; the counts were taken with every node up
+    # /plant_state (the controller's one state input) is not recorded: the plant publishes
+    # it at every step together with /odom, so it has /odom's count
+    for name in UNRECORDED_WITH_ODOM:
+        if subs.get(name) and '/odom' in per_step:
+            per_step[name] = per_step['/odom']
+    # the recorder subscribes to every recorded topic; the counts were taken with every
+    # node up
     receivers = {name: subs.get(name, 0) for name in per_step}
     deliveries = {name: per_step[name] * receivers[name] for name in per_step}
     cpu_ms = {name: 1e3 * s / steps for name, s in sorted((info.cpu_s or {}).items())}

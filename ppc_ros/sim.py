@@ -8,13 +8,16 @@ nanosecond sim time, ``t_k = k·Ts`` with ``Ts = 0.01 s``. At each step k:
 2. planning tick (``k % plan_every == 0``): the planning supervisor (the same class the
    planner node runs) plans from the plant state at ``t_k`` as ``/odom`` delivers it;
 3. the tracking supervisor (the same class the controller node runs) computes the wheel
-   torques from ``/odom`` + ``/joint_states`` at ``t_k`` and the latest reference;
+   torques from ``/plant_state`` at ``t_k`` (what ``ppc-graph`` feeds the controller:
+   ``/odom``'s pose and ``/joint_states``' wheel rates in one message) and the latest
+   reference;
 4. the plant integrates the torques (as ``/wheel_torque`` delivers them) over
    ``[t_k, t_{k+1})``.
 
 With ``wire=True`` (the default) every value that a message would change on its way through
-DDS is passed through the same pure round trip the conversions use: headings through
-``geometry.yaw_to_quaternion``/``quaternion_to_yaw``, wheel speeds through
+DDS is passed through the same pure round trip the conversions use: the planner's heading
+through ``geometry.yaw_to_quaternion``/``quaternion_to_yaw`` (``/odom``; the controller's
+arrives as a float64 joint position of ``/plant_state``, unchanged), wheel speeds through
 ``model.velocity_to_wheel_rates``/``wheel_rates_to_velocity``, torques through
 ``model.wheel_torques_to_wrench``/``wrench_to_wheel_torques``, times through integer
 nanoseconds. That makes this loop and ``ppc-graph --lockstep`` follow identical floating-
@@ -558,7 +561,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
         if k == n_max - 1:
             break
         if wire:
-            pose_in = (float(pose[0]), float(pose[1]), wire_yaw(float(pose[2])))
+            pose_in = (float(pose[0]), float(pose[1]), wire_yaw(float(pose[2])))  # /odom
             wv_in = wire_wheel_velocity(p_true, p_nom, float(wv[0]), float(wv[1]))
         else:
             pose_in, wv_in = pose, wv
@@ -570,7 +573,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
             plans.append(decision)
             if decision.plan is not None:
                 tracking.set_reference(reference_through_wire(decision.plan, t_ns))
-        out = tracking.step(t, pose_in, wv_in)
+        out = tracking.step(t, pose, wv_in)  # /plant_state: pose as is
         if out.watchdog == 'tracking':
             rp_a[k] = recorder.ref_pose
             rv_a[k] = recorder.ref_velocity

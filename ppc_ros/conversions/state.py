@@ -11,6 +11,14 @@ Wire format:
   rates (φ̇R, φ̇L) rad/s from ``model.velocity_to_wheel_rates(Ω)``; effort = applied
   (saturated) wheel torques (τR, τL) N·m; position empty (the plant does not track wheel
   angles).
+* ``/plant_state`` (sensor_msgs/JointState; the controller's one input per step in
+  ``ppc-graph``, so the per-step critical path carries one message instead of two): the
+  ``/odom`` pose and twist and the ``/joint_states`` wheel values in one message. Joints
+  ``base_x``, ``base_y`` (m), ``base_yaw`` (rad) — the planar pose in ``odom`` as joint
+  positions (the heading θ itself, a float64: no quaternion) with the body twist vx, vy
+  (m/s), ωz (rad/s) in ``base_link`` as their velocities — then ``right_wheel_joint``,
+  ``left_wheel_joint`` with the wheel rates as velocity and the applied torques as effort.
+  Values a joint does not have (wheel angles, efforts of the base joints) are NaN.
 
 Readers give back arrays (heading through ``geometry.quaternion_to_yaw``, Ω through
 ``model.wheel_rates_to_velocity``) and raise ``InputError`` on NaN, a wrong frame or missing
@@ -67,7 +75,15 @@ __all__ = [
     'joint_state_cdr',
     'joint_state_cdr_to_arrays',
     'joint_state_cdr_to_wheel_velocity',
+    'PLANT_STATE_JOINTS',
+    'plant_state_msg',
+    'plant_state_cdr',
+    'plant_state_to_arrays',
+    'plant_state_cdr_to_arrays',
 ]
+
+BASE_JOINTS = ('base_x', 'base_y', 'base_yaw')
+PLANT_STATE_JOINTS = BASE_JOINTS + WHEEL_JOINTS
 
 
 def _set_stamp(stamp, t_ns: int) -> None:
@@ -348,6 +364,127 @@ def joint_state_cdr_to_wheel_velocity(
     """Serialised JointState → ``(t_ns, Ω (2,) [v, ω])``."""
     t_ns, omega, _ = joint_state_cdr_to_arrays(data, params)
     return t_ns, omega
+
+
+def plant_state_msg(
+    t_ns: int,
+    pose: NDArray[np.float64],
+    body_twist: NDArray[np.float64],
+    wheel_velocity: NDArray[np.float64],
+    applied_torque: NDArray[np.float64],
+    params: VehicleParams,
+) -> JointState:
+    """The ``/plant_state`` JointState at ``t_ns`` (format in the module docstring)."""
+    nan = math.nan
+    msg = JointState()
+    _set_stamp(msg.header.stamp, t_ns)
+    msg.header.frame_id = 'odom'
+    msg.name = list(PLANT_STATE_JOINTS)
+    rate_r, rate_l = velocity_to_wheel_rates(params, float(wheel_velocity[0]),
+                                             float(wheel_velocity[1]))
+    msg.position = [float(pose[0]), float(pose[1]), float(pose[2]), nan, nan]
+    msg.velocity = [float(body_twist[0]), float(body_twist[1]), float(body_twist[2]),
+                    rate_r, rate_l]
+    msg.effort = [nan, nan, nan, float(applied_torque[0]), float(applied_torque[1])]
+    return msg
+
+
+@lru_cache(maxsize=4)
+def _plant_state_names() -> bytes:
+    """frame_id 'odom', the five joint names and the position count, from offset 8."""
+    out = string_bytes('odom')
+    out += bytes(pad(8 + len(out), 4)) + struct.pack('<I', len(PLANT_STATE_JOINTS))
+    for name in PLANT_STATE_JOINTS:
+        out += bytes(pad(8 + len(out), 4)) + string_bytes(name)
+    out += bytes(pad(8 + len(out), 4)) + struct.pack('<I', len(PLANT_STATE_JOINTS))
+    return out + bytes(pad(8 + len(out), 8))
+
+
+_FIVE = struct.Struct('<5d')
+_COUNT5 = struct.pack('<I', 5) + bytes(4)  # count, padding to 8
+_NAN2 = struct.pack('<2d', math.nan, math.nan)
+_NAN3 = struct.pack('<3d', math.nan, math.nan, math.nan)
+
+
+def plant_state_cdr(
+    t_ns: int,
+    pose: NDArray[np.float64],
+    body_twist: NDArray[np.float64],
+    wheel_velocity: NDArray[np.float64],
+    applied_torque: NDArray[np.float64],
+    params: VehicleParams,
+) -> bytes:
+    """Serialised ``/plant_state`` (the message of :func:`plant_state_msg`)."""
+    names = _plant_state_names()
+    rate_r, rate_l = velocity_to_wheel_rates(params, float(wheel_velocity[0]),
+                                             float(wheel_velocity[1]))
+    # the position values start 8-aligned; after their 40 bytes the velocity count is at
+    # 0 mod 8, so 4 padding bytes precede the velocity values; the same for the effort
+    return b''.join((
+        ENCAP_LE, stamp_bytes(t_ns), names,
+        struct.pack('<3d', float(pose[0]), float(pose[1]), float(pose[2])), _NAN2,
+        _COUNT5, _FIVE.pack(float(body_twist[0]), float(body_twist[1]),
+                            float(body_twist[2]), rate_r, rate_l),
+        _COUNT5, _NAN3, struct.pack('<2d', float(applied_torque[0]),
+                                    float(applied_torque[1])),
+    ))
+
+
+def _plant_state_values(
+    t_ns: int, names: list[str], position, velocity, params: VehicleParams
+) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
+    idx = []
+    for joint in PLANT_STATE_JOINTS:
+        if joint not in names:
+            raise InputError(f'plant_state: joint {joint!r} missing (got {names!r})')
+        idx.append(names.index(joint))
+    n = len(names)
+    if len(position) != n or len(velocity) != n:
+        raise InputError(f'plant_state: position and velocity need {n} values (one per '
+                         f'name), got {len(position)} and {len(velocity)}')
+    pose = (position[idx[0]], position[idx[1]], position[idx[2]])
+    rates = (velocity[idx[3]], velocity[idx[4]])
+    check_finite('plant_state pose', pose)
+    check_finite('plant_state wheel velocity', rates)
+    return t_ns, np.array(pose), np.array(wheel_rates_to_velocity(params, *rates))
+
+
+def plant_state_to_arrays(
+    msg: JointState, params: VehicleParams
+) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
+    """``/plant_state`` → ``(t_ns, pose (3,) [x, y, θ], Ω (2,) [v, ω])`` (Ω with ``params``).
+
+    Joints are found by name (any order, other joints ignored).
+
+    Raises:
+        InputError: a joint missing, lengths that do not match ``name``, non-finite values.
+
+    """
+    return _plant_state_values(stamp_to_ns(msg.header.stamp), list(msg.name),
+                               list(msg.position), list(msg.velocity), params)
+
+
+def plant_state_cdr_to_arrays(
+    data: bytes, params: VehicleParams
+) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
+    """Serialised ``/plant_state`` → as :func:`plant_state_to_arrays`.
+
+    Raises:
+        InputError: as :func:`plant_state_to_arrays`, or truncated data.
+
+    """
+    if not is_little_endian_cdr(data):
+        return plant_state_to_arrays(_deserialise(data, JointState, 'plant_state'), params)
+    r = Reader(data, 'plant_state')
+    t_ns = r.stamp_ns()
+    r.string()  # frame_id
+    n = r.u32()
+    if n > len(data):
+        raise InputError(f'plant_state: {n} names exceed the data')
+    names = [r.string() for _ in range(n)]
+    position = r.f64_seq()
+    velocity = r.f64_seq()
+    return _plant_state_values(t_ns, names, position, velocity, params)
 
 
 def _deserialise(data: bytes, msg_type, what: str):

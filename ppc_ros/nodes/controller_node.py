@@ -10,8 +10,14 @@ F and T of the saturated wheel torques), ``/cmd_vel`` (geometry_msgs/Twist, û_c
 ``cmd_vel_divider`` / ``disturbance_estimate_divider`` = n they go out only for stamps t_k
 with k mod n = 0 (default 1: every step); ``/wheel_torque`` always goes out every step.
 
+With ``state_input`` = ``plant_state`` (what ``ppc-graph`` runs) it takes the pose and the
+wheel rates from the plant's ``/plant_state`` instead (sensor_msgs/JointState, both in one
+message: one delivery per step instead of two; the heading arrives as a float64 joint
+position, not through a quaternion) and does not subscribe to /odom and /joint_states.
+
 When it computes (both modes): once per state stamp t_k, as soon as ``/odom`` and
-``/joint_states`` stamped t_k have both arrived; the command is stamped t_k. This needs no
+``/joint_states`` stamped t_k have both arrived (or ``/plant_state`` stamped t_k); the
+command is stamped t_k. This needs no
 timer, adds no sampling delay and gives the same sequence of steps on every run. In
 ``lockstep`` mode a planning tick (t_k a multiple of ``planner_period``) also waits for the
 ``/reference_trajectory`` stamped t_k — if a planner publishes — at most
@@ -51,7 +57,11 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from ppc_ros.control import ControllerSettings, TrackingController
 from ppc_ros.control.settings import PARAMETER_RANGES as _CONTROLLER_RANGES
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
-from ppc_ros.conversions.state import joint_state_cdr_to_wheel_velocity, odometry_cdr_to_arrays
+from ppc_ros.conversions.state import (
+    joint_state_cdr_to_wheel_velocity,
+    odometry_cdr_to_arrays,
+    plant_state_cdr_to_arrays,
+)
 from ppc_ros.conversions.trajectory import cdr_stamp_ns, trajectory_cdr_to_arrays
 from ppc_ros.conversions.wrench import body_wrench_cdr, twist_cdr, wheel_torque_cdr
 from ppc_ros.errors import ConfigError, InputError
@@ -83,6 +93,10 @@ NODE_SPECS = [
     ParamSpec('mode', 'realtime', 'realtime: compute on each /odom + /joint_states pair; '
               'lockstep: also wait for the plan stamped t_k on planning ticks',
               choices=('realtime', 'lockstep'), read_only=True),
+    ParamSpec('state_input', 'odom_joint_states', 'where the state comes from: '
+              'odom_joint_states (/odom pose + /joint_states wheel rates) or plant_state '
+              '(both in the one /plant_state message)',
+              choices=('odom_joint_states', 'plant_state'), read_only=True),
     ParamSpec('planner_period', 0.1, 'planner period; planning ticks are stamps that are '
               'multiples of it (plan_every = planner_period / control_period)', 's', 1e-3,
               10.0, read_only=True),
@@ -178,9 +192,13 @@ class ControllerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
         self._ref_topic = self.resolve_topic_name('reference_trajectory')
         # raw subscriptions + the struct CDR codecs: no message objects on the per-step path
-        self.create_subscription(Odometry, 'odom', self._on_odom, reliable, raw=True)
-        self.create_subscription(JointState, 'joint_states', self._on_joint_states, reliable,
-                                 raw=True)
+        if v['state_input'] == 'plant_state':
+            self.create_subscription(JointState, 'plant_state', self._on_plant_state,
+                                     reliable, raw=True)
+        else:
+            self.create_subscription(Odometry, 'odom', self._on_odom, reliable, raw=True)
+            self.create_subscription(JointState, 'joint_states', self._on_joint_states,
+                                     reliable, raw=True)
         self.create_subscription(MultiDOFJointTrajectory, 'reference_trajectory',
                                  self._on_reference, reliable, raw=True)
         self._wait_timer = self.create_timer(
@@ -252,6 +270,22 @@ class ControllerNode(Node):
         except InputError as exc:
             self._warn('joint_states',
                        f'joint_states ignored (last good wheel speeds kept): {exc}')
+        self._js_seen = max(self._js_seen, t)
+        self._try_step()
+
+    def _on_plant_state(self, data: bytes) -> None:
+        try:
+            t = cdr_stamp_ns(data)
+        except InputError as exc:
+            self._warn('plant_state', f'plant_state ignored (last good state kept): {exc}')
+            return
+        try:
+            t_ns, pose, omega = plant_state_cdr_to_arrays(data, self._nominal)
+            self._pose, self._pose_t = pose, t_ns
+            self._omega, self._omega_t = omega, t_ns
+        except InputError as exc:
+            self._warn('plant_state', f'plant_state ignored (last good state kept): {exc}')
+        self._odom_seen = max(self._odom_seen, t)
         self._js_seen = max(self._js_seen, t)
         self._try_step()
 

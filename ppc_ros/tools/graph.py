@@ -68,8 +68,9 @@ NODES: dict[str, str] = {
 # Before the plant starts: every other node is up and subscribed (the recorder subscribes to
 # every topic, so it is in each subscriber count).
 BEFORE_PLANT: dict[str, tuple[int, int]] = {
-    '/odom': (0, 3),  # -> planner, controller, recorder
-    '/joint_states': (0, 2),  # -> controller, recorder
+    '/plant_state': (0, 1),  # -> controller (its one state input per step)
+    '/odom': (0, 2),  # -> planner, recorder
+    '/joint_states': (0, 1),  # -> recorder
     '/clock': (0, 2),  # -> obstacles, recorder (+ every use_sim_time time source)
     '/obstacles': (1, 2),  # obstacles -> planner, recorder
     '/reference_trajectory': (1, 2),  # planner -> controller, recorder
@@ -78,8 +79,9 @@ BEFORE_PLANT: dict[str, tuple[int, int]] = {
 }
 # After the plant started: its publishers and its command subscription.
 WITH_PLANT: dict[str, tuple[int, int]] = {
-    '/odom': (1, 3),
-    '/joint_states': (1, 2),
+    '/plant_state': (1, 1),
+    '/odom': (1, 2),
+    '/joint_states': (1, 1),
     '/clock': (1, 2),
     '/wheel_torque': (1, 2),  # controller -> plant, recorder
 }
@@ -491,6 +493,7 @@ def _plant_parameters(c, mode: str, rate: float,
         'initial_omega': float(w0),
         'tau_max': p.tau_max,
         'clock_divider': c.options.obstacle_every,
+        'plant_state': True,
         'disturbance_divider': budget.viewer_divider,
         'lockstep_timeout': LOCKSTEP_WAIT_S,
     }
@@ -516,6 +519,7 @@ def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None
     sup = SupervisorSettings()  # what ppc_ros.sim's TrackingSupervisor uses
     return {
         'mode': mode,
+        'state_input': 'plant_state',
         'planner_period': 1.0 / c.options.planner_rate_hz,
         'reference_wait_timeout': LOCKSTEP_WAIT_S,
         'reference_timeout': sup.reference_timeout_s,

@@ -24,6 +24,10 @@ from ppc_ros.conversions.state import (
     odometry_cdr_to_arrays,
     odometry_msg,
     odometry_to_arrays,
+    plant_state_cdr,
+    plant_state_cdr_to_arrays,
+    plant_state_msg,
+    plant_state_to_arrays,
 )
 from ppc_ros.conversions.time import clock_cdr, clock_msg
 from ppc_ros.conversions.trajectory import cmd_vel_msg
@@ -145,3 +149,50 @@ def test_clock_and_twist_codecs_match_rclpy():
     v, w = RNG.normal(size=2)
     assert twist_cdr(v, w) == serialize_message(cmd_vel_msg(v, w))
     assert deserialize_message(twist_cdr(v, w), Twist) == cmd_vel_msg(v, w)
+
+
+def _nan_equal(a, b) -> bool:
+    return np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float),
+                          equal_nan=True)
+
+
+@pytest.mark.parametrize('t_ns', STAMPS)
+def test_plant_state_codec_matches_rclpy_and_carries_odom_and_joint_states(t_ns):
+    params = VehicleParams()
+    nominal = VehicleParams(r=0.101, b=0.26)
+    for _ in range(20):
+        pose, twist = RNG.normal(size=3) * 5, RNG.normal(size=3)
+        wv, tq = RNG.normal(size=2), RNG.normal(size=2) * 5
+        data = plant_state_cdr(t_ns, pose, twist, wv, tq, params)
+        msg = plant_state_msg(t_ns, pose, twist, wv, tq, params)
+        got = deserialize_message(data, JointState)
+        assert got.header == msg.header and list(got.name) == list(msg.name)
+        for field in ('position', 'velocity', 'effort'):
+            assert _nan_equal(getattr(got, field), getattr(msg, field)), field
+        mine = plant_state_cdr_to_arrays(serialize_message(msg), nominal)
+        ref = plant_state_to_arrays(msg, nominal)
+        assert mine[0] == ref[0] == t_ns
+        assert _same_bits(mine[1], ref[1]) and _same_bits(mine[2], ref[2])
+        # the heading as is (no quaternion); Ω exactly as /joint_states delivers it
+        assert _same_bits(mine[1], pose)
+        js = joint_state_cdr_to_arrays(joint_state_cdr(t_ns, wv, tq, params), nominal)
+        assert _same_bits(mine[2], js[1])
+        # the /odom twist and /joint_states efforts are in it too
+        assert _same_bits(np.asarray(got.velocity)[:3], twist)
+        assert _same_bits(np.asarray(got.effort)[3:], tq)
+
+
+def test_plant_state_reader_rejects_missing_joints_and_nan():
+    params = VehicleParams()
+    msg = plant_state_msg(0, np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(2), params)
+    msg.name = ['base_x', 'base_y', 'yaw', 'right_wheel_joint', 'left_wheel_joint']
+    with pytest.raises(InputError, match="'base_yaw' missing"):
+        plant_state_cdr_to_arrays(serialize_message(msg), params)
+    msg = plant_state_msg(0, np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(2), params)
+    msg.position[1] = math.nan
+    with pytest.raises(InputError, match='finite'):
+        plant_state_cdr_to_arrays(serialize_message(msg), params)
+    msg = plant_state_msg(0, np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(2), params)
+    msg.velocity = [0.0, 0.0]
+    with pytest.raises(InputError, match='one per name'):
+        plant_state_cdr_to_arrays(serialize_message(msg), params)

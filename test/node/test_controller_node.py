@@ -26,6 +26,8 @@ from ppc_ros.conversions.state import (
     joint_state_to_wheel_velocity,
     odometry_msg,
     odometry_to_arrays,
+    plant_state_msg,
+    plant_state_to_arrays,
 )
 from ppc_ros.conversions.time import stamp_to_ns
 from ppc_ros.conversions.trajectory import plan_to_trajectory_msg
@@ -56,6 +58,7 @@ def straight_plan(t_ns, x0=0.0, v=0.3, n=19, dt=0.1):
 def make_test_node(name):
     tn = RosTestNode(name)
     for topic, typ in (('/clock', Clock), ('/odom', Odometry), ('/joint_states', JointState),
+                       ('/plant_state', JointState),
                        ('/reference_trajectory', MultiDOFJointTrajectory)):
         tn.publisher(topic, typ)
     tn.collect('/wheel_torque', WrenchStamped)
@@ -65,8 +68,8 @@ def make_test_node(name):
     return tn
 
 
-def wait_ready(tn, proc):
-    tn.wait_for_node(proc, ['/odom', '/joint_states', '/reference_trajectory'],
+def wait_ready(tn, proc, inputs=('/odom', '/joint_states')):
+    tn.wait_for_node(proc, [*inputs, '/reference_trajectory'],
                      ['/wheel_torque', '/cmd_vel', '/disturbance_estimate', '/diagnostics'])
 
 
@@ -78,8 +81,9 @@ def diag_values(tn):
 class Loop:
     """Publishes the state of step k and keeps the expected command of each stamp."""
 
-    def __init__(self, tn):
+    def __init__(self, tn, plant_state=False):
         self.tn = tn
+        self.plant_state = plant_state  # feed /plant_state instead of /odom + /joint_states
         self.k = 0
         self.expected = TrackingSupervisor(TrackingController(SETTINGS, PARAMS))
         self.want = {}  # stamp -> expected WrenchStamped
@@ -104,14 +108,22 @@ class Loop:
             if nan_odom:
                 od.pose.pose.position.y = math.nan
             self.tn.clock(t_ns)
-            if odom_on:
-                self.tn.publish('/odom', od)
-            self.tn.publish('/joint_states', js)
+            if self.plant_state:
+                ps = plant_state_msg(t_ns, pose, np.zeros(3), omega, np.zeros(2), PARAMS)
+                self.tn.publish('/plant_state', ps)
+            else:
+                if odom_on:
+                    self.tn.publish('/odom', od)
+                self.tn.publish('/joint_states', js)
             if odom_on:
                 # what the node parses (the same conversions), then the same supervisor
-                if not nan_odom:
-                    self.last_pose = odometry_to_arrays(od)[1]
-                w = joint_state_to_wheel_velocity(js, PARAMS)[1]
+                if self.plant_state:  # the heading as is, Ω as /joint_states gives it
+                    _, self.last_pose, w = plant_state_to_arrays(ps, PARAMS)
+                    assert self.last_pose.tolist() == pose.tolist()
+                else:
+                    if not nan_odom:
+                        self.last_pose = odometry_to_arrays(od)[1]
+                    w = joint_state_to_wheel_velocity(js, PARAMS)[1]
                 out = self.expected.step(t_ns * 1e-9, self.last_pose, w)
                 self.want[t_ns] = (wheel_torque_msg(t_ns, out.torque, PARAMS), out.watchdog)
                 if wait:  # paced by the node: no wall-time assumption about its latency
@@ -268,6 +280,30 @@ def test_lockstep_waits_for_the_plan_of_a_planning_tick(ros_env):
         assert sorted(stamp_to_ns(m.header.stamp)
                       for m in tn.received['/disturbance_estimate']) == [0, 4 * TS, 8 * TS]
         assert proc.stop(signal.SIGTERM) == 0, proc.log()
+    finally:
+        tn.close()
+        if proc.alive():
+            proc.stop(signal.SIGKILL)
+
+
+def test_plant_state_input_one_message_per_step_same_commands(ros_env):
+    proc = NodeProcess('ppc_ros.nodes.controller_node',
+                       {**GAIN_ARGS, 'state_input': 'plant_state'},
+                       ros_env)
+    tn = make_test_node('controller_ps_test')
+    try:
+        wait_ready(tn, proc, inputs=('/plant_state',))
+        assert tn.node.count_subscribers('/odom') == 0
+        assert tn.node.count_subscribers('/joint_states') == 0
+        tn.spin_for(0.5)
+        loop = Loop(tn, plant_state=True)
+        plan = straight_plan(0)
+        loop.reference(plan, 0)
+        loop.step(30)
+        tn.spin_for(0.1)
+        assert_commands_match(tn, loop, [k * TS for k in range(30)])
+        assert {loop.want[k * TS][1] for k in range(30)} == {'tracking'}
+        assert proc.stop(signal.SIGINT) == 0, proc.log()
     finally:
         tn.close()
         if proc.alive():

@@ -18,7 +18,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from ppc_ros.conversions.diagnostics import parse_diagnostics
-from ppc_ros.conversions.state import joint_state_to_arrays, odometry_to_arrays
+from ppc_ros.conversions.state import (
+    joint_state_to_arrays,
+    odometry_to_arrays,
+    plant_state_to_arrays,
+)
 from ppc_ros.conversions.time import stamp_to_ns
 from ppc_ros.conversions.wrench import body_wrench_from_msg, wheel_torque_msg
 from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion
@@ -58,7 +62,8 @@ def probe():
     node = RosTestNode('plant_probe')
     node.publisher('/wheel_torque', WrenchStamped)
     for topic, kind in (('/clock', Clock), ('/odom', Odometry), ('/joint_states', JointState),
-                        ('/disturbance', WrenchStamped), ('/diagnostics', DiagnosticArray)):
+                        ('/plant_state', JointState), ('/disturbance', WrenchStamped),
+                        ('/diagnostics', DiagnosticArray)):
         node.collect(topic, kind)
     yield node
     node.close()
@@ -191,7 +196,8 @@ def test_realtime_topics_rates_commands_faults_and_sigint(ros_env, probe, proces
 def test_lockstep_waits_for_commands_and_matches_the_in_process_plant(ros_env, probe,
                                                                       processes):
     plant = _start(ros_env, probe, processes, 'mode:=lockstep', 'lockstep_timeout:=60.0',
-                   'startup_republish_period:=0.2', 'initial_x:=1.0', 'initial_theta:=0.5')
+                   'startup_republish_period:=0.2', 'initial_x:=1.0', 'initial_theta:=0.5',
+                   'plant_state:=true')
     rx = probe.received
     probe.wait_until(lambda: len(rx['/odom']) > 0, 30, 'the t_0 state')
     probe.spin_for(1.5)
@@ -221,6 +227,14 @@ def test_lockstep_waits_for_commands_and_matches_the_in_process_plant(ros_env, p
     assert pose[2] == quaternion_to_yaw(*yaw_to_quaternion(expected.pose[2]))
     assert twist.tolist() == expected.body_twist.tolist()
     assert len(set(_stamps(rx['/odom'])[-60:])) == 60
+    # /plant_state: the same state in one message (the heading as is), every step
+    probe.wait_until(lambda: max(_stamps(rx['/plant_state']), default=-1) == 60 * TS_NS, 10,
+                     'the last /plant_state')
+    ts, pose_s, omega_s = plant_state_to_arrays(rx['/plant_state'][-1], P)
+    assert ts == 60 * TS_NS and pose_s.tolist() == expected.pose.tolist()
+    assert omega_s.tolist() == joint_state_to_arrays(rx['/joint_states'][-1], P)[1].tolist()
+    assert list(rx['/plant_state'][-1].velocity)[:3] == twist.tolist()
+    assert set(range(1, 61)) <= {t // TS_NS for t in _stamps(rx['/plant_state'])}
     assert plant.stop(signal.SIGTERM) == 0, plant.output
 
 
