@@ -7,8 +7,9 @@ info ≤ 5 s, plot ≤ 20 s. Also compares the reader (rosbags + Jazzy typestore
 ``mcap`` raw records + ``rclpy.serialization.deserialize_message`` on every /odom message,
 as a ratio in the same run.
 
-Run: ``.venv/bin/python bench/bag_bench.py [--duration 600] [--keep DIR]``;
-writes ``bench/results/bag_bench.json``.
+Run: ``.venv/bin/python bench/bag_bench.py [--duration 600] [--keep DIR | --bag DIR]``;
+writes ``bench/results/bag_bench.json``. ``--bag`` times an existing bag (one written with
+``--keep``), so two versions of the code can be compared on the same bytes.
 """
 
 from __future__ import annotations
@@ -64,11 +65,14 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--duration', type=float, default=600.0, help='bag length (s)')
     ap.add_argument('--keep', default=None, help='write the bag here and keep it')
+    ap.add_argument('--bag', default=None, help='time this existing bag (no generation)')
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix='bag_bench_'))
-    bag = Path(args.keep) if args.keep else tmp / 'run'
+    bag = Path(args.bag or args.keep or tmp / 'run')
     try:
-        gen_s, _ = _timed(make_bag, bag, args.duration)
+        gen_s = None
+        if args.bag is None:
+            gen_s, _ = _timed(make_bag, bag, args.duration)
         info_s, info = _timed(info_dict, bag)
         info_nometrics_s, _ = _timed(info_dict, bag, metrics=False)
         plot_s, files = _timed(plot_bag, bag, tmp / 'plots')
@@ -79,9 +83,9 @@ def main() -> int:
             rclpy_s, n2 = None, None
         result = {
             'bench': 'bag_bench',
-            'command': f'.venv/bin/python bench/bag_bench.py --duration {args.duration:g}',
+            'command': ' '.join(['.venv/bin/python', 'bench/bag_bench.py', *sys.argv[1:]]),
             'machine': f'{platform.machine()}, {os.cpu_count()} cores (shared)',
-            'bag_duration_s': args.duration,
+            'bag_duration_s': info['duration_s'],
             'bag_messages': info['message_count'],
             'bag_size_mib': info['size_bytes'] / 2**20,
             'generate_s': gen_s,

@@ -16,6 +16,7 @@ from __future__ import annotations
 import struct
 
 import numpy as np
+from numpy.typing import NDArray
 
 _NS = 1_000_000_000
 
@@ -148,28 +149,57 @@ def joint_state(buf, c: Cursor | None = None) -> tuple[int, list[str], tuple, tu
     return t, names, _f64_seq(c), _f64_seq(c), _f64_seq(c)
 
 
-def trajectory(buf) -> tuple[int, list[tuple]]:
-    """trajectory_msgs/MultiDOFJointTrajectory → (stamp ns, points).
+# One MultiDOFJointTrajectoryPoint with one transform, velocity and acceleration, starting
+# 8-aligned (little endian): count, pad, 7 float64 (translation xyz, rotation xyzw), count,
+# pad, twist (6), count, pad, twist (6), time_from_start (int32 sec, uint32 nanosec). A point
+# that starts at 4 mod 8 has no pad after its first count (180 bytes); either way the next
+# point starts 8-aligned.
+_POINT = np.dtype([
+    ('n_tr', '<u4'), ('pad0', '<u4'), ('tr', '<f8', (7,)),
+    ('n_vel', '<u4'), ('pad1', '<u4'), ('vel', '<f8', (6,)),
+    ('n_acc', '<u4'), ('pad2', '<u4'), ('acc', '<f8', (6,)),
+    ('sec', '<i4'), ('nsec', '<u4'),
+])
+assert _POINT.itemsize == 184
 
-    Each point: (time_from_start ns, first transform (tx, ty, tz, qx, qy, qz, qw) or None,
-    first velocity twist (6,) or None, first acceleration twist (6,) or None).
+
+def trajectory(buf) -> tuple[int, NDArray[np.int64], NDArray, NDArray, NDArray]:
+    """trajectory_msgs/MultiDOFJointTrajectory → (stamp ns, offsets, transforms, twists, accels).
+
+    Arrays over the n points: ``time_from_start`` (n,) int64 ns, transform (n, 7)
+    (tx, ty, tz, qx, qy, qz, qw), velocity twist (n, 6), acceleration twist (n, 6).
+    Little-endian messages are read in one ``np.frombuffer``; others point by point.
+
+    Raises:
+        ValueError: a point without exactly one transform, velocity and acceleration.
+
     """
     c = Cursor(buf)
     t = c.header_ns()
     for _ in range(c.u32()):  # joint_names
         c.skip_string()
-    points = []
-    for _ in range(c.u32()):
-        firsts = []
-        for size in (7, 6, 6):  # transforms, velocities, accelerations
-            n = c.u32()
-            first = c.f64(size) if n else None
-            if n > 1:
-                c.pos += 8 * size * (n - 1)
-            firsts.append(first)
-        offset = c.stamp_ns()
-        points.append((offset, *firsts))
-    return t, points
+    n = c.u32()
+    if c.e == '<' and n:
+        body = bytes(buf[c.pos:])
+        if (c.pos - 4) % 8 == 4:
+            body = body[:4] + b'\0\0\0\0' + body[4:]
+        if len(body) >= n * _POINT.itemsize:
+            pts = np.frombuffer(body, dtype=_POINT, count=n)
+            if np.all(pts['n_tr'] == 1) and np.all(pts['n_vel'] == 1) and \
+                    np.all(pts['n_acc'] == 1):
+                offsets = pts['sec'].astype(np.int64) * _NS + pts['nsec'].astype(np.int64)
+                return t, offsets, pts['tr'].copy(), pts['vel'].copy(), pts['acc'].copy()
+    offsets = np.empty(n, dtype=np.int64)
+    arrays = (np.empty((n, 7)), np.empty((n, 6)), np.empty((n, 6)))
+    for k in range(n):
+        for arr, size in zip(arrays, (7, 6, 6), strict=True):
+            count = c.u32()
+            if count != 1:
+                raise ValueError(f'trajectory point {k} has {count} entries of a field '
+                                 'that needs exactly one')
+            arr[k] = c.f64(size)
+        offsets[k] = c.stamp_ns()
+    return (t, offsets, *arrays)
 
 
 def diagnostics(buf) -> tuple[int, list[tuple[int, str, dict[str, str]]]]:

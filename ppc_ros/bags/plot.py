@@ -18,6 +18,7 @@ Figures are built on ``matplotlib.figure.Figure`` (no pyplot state, no display n
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -164,18 +165,22 @@ def draw_velocities(fig, data: BagData) -> None:
     axes[1].set_xlabel('time [s]')
 
 
+@functools.lru_cache(maxsize=8)
 def _scenario_limits(name: str) -> tuple[float, float] | None:
     """(a_v_max, a_ω_max) a run of scenario ``name`` without overrides plans with.
 
     ``ppc_ros.sim.build``: the shipped ``config/planner.yaml`` under the scenario's
     ``planner`` section — the settings ``ppc-sim`` and ``ppc-graph`` give the planner.
-    None when the scenario cannot be loaded.
+    None when the scenario cannot be loaded (checked first: ``build`` imports the planner).
     """
     from ppc_ros.errors import ConfigError
-    from ppc_ros.sim import build
+    from ppc_ros.scenario import load_scenario
 
     try:
-        s = build(name).planner_settings
+        scenario = load_scenario(name)
+        from ppc_ros.sim import build
+
+        s = build(scenario).planner_settings
     except (ConfigError, OSError, ValueError):
         return None
     return float(s.a_v_max), float(s.a_omega_max)

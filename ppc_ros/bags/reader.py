@@ -275,6 +275,33 @@ def read_messages(
         reader.close()
 
 
+def newest_messages(
+    summary: BagSummary, topic: str, window_ns: int = 1_000_000_000
+) -> list[tuple[bytes, int]]:
+    """``(serialized message, log time ns)`` of ``topic`` logged in the last ``window_ns``.
+
+    Newest first, from the newest MCAP file holding the topic; only the chunks of that
+    window are read (``mcap`` reader, reverse log-time order), so this is cheap on any bag
+    length. Empty when no MCAP file holds the topic or a file cannot be read.
+    """
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    for path in sorted((f for f in summary.files if f.suffix == '.mcap'), reverse=True):
+        out: list[tuple[bytes, int]] = []
+        try:
+            with path.open('rb') as f:
+                for _, _, msg in make_reader(f).iter_messages(topics=[topic], reverse=True):
+                    if out and msg.log_time < out[0][1] - window_ns:
+                        break
+                    out.append((msg.data, msg.log_time))
+        except (McapError, OSError, ValueError):
+            continue
+        if out:
+            return out
+    return []
+
+
 def warn_to_stderr(message, category, filename, lineno, file=None, line=None) -> None:
     """``warnings.showwarning`` replacement for the CLI: one line, no source echo."""
     print(f'warning: {message}', file=sys.stderr)

@@ -31,8 +31,8 @@ in-process loop both run):
 * no reference (NaN) where the controller tracked none of the plans: before the first
   plan, where the held plan is older than ``reference_timeout_s`` (the controller then
   tracks a stop; ``SupervisorSettings`` default), and, when the bag holds ``/wheel_torque``,
-  at odom stamps without a ``/wheel_torque`` of the same stamp (the controller did not run
-  there, e.g. the last sample of an in-process run).
+  at odom stamps after the last ``/wheel_torque`` stamp (the controller did not run there,
+  e.g. the last sample of an in-process run, which stops before its controller step).
 
 ``/odom`` and ``/joint_states`` samples that repeat a stamp (the plant re-publishes t_0
 until a lockstep graph starts) are kept once, the last received, so each plant step counts
@@ -53,7 +53,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ppc_ros.bags import cdr
-from ppc_ros.bags.reader import bag_summary, read_messages
+from ppc_ros.bags.reader import bag_summary, newest_messages, read_messages
 from ppc_ros.bags.writer import jazzy_typestore
 from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.geometry import quaternion_to_yaw
@@ -78,8 +78,8 @@ TOPIC_TYPES = {
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 METRIC_TOPICS = (
-    '/odom', '/joint_states', '/wheel_torque', '/reference_trajectory', '/reference_pose',
-    '/obstacles', '/goal_pose', '/diagnostics',
+    '/odom', '/joint_states', '/reference_trajectory', '/reference_pose', '/obstacles',
+    '/goal_pose', '/diagnostics',
 )
 WHEEL_JOINTS = ('right_wheel_joint', 'left_wheel_joint')
 _NS = 1_000_000_000
@@ -128,7 +128,11 @@ class Plan:
 
 @dataclass
 class BagData:
-    """Every series the plots, exports and metrics use (sim time s, SI units)."""
+    """Every series the plots, exports and metrics use (sim time s, SI units).
+
+    Filled once by :func:`load_bag_data`, then read only: :meth:`reference_at` keeps the
+    references it sampled on ``odom_t`` and ``wheel_t``.
+    """
 
     path: Path
     custom: dict[str, str] = field(default_factory=dict)
@@ -156,21 +160,30 @@ class BagData:
     goal: NDArray | None = None
     solve_t: NDArray = field(default_factory=lambda: np.zeros(0))
     solve_time_s: NDArray = field(default_factory=lambda: np.zeros(0))
+    last_command_t: float | None = None
+    _reference_cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def reference_at(self, t: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
         """(K, 3) reference pose and (K, 2) reference Ω tracked at times ``t`` (NaN if none).
 
         The module docstring's rules: the held plan sampled like the controller, NaN where
-        the controller tracked no plan (no /wheel_torque stamped t, when the bag has any).
+        the controller tracked no plan (after ``last_command_t``, the last /wheel_torque
+        stamp, when the bag has one).
         """
-        t = np.asarray(t, dtype=float)
-        pose, omega = sample_reference(self.plans, t)
-        if self.torque_cmd_t.shape[0]:
-            ran = np.isin(np.rint(t * _NS).astype(np.int64),
-                          np.rint(self.torque_cmd_t * _NS).astype(np.int64))
-            pose[~ran] = np.nan
-            omega[~ran] = np.nan
-        return pose, omega
+        # the figures ask several times for the odom and wheel time bases: sampled once
+        key = next((name for name in ('odom_t', 'wheel_t') if t is getattr(self, name)), None)
+        if key is None or key not in self._reference_cache:
+            t = np.asarray(t, dtype=float)
+            pose, omega = sample_reference(self.plans, t)
+            if self.last_command_t is not None:
+                after = t > self.last_command_t
+                pose[after] = np.nan
+                omega[after] = np.nan
+            if key is None:
+                return pose, omega
+            self._reference_cache[key] = (pose, omega)
+        pose, omega = self._reference_cache[key]
+        return pose.copy(), omega.copy()
 
     def run_series(self, robot_radius: float | None = None) -> RunSeries:
         """The metrics' input built from this recording."""
@@ -243,34 +256,20 @@ def plan_from_cdr(raw) -> Plan:
         ValueError: a message the controller rejects (see the module docstring).
 
     """
-    t0, points = cdr.trajectory(raw)
-    n = len(points)
+    t0, offsets, tf, tw, ac = cdr.trajectory(raw)
+    n = offsets.shape[0]
     if n < 2:
         raise ValueError(f'reference_trajectory: need at least 2 points, got {n}')
-    offsets = np.empty(n, dtype=np.int64)
-    xyq = np.empty((n, 6))
-    vel = np.empty((n, 2))
-    acc = np.empty((n, 2))
-    for k, (offset, tf, tw, ac) in enumerate(points):
-        if tf is None or tw is None or ac is None:
-            raise ValueError(f'reference_trajectory: point {k} needs a transform, velocity '
-                             'and acceleration')
-        offsets[k] = offset
-        xyq[k] = (tf[0], tf[1], tf[3], tf[4], tf[5], tf[6])
-        vel[k] = (tw[0], tw[5])
-        acc[k] = (ac[0], ac[5])
-    if not (np.all(np.isfinite(xyq)) and np.all(np.isfinite(vel)) and np.all(np.isfinite(acc))):
-        raise ValueError('reference_trajectory: non-finite value')
-    if offsets[0] < 0 or np.any(np.diff(offsets) <= 0):
-        raise ValueError('reference_trajectory: time_from_start must be >= 0 and increasing')
-    norms = np.einsum('ij,ij->i', xyq[:, 2:], xyq[:, 2:])
-    if np.any(np.abs(norms - 1.0) > 1e-6):
-        raise ValueError('reference_trajectory: rotation quaternions must be unit')
+    q = tf[:, 3:7]
+    # what ReferenceTrajectory does not check itself (finite values, increasing times)
+    if not (np.isfinite(ac[-1, [0, 5]]).all() and offsets[0] >= 0
+            and np.abs(np.einsum('ij,ij->i', q, q) - 1.0).max() <= 1e-6):
+        raise ValueError('reference_trajectory: non-finite last acceleration, negative '
+                         'time_from_start or non-unit rotation quaternion')
     states = np.empty((n, 3))
-    states[:, :2] = xyq[:, :2]
-    for k in range(n):
-        states[k, 2] = quaternion_to_yaw(*xyq[k, 2:].tolist())
-    return Plan(t0, reference_from_wire(t0, offsets, states, vel, acc[: n - 1]))
+    states[:, :2] = tf[:, :2]
+    states[:, 2] = [quaternion_to_yaw(*row) for row in q.tolist()]
+    return Plan(t0, reference_from_wire(t0, offsets, states, tw[:, [0, 5]], ac[: n - 1, [0, 5]]))
 
 
 def sample_reference(
@@ -295,9 +294,12 @@ def sample_reference(
     which = np.searchsorted(stamps, t, side='right') - 1
     held = which >= 0
     held[held] = t[held] - stamps[which[held]] <= timeout_s
-    for j in np.unique(which[held]):
-        sel = np.flatnonzero(held & (which == j))
-        pose[sel], omega[sel], _ = plans[j].reference.sample_many(t[sel])
+    idx = np.flatnonzero(held)
+    idx = idx[np.argsort(which[idx], kind='stable')]  # grouped by plan
+    w = which[idx]
+    cuts = np.flatnonzero(w[1:] != w[:-1]) + 1
+    for sel in np.split(idx, cuts) if idx.shape[0] else ():
+        pose[sel], omega[sel], _ = plans[which[sel[0]]].reference.sample_many(t[sel])
     return pose, omega
 
 
@@ -412,7 +414,19 @@ def load_bag_data(
         data.obstacle_t = np.asarray(ob_t, dtype=np.int64) * sec
     data.solve_t = np.asarray(s_t, dtype=np.int64) * sec
     data.solve_time_s = np.asarray(s_v, dtype=float)
+    if data.torque_cmd_t.shape[0]:
+        data.last_command_t = float(data.torque_cmd_t.max())
+    else:
+        meta = summary.topics.get('/wheel_torque')
+        if '/wheel_torque' not in present and meta and meta.msgtype == TOPIC_TYPES['/wheel_torque']:
+            data.last_command_t = _last_stamp(summary, '/wheel_torque')
     return data
+
+
+def _last_stamp(summary, topic: str) -> float | None:
+    """Newest header stamp (s) of ``topic`` among its messages of the bag's last second."""
+    stamps = [cdr.Cursor(raw).stamp_ns() for raw, _ in newest_messages(summary, topic)]
+    return max(stamps) * (1.0 / _NS) if stamps else None  # as every stamp here: ns · 1e-9
 
 
 def publish_dividers(custom: dict[str, str]) -> dict[str, int]:

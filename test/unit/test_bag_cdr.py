@@ -55,16 +55,30 @@ def test_joint_state_wrench_twist():
 
 
 def test_trajectory_and_diagnostics():
+    store = jazzy_typestore()
     for raw, msg in _pairs('/reference_trajectory'):
-        t, points = cdr.trajectory(raw)
-        assert t == _ns(msg.header.stamp) and len(points) == len(msg.points)
-        for (offset, tf, tw, ac), pt in zip(points, msg.points, strict=True):
-            tr, q = pt.transforms[0].translation, pt.transforms[0].rotation
-            assert offset == _ns(pt.time_from_start)
-            assert tf == (tr.x, tr.y, tr.z, q.x, q.y, q.z, q.w)
-            assert (tw[0], tw[5]) == (pt.velocities[0].linear.x, pt.velocities[0].angular.z)
-            assert (ac[0], ac[5]) == (pt.accelerations[0].linear.x,
-                                      pt.accelerations[0].angular.z)
+        # little endian (one frombuffer), and big endian (point by point)
+        big = store.serialize_cdr(msg, 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+                                  little_endian=False)
+        for buf in (raw, big):
+            t, offsets, tf, tw, ac = cdr.trajectory(buf)
+            assert t == _ns(msg.header.stamp) and offsets.shape == (len(msg.points),)
+            for k, pt in enumerate(msg.points):
+                tr, q = pt.transforms[0].translation, pt.transforms[0].rotation
+                v, a = pt.velocities[0], pt.accelerations[0]
+                assert offsets[k] == _ns(pt.time_from_start)
+                assert tuple(tf[k]) == (tr.x, tr.y, tr.z, q.x, q.y, q.z, q.w)
+                assert tuple(tw[k]) == (v.linear.x, v.linear.y, v.linear.z, v.angular.x,
+                                        v.angular.y, v.angular.z)
+                assert tuple(ac[k]) == (a.linear.x, a.linear.y, a.linear.z, a.angular.x,
+                                        a.angular.y, a.angular.z)
+    # a point without its acceleration is a message the controller rejects
+    msg.points[1].accelerations = []
+    for le in (True, False):
+        bad = store.serialize_cdr(msg, 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+                                  little_endian=le)
+        with pytest.raises(ValueError, match='exactly one'):
+            cdr.trajectory(bad)
     for raw, msg in _pairs('/diagnostics'):
         t, statuses = cdr.diagnostics(raw)
         assert t == _ns(msg.header.stamp)
