@@ -353,18 +353,20 @@ class PlantNode(Node):
 
     def _publish(self, state: PlantState, force: bool = False) -> None:
         t_ns, k, v = self._t_ns, self._k, self._values
-        # The controller's input first (it computes while the rest goes out); /clock next:
-        # on obstacle ticks the obstacle publisher → planner → controller chain starts from
-        # it; then /odom and /joint_states; then what only viewers and bags use.
+        # The controller's input first (it computes while the rest goes out); then /odom and
+        # /clock, in this order: a lockstep planner plans at a /clock tick from the /odom of
+        # the same stamp, already delivered then, and on obstacle ticks the obstacle
+        # publisher → planner → controller chain starts from /clock; then what only viewers
+        # and bags use.
         if self._state_pub is not None:
             self._state_pub.publish(plant_state_cdr(t_ns, state.pose, state.body_twist,
                                                     state.wheel_velocity,
                                                     state.applied_torque, self._params))
-        if force or k % v['clock_divider'] == 0:
-            self._clock_pub.publish(clock_cdr(t_ns))
         if force or k % v['odom_divider'] == 0:
             self._odom_pub.publish(odometry_cdr(t_ns, state.pose, state.body_twist,
                                                 self._odom_frame, self._base_frame))
+        if force or k % v['clock_divider'] == 0:
+            self._clock_pub.publish(clock_cdr(t_ns))
         if force or k % v['joint_states_divider'] == 0:
             self._js_pub.publish(joint_state_cdr(t_ns, state.wheel_velocity,
                                                  state.applied_torque, self._params))

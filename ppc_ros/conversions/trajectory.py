@@ -343,6 +343,33 @@ def plan_to_path(t_ns: int, plan: Any, frame_id: str = 'odom') -> Path:
     return msg
 
 
+def plan_to_path_cdr(t_ns: int, plan: Any, frame_id: str = 'odom') -> bytes:
+    """Plan → serialised nav_msgs/Path, the message of :func:`plan_to_path` (≈0.45 ms less).
+
+    Layout: stamp, frame_id, uint32 n, then per pose: stamp, frame_id, [pad to 8],
+    position xyz, orientation xyzw (7 float64).
+    """
+    times, states, _, _ = _plan_arrays(plan)
+    offsets = stage_offsets_ns(times)
+    t_ns = int(t_ns)
+    frame = string_bytes(frame_id)
+    parts = [ENCAP_LE, struct.pack('<iI', t_ns // _NS, t_ns % _NS), frame]
+    pos = 8 + len(frame)
+    parts.append(bytes(pad(pos, 4)) + struct.pack('<I', times.shape[0]))
+    pos += pad(pos, 4) + 4
+    pose = struct.Struct('<7d')
+    for i in range(times.shape[0]):
+        stamp = t_ns + int(offsets[i])
+        head = bytes(pad(pos, 4)) + struct.pack('<iI', stamp // _NS, stamp % _NS) + frame
+        pos += len(head)
+        head += bytes(pad(pos, 8))
+        pos += pad(pos, 8) + 56
+        qx, qy, qz, qw = yaw_to_quaternion(float(states[i, 2]))
+        parts.append(head)
+        parts.append(pose.pack(float(states[i, 0]), float(states[i, 1]), 0.0, qx, qy, qz, qw))
+    return b''.join(parts)
+
+
 def goal_msg(t_ns: int, goal: Any, frame_id: str = 'odom') -> PoseStamped:
     """Goal pose [x, y, θ] → PoseStamped (heading through ``yaw_to_quaternion``)."""
     g = np.asarray(goal, dtype=np.float64).reshape(3)

@@ -1,8 +1,10 @@
 """``planner`` node: NMPC (PANOC) reference trajectories from odometry, goal and obstacles.
 
-Subscribes ``/odom`` (nav_msgs/Odometry, raw: only the stamp is read until a plan needs the
-state), ``/goal_pose`` (geometry_msgs/PoseStamped), ``/obstacles`` (sensor_msgs/PointCloud2,
-fields x, y, vx, vy, radius, id). Publishes ``/reference_trajectory``
+Subscribes ``/odom`` (nav_msgs/Odometry) through a :class:`~ppc_ros.nodes.common.MessageTap`
+(the messages wait in the middleware and only the newest is taken and decoded when a plan
+needs the state: no executor event per plant step), ``/goal_pose``
+(geometry_msgs/PoseStamped), ``/obstacles`` (sensor_msgs/PointCloud2, fields x, y, vx, vy,
+radius, id) and, in ``lockstep``, ``/clock`` (raw). Publishes ``/reference_trajectory``
 (trajectory_msgs/MultiDOFJointTrajectory, stamped with the plan time), ``/plan``
 (nav_msgs/Path) and ``/diagnostics``.
 
@@ -10,15 +12,16 @@ Modes (``docs/lockstep.md``):
 
 * ``realtime``: a timer at ``rate`` on the node clock (sim time with ``use_sim_time``) plans
   from the latest odometry; the plan time is that odometry's stamp, or now when it is stale.
-* ``lockstep``: plans on every ``/odom`` whose stamp t_k is a planning tick
-  (t_k mod (1/rate) = 0, i.e. k mod plan_every = 0), from that odometry and the latest
-  obstacles with stamp ≤ t_k; when ``/obstacles`` has a publisher and the message stamped at
-  the latest multiple of ``obstacle_period`` ≤ t_k has not arrived, it waits for it (at most
-  ``obstacle_wait_timeout`` s of wall time, then plans without it and warns).
+* ``lockstep``: plans at every ``/clock`` whose time t_k is a planning tick
+  (t_k mod (1/rate) = 0, i.e. k mod plan_every = 0; the plant publishes ``/clock`` at every
+  planning tick, ``docs/lockstep.md``), from the ``/odom`` stamped t_k (waited for, polling
+  the tap every ``odom_poll_period``) and the latest obstacles with stamp ≤ t_k; when
+  ``/obstacles`` has a publisher and the message stamped at the latest multiple of
+  ``obstacle_period`` ≤ t_k has not arrived, it waits for it. Both waits are bounded by
+  ``obstacle_wait_timeout`` s of wall time (then it plans with what it has and warns).
 
-In ``lockstep`` the node reads no clock (plan times are /odom stamps, the obstacle wait is
-bounded in wall time), so it runs the same with or without ``use_sim_time``; without it, it
-does not subscribe to /clock (one delivered message less per plant step).
+In ``lockstep`` the node reads no clock (plan times are message stamps, the waits are
+bounded in wall time), so it runs the same with or without ``use_sim_time``.
 
 The inputs, staleness rules and the braking fallback live in
 :class:`ppc_ros.planning_supervisor.PlanningSupervisor` (no ROS), shared with the in-process
@@ -40,6 +43,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import PointCloud2
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -49,11 +53,11 @@ from ppc_ros.conversions.state import odometry_cdr_to_arrays
 from ppc_ros.conversions.trajectory import (
     cdr_stamp_ns,
     goal_to_array,
-    plan_to_path,
+    plan_to_path_cdr,
     plan_to_trajectory_cdr,
 )
 from ppc_ros.errors import ConfigError, InputError
-from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.common import MessageTap, ParameterError, ParamSpec, parse_help, run_node
 from ppc_ros.nodes.settings_params import (
     declare_all,
     settings_from_values,
@@ -83,7 +87,10 @@ NODE_SPECS = [
               'brake', 'm', 0.0, 10.0),
     ParamSpec('obstacle_period', 0.1, 'period of /obstacles on sim time; lockstep waits for '
               'the message of the latest multiple <= t_k (0: never wait)', 's', 0.0, 10.0),
-    ParamSpec('obstacle_wait_timeout', 2.0, 'wall-time bound of that wait', 's', 0.0, 60.0),
+    ParamSpec('obstacle_wait_timeout', 2.0, 'lockstep: wall-time bound of the waits for the '
+              "tick's /obstacles and /odom", 's', 0.0, 60.0),
+    ParamSpec('odom_poll_period', 0.0005, "lockstep: how often the /odom of a tick is looked "
+              'for until it arrives (wall time)', 's', 1e-5, 1.0, read_only=True),
     ParamSpec('frame_id', 'odom', 'world frame of odometry, goal, obstacles and plans',
               read_only=True),
     ParamSpec('publish_path', True, 'also publish /plan (nav_msgs/Path)'),
@@ -160,13 +167,20 @@ class PlannerNode(Node):
         self._path_pub = self.create_publisher(Path, 'plan', reliable)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
         self._obstacle_topic = self.resolve_topic_name('obstacles')
-        self.create_subscription(Odometry, 'odom', self._on_odom, reliable, raw=True)
+        # keep-last 1: only the newest /odom is ever used
+        self._odom_tap = MessageTap(self, Odometry, 'odom',
+                                    QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, reliable)
         self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles, reliable)
         self._wait_timer = self.create_timer(
             max(v['obstacle_wait_timeout'], 1e-3), self._on_wait_timeout,
             clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
-        if not self._lockstep:
+        self._odom_poll = self.create_timer(
+            v['odom_poll_period'], self._on_odom_poll,
+            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+        if self._lockstep:
+            self.create_subscription(ClockMsg, 'clock', self._on_clock, reliable, raw=True)
+        else:
             self.create_timer(1.0 / v['rate'], self._on_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
@@ -216,21 +230,39 @@ class PlannerNode(Node):
             self._warned[key] = now
             self.get_logger().warning(text)
 
-    def _on_odom(self, data: bytes) -> None:
+    def _on_clock(self, data: bytes) -> None:
         try:
             t = cdr_stamp_ns(data)
         except InputError as exc:
-            self._warn('odom', f'odom ignored: {exc}')
+            self._warn('clock', f'clock ignored: {exc}')
             return
-        self._odom_raw, self._odom_raw_t = data, t
-        if self._lockstep and t % self._period_ns == 0 and t > self._last_tick:
+        if t % self._period_ns == 0 and t > self._last_tick:
             self._last_tick = t
             self._pending_t = t
             self._pending_since = time.monotonic()
             self._service_pending()
 
+    def _take_odom(self) -> None:
+        """Keep the newest /odom waiting in the tap (its stamp read, the rest not yet)."""
+        for data in self._odom_tap.take_all():
+            try:
+                t = cdr_stamp_ns(data)
+            except InputError as exc:
+                self._warn('odom', f'odom ignored: {exc}')
+                continue
+            if t >= self._odom_raw_t:
+                self._odom_raw, self._odom_raw_t = data, t
+
+    def _on_odom_poll(self) -> None:
+        self._service_pending()
+
+    def close(self) -> None:
+        """Destroy the /odom tap's helper node (``run_node`` calls this before exiting)."""
+        self._odom_tap.destroy()
+
     def _parse_latest_odom(self) -> None:
         """Deserialise the newest /odom (only when a plan needs it); keep the last good one."""
+        self._take_odom()
         if self._odom_raw is None or self._odom_raw_t == self._odom_parsed_t:
             return
         self._odom_parsed_t = self._odom_raw_t
@@ -274,15 +306,27 @@ class PlannerNode(Node):
         t = self._pending_t
         if t is None:
             return
-        if self._missing_obstacles(t):
+        self._take_odom()
+        missing_odom = self._odom_raw_t < t
+        if missing_odom or self._missing_obstacles(t):
             if not timed_out:
                 if self._wait_timer.is_canceled():
                     self._wait_timer.reset()
+                if missing_odom and self._odom_poll.is_canceled():
+                    self._odom_poll.reset()
+                elif not missing_odom:
+                    self._odom_poll.cancel()
                 return
-            self._warn('obstacle_wait',
-                       f'planning at t={t * 1e-9:.3f} s without the obstacle message due '
-                       f'(waited {time.monotonic() - self._pending_since:.2f} s)')
+            waited = time.monotonic() - self._pending_since
+            if missing_odom:
+                self._warn('odom_wait', f'planning at t={t * 1e-9:.3f} s without the /odom '
+                           f'stamped then (waited {waited:.2f} s)')
+            else:
+                self._warn('obstacle_wait',
+                           f'planning at t={t * 1e-9:.3f} s without the obstacle message due '
+                           f'(waited {waited:.2f} s)')
         self._wait_timer.cancel()
+        self._odom_poll.cancel()
         self._pending_t = None
         self._parse_latest_odom()
         self._plan_and_publish(t)
@@ -313,7 +357,7 @@ class PlannerNode(Node):
         self._last_plan_t = t_ns
         self._traj_pub.publish(plan_to_trajectory_cdr(d.t_ns, d.plan, self._frame))
         if self._values['publish_path']:
-            self._path_pub.publish(plan_to_path(d.t_ns, d.plan, self._frame))
+            self._path_pub.publish(plan_to_path_cdr(d.t_ns, d.plan, self._frame))
         solved = d.solved
         status = str(d.plan.status)
         if d.fallback_reason and d.fallback_reason != NO_GOAL:

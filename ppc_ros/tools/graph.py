@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import atexit
 import contextlib
+import math
 import os
 import signal
 import sys
@@ -71,7 +72,7 @@ BEFORE_PLANT: dict[str, tuple[int, int]] = {
     '/plant_state': (0, 1),  # -> controller (its one state input per step)
     '/odom': (0, 2),  # -> planner, recorder
     '/joint_states': (0, 1),  # -> recorder
-    '/clock': (0, 2),  # -> obstacles, recorder (+ every use_sim_time time source)
+    '/clock': (0, 3),  # -> obstacles, planner, recorder (+ every use_sim_time time source)
     '/obstacles': (1, 2),  # obstacles -> planner, recorder
     '/reference_trajectory': (1, 2),  # planner -> controller, recorder
     '/wheel_torque': (1, 1),  # controller -> recorder (the plant comes next)
@@ -82,7 +83,7 @@ WITH_PLANT: dict[str, tuple[int, int]] = {
     '/plant_state': (1, 1),
     '/odom': (1, 2),
     '/joint_states': (1, 1),
-    '/clock': (1, 2),
+    '/clock': (1, 3),
     '/wheel_torque': (1, 2),  # controller -> plant, recorder
 }
 TOPIC_EXPECTATIONS = {**BEFORE_PLANT, **WITH_PLANT}
@@ -468,10 +469,12 @@ def _plant_parameters(c, mode: str, rate: float,
                       budget: DeliveryBudget | None = None) -> dict[str, Any]:
     """The plant node's parameters: start state, true vehicle, disturbance, pacing.
 
-    ``/clock`` is published only on obstacle ticks (``clock_divider``): every node takes
-    its time from message stamps (docs/lockstep.md), and the obstacle publisher needs the
-    clock only at its own period, so a per-step ``/clock`` would cost ~6 deliveries per
-    step (every ``use_sim_time`` node's time source) for nothing. ``/disturbance`` goes out
+    ``/clock`` is published only on obstacle and planning ticks (``clock_divider`` = the
+    gcd of both periods in steps): every node takes its time from message stamps
+    (docs/lockstep.md), the obstacle publisher needs the clock only at its own period and a
+    lockstep planner plans at the ticks it sees on ``/clock``, so a per-step ``/clock``
+    would cost ~6 deliveries per step (every ``use_sim_time`` node's time source) for
+    nothing. ``/disturbance`` goes out
     every ``budget.viewer_divider`` steps; ``/diagnostics`` (the watcher's progress feed)
     at the obstacle period.
     """
@@ -492,7 +495,7 @@ def _plant_parameters(c, mode: str, rate: float,
         'initial_v': float(v0),
         'initial_omega': float(w0),
         'tau_max': p.tau_max,
-        'clock_divider': c.options.obstacle_every,
+        'clock_divider': math.gcd(c.options.obstacle_every, c.options.plan_every),
         'plant_state': True,
         'disturbance_divider': budget.viewer_divider,
         'lockstep_timeout': LOCKSTEP_WAIT_S,
