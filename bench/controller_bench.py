@@ -8,8 +8,10 @@ Part 1 times ``TrackingController.step`` (inputs → ``ControlOutput``, median o
 inputs recorded from a real run; target ≤ 30 µs), the bare kernel, ``ReferenceTrajectory
 .sample``, ``Plant.step`` and one whole in-process loop step (real-time factor = Ts / step).
 Part 2 runs plant + controller on every reference profile under the paper's disturbance,
-with the tuned gains of ``config/controller.yaml``, the untuned defaults, and the tuned gains
-with the skid compensation off (``plain``: the EPKC of the paper), ESO on and off, and prints
+with the shipped settings of ``config/controller.yaml`` (``tuned``: tuned gains, skid
+compensation off, the EPKC of the paper), the untuned default gains, and the tuned gains with
+the lateral-skid compensation on (``skid``: ``skid_observer_bandwidth`` 5), ESO on and off,
+and prints
 the tracking-error std (reference frame: along-track, cross-track, heading) over the
 evaluation window (after 5 s; straight: 5–16 s, the constant-speed part) and over the whole
 run, the window mean, the world-frame std, velocity-error RMS, ESO error against the plant's
@@ -17,7 +19,7 @@ lumped disturbance, the skid estimate's error, torque peak, and the ESO-off/on r
 by side. Part 3 computes, per reference and window, the least-squares bound of
 :mod:`ppc_ros.control.skid_bound` (the smallest J = Σ std_i²/σ_i² any controller can reach
 under the constant skid; J > 3 means some axis must miss), with the means free and with the
-along-track mean held at 0, next to the J the tuned controller reaches.
+along-track mean held at 0, next to the J the ``tuned`` and ``skid`` variants reach.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGET_STD = (0.01, 0.013, 0.009)  # paper Fig. 4d: x (m), y (m), θ (rad)
 WINDOWS = {'straight': (5.0, 16.0)}
 DEFAULT_WINDOW = (5.0, None)
+SKID_BANDWIDTH = 5.0  # rad/s, the `skid` variant's skid_observer_bandwidth
 
 
 def _median_us(fn, n: int, repeats: int = 5) -> float:
@@ -142,22 +145,24 @@ def tracking_table(variants: dict[str, ControllerSettings]) -> list[dict]:
     return rows
 
 
-def bound_table(tuned: ControllerSettings, mu: float = 0.03) -> list[dict]:
-    """The skid spread bound per reference window next to what the tuned controller reaches."""
+def bound_table(variants: dict[str, ControllerSettings], mu: float = 0.03) -> list[dict]:
+    """The skid spread bound per reference window next to what each variant reaches."""
     sigma = np.array(TARGET_STD)
     rows = []
     for name in PROFILES:
         start, end = WINDOWS.get(name, DEFAULT_WINDOW)
-        run = run_tracking(reference_profile(name), tuned)
-        win = tracking_stats(run, start, end)
+        achieved = {}
+        for label, settings in variants.items():
+            run = run_tracking(reference_profile(name), settings)
+            win = tracking_stats(run, start, end)
+            std = np.array(win['error_ref']['std'])
+            achieved[label] = float(np.sum(std**2 / sigma**2))
         k0, k1 = (int(round(t / run.period)) for t in win['window_s'])
         v, w, _, _ = profile_velocity(name, run.times[k0:k1])
         free = skid_spread_bound(v, w, mu, sigma)
         pinned = skid_spread_bound(v, w, mu, sigma, pinned_mean=(0.0, None, None))
-        std = np.array(win['error_ref']['std'])
         rows.append({
-            'reference': name, 'window_s': win['window_s'],
-            'achieved_std': std.tolist(), 'achieved_J': float(np.sum(std**2 / sigma**2)),
+            'reference': name, 'window_s': win['window_s'], 'achieved_J': achieved,
             'bound_free_J': free.normalized, 'bound_free_std': free.std.tolist(),
             'bound_free_mean': free.mean.tolist(),
             'bound_along_mean0_J': pinned.normalized,
@@ -186,11 +191,11 @@ def main(argv=None) -> int:
         print(f'{key:30s} {t[key]:8.2f} µs')
     print(f'{"closed_loop_realtime_factor":30s} {t["closed_loop_realtime_factor"]:8.0f} ×')
     print(f'controller step / 30 µs target = {t["controller_step_us_median"] / 30.0:.2f}')
-    plain = tuned.replace(skid_observer_bandwidth=0.0)
-    rows = tracking_table({'tuned': tuned, 'untuned': untuned, 'plain': plain})
+    skid = tuned.replace(skid_observer_bandwidth=SKID_BANDWIDTH)
+    rows = tracking_table({'tuned': tuned, 'untuned': untuned, 'skid': skid})
     print('\n== tracking error std, reference frame (x cm, y cm, θ rad); '
           'target 1.0 1.3 0.009 ==')
-    print('(plain = tuned gains, skid compensation off)')
+    print('(tuned = shipped, skid compensation off; skid = tuned gains, skid compensation on)')
     print(f'{"reference":14s} {"gains":8s} eso  {"window std":22s} {"window mean":22s} '
           f'{"full-run std":22s} {"world std (win)":22s} {"vel-err rms":16s} '
           f'{"ESO err (N,Nm)":16s} τmax  off/on rms')
@@ -203,22 +208,24 @@ def main(argv=None) -> int:
               f'{_fmt(r["velocity_error_rms"], (1, 1), 4):16s} '
               f'{_fmt(r["eso_rms_error"], (1, 1), 3):16s} {r["torque_max_abs"]:5.2f} '
               f'{_fmt(ratio, (1, 1, 1), 2) if ratio else ""}')
-    skid_err = max(r['skid_rms_error'] for r in rows if r['gains'] == 'tuned')
-    print(f'skid estimate μ̂ − μ RMS over the windows (tuned): ≤ {skid_err:.2e} m/s')
-    bounds = bound_table(tuned)
+    skid_err = max(r['skid_rms_error'] for r in rows if r['gains'] == 'skid')
+    print(f'skid estimate μ̂ − μ RMS over the windows (skid): ≤ {skid_err:.2e} m/s')
+    bounds = bound_table({'tuned': tuned, 'skid': skid})
     print('\n== skid spread bound J = Σ std_i²/σ_i² (J > 3: some axis must miss) ==')
-    print(f'{"reference":14s} {"achieved J":>10s} {"bound J":>9s} {"bound std":22s} '
+    print(f'{"reference":14s} {"J tuned":>9s} {"J skid":>8s} {"bound J":>9s} {"bound std":22s} '
           f'{"bound mean":22s} {"bound J, along mean 0":>22s}')
     for b in bounds:
-        print(f'{b["reference"]:14s} {b["achieved_J"]:10.3f} {b["bound_free_J"]:9.3f} '
+        a = b['achieved_J']
+        print(f'{b["reference"]:14s} {a["tuned"]:9.3f} {a["skid"]:8.3f} {b["bound_free_J"]:9.3f} '
               f'{_fmt(b["bound_free_std"]):22s} {_fmt(b["bound_free_mean"]):22s} '
               f'{b["bound_along_mean0_J"]:22.3f}')
     result = {
         'command': 'bench/controller_bench.py' + (' --quick' if args.quick else ''),
         'machine': platform.platform(), 'python': platform.python_version(),
         'tuned_gains': list(tuned.gains), 'untuned_gains': list(untuned.gains),
-        'variants': {'tuned': 'config/controller.yaml', 'untuned': 'default k_x, k_y, k_theta',
-                     'plain': 'tuned, skid_observer_bandwidth 0 (skid compensation off)'},
+        'variants': {'tuned': 'config/controller.yaml (skid compensation off)',
+                     'untuned': 'tuned with the default k_x, k_y, k_theta',
+                     'skid': f'tuned with skid_observer_bandwidth {SKID_BANDWIDTH}'},
         'settings': tuned.to_dict(), 'timing': t, 'target_std': TARGET_STD,
         'tracking': rows, 'skid_bound': bounds,
     }

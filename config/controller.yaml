@@ -19,10 +19,10 @@ controller:
     cmd_vel_divider: 1
     disturbance_estimate_divider: 1
     # --- control law (ControllerSettings): k_x, k_y, k_theta written by ppc-tune ------------
-    # ppc-tune: seed 0, references straight,circle,figure_eight,reversing, paper disturbance, ISE 0.3395 -> 0.3189
-    k_x: 9.710863605792854
-    k_y: 16.724386468302875
-    k_theta: 6.380469935038705
+    # ppc-tune: seed 0, references straight,circle,figure_eight,reversing, paper disturbance, ISE 0.4301 -> 0.3636
+    k_x: 8.41505448491715
+    k_y: 51.21288843681318
+    k_theta: 5.15795556175337
     k_theta_rest: 1.0
     k_v: 10.0
     k_omega: 10.0
@@ -32,8 +32,11 @@ controller:
     tau_max: 10.0
     nominal_mass_scale: 1.0
     nominal_inertia_scale: 1.0
-    # lateral-skid compensation (docs/controller.md §2b); skid_observer_bandwidth 0 = off
-    skid_observer_bandwidth: 5.0  # rad/s, mu estimate from the pose
+    # lateral-skid compensation (docs/controller.md §2b); skid_observer_bandwidth 0 = off.
+    # Off here: the planner re-plans from the measured heading every 0.1 s, and the crab
+    # offset is then demanded anew after every re-plan (ppc-sim: 4 of 5 scenarios collide
+    # with it on). 5.0 for a fixed reference (bench/controller_bench.py, `skid` rows).
+    skid_observer_bandwidth: 0.0  # rad/s, mu estimate from the pose
     skid_lever_gain: 5.0          # s, along-track lever at v_r ~ 0 while turning
     skid_crab_speed: 0.1          # m/s, regularisation of the crab angle at v_r -> 0
     skid_lever_leak: 1.0          # 1/s, lever decay where it is not needed

@@ -241,8 +241,8 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
     The skid observer (:func:`skid_measurement`, first-order smoothing a_μ) gives μ̂; the
     EPKC regulates e to the skid equilibrium (e1*, e2 = 0, e3*) of :func:`skid_offsets`
     instead of 0, i.e. it sees (e1 − e1*, e2, e3 − e3*); the lever e1* then steps by
-    :func:`lever_update`. With a_μ = 0 (``skid_observer_bandwidth`` 0) μ̂ = e1* = e3* = 0:
-    the plain EPKC.
+    :func:`lever_update`. With a_μ = 0 (``skid_observer_bandwidth`` 0) μ̂ = e1* = e3* = 0
+    and the EPKC sees e itself: bit for bit the plain EPKC.
 
     Two observers of the same design (:func:`eso_update`, gains l1, l2) split the paper's
     z_D of eq. 27: the ESO on Ω estimates the physical lumped disturbance ẑ; the command
@@ -276,12 +276,14 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
     state[15] = pose[2]
     lever = state[17]
     e3s = 0.0
+    e3c = e3
     if params[15] > 0.0:
         e3s, residual = skid_offsets(state[16], lever, vr, wr, params[17])
         state[17] = lever_update(lever, residual, e2, vr, wr, params[16], params[18],
                                  params[17], params[19], ts)
-    vc, wc, dvc, dwc = epkc(e1 - lever, e2, wrap_angle(e3 - e3s), vr, wr, ref_acc[0],
-                            ref_acc[1], v, w, params[0], params[1], params[2], params[3])
+        e3c = wrap_angle(e3 - e3s)
+    vc, wc, dvc, dwc = epkc(e1 - lever, e2, e3c, vr, wr, ref_acc[0], ref_acc[1], v, w,
+                            params[0], params[1], params[2], params[3])
     if state[6] == 0.0:
         state[0] = v
         state[1] = w

@@ -61,8 +61,9 @@ class ControllerSettings:
         nominal_mass_scale: M0[0] = scale · m_e(nominal) (model error on purpose, if ≠ 1).
         nominal_inertia_scale: M0[1] = scale · I_e(nominal).
         skid_observer_bandwidth: ω_μ (rad/s) of the lateral-skid estimate μ̂ from the pose
-            (first-order smoothing 1 − exp(−ω_μ Ts) per step); 0 turns the skid
-            compensation off (plain EPKC).
+            (first-order smoothing 1 − exp(−ω_μ Ts) per step); 0 (default) turns the skid
+            compensation off (plain EPKC). Off for a planner that re-plans from the measured
+            heading: the crab offset is then demanded anew after every re-plan.
         skid_lever_gain: γ (s) of the along-track lever ė1* = −γ ω_r r − β e1*, which holds
             the skid while the reference turns at v_r ≈ 0 (rate γ ω_r²); 0 = no lever.
         skid_crab_speed: ε_v (m/s), regularisation of the crab feed-forward
@@ -86,7 +87,7 @@ class ControllerSettings:
     tau_max: float = 10.0
     nominal_mass_scale: float = 1.0
     nominal_inertia_scale: float = 1.0
-    skid_observer_bandwidth: float = 5.0
+    skid_observer_bandwidth: float = 0.0
     skid_lever_gain: float = 5.0
     skid_crab_speed: float = 0.1
     skid_lever_leak: float = 1.0

@@ -3,7 +3,8 @@
 Errors are reference − actual in the *reference robot's* frame (along-track x, cross-track
 y, heading θ; ``TrackingRun.error_ref``). Targets: the paper's Fig. 4d std, x ≤ 1 cm,
 y ≤ 1.3 cm, θ ≤ 0.009 rad, evaluated after the 5 s start from rest (straight: 5–16 s, its
-constant-speed part). Turning in place meets them with the skid lever, at the along-track
+constant-speed part), with the shipped settings (skid compensation off) and with the skid
+compensation on (``skid``). Turning in place meets them with the skid lever, at the along-track
 offset μ/ω_r the skid forces on any controller that holds the heading; the reversing
 segment cannot (docs/controller.md §8: the crab angle flips sign at v_r = 0), and what is
 checked there instead.
@@ -31,15 +32,22 @@ def tuned():
     return ControllerSettings.from_yaml(CONFIG)
 
 
+@pytest.fixture(scope='module')
+def skid(tuned):
+    """The shipped settings with the lateral-skid compensation on (docs/controller.md §2b)."""
+    return tuned.replace(skid_observer_bandwidth=5.0)
+
+
 def check_torques(run, tau_max=10.0):
     assert not run.diverged
     assert np.max(np.abs(run.torque)) <= tau_max + 1e-12
     assert np.max(np.abs(run.applied_torque)) <= tau_max + 1e-12
 
 
+@pytest.mark.parametrize('compensated', [False, True])
 @pytest.mark.parametrize('name', sorted(WINDOW))
-def test_tracking_meets_paper_std_under_paper_disturbance(tuned, name):
-    run = run_tracking(reference_profile(name), tuned)
+def test_tracking_meets_paper_std_under_paper_disturbance(tuned, skid, name, compensated):
+    run = run_tracking(reference_profile(name), skid if compensated else tuned)
     check_torques(run)
     win = tracking_stats(run, *WINDOW[name])
     std = np.array(win['error_ref']['std'])
@@ -96,39 +104,42 @@ def test_reversing_and_turning_in_place_meet_targets_without_lateral_skid(tuned,
     assert np.all(std <= TARGET), std
 
 
-def test_turn_in_place_meets_std_at_the_offset_the_skid_forces(tuned):
+def test_turn_in_place_meets_std_at_the_offset_the_skid_forces(tuned, skid):
     """Turning in place under the skid, the lever holds the forced offset steady.
 
     Holding θ = θ_r at v_r = 0, the lateral position b obeys ḃ = μ − ω_r a (a: along the
     heading), so mean(a) = μ/ω_r (6 cm at 0.5 rad/s) for every controller.
     """
     ref = reference_profile('turn_in_place')
-    run = run_tracking(ref, tuned)
+    run = run_tracking(ref, skid)
     check_torques(run)
     win = tracking_stats(run, 5.0)
     std = np.array(win['error_ref']['std'])
-    assert np.all(std <= TARGET), std                        # measured 0.48, 0.44 cm, 4e-5
+    assert np.all(std <= TARGET), std                        # measured 0.43, 0.34 cm, 5e-5
     mean = np.array(win['error_ref']['mean'])
     assert mean[0] == pytest.approx(-0.03 / 0.5, abs=0.005), mean   # measured −6.3 cm
     assert abs(mean[1]) <= 0.01, mean                          # measured −0.2 cm
-    plain = run_tracking(ref, tuned.replace(skid_observer_bandwidth=0.0))
+    plain = run_tracking(ref, tuned)
     plain_std = np.array(tracking_stats(plain, 5.0)['error_ref']['std'])
     assert plain_std[1] >= 4.0 * TARGET[1], plain_std         # measured 7.5 cm
 
 
-def test_reversing_under_paper_disturbance_stays_bounded_and_skid_compensation_helps(tuned):
+def test_reversing_under_paper_disturbance_stays_bounded_and_skid_compensation_helps(tuned,
+                                                                                    skid):
     ref = reference_profile('reversing')
-    run = run_tracking(ref, tuned)
+    run = run_tracking(ref, skid)
     check_torques(run)
     assert np.max(np.hypot(run.error_ref[:, 0], run.error_ref[:, 1])) <= 0.08
     # heading: the crab angle arcsin(μ/v_r) needed against the 3 cm/s skid flips sign
     # through v_r = 0 (±0.1 rad at 0.3 m/s); it stays well short of a lost heading
     assert np.max(np.abs(run.error_ref[:, 2])) <= 0.4
     std = np.array(tracking_stats(run, 5.0)['error_ref']['std'])
-    plain = run_tracking(ref, tuned.replace(skid_observer_bandwidth=0.0))
+    plain = run_tracking(ref, tuned)
+    check_torques(plain)
+    assert np.max(np.hypot(plain.error_ref[:, 0], plain.error_ref[:, 1])) <= 0.12
     plain_std = np.array(tracking_stats(plain, 5.0)['error_ref']['std'])
-    assert std[1] <= 0.7 * plain_std[1], (std, plain_std)   # measured 1.7 vs 3.0 cm
-    # the heading spread is the crab flip either way (measured 0.128 vs 0.121 rad)
+    assert std[1] <= 0.7 * plain_std[1], (std, plain_std)   # measured 1.5 vs 2.4 cm
+    # the heading spread is the crab flip either way (measured 0.140 vs 0.148 rad)
     assert std[2] <= 1.1 * plain_std[2], (std, plain_std)
 
 

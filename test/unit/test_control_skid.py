@@ -79,7 +79,7 @@ def test_lever_leaks_away_when_moving_or_not_turning_and_is_bounded():
 
 
 def test_skid_estimate_follows_the_plants_mu_in_closed_loop():
-    s = ControllerSettings()
+    s = ControllerSettings(skid_observer_bandwidth=5.0)
     ref = reference_profile('figure_eight')
     ctl = TrackingController(s)
     plant = Plant()
@@ -96,9 +96,14 @@ def test_skid_estimate_follows_the_plants_mu_in_closed_loop():
     assert np.max(np.abs(est[200:] - 0.03)) <= 2e-5, np.max(np.abs(est[200:] - 0.03))
 
 
-def test_compensation_off_is_the_plain_epkc():
+def test_compensation_is_off_by_default_and_off_means_off():
     ref = reference_profile('circle')
-    s = ControllerSettings(skid_observer_bandwidth=0.0)
+    s = ControllerSettings()
+    assert s.skid_observer_bandwidth == 0.0
     run = run_tracking(ref, s)
-    plain = run_tracking(ref, s.replace(skid_lever_gain=0.0, skid_lever_cross_gain=0.0))
-    np.testing.assert_array_equal(run.torque, plain.torque)
+    other = run_tracking(ref, s.replace(skid_lever_gain=50.0, skid_lever_cross_gain=3.0,
+                                        skid_crab_speed=0.5, skid_lever_leak=0.0))
+    np.testing.assert_array_equal(run.torque, other.torque)
+    assert np.all(run.skid_estimate == 0.0) and np.all(run.skid_offset == 0.0)
+    on = run_tracking(ref, s.replace(skid_observer_bandwidth=5.0))
+    assert np.max(np.abs(on.torque - run.torque)) > 0.1

@@ -4,6 +4,8 @@ Held against closed forms, an independent least-squares transcription, and the c
 it bounds.
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,7 @@ from ppc_ros.control.closed_loop import run_tracking
 from ppc_ros.control.skid_bound import skid_spread_bound
 from ppc_ros.control.trajectories import profile_velocity, reference_profile
 
+CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'controller.yaml'
 SIGMA = np.array([0.01, 0.013, 0.009])
 MU = 0.03
 
@@ -76,7 +79,8 @@ def test_turning_in_place_forces_the_along_track_offset():
 @pytest.mark.parametrize('name', ['turn_in_place', 'reversing'])
 def test_the_controller_does_not_beat_its_bound(name):
     ref = reference_profile(name)
-    run = run_tracking(ref, ControllerSettings.from_yaml('config/controller.yaml'))
+    settings = ControllerSettings.from_yaml(CONFIG)
+    run = run_tracking(ref, settings.replace(skid_observer_bandwidth=5.0))
     k0 = 500
     achieved = np.sum(run.error_ref[k0:].std(axis=0) ** 2 / SIGMA**2)
     v, w, _, _ = profile_velocity(name, run.times[k0:])

@@ -106,12 +106,13 @@ class NumpyController:
                 self.mu_hat, (e1s, e3s))
 
 
+@pytest.mark.parametrize('skid_bandwidth', [0.0, 20.0])
 @pytest.mark.parametrize('use_eso', [True, False])
-def test_controller_kernel_matches_numpy_transcription(use_eso):
+def test_controller_kernel_matches_numpy_transcription(use_eso, skid_bandwidth):
     s = ControllerSettings(k_x=2.5, k_y=30.0, k_theta=3.0, k_theta_rest=0.5, k_v=8.0,
                            k_omega=12.0, eso_bandwidth=35.0, use_eso=use_eso,
                            nominal_mass_scale=0.8, nominal_inertia_scale=1.3,
-                           skid_observer_bandwidth=20.0, skid_lever_gain=30.0,
+                           skid_observer_bandwidth=skid_bandwidth, skid_lever_gain=30.0,
                            skid_crab_speed=0.2, skid_lever_leak=0.7,
                            skid_lever_cross_gain=2.0)
     nominal = VehicleParams(m=45.0, b=0.7)
@@ -142,7 +143,7 @@ def test_controller_kernel_matches_numpy_transcription(use_eso):
         n_sat += sat
         n_lever += abs(offset[0]) > 1e-3
     assert n_sat > 5
-    assert n_lever > 50
+    assert n_lever > 50 if skid_bandwidth else n_lever == 0
 
 
 def test_unsaturated_torque_realises_the_commanded_acceleration():
