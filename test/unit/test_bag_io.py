@@ -250,3 +250,17 @@ def test_info_json_matches_raw_counts_and_has_metrics():
     for needle in ('Files:', 'Bag size:', 'Storage id:', 'Duration:', 'Start:', 'End:',
                    'Messages:', 'Topic: /odom', 'Run metrics', 'min_clearance_m'):
         assert needle in text.stdout
+
+
+def test_newest_messages_are_the_last_second_newest_first():
+    from ppc_ros.bags.reader import newest_messages
+
+    summary = bag_summary(FIXTURE)
+    everything = [(raw, t) for _, raw, t in read_messages(FIXTURE, topics=['/wheel_torque'],
+                                                          raw=True)]
+    tail = newest_messages(summary, '/wheel_torque', window_ns=10**9)
+    newest = everything[-1][1]
+    want = [(bytes(raw), t) for raw, t in everything if t >= newest - 10**9][::-1]
+    assert [(bytes(raw), t) for raw, t in tail] == want
+    assert len(want) == 101  # 100 Hz: the last second and its first sample
+    assert newest_messages(summary, '/no_such_topic') == []
