@@ -34,8 +34,9 @@ controller:
     nominal_inertia_scale: 1.0
     # lateral-skid compensation (docs/controller.md §2b); skid_observer_bandwidth 0 = off.
     # Off here: the planner re-plans from the measured heading every 0.1 s, and the crab
-    # offset is then demanded anew after every re-plan (ppc-sim: 4 of 5 scenarios collide
-    # with it on). 5.0 for a fixed reference (bench/controller_bench.py, `skid` rows).
+    # offset is then demanded anew after every re-plan (ppc-sim: all 5 shipped scenarios
+    # collide with it on, none with it off). 5.0 for a fixed reference
+    # (bench/controller_bench.py, `skid` rows).
     skid_observer_bandwidth: 0.0  # rad/s, mu estimate from the pose
     skid_lever_gain: 5.0          # s, along-track lever at v_r ~ 0 while turning
     skid_crab_speed: 0.1          # m/s, regularisation of the crab angle at v_r -> 0

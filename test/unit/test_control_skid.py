@@ -5,6 +5,7 @@ closed form, the crab offset against arcsin(μ/v_r), and μ̂ against the plant'
 """
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -97,6 +98,10 @@ def test_skid_estimate_follows_the_plants_mu_in_closed_loop():
 
 
 def test_compensation_is_off_by_default_and_off_means_off():
+    # off in the shipped node config too: the planner re-plans from the measured heading
+    # (docs/controller.md §2b)
+    config = Path(__file__).resolve().parents[2] / 'config' / 'controller.yaml'
+    assert ControllerSettings.from_yaml(config).skid_observer_bandwidth == 0.0
     ref = reference_profile('circle')
     s = ControllerSettings()
     assert s.skid_observer_bandwidth == 0.0
