@@ -2,7 +2,9 @@
 
 Public API: :class:`TrackingController`, :class:`ControllerSettings`, :class:`ControlOutput`;
 references in :mod:`ppc_ros.control.reference`, tuning in :mod:`ppc_ros.control.tuning`,
-the in-process tracking loop in :mod:`ppc_ros.control.closed_loop`.
+the in-process tracking loop in :mod:`ppc_ros.control.closed_loop`, the best tracking-error
+spread any controller can reach under a constant lateral skid in
+:mod:`ppc_ros.control.skid_bound`.
 """
 
 from ppc_ros.control.controller import ControlOutput, TrackingController
