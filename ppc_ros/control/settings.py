@@ -64,8 +64,9 @@ class ControllerSettings:
             (first-order smoothing 1 − exp(−ω_μ Ts) per step); 0 (default) turns the skid
             compensation off (plain EPKC). Off for a planner that re-plans from the measured
             heading: the crab offset is then demanded anew after every re-plan.
-        skid_lever_gain: γ (s) of the along-track lever ė1* = −γ ω_r r − β e1*, which holds
-            the skid while the reference turns at v_r ≈ 0 (rate γ ω_r²); 0 = no lever.
+        skid_lever_gain: γ (s) of the along-track lever
+            ė1* = −γ g ω_r (r − k_l e2) − β (1 − g q) e1*, which holds the skid while the
+            reference turns at v_r ≈ 0 (rate γ ω_r²; docs/controller.md §2b); 0 = no lever.
         skid_crab_speed: ε_v (m/s), regularisation of the crab feed-forward
             sin e3* = (μ̂ + ω_r e1*) v_r / (v_r² + ε_v²) at v_r → 0.
         skid_lever_leak: β (1/s), decay of the lever where it is not needed (moving, or
