@@ -9,10 +9,10 @@ disturbance M·Ω̇ − B·sat(τ) as a body wrench F (N), T (N·m), comparable 
 controller's ``/disturbance_estimate``) and ``/diagnostics`` every ``diagnostics_period``
 (with the true η1, η2, μ, τdR, τdL and the true state: pose x, y (m), θ (rad) in ``odom``,
 body twist vx, vy (m/s), ωz (rad/s) — a low-rate progress feed; ``ppc-graph`` watches it
-instead of taking every ``/odom``). With ``plant_state`` true it also publishes, first at
-every step, ``/plant_state`` (sensor_msgs/JointState: the pose, twist and wheel values of
-/odom and /joint_states in one message, ``ppc_ros.conversions.state``), the controller's
-single per-step input in ``ppc-graph``. Subscribes ``/wheel_torque``
+instead of taking every ``/odom``). First at every step it publishes ``/plant_state``
+(sensor_msgs/JointState: the pose, twist and wheel values of /odom and /joint_states in one
+message, ``ppc_ros.conversions.state``), the controller's single per-step input in
+``ppc-graph`` (≈10 µs per step when nobody subscribes). Subscribes ``/wheel_torque``
 (geometry_msgs/WrenchStamped, frame ``base_link``: F = force.x, T = torque.z, converted back
 to wheel torques τ = B⁻¹[F, T] and saturated by the plant).
 
@@ -165,9 +165,6 @@ SPECS = [
               100000),
     ParamSpec('joint_states_divider', 1, 'publish /joint_states every n steps (1 in '
               'lockstep)', '', 1, 100000),
-    ParamSpec('plant_state', False, 'also publish /plant_state (pose, twist and wheel '
-              'values in one JointState) at every step, before the other topics',
-              read_only=True),
     ParamSpec('disturbance_divider', 1, 'publish /disturbance every n steps', '', 1, 100000),
     ParamSpec('diagnostics_period', 1.0, 'publish /diagnostics this often (sim time; 0 = '
               'every step)', 's', 0.0, 3600.0),
@@ -241,8 +238,7 @@ class PlantNode(Node):
         self._clock_pub = self.create_publisher(ClockMsg, 'clock', reliable)
         self._odom_pub = self.create_publisher(Odometry, 'odom', reliable)
         self._js_pub = self.create_publisher(JointState, 'joint_states', reliable)
-        self._state_pub = (self.create_publisher(JointState, 'plant_state', reliable)
-                           if v['plant_state'] else None)
+        self._state_pub = self.create_publisher(JointState, 'plant_state', reliable)
         self._dist_pub = self.create_publisher(WrenchStamped, 'disturbance', reliable)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
         self.create_subscription(WrenchStamped, 'wheel_torque', self._on_command, reliable,
@@ -358,10 +354,9 @@ class PlantNode(Node):
         # the same stamp, already delivered then, and on obstacle ticks the obstacle
         # publisher → planner → controller chain starts from /clock; then what only viewers
         # and bags use.
-        if self._state_pub is not None:
-            self._state_pub.publish(plant_state_cdr(t_ns, state.pose, state.body_twist,
-                                                    state.wheel_velocity,
-                                                    state.applied_torque, self._params))
+        self._state_pub.publish(plant_state_cdr(t_ns, state.pose, state.body_twist,
+                                                state.wheel_velocity, state.applied_torque,
+                                                self._params))
         if force or k % v['odom_divider'] == 0:
             self._odom_pub.publish(odometry_cdr(t_ns, state.pose, state.body_twist,
                                                 self._odom_frame, self._base_frame))

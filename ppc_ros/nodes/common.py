@@ -93,42 +93,58 @@ def descriptor_for(spec: ParamSpec):
     return desc
 
 
-class MessageTap:
-    """A raw subscription that no executor spins: messages wait in the middleware until taken.
+class TapNode:
+    """Raw subscriptions that no executor spins: messages wait in the middleware until taken.
 
     For a node that needs a per-step topic only now and then (the planner's ``/odom`` at its
-    planning ticks): taking the newest message when needed costs no executor event, thread
-    wake-up or Python callback per message (≈0.1 ms of CPU per message and process with the
-    EventsExecutor). The subscription belongs to a helper node ``<node>_tap`` in the same
-    context (same namespace and remappings) that is never added to an executor.
+    planning ticks) or can take messages in batches (the recorder): taking them when needed
+    costs no executor event, thread wake-up or Python callback per message (≈0.1 ms of CPU
+    per message and process with the EventsExecutor). The subscriptions belong to a helper
+    node ``<node>_tap`` in the same context (same namespace and remappings) that is never
+    added to an executor.
     """
 
-    def __init__(self, node, msg_type, topic: str, qos) -> None:
+    def __init__(self, node) -> None:
         import rclpy
 
-        self._node = rclpy.create_node(f'{node.get_name()}_tap', namespace=node.get_namespace(),
-                                       context=node.context, start_parameter_services=False,
-                                       enable_rosout=False)
+        self.node = rclpy.create_node(f'{node.get_name()}_tap', namespace=node.get_namespace(),
+                                      context=node.context, start_parameter_services=False,
+                                      enable_rosout=False)
+
+    def tap(self, msg_type, topic: str, qos) -> Tap:
+        """A new :class:`Tap` on ``topic``."""
+        return Tap(self.node, msg_type, topic, qos)
+
+    def destroy(self) -> None:
+        """Destroy the helper node and every tap on it."""
+        self.node.destroy_node()
+
+
+class Tap:
+    """One raw subscription of a :class:`TapNode`."""
+
+    def __init__(self, helper, msg_type, topic: str, qos) -> None:
+        self._helper = helper
         self._type = msg_type
-        self.subscription = self._node.create_subscription(msg_type, topic, _ignore, qos,
-                                                           raw=True)
+        self.subscription = helper.create_subscription(msg_type, topic, _ignore, qos, raw=True)
 
     def take_all(self) -> list[bytes]:
         """Every message waiting (oldest first), as serialised bytes."""
         out = []
+        take = self.subscription.handle.take_message
         while True:
-            taken = self.subscription.handle.take_message(self._type, True)
+            taken = take(self._type, True)
             if taken is None:
                 return out
             out.append(taken[0])
 
     def destroy(self) -> None:
-        """Destroy the helper node and its subscription."""
-        self._node.destroy_node()
+        """Destroy the subscription."""
+        self._helper.destroy_subscription(self.subscription)
 
 
 def _ignore(_msg) -> None:
-    """Callback of a :class:`MessageTap` subscription (never called: nothing spins it)."""
+    """Callback of a :class:`Tap` subscription (never called: nothing spins it)."""
 
 
 class ParameterError(ValueError):

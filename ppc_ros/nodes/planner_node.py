@@ -1,6 +1,6 @@
 """``planner`` node: NMPC (PANOC) reference trajectories from odometry, goal and obstacles.
 
-Subscribes ``/odom`` (nav_msgs/Odometry) through a :class:`~ppc_ros.nodes.common.MessageTap`
+Subscribes ``/odom`` (nav_msgs/Odometry) through a :class:`~ppc_ros.nodes.common.TapNode`
 (the messages wait in the middleware and only the newest is taken and decoded when a plan
 needs the state: no executor event per plant step), ``/goal_pose``
 (geometry_msgs/PoseStamped), ``/obstacles`` (sensor_msgs/PointCloud2, fields x, y, vx, vy,
@@ -57,7 +57,7 @@ from ppc_ros.conversions.trajectory import (
     plan_to_trajectory_cdr,
 )
 from ppc_ros.errors import ConfigError, InputError
-from ppc_ros.nodes.common import MessageTap, ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.common import ParameterError, ParamSpec, TapNode, parse_help, run_node
 from ppc_ros.nodes.settings_params import (
     declare_all,
     settings_from_values,
@@ -168,8 +168,9 @@ class PlannerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
         self._obstacle_topic = self.resolve_topic_name('obstacles')
         # keep-last 1: only the newest /odom is ever used
-        self._odom_tap = MessageTap(self, Odometry, 'odom',
-                                    QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        self._taps = TapNode(self)
+        self._odom_tap = self._taps.tap(
+            Odometry, 'odom', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, reliable)
         self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles, reliable)
         self._wait_timer = self.create_timer(
@@ -258,7 +259,7 @@ class PlannerNode(Node):
 
     def close(self) -> None:
         """Destroy the /odom tap's helper node (``run_node`` calls this before exiting)."""
-        self._odom_tap.destroy()
+        self._taps.destroy()
 
     def _parse_latest_odom(self) -> None:
         """Deserialise the newest /odom (only when a plan needs it); keep the last good one."""

@@ -1,15 +1,23 @@
 """``recorder``: record the graph's topics (raw CDR) into a rosbag2 v9 / MCAP bag.
 
-Subscribes with ``raw=True`` (no deserialisation) to every topic of SPEC §5 at start-up (their
-types are known, so nothing published after the recorder starts is missed) and, on a steady
+Subscribes raw (no deserialisation) to every topic of SPEC §5 at start-up (their types are
+known, so nothing published after the recorder starts is missed) and, on a steady
 discovery timer, to every other listed topic (or every discovered topic with
 ``record_all``) once a publisher appears. Subscription QoS adapts to the publishers like
 rosbag2's: best effort if any publisher is best effort, transient local if all are. A topic's
 connection is added to the bag at its first message with the offered QoS profiles and the
-RIHS01 type hash its publishers advertise. Log time = the node clock at reception (ns;
-sim time with ``use_sim_time``). Writing: ``ppc_ros.bags.writer.BagWriter`` (chunks flushed
-at least every ``flush_period`` s). SIGINT/SIGTERM close the bag cleanly (summary, footer,
-metadata.yaml); after a SIGKILL, ``ppc-bag reindex`` recovers all but the last flush period.
+RIHS01 type hash its publishers advertise. Log time = the node clock when the batch is
+taken (ns; sim time with ``use_sim_time``; ``ppc-graph`` publishes /clock at 10 Hz of sim
+time, so log times step in 0.1 s anyway). Writing: ``ppc_ros.bags.writer.BagWriter``
+(chunks flushed at least every ``flush_period`` s). SIGINT/SIGTERM close the bag cleanly
+(summary, footer, metadata.yaml); after a SIGKILL, ``ppc-bag reindex`` recovers all but the
+last flush period.
+
+The subscriptions belong to a :class:`~ppc_ros.nodes.common.TapNode`: messages wait in the
+middleware (``queue_depth`` per topic) and a steady timer takes them in batches every
+``DRAIN_PERIOD_S`` (10 ms: at 1000 steps/s a few tens of messages per topic wait), so a
+message costs no executor event or thread wake-up of its own (with several per-step topics
+of a lockstep graph that is most of the recorder's CPU).
 """
 
 from __future__ import annotations
@@ -19,9 +27,17 @@ import os
 import sys
 from collections.abc import Sequence
 
-from ppc_ros.nodes.common import ParameterError, ParamSpec, declare_parameters, parse_help
+from ppc_ros.nodes.common import (
+    ParameterError,
+    ParamSpec,
+    TapNode,
+    declare_parameters,
+    parse_help,
+)
 
 NODE_NAME = 'recorder'
+DRAIN_PERIOD_S = 0.01
+"""Steady-clock period (s) of taking the messages waiting in the middleware."""
 
 # SPEC §5 topics and their types (plus /reference_pose, the controller's sampled reference).
 GRAPH_TOPICS = {
@@ -147,6 +163,7 @@ def make_recorder_node():
             self._subs: dict[str, tuple] = {}
             self._skipped: set[str] = set()
             self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._taps = TapNode(self)
             self._qos_cls = (QoSProfile, HistoryPolicy, ReliabilityPolicy, DurabilityPolicy)
             self._get_message = get_message
             for topic in self._wanted:
@@ -155,6 +172,8 @@ def make_recorder_node():
             self._discover()
             self._timer = self.create_timer(p['discovery_period'], self._tick,
                                             clock=self._steady)
+            self._drain_timer = self.create_timer(DRAIN_PERIOD_S, self._drain,
+                                                  clock=self._steady)
             self.get_logger().info(
                 f'recording {len(self._wanted)} topic(s)'
                 f'{" + all discovered" if p["record_all"] else ""} to {out}'
@@ -186,13 +205,12 @@ def make_recorder_node():
                             else DurabilityPolicy.VOLATILE),
             )
             old = self._subs.get(topic)
-            sub = self.create_subscription(
-                cls, topic, lambda data, topic=topic: self._on_message(topic, data), qos,
-                raw=True,
-            )
-            self._subs[topic] = (sub, msgtype, reliability, durability)
             if old is not None:
-                self.destroy_subscription(old[0])
+                self._drain_topic(topic, old[0], self.get_clock().now().nanoseconds)
+            tap = self._taps.tap(cls, topic, qos)
+            self._subs[topic] = (tap, msgtype, reliability, durability)
+            if old is not None:
+                old[0].destroy()
 
         def _adapted(self, infos) -> tuple[str, str]:
             rel = [qos_to_dict(i.qos_profile)['reliability'] for i in infos]
@@ -239,8 +257,17 @@ def make_recorder_node():
                 self.writer.flush()
 
         # -- writing -------------------------------------------------------------------
-        def _on_message(self, topic: str, data: bytes) -> None:
+        def _drain(self) -> None:
+            """Write every waiting message, logged at the node clock now."""
             t_ns = self.get_clock().now().nanoseconds
+            for topic, entry in list(self._subs.items()):
+                self._drain_topic(topic, entry[0], t_ns)
+
+        def _drain_topic(self, topic: str, tap, t_ns: int) -> None:
+            for data in tap.take_all():
+                self._on_message(topic, data, t_ns)
+
+        def _on_message(self, topic: str, data: bytes, t_ns: int) -> None:
             if not self.writer.has_topic(topic):
                 msgtype = self._subs[topic][1]
                 infos = [i for i in self.get_publishers_info_by_topic(topic)
@@ -252,8 +279,10 @@ def make_recorder_node():
             self.writer.write(topic, data, t_ns)
 
         def close(self) -> None:
-            """Finish the bag: last chunk, MCAP summary/footer, metadata.yaml."""
+            """Take what is still waiting, finish the bag (last chunk, summary, metadata)."""
+            self._drain()
             self.writer.close()
+            self._taps.destroy()
             counts = self.writer.counts()
             # printed, not logged: after SIGTERM the context (and /rosout) is already gone
             print(f'recorder: closed {self.bag_path}: {sum(counts.values())} messages on '

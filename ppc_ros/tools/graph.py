@@ -496,7 +496,6 @@ def _plant_parameters(c, mode: str, rate: float,
         'initial_omega': float(w0),
         'tau_max': p.tau_max,
         'clock_divider': math.gcd(c.options.obstacle_every, c.options.plan_every),
-        'plant_state': True,
         'disturbance_divider': budget.viewer_divider,
         'lockstep_timeout': LOCKSTEP_WAIT_S,
     }

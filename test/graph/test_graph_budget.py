@@ -32,7 +32,6 @@ def test_budget_sets_the_dividers_and_the_watch_feed(tmp_path):
     assert lean['plant']['disturbance_divider'] == 5
     # the loop's own topics stay at full rate; the controller takes the one /plant_state
     assert 'odom_divider' not in lean['plant'] and 'joint_states_divider' not in lean['plant']
-    assert lean['plant']['plant_state'] is True
     assert lean['controller']['state_input'] == 'plant_state'
     # the watcher reads the plant's diagnostics at the obstacle period
     assert lean['plant']['diagnostics_period'] == pytest.approx(

@@ -196,8 +196,7 @@ def test_realtime_topics_rates_commands_faults_and_sigint(ros_env, probe, proces
 def test_lockstep_waits_for_commands_and_matches_the_in_process_plant(ros_env, probe,
                                                                       processes):
     plant = _start(ros_env, probe, processes, 'mode:=lockstep', 'lockstep_timeout:=60.0',
-                   'startup_republish_period:=0.2', 'initial_x:=1.0', 'initial_theta:=0.5',
-                   'plant_state:=true')
+                   'startup_republish_period:=0.2', 'initial_x:=1.0', 'initial_theta:=0.5')
     rx = probe.received
     probe.wait_until(lambda: len(rx['/odom']) > 0, 30, 'the t_0 state')
     probe.spin_for(1.5)
