@@ -119,7 +119,13 @@ def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_ro
     receivers = {name: subs.get(name, 0) for name in per_step}
     deliveries = {name: per_step[name] * receivers[name] for name in per_step}
     cpu_ms = {name: 1e3 * s / steps for name, s in sorted((info.cpu_s or {}).items())}
-    solve_s = float(load_bag_data(info.bag, topics=['/diagnostics']).solve_time_s.sum())
+    diag = load_bag_data(info.bag, topics=['/diagnostics'])
+    solve_s = float(diag.solve_time_s.sum())
+    # the steady loop (first state after t_0 seen → end): its speed, and without the solves
+    # of the plans inside it (they sit on the critical path in lockstep)
+    in_loop = diag.solve_t * 1e9 >= info.loop_t0_ns
+    loop_solve_s = float(diag.solve_time_s[in_loop].sum())
+    loop_wall = max(info.loop_wall_s, 1e-9)
     out = {
         'mode': mode,
         'executor': executor,
@@ -127,11 +133,11 @@ def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_ro
         'budget': VARIANTS[variant],
         'rate': rate,
         'sim_time_s': info.sim_time_s,
-        'wall_time_s': info.run_wall_s,
-        'wall_per_sim_s': info.run_wall_s / max(info.sim_time_s, 1e-9),
-        'speed_vs_real_time': info.sim_time_s / max(info.run_wall_s, 1e-9),
+        'wall_time_s': info.loop_wall_s,
+        'wall_per_sim_s': loop_wall / max(info.loop_sim_s, 1e-9),
+        'speed_vs_real_time': info.loop_sim_s / loop_wall,
         'steps': steps,
-        'us_per_step': 1e6 * info.run_wall_s / steps,
+        'us_per_step': 1e6 * loop_wall / max(info.loop_sim_s / 0.01, 1),
         'messages_per_step': per_step,
         'deliveries_recorded_per_step': sum(per_step.values()),
         'receivers': receivers,
@@ -141,7 +147,11 @@ def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_ro
         'cpu_ms_per_step_total': sum(cpu_ms.values()),
         'planner_solve_ms_per_step': 1e3 * solve_s / steps,
         'cpu_ms_per_step_without_solves': sum(cpu_ms.values()) - 1e3 * solve_s / steps,
-        'speed_without_solves': info.sim_time_s / max(info.run_wall_s - solve_s, 1e-9),
+        'speed_without_solves': info.loop_sim_s / max(loop_wall - loop_solve_s, 1e-9),
+        'run_wall_s_incl_startup_handshake': info.run_wall_s,
+        'speed_incl_startup_handshake': info.sim_time_s / max(info.run_wall_s, 1e-9),
+        'loop_sim_s': info.loop_sim_s,
+        'loop_wall_s': info.loop_wall_s,
         'bag': str(info.bag),
         'summary': summary,
     }

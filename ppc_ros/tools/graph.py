@@ -165,6 +165,11 @@ class GraphRun:
     reason: str = ''
     deadlines: dict | None = None
     run_wall_s: float = 0.0
+    # the steady loop: from the first state the watcher saw after t_0 to the end (excludes
+    # the start-up handshake of the resumed controller; what ppc-sim's wall time measures)
+    loop_wall_s: float = 0.0
+    loop_sim_s: float = 0.0
+    loop_t0_ns: int = 0
     sim_time_s: float = 0.0
     cpu_s: dict | None = None
     exit_codes: dict | None = None
@@ -227,6 +232,19 @@ def node_command(node: str, params_file: Path, sim_time: bool,
     if sim_time:
         argv += ['-p', 'use_sim_time:=true']
     return argv
+
+
+# Lockstep controller and planner read no clock (every time is a message stamp; the
+# planner's ticks come from its own /clock subscription): without use_sim_time their time
+# sources do not subscribe to /clock, two deliveries fewer per /clock.
+_NO_SIM_TIME_IN_LOCKSTEP = ('controller', 'planner')
+
+
+def uses_sim_time(node: str, mode: str) -> bool:
+    """Whether ``node`` runs with ``use_sim_time`` in ``mode`` (the plant is the clock)."""
+    if node == 'plant':
+        return False
+    return not (mode == 'lockstep' and node in _NO_SIM_TIME_IN_LOCKSTEP)
 
 
 def _install_signal_handlers() -> dict:
@@ -498,6 +516,9 @@ def _plant_parameters(c, mode: str, rate: float,
         'clock_divider': math.gcd(c.options.obstacle_every, c.options.plan_every),
         'disturbance_divider': budget.viewer_divider,
         'lockstep_timeout': LOCKSTEP_WAIT_S,
+        # the t_0 state again every 0.1 s until the controller, resumed after the settle
+        # time, answers (it may have to match the plant first)
+        'startup_republish_period': 0.1,
     }
     if budget.watch == 'diagnostics':
         out['diagnostics_period'] = c.options.obstacle_every * TS_NS * 1e-9
@@ -801,7 +822,7 @@ def run_graph(
         children = {}
         for node in others:
             children[node] = group.start(
-                node, node_command(node, params_file, True, executor), env,
+                node, node_command(node, params_file, uses_sim_time(node, mode), executor), env,
                 log_dir / f'{node}.log', nice=budget.recorder_nice if node == 'recorder' else 0,
                 cpus=budget.cpus(node))
         probe = Probe(lock.domain_id, budget.watch)
@@ -830,6 +851,7 @@ def run_graph(
         run_wall0 = time.monotonic()
         watcher = Watcher(c)
         last_t, last_progress = -1, time.monotonic()
+        first = None  # (t_ns, wall) of the first state after t_0
         while True:
             _check_children(group)
             probe.drain_deadlines()
@@ -839,6 +861,8 @@ def run_graph(
                 t_ns, pose, twist = state
                 if t_ns > last_t:
                     last_t, last_progress = t_ns, now
+                    if first is None and t_ns > 0:
+                        first = (t_ns, now)
                 verdict = watcher.verdict(t_ns, pose, twist)
                 if verdict:
                     info.reason = verdict
@@ -853,6 +877,10 @@ def run_graph(
             info.deadlines = probe.deadline_report()
         info.run_wall_s = run_wall
         info.sim_time_s = max(last_t, 0) * 1e-9
+        if first is not None and last_t > first[0]:
+            info.loop_t0_ns = first[0]
+            info.loop_sim_s = (last_t - first[0]) * 1e-9
+            info.loop_wall_s = last_progress - first[1]
         info.cpu_s = {ch.name: (cpu_seconds(ch.pid) or 0.0) - cpu0[ch.name]
                       for ch in group.children}
         info.cpu_s['ppc-graph'] = time.process_time() - cpu0['ppc-graph']
