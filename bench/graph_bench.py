@@ -13,9 +13,13 @@ levers are compared in one run:
 * ``lean``: dividers + the watcher on the plant's /diagnostics (ppc-graph's default);
 * ``lean_nice``: lean + the recorder at nice 10.
 
-The planner's solve time (from the bag's planner diagnostics) is reported per step too, with
-the speed the graph would reach without it (wall − Σ solve; solves sit on the critical
-path in lockstep). ``--realtime S`` adds a real-time run of S seconds at rate 1.0 (default
+Speeds are those of the steady loop: from the first state after t_0 the watcher sees to the
+end of the run (``GraphRun.loop_wall_s``; the start-up handshake of the resumed controller,
+0.2-3 s here, is reported apart as ``speed_incl_startup_handshake``). The planner's solve
+time (from the bag's planner diagnostics) is reported per step too, with the speed the
+graph would reach without it (loop wall − Σ solves of the plans in the loop; solves sit on
+the critical path in lockstep). ``/plant_state`` is not recorded: it counts with /odom's
+messages per step. ``--realtime S`` adds a real-time run of S seconds at rate 1.0 (default
 budget) and reports the controller deadline misses.
 
 Usage::
