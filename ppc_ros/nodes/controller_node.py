@@ -97,6 +97,9 @@ NODE_SPECS = [
               'odom_joint_states (/odom pose + /joint_states wheel rates) or plant_state '
               '(both in the one /plant_state message)',
               choices=('odom_joint_states', 'plant_state'), read_only=True),
+    ParamSpec('hold', False, 'start gate: take the inputs but compute no command until set '
+              "false at run time (ppc-graph's lockstep start: every node matches the plant "
+              'first)'),
     ParamSpec('planner_period', 0.1, 'planner period; planning ticks are stamps that are '
               'multiples of it (plan_every = planner_period / control_period)', 's', 1e-3,
               10.0, read_only=True),
@@ -229,10 +232,13 @@ class ControllerNode(Node):
             sup_settings = _supervisor_settings(values)
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
+        released = self._values['hold'] and not values['hold']
         self._values = values
         if settings != self._sup.controller.settings:
             self._pending_settings = settings
         self._sup.settings = sup_settings
+        if released:
+            self._try_step()  # the state (and plan) held so far
         return SetParametersResult(successful=True)
 
     # --- inputs ---------------------------------------------------------------------------
@@ -314,6 +320,8 @@ class ControllerNode(Node):
 
     # --- steps ----------------------------------------------------------------------------
     def _try_step(self) -> None:
+        if self._values['hold']:
+            return
         t = self._odom_seen
         if t != self._js_seen or t <= self._last_step or self._pending_t is not None:
             return

@@ -391,6 +391,32 @@ class Probe:
                 missing.append(f'{topic} (publishers {n_pub}/{pubs}, subscribers {n_sub}/{subs})')
         return missing
 
+    def set_parameter(self, node: str, name: str, value, timeout_s: float) -> None:
+        """Set one parameter of ``node`` and wait for its answer.
+
+        Raises:
+            GraphError: no parameter service, no answer within ``timeout_s`` or rejected.
+
+        """
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+
+        client = AsyncParameterClient(self.node, node)
+        if not client.wait_for_services(timeout_sec=timeout_s):
+            raise GraphError(f'{node}: no parameter service within {timeout_s} s')
+        future = client.set_parameters([Parameter(name, value=value)])
+        ex = SingleThreadedExecutor(context=self.context)
+        ex.add_node(self.node)
+        try:
+            ex.spin_until_future_complete(future, timeout_sec=timeout_s)
+        finally:
+            ex.remove_node(self.node)
+            ex.shutdown()
+        if not future.done() or not future.result().results[0].successful:
+            reason = future.result().results[0].reason if future.done() else 'no answer'
+            raise GraphError(f'{node}: setting {name} = {value!r} failed: {reason}')
+
     def send_goal(self, goal, timeout_s: float) -> None:
         """Publish the goal pose and wait until every matched subscriber acknowledged it.
 
@@ -542,6 +568,7 @@ def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None
     sup = SupervisorSettings()  # what ppc_ros.sim's TrackingSupervisor uses
     return {
         'mode': mode,
+        'hold': mode == 'lockstep',
         'state_input': 'plant_state',
         'planner_period': 1.0 / c.options.planner_rate_hz,
         'reference_wait_timeout': LOCKSTEP_WAIT_S,
@@ -810,37 +837,32 @@ def run_graph(
     wall0 = time.monotonic()
     try:
         _log(f'run {run_id}: ROS_DOMAIN_ID={lock.domain_id}, mode {mode}, logs in {log_dir}')
-        # Start-up order (docs/system.md): everything but the plant; the goal (acknowledged);
-        # the controller paused; the plant, which publishes its t_0 state again every
-        # startup_republish_period until a command arrives; a settle time for every node to
-        # match the plant (the recorder above all: once the loop runs, a busy host delays
-        # discovery and the first seconds would go unrecorded); then the controller resumes
-        # and its answer to t_0 starts the loop. The planner has the goal before its first
-        # plan, and the controller (paused, but already matched with the planner) gets that
-        # t_0 plan when it resumes, exactly as the in-process loop's step 0.
+        # Start-up order (docs/system.md): everything but the plant, the lockstep controller
+        # holding its commands (parameter hold); the goal (acknowledged); the plant, which
+        # publishes its t_0 state again every startup_republish_period until a command
+        # arrives; a settle time for every node to match the plant (the recorder above all:
+        # once the loop runs, a busy host delays discovery and the first seconds would go
+        # unrecorded); then hold := false and the controller's answer to t_0 starts the loop.
+        # The planner has the goal before its first plan, and the controller (running all
+        # along, so matched with planner and plant) holds that t_0 plan, exactly as the
+        # in-process loop's step 0. (The controller used to be SIGSTOPped instead: after
+        # SIGCONT it first had to catch up with the discovery it missed, 0.2-3 s here.)
         others = [n for n in NODES if n != 'plant']
-        children = {}
         for node in others:
-            children[node] = group.start(
+            group.start(
                 node, node_command(node, params_file, uses_sim_time(node, mode), executor), env,
                 log_dir / f'{node}.log', nice=budget.recorder_nice if node == 'recorder' else 0,
                 cpus=budget.cpus(node))
         probe = Probe(lock.domain_id, budget.watch)
         wait_ready(probe, group, others, BEFORE_PLANT, startup_timeout_s)
         probe.send_goal(sc.goal, timeout_s=10.0)
-        # (Real time: the plant's timer starts stepping at once, so pausing gates nothing.)
-        paused = mode == 'lockstep'
-        if paused:
-            group.pause(children['controller'])
-        try:
-            group.start('plant', node_command('plant', params_file, False, executor), env,
-                        log_dir / 'plant.log', cpus=budget.cpus('plant'))
-            wait_ready(probe, group, list(NODES), WITH_PLANT, startup_timeout_s)
-            if paused:
-                time.sleep(settle_s)
-        finally:
-            if paused:
-                group.resume(children['controller'])
+        # (Real time: the plant's timer starts stepping at once, so holding gates nothing.)
+        group.start('plant', node_command('plant', params_file, False, executor), env,
+                    log_dir / 'plant.log', cpus=budget.cpus('plant'))
+        wait_ready(probe, group, list(NODES), WITH_PLANT, startup_timeout_s)
+        if mode == 'lockstep':
+            time.sleep(settle_s)
+            probe.set_parameter('controller', 'hold', False, timeout_s=20.0)
         shm.scan(ch.pid for ch in group.children)
         info.subscribers = probe.subscriber_counts()
         if mode == 'realtime':

@@ -129,15 +129,6 @@ class ProcessGroup:
         self.children.append(child)
         return child
 
-    def pause(self, child: Child) -> None:
-        """SIGSTOP the child's process group (its DDS threads too)."""
-        os.killpg(child.pid, signal.SIGSTOP)
-
-    def resume(self, child: Child) -> None:
-        """SIGCONT the child's process group."""
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(child.pid, signal.SIGCONT)
-
     def exited(self) -> list[Child]:
         """Children that have already exited."""
         return [c for c in self.children if not c.alive()]

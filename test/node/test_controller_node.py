@@ -287,8 +287,9 @@ def test_lockstep_waits_for_the_plan_of_a_planning_tick(ros_env):
 
 
 def test_plant_state_input_one_message_per_step_same_commands(ros_env):
+    # (also: the start gate: with hold, inputs are kept but no command goes out)
     proc = NodeProcess('ppc_ros.nodes.controller_node',
-                       {**GAIN_ARGS, 'state_input': 'plant_state'},
+                       {**GAIN_ARGS, 'state_input': 'plant_state', 'hold': 'true'},
                        ros_env)
     tn = make_test_node('controller_ps_test')
     try:
@@ -299,7 +300,13 @@ def test_plant_state_input_one_message_per_step_same_commands(ros_env):
         loop = Loop(tn, plant_state=True)
         plan = straight_plan(0)
         loop.reference(plan, 0)
-        loop.step(30)
+        loop.step(1, wait=False)
+        tn.spin_for(0.4)
+        assert not tn.received['/wheel_torque'], 'a command while held'
+        ok, = tn.set_parameters('controller', {'hold': False})
+        assert ok.successful
+        tn.wait_until(lambda: 0 in loop.stamps(), 5.0, 'the held step after the release')
+        loop.step(29)
         tn.spin_for(0.1)
         assert_commands_match(tn, loop, [k * TS for k in range(30)])
         assert {loop.want[k * TS][1] for k in range(30)} == {'tracking'}
