@@ -15,6 +15,9 @@ wheel rates from the plant's ``/plant_state`` instead (sensor_msgs/JointState, b
 message: one delivery per step instead of two; the heading arrives as a float64 joint
 position, not through a quaternion) and does not subscribe to /odom and /joint_states.
 
+With ``hold`` true it takes its inputs but computes nothing until ``hold`` is set false at
+run time; then it answers the state it holds (``ppc-graph``'s lockstep start gate).
+
 When it computes (both modes): once per state stamp t_k, as soon as ``/odom`` and
 ``/joint_states`` stamped t_k have both arrived (or ``/plant_state`` stamped t_k); the
 command is stamped t_k. This needs no
