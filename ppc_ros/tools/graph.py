@@ -611,6 +611,10 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
         'goal_position_tolerance': float(sc.goal_tolerance['position_m']),
         'goal_heading_tolerance': float(sc.goal_tolerance['heading_rad']),
         'publish_dividers': ','.join(f'{t}:{n}' for t, n in budget.dividers().items()),
+        # every graph topic is subscribed at start-up (types known) and every publisher
+        # here is reliable and volatile: discovery only watches for others (each pass
+        # queries the graph for all 16 topics, ≈5 ms of CPU)
+        'discovery_period': 1.0,
     }
     return {
         'planner': planner,
