@@ -2,11 +2,12 @@
 
 Same problem as ``ppc_ros.planning.ocp_kernels``: Euler reference robot, cost
 Σ_{k<N} ℓ(s_k; Q, Q̄) + a_kᵀRa_k + ℓ(s_N; Q_N, Q̄_N) with the heading term
-q_θ·2(1 − cos(θ − θ_g)); hard constraints |a| ≤ a_max (bounds), |v_k| ≤ v_max, |ω_k| ≤ ω_max,
-‖p_k − o_h(t_k)‖ ≥ r_robot + r_h + clearance_margin + τ·max(0, closing speed) (constant-velocity
-prediction; τ = clearance_closing_time) and the
-workspace, k = 1..N (no braking relaxation: from a start IPOPT cannot leave, it reports
-infeasible).
+q_θ·2(1 − cos(θ − θ_g))·σ²/(σ² + d²) (σ = heading_weight_radius, d the distance to the
+goal); hard constraints |a| ≤ a_max (bounds), |v_k| ≤ v_max, |ω_k| ≤ ω_max,
+‖p_k − o_h(t_k)‖ ≥ r_robot + r_h + clearance_margin + τ·s(ċ) (+ s(ċ)²/(2 a_v,max) at k = N;
+s = Huber-smoothed max(0, ·) of the closing speed ċ, as in the kernel; constant-velocity
+prediction; τ = clearance_closing_time) and the workspace, k = 1..N (no braking
+relaxation: from a start IPOPT cannot leave, it reports infeasible).
 Single shooting: decision a only, states are expressions. Multiple shooting: decision
 (s_0..s_N, a) with the dynamics as equality constraints. IPOPT's ``constr_viol_tol`` is the
 planner's ``constraint_tolerance``. CasADi is not a product dependency.
@@ -21,6 +22,7 @@ import casadi as ca
 import numpy as np
 
 from ppc_ros.planning import PlannerSettings
+from ppc_ros.planning.ocp_kernels import CLOSING_SMOOTHING
 
 _FAR = 1e3  # padding obstacles sit here with radius 0 (constraint inactive)
 
@@ -78,10 +80,20 @@ class IpoptPlanner:
             else:
                 states.append(nxt)
 
+        sig2 = s.heading_weight_radius ** 2
+
         def ell(sk, q, qv):
+            d2 = (sk[0] - goal[0]) ** 2 + (sk[1] - goal[1]) ** 2
+            fade = sig2 / (sig2 + d2) if sig2 > 0.0 else 1.0
             return (q[0] * (sk[0] - goal[0]) ** 2 + q[1] * (sk[1] - goal[1]) ** 2
-                    + 2.0 * q[2] * (1.0 - ca.cos(sk[2] - goal[2]))
+                    + fade * 2.0 * q[2] * (1.0 - ca.cos(sk[2] - goal[2]))
                     + qv[0] * sk[3] ** 2 + qv[1] * sk[4] ** 2)
+
+        eps = CLOSING_SMOOTHING
+
+        def smooth_max0(c):  # Huber-smoothed max(0, c), as the kernel
+            return ca.if_else(c <= 0.0, 0.0,
+                              ca.if_else(c < eps, c * c / (2.0 * eps), c - 0.5 * eps))
 
         cost = 0
         for k in range(n):
@@ -104,7 +116,9 @@ class IpoptPlanner:
                 dist = ca.sqrt((sk[0] - ox) ** 2 + (sk[1] - oy) ** 2 + 1e-12)
                 closing = -((sk[0] - ox) * (sk[3] * ca.cos(sk[2]) - o[2])
                             + (sk[1] - oy) * (sk[3] * ca.sin(sk[2]) - o[3])) / dist
-                g.append(dist - (rr + margin + o[4] + tau * ca.fmax(0.0, closing)))
+                sm = smooth_max0(closing)
+                terminal = sm * sm / (2.0 * s.a_v_max) if k == n and tau > 0.0 else 0.0
+                g.append(dist - (rr + margin + o[4] + tau * sm + terminal))
                 lbg.append(0.0)
                 ubg.append(ca.inf)
             if s.workspace is not None:

@@ -8,9 +8,11 @@ The planner node and the in-process loop both run this each planning tick t_k:
   no goal: brake and hold;
 * the latest obstacles with stamp t_o ≤ t_k, moved to t_k at constant velocity
   (x + vx·(t_k − t_o), y + vy·(t_k − t_o)), an (M, 5) array [x, y, vx, vy, radius];
-* ``NmpcPlanner.plan``; a plan whose status is ``infeasible``, whose values are not finite or
-  whose constraint violation exceeds ``max_violation`` is replaced by ``braking_plan``
+* ``NmpcPlanner.plan``; a plan with non-finite values is replaced by ``braking_plan``
   (decelerate to rest within the acceleration limits) and the planner's warm start dropped.
+  An ``infeasible`` plan, or one violating constraints by more than ``max_violation``, is
+  published with a ``warning``: the planner returns the least-violating of its solve, its
+  shifted previous plan and its brake/flee manoeuvres, so braking blindly cannot be safer.
 
 Every outcome is a :class:`PlanDecision` with the reason, never an exception.
 """
@@ -40,8 +42,8 @@ class PlanningPolicy:
 
     Attributes:
         odom_timeout_s: odometry older than this at the planning time is stale (s, sim time).
-        max_violation: largest accepted constraint violation of a plan (m for clearance /
-            workspace, the planner's ``max_violation`` units).
+        max_violation: constraint violation of a published plan above which the decision
+            carries a warning (m for clearance / workspace, the planner's units).
         obstacle_history: obstacle messages kept to pick "latest with stamp ≤ t_k" (count).
 
     """
@@ -73,6 +75,8 @@ class PlanDecision:
         solved: the NMPC Plan of this tick (its solve time, iterations, residual ...) or
             None when the solver did not run.
         obstacles: (M, 5) obstacles the plan used, at t_k.
+        warning: '' or why the published NMPC plan is not a good one (infeasible, or a
+            constraint violation above the policy's ``max_violation``).
 
     """
 
@@ -81,6 +85,7 @@ class PlanDecision:
     fallback_reason: str
     solved: Any
     obstacles: NDArray[np.float64]
+    warning: str = ''
 
 
 def goal_in_workspace(goal: ArrayLike, workspace: Any, margin: float = 0.0) -> bool:
@@ -218,12 +223,16 @@ class PlanningSupervisor:
         )
         if not finite:
             return self._brake(t_ns, pose, velocity, 'plan has non-finite values', plan, obs)
+        # An infeasible or violating plan is still published: the planner already returned
+        # the least-violating of its solve, the shifted previous plan and its brake/flee
+        # manoeuvres (braking included), evaluated on the predicted obstacles. An
+        # obstacle-blind braking plan instead was measured to stop a robot that had to flee
+        # in front of the obstacle chasing it (forced_reverse collided).
+        warning = ''
         if status == 'infeasible':
-            return self._brake(t_ns, pose, velocity, 'planner infeasible', plan, obs)
-        if float(plan.max_violation) > self.policy.max_violation:
-            return self._brake(
-                t_ns, pose, velocity,
-                f'constraint violation {float(plan.max_violation):.4f} > '
-                f'{self.policy.max_violation}', plan, obs,
-            )
-        return PlanDecision(t_ns, plan, '', plan, obs)
+            warning = (f'planner infeasible: least-violating plan published (violation '
+                       f'{float(plan.max_violation):.4f})')
+        elif float(plan.max_violation) > self.policy.max_violation:
+            warning = (f'constraint violation {float(plan.max_violation):.4f} > '
+                       f'{self.policy.max_violation}: least-violating plan published')
+        return PlanDecision(t_ns, plan, '', plan, obs, warning)

@@ -72,7 +72,8 @@ D_AMAX = 32  # a_v_max, a_ω_max (2)
 D_GCS = 34  # cos θ_g, sin θ_g (2), see set_goal
 D_MARGIN = 36  # clearance margin (m) added to every obstacle's radius
 D_CLOSING = 37  # closing-speed time τ (s): margin τ·max(0, closing speed)
-D_HEADER = 38
+D_HEADING_RADIUS = 38  # σ (m): heading weight × σ²/(σ² + d²), d the distance to the goal
+D_HEADER = 39
 # then M·(N+1)·2 predicted obstacle centres [(h·(N+1) + k)·2 + {0, 1}], then M radii.
 
 # ``out`` entries of solve_ocp.
@@ -80,7 +81,9 @@ O_STATUS, O_ITERATIONS, O_RESIDUAL, O_COST, O_VIOLATION, O_PENALTY, O_OUTER = ra
 N_OUT = 7
 
 _DIST_EPS = 1e-12
-INNER_TOL_FACTOR = 0.1
+CLOSING_SMOOTHING = 0.05  # m/s, ε of the smoothed closing-speed margin
+INNER_TOL_START = 10.0  # the first inner solve stops at this × tol ...
+INNER_TOL_DECAY = 0.1  # ... and each later one at this × the previous (down to tol)
 
 
 def set_goal(data, goal) -> None:
@@ -195,7 +198,9 @@ def ocp_cost_grad_z(z, data, work, grad):
 
 @njit(cache=True)
 def _closing_margin(k, n, j, dx, dy, dist, cth, sth, v, data):
-    """τ·max(0, ċ) and its gradient (x, y, θ, v): ċ the speed the robot closes on obstacle h.
+    """τ·s(ċ) (+ s(ċ)²/(2·a_v,max) at k = N) and its gradient (x, y, θ, v); s = Huber max(0, ·).
+
+    ċ is the speed the robot closes on obstacle h.
 
     ċ = −u·(v(cos θ, sin θ) − ȯ_h(t_k)), u = (p − o_h)/‖p − o_h‖, ȯ_h by a finite difference
     of the predicted centres (index j of o_h(t_k) in ``data``).
@@ -217,11 +222,28 @@ def _closing_margin(k, n, j, dx, dy, dist, cth, sth, v, data):
     closing = -(ux * wx + uy * wy)
     if closing <= 0.0:
         return 0.0, 0.0, 0.0, 0.0, 0.0
+    # Huber-smoothed max(0, ċ): ċ²/(2ε) below ε, ċ − ε/2 above (C¹: a kink inside an active
+    # penalty makes the gradient jump, which PANOC's Lipschitz estimate reads as L → ∞)
+    eps = CLOSING_SMOOTHING
+    if closing < eps:
+        value = 0.5 * closing * closing / eps
+        slope = closing / eps
+    else:
+        value = closing - 0.5 * eps
+        slope = 1.0
+    margin = tau * value
+    ts = tau * slope
+    if k == n:
+        # terminal stage: also the distance braking at a_v,max needs to stop closing,
+        # s²/(2a): a plan must end where the robot can still escape (recursive feasibility)
+        inv_a = 1.0 / data[D_AMAX]
+        margin += 0.5 * value * value * inv_a
+        ts += value * inv_a * slope
     cx = -((1.0 - ux * ux) * wx - ux * uy * wy) / dist
     cy = -(-ux * uy * wx + (1.0 - uy * uy) * wy) / dist
     ct = v * (ux * sth - uy * cth)
     cv = -(ux * cth + uy * sth)
-    return tau * closing, tau * cx, tau * cy, tau * ct, tau * cv
+    return margin, ts * cx, ts * cy, ts * ct, ts * cv
 
 
 @njit(cache=True)
@@ -355,11 +377,21 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
     qt = data[qo + 2]
     qv = data[qvo]
     qw = data[qvo + 1]
-    c = (qx * ex * ex + qy * ey * ey + 2.0 * qt * (1.0 - ce)
-         + qv * v * v + qw * om * om)
     gx = 2.0 * qx * ex
     gy = 2.0 * qy * ey
+    # heading weight fading with the distance d to the goal, w = σ²/(σ² + d²): the heading
+    # counts at the goal (the robot turns in place there), hardly on the way
+    sig2 = data[D_HEADING_RADIUS] * data[D_HEADING_RADIUS]
+    heading = 2.0 * qt * (1.0 - ce)
     gt = 2.0 * qt * se
+    if sig2 > 0.0:
+        den = 1.0 / (sig2 + ex * ex + ey * ey)
+        w = sig2 * den
+        gx -= 2.0 * heading * w * den * ex  # ∂w/∂e = −2·w·den·e
+        gy -= 2.0 * heading * w * den * ey
+        gt *= w
+        heading *= w
+    c = qx * ex * ex + qy * ey * ey + heading + qv * v * v + qw * om * om
     gv = 2.0 * qv * v
     gw = 2.0 * qw * om
     if k >= 1 and penalty > 0.0:
@@ -592,31 +624,83 @@ def max_violation(u, data, states):
     return worst
 
 
+@njit(cache=True)
+def _wrap(a):
+    """Angle wrapped to [−π, π)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def pursuit_guess(data, u):
+    """Cold-start guess: drive the reference robot to the goal, then turn (obstacle-blind).
+
+    Per stage, from the Euler state: farther than 5 cm from the goal, steer at
+    ω* = clip(2 α) (α the bearing error to the goal, driving forward or backward, whichever
+    needs the smaller turn) and drive at v* = ±min(v_max, d, √(2·a_v,max·d))·max(0, cos α)
+    (d the distance, m; gains in 1/s); at the goal v* = 0, ω* = clip(2·(θ_g − θ)). The
+    accelerations (v* − v)/dt, (ω* − ω)/dt are clipped to the box. O(N).
+    """
+    n = int(data[D_N])
+    dt = data[D_DT]
+    x = data[D_X0]
+    y = data[D_X0 + 1]
+    th = data[D_X0 + 2]
+    v = data[D_X0 + 3]
+    om = data[D_X0 + 4]
+    vmax = data[D_VMAX]
+    wmax = data[D_WMAX]
+    av_max = data[D_AMAX]
+    aw_max = data[D_AMAX + 1]
+    for k in range(n):
+        ex = data[D_GOAL] - x
+        ey = data[D_GOAL + 1] - y
+        d = math.sqrt(ex * ex + ey * ey)
+        if d > 0.05:
+            alpha = _wrap(math.atan2(ey, ex) - th)
+            direction = 1.0
+            if abs(alpha) > 0.5 * math.pi:
+                direction = -1.0
+                alpha = _wrap(alpha - math.pi)
+            w_star = min(wmax, max(-wmax, 2.0 * alpha))
+            v_star = direction * min(vmax, d, math.sqrt(2.0 * av_max * d)) \
+                * max(0.0, math.cos(alpha))
+        else:
+            v_star = 0.0
+            w_star = min(wmax, max(-wmax, 2.0 * _wrap(data[D_GOAL + 2] - th)))
+        av = min(av_max, max(-av_max, (v_star - v) / dt))
+        aw = min(aw_max, max(-aw_max, (w_star - om) / dt))
+        u[2 * k] = av
+        u[2 * k + 1] = aw
+        x, y, th = x + dt * v * math.cos(th), y + dt * v * math.sin(th), th + dt * om
+        v += dt * av
+        om += dt * aw
+
+
 _panoc = make_panoc(ocp_cost_z, ocp_cost_grad_z, cache=True)
 
 
 @njit(cache=True)
 def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obstacles,
-              obstacle_count, use_turn_rate, tol, max_iterations, budget_ns, penalty_start,
+              obstacle_count, use_turn_rate, tol, max_iterations, deadline, penalty_start,
               penalty_max, penalty_growth, multiplier_max, max_outer, violation_tol, states,
               out):
     """The whole planner solve: obstacle prediction, ALM outer loop around PANOC, rollout.
 
     Outer loop (augmented Lagrangian, OpEn's ALM for g(u) ≤ 0): PANOC minimises
     f(u) + Σ (c/2)·max(0, g_j + y_j/c)² over the acceleration box (warm-started from the
-    previous outer iterate) to an inner tolerance that starts at 100·tol and shrinks ×0.1 per
+    previous outer iterate) to an inner tolerance that starts at 10·tol and shrinks ×0.1 per
     outer iteration down to tol; then y ← min(y_max, max(0, y + c·g)). Converged when the
     last inner solve met ``tol`` and max_j |max(g_j, −y_j/c)| ≤ ``violation_tol``
     (feasibility and complementarity). c grows ×``penalty_growth`` when that criterion did
     not fall below a quarter of its previous value, never above ``penalty_max``; the
     multipliers never exceed ``multiplier_max``. Running out of outer iterations with a
     violation left is INFEASIBLE. Iterations are summed over inner solves and capped by
-    ``max_iterations``; ``budget_ns`` bounds the whole call's wall time.
+    ``max_iterations``; ``deadline`` (absolute ``monotonic_ns``, ≤ 0: none) bounds the
+    call's wall time: no outer iteration starts when the average one would overrun it.
     ``out`` receives status, iterations, residual, J without penalty, max violation, final
     penalty, outer iterations; ``states`` (N+1, 5) the rollout of the returned ``u``.
     """
     t0 = monotonic_ns()
-    deadline = t0 + budget_ns if budget_ns > 0 else 0
     predict_obstacles(obstacles, obstacle_count, data, use_turn_rate)
     set_relaxation(data)
     set_scaling(data)
@@ -638,7 +722,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
     residual = math.inf
     violation = math.inf
     previous = math.inf
-    inner_tol = tol
+    inner_tol = INNER_TOL_START * tol
     outer = 0
     while True:
         outer += 1
@@ -657,7 +741,8 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         if inner == CONVERGED and eps <= tol and criterion <= violation_tol:
             status = CONVERGED
             break
-        if inner == TIME_LIMIT or (deadline > 0 and monotonic_ns() >= deadline):
+        if inner == TIME_LIMIT or (deadline > 0 and monotonic_ns()
+                                   + (monotonic_ns() - t0) // outer >= deadline):
             status = TIME_LIMIT
             break
         if iterations >= max_iterations:
@@ -669,7 +754,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         if criterion > 0.25 * previous:
             c = min(c * penalty_growth, penalty_max)
         previous = criterion
-        inner_tol = tol
+        inner_tol *= INNER_TOL_DECAY
     rollout(u, data, states)
     out[O_STATUS] = status
     out[O_ITERATIONS] = iterations

@@ -14,7 +14,8 @@ One iteration at the iterate u with step γ:
   always a descent step when L is a valid local Lipschitz constant).
 
 Wall time: with a deadline, the solver stops (TIME_LIMIT) as soon as one more iteration as
-long as the longest one so far would overrun it, so a solve ends before its deadline.
+long as the longest one so far would overrun it, so a solve ends before its deadline; the
+γ backtracking also stops at the deadline (the iterate ū stays in the box either way).
 
 The initial L is a finite-difference estimate ‖∇f(u + δ) − ∇f(u)‖/‖δ‖ with
 δᵢ = max(1e-6·|uᵢ|, 1e-6) (OpEn's rule), γ = 0.95/L. The returned point is the last ū,
@@ -193,7 +194,8 @@ def make_panoc(cost, cost_grad, cache: bool = True):
             f_half = cost(u_half, data, work)
             nbt = 0
             while (f_half > f - rg + 0.5 * lip * rr + 1e-6 * abs(f)
-                   and nbt < _MAX_BACKTRACK and rr > 0.0):
+                   and nbt < _MAX_BACKTRACK and rr > 0.0
+                   and not (deadline_ns > 0 and nbt > 0 and monotonic_ns() >= deadline_ns)):
                 lip *= 2.0
                 gamma *= 0.5
                 sigma *= 2.0

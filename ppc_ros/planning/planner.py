@@ -23,7 +23,7 @@ from ppc_ros.planning.settings import PlannerSettings
 _STATUS = {pk.CONVERGED: 'converged', pk.MAX_ITERATIONS: 'max_iterations',
            pk.TIME_LIMIT: 'time_limit', ok.INFEASIBLE: 'infeasible'}
 _INITIAL_OBSTACLE_CAPACITY = 20
-_PLAN_RESERVE_NS = 100_000
+_PLAN_RESERVE_NS = 1_000_000  # for the fallback candidates and packing the Plan
 _RESET_VIOLATION_FACTOR = 100.0
 
 
@@ -75,9 +75,10 @@ class NmpcPlanner:
         self._warm_u = np.zeros(nu)
         self._allocate_obstacles(_INITIAL_OBSTACLE_CAPACITY)
         self._use_turn_rate = s.obstacle_model == 'constant_turn_rate'
-        # the kernel's deadline keeps 100 µs (at most half the budget) for packing the Plan
+        # the kernel's deadline keeps 1 ms (at most a fifth of the budget) for the fallback
+        # candidates and packing the Plan, counted from the start of plan()
         budget_ns = int(s.time_budget_s * 1e9)
-        self._budget_ns = max(budget_ns // 2, budget_ns - _PLAN_RESERVE_NS)
+        self._budget_ns = max(budget_ns * 4 // 5, budget_ns - _PLAN_RESERVE_NS)
         self.reset()
 
     def _allocate_obstacles(self, capacity: int) -> None:
@@ -100,6 +101,7 @@ class NmpcPlanner:
         d[ok.D_RADIUS] = s.robot_radius
         d[ok.D_MARGIN] = s.clearance_margin
         d[ok.D_CLOSING] = s.clearance_closing_time
+        d[ok.D_HEADING_RADIUS] = s.heading_weight_radius
         if s.workspace is not None:
             d[ok.D_HAS_WS] = 1.0
             d[ok.D_WS:ok.D_WS + 4] = s.workspace
@@ -128,7 +130,10 @@ class NmpcPlanner:
             # iterate, unshifted, is the closer guess (it keeps the solver's progress)
             shift = 0
         if moved or shift < 0 or shift >= n or not np.all(np.isfinite(self._u)):
-            self._u[:] = 0.0
+            if s.cold_start == 'pursuit':
+                ok.pursuit_guess(self._data, self._u)
+            else:
+                self._u[:] = 0.0
             self._penalty_next = s.penalty_initial
             self._multipliers_prev = None
         elif shift > 0:
@@ -173,6 +178,7 @@ class NmpcPlanner:
         'fallback'), is returned as data.
         """
         start = time.perf_counter()
+        deadline_ns = time.monotonic_ns() + self._budget_ns
         s = self.settings
         pose = _as_vector('pose', pose, 3)
         velocity = _as_vector('velocity', velocity, 2)
@@ -181,17 +187,17 @@ class NmpcPlanner:
         if not math.isfinite(t):
             raise InputError(f't: expected a finite time, got {t!r}')
         count = self._load_obstacles(obstacles)
-        self._initial_guess(t, goal)
-        self._load_multipliers(count)
-        self._warm_u[:] = self._u
         d = self._data
         d[ok.D_X0:ok.D_X0 + 3] = pose
         d[ok.D_X0 + 3:ok.D_X0 + 5] = velocity
         ok.set_goal(d, goal)
+        self._initial_guess(t, goal)
+        self._load_multipliers(count)
+        self._warm_u[:] = self._u
         ok.solve_ocp(self._u, self._lo, self._hi, d, self._work, self._vec, self._mem_s,
                      self._mem_y, self._mem_rho, self._mem_alpha, self._obstacles, count,
                      self._use_turn_rate, s.tolerance, s.max_iterations,
-                     self._budget_ns, self._penalty_next, s.penalty_max,
+                     deadline_ns, self._penalty_next, s.penalty_max,
                      s.penalty_growth, s.multiplier_max, s.max_outer_iterations,
                      s.constraint_tolerance,
                      self._states, self._out)
@@ -259,16 +265,21 @@ class NmpcPlanner:
         s = self.settings
         n, dt = self._n, s.dt
         out = [self._warm_u.copy()]
-        for v_target in (0.0, s.v_max, -s.v_max):
-            for w_target in (0.0, s.omega_max, -s.omega_max):
-                u = np.empty((n, 2))
-                v, w = float(velocity[0]), float(velocity[1])
-                for k in range(n):
-                    u[k, 0] = min(s.a_v_max, max(-s.a_v_max, (v_target - v) / dt))
-                    u[k, 1] = min(s.a_omega_max, max(-s.a_omega_max, (w_target - w) / dt))
-                    v += dt * u[k, 0]
-                    w += dt * u[k, 1]
-                out.append(u.reshape(-1))
+        steps = np.arange(n + 1)
+        ramps = []
+        for start, limit, a_max in ((float(velocity[0]), s.v_max, s.a_v_max),
+                                    (float(velocity[1]), s.omega_max, s.a_omega_max)):
+            per_target = []
+            for target in (0.0, limit, -limit):
+                # v_k = target + sign(v_0 − target)·max(|v_0 − target| − k·dt·a_max, 0)
+                gap = start - target
+                vel = target + math.copysign(1.0, gap) \
+                    * np.maximum(abs(gap) - steps * dt * a_max, 0.0)
+                per_target.append(np.diff(vel) / dt)
+            ramps.append(per_target)
+        for a_v in ramps[0]:
+            for a_w in ramps[1]:
+                out.append(np.column_stack([a_v, a_w]).reshape(-1))
         return out
 
     def _safer_candidate(self, velocity: NDArray[np.float64],

@@ -10,6 +10,7 @@ from typing import Any
 from ppc_ros.errors import ConfigError
 
 OBSTACLE_MODELS = ('constant_velocity', 'constant_turn_rate')
+COLD_STARTS = ('pursuit', 'zero')
 
 
 def _vector(name: str, value: Any, length: int) -> tuple[float, ...]:
@@ -50,7 +51,13 @@ class PlannerSettings:
         clearance_closing_time: τ (s, ≥ 0): the clearance also grows by τ·max(0, ċ), ċ the
             speed at which the planned robot closes on the predicted obstacle (m/s): a robot
             that brakes later or slower than planned (torque limits, tracking lag) keeps
-            distance in proportion to the approach speed; 0 turns it off.
+            distance in proportion to the approach speed; 0 turns it off. It enters
+            smoothed (Huber, width 0.05 m/s) so the penalised cost stays C¹.
+        heading_weight_radius: σ (m, ≥ 0): every heading weight is scaled by σ²/(σ² + d²),
+            d the stage position's distance to the goal, so the heading counts where the
+            robot is at the goal (it turns in place there) and hardly on the way (a
+            short-horizon unicycle MPC that weighs the goal heading en route parks beside
+            the goal); 0 = the paper's constant weight.
         workspace: (x_min, x_max, y_min, y_max) the robot disc must stay in (m), or None.
         tolerance: PANOC stop on ‖R_γ‖∞ = ‖u − T_γ(u)‖∞/γ (gradient units, > 0).
         max_iterations: cap on PANOC iterations per plan, summed over outer iterations (≥ 1).
@@ -69,6 +76,8 @@ class PlannerSettings:
             column, the turn rate in rad/s, when given).
         goal_reset_distance: a goal that moves more than this (m, or its heading by more
             than this in rad) drops the warm start (> 0).
+        cold_start: initial guess without a warm start: 'pursuit' (drive to the goal at the
+            limits, then turn: ``ocp_kernels.pursuit_guess``) or 'zero' (u = 0).
         fallback_violation: a plan that did not converge and violates a constraint by more
             than this (m, m/s or rad/s; > 0) is replaced by the least-violating fallback
             candidate (shifted previous plan, braking, fleeing); below it the unfinished plan
@@ -91,6 +100,7 @@ class PlannerSettings:
     robot_radius: float = 0.3
     clearance_margin: float = 0.03
     clearance_closing_time: float = 0.15
+    heading_weight_radius: float = 0.1
     workspace: tuple[float, float, float, float] | None = None
     tolerance: float = 0.3
     max_iterations: int = 5000
@@ -104,6 +114,7 @@ class PlannerSettings:
     max_outer_iterations: int = 10
     obstacle_model: str = 'constant_velocity'
     goal_reset_distance: float = 1e-3
+    cold_start: str = 'pursuit'
     fallback_violation: float = 1e-3
 
     def __post_init__(self) -> None:
@@ -126,17 +137,12 @@ class PlannerSettings:
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0:
             raise ConfigError(f'robot_radius: expected a finite number >= 0, got {value!r}')
         setf('robot_radius', float(value))
-        value = self.clearance_margin
-        if not isinstance(value, (int, float)) or isinstance(value, bool) \
-                or not math.isfinite(value) or value < 0.0:
-            raise ConfigError(f'clearance_margin: expected a finite number >= 0, got {value!r}')
-        setf('clearance_margin', float(value))
-        value = self.clearance_closing_time
-        if not isinstance(value, (int, float)) or isinstance(value, bool) \
-                or not math.isfinite(value) or value < 0.0:
-            raise ConfigError(f'clearance_closing_time: expected a finite number >= 0, got '
-                              f'{value!r}')
-        setf('clearance_closing_time', float(value))
+        for name in ('clearance_margin', 'clearance_closing_time', 'heading_weight_radius'):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or isinstance(value, bool) \
+                    or not math.isfinite(value) or value < 0.0:
+                raise ConfigError(f'{name}: expected a finite number >= 0, got {value!r}')
+            setf(name, float(value))
         if not (isinstance(self.penalty_growth, (int, float)) and self.penalty_growth > 1.0
                 and math.isfinite(self.penalty_growth)):
             raise ConfigError(f'penalty_growth: expected a number > 1, got '
@@ -165,6 +171,9 @@ class PlannerSettings:
                 raise ConfigError(f'workspace: x_max − x_min and y_max − y_min must exceed '
                                   f'2·robot_radius ({2 * self.robot_radius} m), got {ws}')
             setf('workspace', ws)
+        if self.cold_start not in COLD_STARTS:
+            raise ConfigError(f'cold_start: expected one of {COLD_STARTS}, got '
+                              f'{self.cold_start!r}')
         if self.obstacle_model not in OBSTACLE_MODELS:
             raise ConfigError(f'obstacle_model: expected one of {OBSTACLE_MODELS}, got '
                               f'{self.obstacle_model!r}')

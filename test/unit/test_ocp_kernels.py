@@ -37,9 +37,16 @@ def reference_cost_grad(u, prob):
     qv = np.r_[np.full(n, s.q_velocity[0]), s.q_terminal_velocity[0]]
     qw = np.r_[np.full(n, s.q_velocity[1]), s.q_terminal_velocity[1]]
     ex, ey, et = x - goal[0], y - goal[1], th - goal[2]
-    J = np.sum(qx * ex**2 + qy * ey**2 + 2 * qt * (1 - np.cos(et)) + qv * v**2 + qw * w**2)
+    # heading weight × w = σ²/(σ² + d²), d the distance to the goal
+    sig2 = s.heading_weight_radius ** 2
+    fade = sig2 / (sig2 + ex**2 + ey**2) if sig2 > 0 else np.ones(n + 1)
+    heading = 2 * qt * (1 - np.cos(et))
+    J = np.sum(qx * ex**2 + qy * ey**2 + fade * heading + qv * v**2 + qw * w**2)
     J += np.sum(s.r_accel[0] * a[:, 0] ** 2 + s.r_accel[1] * a[:, 1] ** 2)
-    gx, gy, gt = 2 * qx * ex, 2 * qy * ey, 2 * qt * np.sin(et)
+    dfade = -2 * fade**2 / sig2 if sig2 > 0 else np.zeros(n + 1)  # ∂w/∂(d²)·2
+    gx = 2 * qx * ex + heading * dfade * ex
+    gy = 2 * qy * ey + heading * dfade * ey
+    gt = 2 * qt * fade * np.sin(et)
     gv, gw = 2 * qv * v, 2 * qw * w
 
     def alm(g, yv, first=1):  # penalty and dP/dg, from stage `first` on
@@ -76,8 +83,15 @@ def reference_cost_grad(u, prob):
         ux, uy = dx / dist, dy / dist
         wx, wy = v * np.cos(th) - ov[:, 0], v * np.sin(th) - ov[:, 1]
         closing = -(ux * wx + uy * wy)
-        on = tau * (closing > 0)
-        mc = on * closing
+        # Huber-smoothed τ·max(0, ċ): ċ²/(2ε) below ε, ċ − ε/2 above
+        eps = ok.CLOSING_SMOOTHING
+        mc = tau * np.where(closing <= 0, 0.0,
+                            np.where(closing < eps, closing**2 / (2 * eps), closing - eps / 2))
+        on = tau * np.clip(closing / eps, 0.0, 1.0)
+        # terminal stage: + s²/(2 a_v,max), the braking distance to stop closing
+        sm = mc / tau
+        mc[-1] += sm[-1] ** 2 / (2 * s.a_v_max)
+        on[-1] += sm[-1] / s.a_v_max * np.clip(closing[-1] / eps, 0.0, 1.0)
         p, d = alm(s.robot_radius + obs_r[h] + margin + mc - e - dist, ymul['obs'][h], first=2)
         J += p.sum()
         # ∂ċ/∂p from u = (p − o)/‖p − o‖, ∂ċ/∂θ, ∂ċ/∂v

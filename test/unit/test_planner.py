@@ -197,7 +197,7 @@ def test_optimum_matches_casadi_ipopt(horizon, tolerance):
 
     extra = {} if tolerance is None else {'tolerance': tolerance}  # None: the default
     s = PlannerSettings(horizon=horizon, workspace=WORKSPACE, max_iterations=100000,
-                        time_budget_s=10.0, **extra)
+                        time_budget_s=10.0, cold_start='zero', **extra)
     pose, vel, goal = [0.5, 0.5, 0.9], [0.3, 0.1], [3, 4, 0]
     ours = NmpcPlanner(s).plan(0.0, pose, vel, goal, OBSTACLES)
     for multiple_shooting in (False, True):
@@ -207,3 +207,13 @@ def test_optimum_matches_casadi_ipopt(horizon, tolerance):
         assert ours.max_violation <= s.constraint_tolerance
         assert ours.cost <= res.cost * 1.001
         assert ours.cost >= res.cost * 0.99  # the same local optimum, not a different one
+
+
+def test_cold_start_setting_is_validated_and_both_guesses_solve():
+    with pytest.raises(ConfigError, match='cold_start'):
+        PlannerSettings(cold_start='random')
+    for guess in ('pursuit', 'zero'):
+        s = PlannerSettings(horizon=15, workspace=WORKSPACE, cold_start=guess,
+                            time_budget_s=10.0)
+        plan = NmpcPlanner(s).plan(0.0, [0.5, 0.5, 0.9], [0.0, 0.0], [3, 4, 0], OBSTACLES)
+        assert plan.status == 'converged' and plan.max_violation <= s.constraint_tolerance

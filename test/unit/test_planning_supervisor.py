@@ -129,21 +129,32 @@ def test_stale_odometry_brakes_from_the_last_state():
     assert sup.plan(200_000_000).fallback_reason == ''  # exactly at the timeout: fresh
 
 
+def test_non_finite_solution_is_replaced_by_braking():
+    sup, planner = make(nan=True)
+    sup.set_goal([3.0, 4.0, 0.0])
+    sup.set_odometry(0, [0, 0, 0], [0.2, 0.1])
+    resets = planner.resets
+    d = sup.plan(0)
+    assert 'non-finite' in d.fallback_reason
+    assert d.solved is not None
+    assert planner.resets == resets + 1  # warm start dropped
+    assert_braking(d.plan, [0.2, 0.1])
+
+
 @pytest.mark.parametrize('stub, word', [
     ({'status': 'infeasible'}, 'infeasible'),
     ({'violation': 0.2}, 'violation'),
-    ({'nan': True}, 'non-finite'),
 ])
-def test_bad_solutions_are_replaced_by_braking(stub, word):
+def test_violating_solutions_are_published_with_a_warning(stub, word):
+    # the planner's plan is already its least-violating candidate (braking included)
     sup, planner = make(**stub)
     sup.set_goal([3.0, 4.0, 0.0])
     sup.set_odometry(0, [0, 0, 0], [0.2, 0.1])
     resets = planner.resets
     d = sup.plan(0)
-    assert word in d.fallback_reason
-    assert d.solved is not None and d.solved.status == stub.get('status', 'converged')
-    assert planner.resets == resets + 1  # warm start dropped
-    assert_braking(d.plan, [0.2, 0.1])
+    assert d.fallback_reason == '' and word in d.warning
+    assert d.plan is d.solved and d.plan.status == stub.get('status', 'converged')
+    assert planner.resets == resets  # the planner keeps its own warm start
 
 
 def test_max_iterations_plan_is_still_used():
