@@ -6,12 +6,14 @@
    /odom, /joint_states for each step k (and a plan every 10th step) and waits for the
    /wheel_torque stamped t_k; the node's CPU time (``/proc/<pid>/stat``) over the run is
    divided by the steps.
-3. The planner node in lockstep: /clock and /odom every step (raw subscription, only the
-   stamp read), a plan every 10th; CPU per step, and the same minus the solver's own time
-   (diagnostics ``solve_time_ms``) = the node's overhead.
+3. The planner node in lockstep: /clock and /odom every step (/clock a raw subscription,
+   the planning trigger; /odom taken from a TapNode only at ticks, no executor event), a
+   plan every 10th; CPU per step, and the same minus the solver's own time (diagnostics
+   ``solve_time_ms``) = the node's overhead.
 
 2 and 3 run twice, with ``use_sim_time`` true and false (lockstep nodes read no clock, so
-without sim time they do not subscribe to /clock).
+without sim time their time sources do not subscribe to /clock). ``messages_in_per_step``
+counts the messages that reach a Python callback.
 
 Run: ``ROS_DOMAIN_ID=<id> .venv/bin/python bench/nodes_bench.py [--steps 1000]``;
 writes ``bench/results/nodes_bench.json``.
@@ -169,7 +171,7 @@ def bench_planner(env: dict, steps: int, sim_time: bool) -> dict:
         n = steps - 50
         cpu_ms = 1e3 * (c1 - c0)
         return {'steps': n, 'plans': len(solve), 'cpu_ms_per_step': cpu_ms / n,
-                'messages_in_per_step': 1.0 + (1.0 if sim_time else 0.0),
+                'messages_in_per_step': 1.0 + (1.0 if sim_time else 0.0),  # /clock (+ time source)
                 'solve_ms_median': float(np.median(solve)) if solve else None,
                 'overhead_cpu_ms_per_step': (cpu_ms - sum(solve)) / n,
                 'wall_s': w1 - w0}
