@@ -227,12 +227,17 @@ def test_lockstep_waits_for_commands_and_matches_the_in_process_plant(ros_env, p
     assert twist.tolist() == expected.body_twist.tolist()
     assert len(set(_stamps(rx['/odom'])[-60:])) == 60
     # /plant_state: the same state in one message (the heading as is), every step
-    probe.wait_until(lambda: max(_stamps(rx['/plant_state']), default=-1) == 60 * TS_NS, 10,
-                     'the last /plant_state')
-    ts, pose_s, omega_s = plant_state_to_arrays(rx['/plant_state'][-1], P)
-    assert ts == 60 * TS_NS and pose_s.tolist() == expected.pose.tolist()
-    assert omega_s.tolist() == joint_state_to_arrays(rx['/joint_states'][-1], P)[1].tolist()
-    assert list(rx['/plant_state'][-1].velocity)[:3] == twist.tolist()
+    def stamped(topic, t):
+        return [m for m in rx[topic] if stamp_to_ns(m.header.stamp) == t]
+
+    probe.wait_until(lambda: stamped('/plant_state', 60 * TS_NS)
+                     and stamped('/joint_states', 60 * TS_NS), 10, 'the last state')
+    state = stamped('/plant_state', 60 * TS_NS)[-1]
+    _, pose_s, omega_s = plant_state_to_arrays(state, P)
+    assert pose_s.tolist() == expected.pose.tolist()
+    js = stamped('/joint_states', 60 * TS_NS)[-1]
+    assert omega_s.tolist() == joint_state_to_arrays(js, P)[1].tolist()
+    assert list(state.velocity)[:3] == twist.tolist()
     assert set(range(1, 61)) <= {t // TS_NS for t in _stamps(rx['/plant_state'])}
     assert plant.stop(signal.SIGTERM) == 0, plant.output
 
