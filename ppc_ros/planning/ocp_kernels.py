@@ -84,6 +84,8 @@ _DIST_EPS = 1e-12
 CLOSING_SMOOTHING = 0.05  # m/s, ε of the smoothed closing-speed margin
 INNER_TOL_START = 10.0  # the first inner solve stops at this × tol ...
 INNER_TOL_DECAY = 0.1  # ... and each later one at this × the previous (down to tol)
+RELATIVE_TOL = 0.1  # a solve cuts the warm start's residual by this factor ...
+RELATIVE_TOL_FLOOR = 0.1  # ... but never below this × tol
 
 
 def set_goal(data, goal) -> None:
@@ -717,6 +719,17 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         zhi[i] = hi[i] / dsc
     info = np.empty(N_INFO)
     c = min(max(penalty_start, 1e-12), penalty_max)
+    # Relative stop: the solve also has to cut the warm start's stationarity residual
+    # ‖z − Π(z − ∇)‖∞ tenfold (down to RELATIVE_TOL_FLOOR·tol). With the absolute ``tol``
+    # alone a warm start near the goal, where every gradient is small, passed at once and
+    # the robot stopped short (6.6 cm in paper_linear, N = 15).
+    data[D_PENALTY] = c
+    grad = np.empty(nu)
+    ocp_cost_grad_z(z, data, work, grad)
+    r0 = 0.0
+    for i in range(nu):
+        r0 = max(r0, abs(z[i] - min(zhi[i], max(zlo[i], z[i] - grad[i]))))
+    tol = min(tol, max(RELATIVE_TOL_FLOOR * tol, RELATIVE_TOL * r0))
     iterations = 0
     status = MAX_ITERATIONS
     residual = math.inf

@@ -242,8 +242,11 @@ class NmpcPlanner:
             self._penalty_next = s.penalty_initial
             self._multipliers_prev = None
         else:
-            # converged: relax the penalty for the next problem; unfinished: continue
-            relax = s.penalty_growth if code == pk.CONVERGED else 1.0
+            # feasible (converged, or unfinished only on the residual): relax the penalty for
+            # the next problem — a stiff c is what kept unfinished solves from finishing
+            # (c stuck at 1e7–1e8 for 120 ticks at N = 50); unfinished and infeasible:
+            # continue the ALM at the same c
+            relax = s.penalty_growth if violation <= s.constraint_tolerance else 1.0
             self._penalty_next = min(max(penalty / relax, s.penalty_initial), s.penalty_max)
             self._save_multipliers(count)
         states = self._states
