@@ -31,9 +31,10 @@ planner:
     a_v_max: 1.0
     a_omega_max: 0.7853981633974483  # rad/s^2 (45 deg/s^2)
     robot_radius: 0.3             # m
-    # m and s; the PlannerSettings defaults are 0.03 and 0.15: with them 2 of the 5 shipped
-    # scenarios grazed an obstacle in ppc-sim (-0.4 and -0.6 mm) once the closing margin
-    # became smooth; 0.05 / 0.3 keep every scenario clear (docs/planner.md)
+    # m and s; the PlannerSettings defaults are 0.03 and 0.15. With them 2 of the 5 shipped
+    # scenarios grazed an obstacle in ppc-sim (-0.4, -0.6 mm) once the closing margin became
+    # smooth, and forced_reverse still did (-0.0 mm) at 0.05 / 0.3; 0.05 / 0.5 keep every
+    # scenario >= 3.8 cm clear (docs/planner.md)
     clearance_margin: 0.05
-    clearance_closing_time: 0.3
+    clearance_closing_time: 0.5
     # workspace: [x_min, x_max, y_min, y_max]   # m; unset = no workspace constraint
