@@ -9,7 +9,7 @@ planner:
     rate: 10.0                    # Hz; planner period 1/rate (read-only)
     control_period: 0.01          # s, plant step Ts; lockstep needs 1/rate = plan_every * Ts
     odom_timeout: 0.2             # s (sim): older odometry -> braking trajectory
-    max_violation: 0.05           # m: a plan violating constraints by more -> braking
+    max_violation: 0.05           # m: a published plan violating constraints by more -> warning
     obstacle_period: 0.1          # s (sim): lockstep waits for the /obstacles of the tick
     obstacle_wait_timeout: 2.0    # s (wall): bound of that wait
     frame_id: odom

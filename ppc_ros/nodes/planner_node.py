@@ -83,8 +83,9 @@ NODE_SPECS = [
               '(plan_every = round(1/(rate*Ts)))', 's', 1e-4, 1.0, read_only=True),
     ParamSpec('odom_timeout', 0.2, 'odometry older than this at plan time is stale: brake',
               's', 1e-3, 10.0),
-    ParamSpec('max_violation', 0.05, 'largest accepted constraint violation of a plan, else '
-              'brake', 'm', 0.0, 10.0),
+    ParamSpec('max_violation', 0.05, 'a published plan violating constraints by more gets a '
+              'warning in /diagnostics (it is already the least-violating candidate)', 'm', 0.0,
+              10.0),
     ParamSpec('obstacle_period', 0.1, 'period of /obstacles on sim time; lockstep waits for '
               'the message of the latest multiple <= t_k (0: never wait)', 's', 0.0, 10.0),
     ParamSpec('obstacle_wait_timeout', 2.0, 'lockstep: wall-time bound of the waits for the '
@@ -106,11 +107,12 @@ _PLANNER_RANGES = {
     'max_outer_iterations': (1, 1000), 'goal_reset_distance': (1e-9, 100.0),
     'multiplier_max': (1e-9, 1e15), 'clearance_margin': (0.0, 1.0),
     'clearance_closing_time': (0.0, 2.0), 'fallback_violation': (1e-9, 1.0),
+    'heading_weight_radius': (0.0, 10.0),
 }
 _PLANNER_UNITS = {
     'dt': 's', 'v_max': 'm/s', 'omega_max': 'rad/s', 'a_v_max': 'm/s^2',
     'a_omega_max': 'rad/s^2', 'robot_radius': 'm', 'workspace': 'm', 'time_budget_s': 's',
-    'clearance_margin': 'm', 'clearance_closing_time': 's',
+    'clearance_margin': 'm', 'clearance_closing_time': 's', 'heading_weight_radius': 'm',
 }
 PLANNER_SPECS = settings_param_specs(
     PlannerSettings, _PLANNER_RANGES, read_only=('horizon', 'lbfgs_memory'), units=_PLANNER_UNITS
@@ -366,6 +368,9 @@ class PlannerNode(Node):
             self._warn('braking', f'publishing a braking trajectory: {d.fallback_reason}')
         elif d.fallback_reason:
             level, message = OK, f'holding: {d.fallback_reason}'
+        elif d.warning:
+            level, message = WARN, d.warning
+            self._warn('violating', f'publishing a violating plan: {d.warning}')
         else:
             level = OK if status == 'converged' else WARN
             message = status
@@ -380,6 +385,7 @@ class PlannerNode(Node):
             'cost': float(solved.cost) if solved is not None else nan,
             'horizon': int(d.plan.horizon),
             'fallback_reason': d.fallback_reason,
+            'warning': d.warning,
             'obstacles': int(d.obstacles.shape[0]),
             'goal': '' if self._sup.goal is None else repr(self._sup.goal.tolist()),
         }))
