@@ -38,8 +38,9 @@ SUMMARY_KEYS = {
 
 
 ACCEPTANCE_OPEN = pytest.mark.xfail(
-    reason='issue #5 acceptance is not met yet: the planner stalls 0.2-0.4 m short of the '
-    'goal (never parked) in every shipped scenario; see README, Planner', strict=False)
+    reason='issue #5 acceptance is not met yet: under the scenarios\' lateral skid the robot '
+    'ends 0.1-0.25 m beside the goal (never parked) in every shipped scenario; see '
+    'docs/planner.md, parking', strict=False)
 
 
 @pytest.fixture(scope='module')
@@ -47,16 +48,34 @@ def short_run():
     return simulate('paper_linear', {'time_limit_s': 3.0})
 
 
+@pytest.fixture(scope='module', params=SMALL_SCENARIOS)
+def shipped_run(request):
+    return request.param, run_scenario(request.param)
+
+
+@pytest.mark.slow
+def test_shipped_scenario_runs_without_collision(shipped_run):
+    name, summary = shipped_run
+    assert set(summary) == SUMMARY_KEYS
+    assert not summary['collision'], (name, summary)
+    assert summary['min_clearance_m'] >= 0.0, (name, summary)
+
+
 @pytest.mark.slow
 @ACCEPTANCE_OPEN
-@pytest.mark.parametrize('name', SMALL_SCENARIOS)
-def test_shipped_scenario_reaches_goal_without_collision(name):
-    summary = run_scenario(name)
-    assert set(summary) == SUMMARY_KEYS
-    assert not summary['collision'], summary
-    assert summary['min_clearance_m'] >= 0.0, summary
-    assert summary['reached_goal'], summary
+def test_shipped_scenario_reaches_goal(shipped_run):
+    name, summary = shipped_run
+    assert summary['reached_goal'], (name, summary)
     assert summary['time_to_goal_s'] <= summary['sim_time_s'] + 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('name', ['paper_linear', 'paper_nonlinear', 'paper_static'])
+def test_paper_scenarios_park_at_the_goal_without_skid(name):
+    # the planner parks when nothing pushes the body sideways at rest
+    summary = run_scenario(name, disturbance={'profile': 'none'})
+    assert summary['reached_goal'] and not summary['collision'], summary
+    assert summary['final_position_error_m'] <= 0.05, summary
 
 
 def test_event_ordering_matches_the_lockstep_contract(short_run):
