@@ -18,6 +18,10 @@ controller:
     # publish /cmd_vel, /disturbance_estimate (viewers/bags only) on every n-th step
     cmd_vel_divider: 1
     disturbance_estimate_divider: 1
+    # odom_joint_states: pose from /odom, wheel rates from /joint_states; plant_state: both
+    # from the one /plant_state message (what ppc-graph runs)
+    state_input: odom_joint_states
+    hold: false                   # true: take inputs, compute nothing until set false
     # --- control law (ControllerSettings): k_x, k_y, k_theta written by ppc-tune ------------
     # ppc-tune: seed 0, references straight,circle,figure_eight,reversing, paper disturbance, ISE 0.4301 -> 0.3636
     k_x: 8.41505448491715

@@ -12,6 +12,7 @@ planner:
     max_violation: 0.05           # m: a published plan violating constraints by more -> warning
     obstacle_period: 0.1          # s (sim): lockstep waits for the /obstacles of the tick
     obstacle_wait_timeout: 2.0    # s (wall): bound of that wait
+    odom_poll_period: 0.0005      # s (wall): lockstep, how often the tick's /odom is looked for
     frame_id: odom
     publish_path: true
     # --- NMPC (PlannerSettings) — the paper's values (SPEC §3) -----------------------------

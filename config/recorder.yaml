@@ -31,5 +31,8 @@ recorder:
     robot_radius: 0.3          # m
     goal_position_tolerance: 0.05  # m
     goal_heading_tolerance: 0.05   # rad
+    # the run's planner acceleration limits, stored as ppc_ros.planner.* for ppc-bag plot
+    planner_a_v_max: 0.0       # m/s^2; 0 = not stored
+    planner_a_omega_max: 0.0   # rad/s^2; 0 = not stored
     # '/topic:n,...' publish dividers of the run, stored as custom_data ppc_ros.publish_dividers
     publish_dividers: ''

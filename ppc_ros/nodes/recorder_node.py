@@ -81,6 +81,12 @@ PARAMS = [
               'metrics', unit='m', low=1e-6, high=100.0, read_only=True),
     ParamSpec('goal_heading_tolerance', 0.05, 'goal heading tolerance stored for the bag '
               'metrics', unit='rad', low=1e-6, high=3.15, read_only=True),
+    ParamSpec('planner_a_v_max', 0.0, "the run's planner a_v_max, stored in custom_data "
+              '(ppc_ros.planner.a_v_max) for ppc-bag plot; 0 = not stored', unit='m/s^2',
+              low=0.0, high=100.0, read_only=True),
+    ParamSpec('planner_a_omega_max', 0.0, "the run's planner a_omega_max, stored in "
+              'custom_data (ppc_ros.planner.a_omega_max); 0 = not stored', unit='rad/s^2',
+              low=0.0, high=100.0, read_only=True),
     ParamSpec('publish_dividers', '', "the run's publish dividers ('/topic:n,...': topic "
               'published on every n-th step), stored in metadata custom_data '
               '(ppc_ros.publish_dividers); empty = every topic at its full rate',
@@ -151,6 +157,9 @@ def make_recorder_node():
             }
             if p['publish_dividers']:
                 custom['ppc_ros.publish_dividers'] = p['publish_dividers']
+            for key in ('a_v_max', 'a_omega_max'):
+                if p['planner_' + key] > 0.0:
+                    custom['ppc_ros.planner.' + key] = repr(float(p['planner_' + key]))
             try:
                 self.writer = BagWriter(out, flush_period_s=p['flush_period'],
                                         custom_data=custom, compress=p['compression'])

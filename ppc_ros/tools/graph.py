@@ -610,6 +610,8 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
         'robot_radius': float(sc.robot_radius),
         'goal_position_tolerance': float(sc.goal_tolerance['position_m']),
         'goal_heading_tolerance': float(sc.goal_tolerance['heading_rad']),
+        'planner_a_v_max': float(c.planner_settings.a_v_max),
+        'planner_a_omega_max': float(c.planner_settings.a_omega_max),
         'publish_dividers': ','.join(f'{t}:{n}' for t, n in budget.dividers().items()),
         # every graph topic is subscribed at start-up (types known) and every publisher
         # here is reliable and volatile: discovery only watches for others (each pass
@@ -754,7 +756,9 @@ def cut_at_end(series, c):
     keep_solve = series.solve_t <= t_end + 1e-12
     return RunSeries(
         t=t[: end + 1], pose=series.pose[: end + 1], twist=series.twist[: end + 1],
-        ref_pose=series.ref_pose[: end + 1], robot_radius=series.robot_radius,
+        # the in-process loop stops at t_end before its controller step: nothing is tracked
+        ref_pose=np.vstack([series.ref_pose[:end], np.full((1, 3), np.nan)]),
+        robot_radius=series.robot_radius,
         goal=series.goal, obstacle_t=series.obstacle_t[keep_obs],
         obstacles=series.obstacles[keep_obs], torque_t=series.torque_t[keep_tq],
         torque=series.torque[keep_tq], solve_t=series.solve_t[keep_solve],

@@ -24,8 +24,9 @@ SMALL_SCENARIOS = [
 
 
 ACCEPTANCE_OPEN = pytest.mark.xfail(
-    reason='issue #5 acceptance is not met yet: the planner stalls 0.2-0.4 m short of the '
-    'goal (never parked) in every shipped scenario; see README, Planner', strict=False)
+    reason='issue #5 acceptance is not met yet: under the scenarios\' lateral skid the robot '
+    'ends 0.1-0.25 m beside the goal (never parked) in every shipped scenario; see '
+    'docs/planner.md, parking', strict=False)
 
 
 def _graph_cmd(*args):
@@ -122,15 +123,24 @@ def test_lockstep_graph_equals_the_in_process_loop(tmp_path):
         assert kd.shape[0] >= 0.9 * steps.shape[0] / 5 and np.all(kd % 5 == 0)
 
 
-@ACCEPTANCE_OPEN
-@pytest.mark.parametrize('name', SMALL_SCENARIOS)
-def test_shipped_scenario_in_lockstep_graph(tmp_path, name):
-    proc = _run(tmp_path, '--scenario', name, '--lockstep', '--json', timeout=900)
-    summary = json.loads(proc.stdout)
-    assert not summary['collision'], summary
-    assert summary['reached_goal'], summary
-    assert proc.returncode == 0
+@pytest.fixture(scope='module', params=SMALL_SCENARIOS)
+def lockstep_run(request, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp(request.param)
+    proc = _run(tmp, '--scenario', request.param, '--lockstep', '--json', timeout=900)
+    return request.param, proc, json.loads(proc.stdout)
+
+
+def test_shipped_scenario_in_lockstep_graph_has_no_collision(lockstep_run):
+    name, proc, summary = lockstep_run
+    assert not summary['collision'] and summary['min_clearance_m'] >= 0.0, (name, summary)
     assert (_bag_path(summary) / 'metadata.yaml').is_file()
+
+
+@ACCEPTANCE_OPEN
+def test_shipped_scenario_in_lockstep_graph_reaches_goal(lockstep_run):
+    name, proc, summary = lockstep_run
+    assert summary['reached_goal'], (name, summary)
+    assert proc.returncode == 0
 
 
 def test_two_runs_at_once_do_not_interfere(tmp_path):
