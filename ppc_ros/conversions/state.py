@@ -328,16 +328,8 @@ def joint_state_cdr_to_arrays(
     """
     if not is_little_endian_cdr(data):
         return joint_state_to_arrays(_deserialise(data, JointState, 'joint_states'), params)
-    r = Reader(data, 'joint_states')
-    t_ns = r.stamp_ns()
-    r.string()  # frame_id
-    n = r.u32()
-    if n > len(data):
-        raise InputError(f'joint_states: {n} names exceed the data')
-    names = [r.string() for _ in range(n)]
-    r.f64_seq()  # position
-    velocity = r.f64_seq()
-    effort_all = r.f64_seq()
+    t_ns, names, _, velocity, effort_all = _read_joint_state(data, 'joint_states')
+    n = len(names)
     idx = []
     for joint in WHEEL_JOINTS:
         if joint not in names:
@@ -475,16 +467,23 @@ def plant_state_cdr_to_arrays(
     """
     if not is_little_endian_cdr(data):
         return plant_state_to_arrays(_deserialise(data, JointState, 'plant_state'), params)
-    r = Reader(data, 'plant_state')
+    t_ns, names, position, velocity, _ = _read_joint_state(data, 'plant_state')
+    return _plant_state_values(t_ns, names, position, velocity, params)
+
+
+def _read_joint_state(data: bytes, what: str):
+    """Little-endian CDR JointState → (t_ns, names, position, velocity, effort) as read."""
+    r = Reader(data, what)
     t_ns = r.stamp_ns()
     r.string()  # frame_id
     n = r.u32()
     if n > len(data):
-        raise InputError(f'plant_state: {n} names exceed the data')
+        raise InputError(f'{what}: {n} names exceed the data')
     names = [r.string() for _ in range(n)]
     position = r.f64_seq()
     velocity = r.f64_seq()
-    return _plant_state_values(t_ns, names, position, velocity, params)
+    effort = r.f64_seq()
+    return t_ns, names, position, velocity, effort
 
 
 def _deserialise(data: bytes, msg_type, what: str):

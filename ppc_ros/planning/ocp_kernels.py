@@ -126,6 +126,12 @@ def _scale_base(n, m):
 
 
 @njit(cache=True)
+def _initial_state(data):
+    """(x, y, θ, v, ω) of stage 0 from ``data``."""
+    return data[D_X0], data[D_X0 + 1], data[D_X0 + 2], data[D_X0 + 3], data[D_X0 + 4]
+
+
+@njit(cache=True)
 def set_scaling(data):
     """Diagonal preconditioner u = D·z from the Gauss–Newton diagonal of J (O(N)).
 
@@ -276,11 +282,7 @@ def set_relaxation(data):
     dt = data[D_DT]
     rr = data[D_RADIUS]
     base = _relax_base(n, m)
-    x = data[D_X0]
-    y = data[D_X0 + 1]
-    th = data[D_X0 + 2]
-    v = data[D_X0 + 3]
-    om = data[D_X0 + 4]
+    x, y, th, v, om = _initial_state(data)
     stride = (n + 1) * 2
     rad = D_HEADER + m * stride
     for k in range(n + 1):
@@ -450,11 +452,7 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
 def _cost(u, data, penalty):
     n = int(data[D_N])
     dt = data[D_DT]
-    x = data[D_X0]
-    y = data[D_X0 + 1]
-    th = data[D_X0 + 2]
-    v = data[D_X0 + 3]
-    om = data[D_X0 + 4]
+    x, y, th, v, om = _initial_state(data)
     rv = data[D_R]
     rw = data[D_R + 1]
     total = 0.0
@@ -644,11 +642,7 @@ def pursuit_guess(data, u):
     """
     n = int(data[D_N])
     dt = data[D_DT]
-    x = data[D_X0]
-    y = data[D_X0 + 1]
-    th = data[D_X0 + 2]
-    v = data[D_X0 + 3]
-    om = data[D_X0 + 4]
+    x, y, th, v, om = _initial_state(data)
     vmax = data[D_VMAX]
     wmax = data[D_WMAX]
     av_max = data[D_AMAX]
