@@ -107,6 +107,7 @@ _PLANNER_RANGES = {
     'max_outer_iterations': (1, 1000), 'goal_reset_distance': (1e-9, 100.0),
     'multiplier_max': (1e-9, 1e15), 'clearance_margin': (0.0, 1.0),
     'clearance_closing_time': (0.0, 2.0), 'fallback_violation': (1e-9, 1.0),
+    'fallback_speed_violation': (1e-9, 10.0),
     'heading_weight_radius': (0.0, 10.0),
 }
 _PLANNER_UNITS = {

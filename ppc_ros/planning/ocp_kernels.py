@@ -625,6 +625,32 @@ def max_violation(u, data, states):
 
 
 @njit(cache=True)
+def violations(u, data, states):
+    """(speed, position) violations of u, stages 1..N.
+
+    max(0, g_j) over the |v|, |ω| limits (m/s, rad/s) and over the clearance and workspace
+    constraints (m).
+    """
+    n = int(data[D_N])
+    m = int(data[D_M])
+    rollout(u, data, states)
+    speed = 0.0
+    position = 0.0
+    has_ws = data[D_HAS_WS] > 0.0
+    for k in range(1, n + 1):
+        for j in range(6 + m if k >= 2 else 2):
+            if 2 <= j < 6 and not has_ws:
+                continue
+            g, _ = _constraint(k, n, m, j, states[k, 0], states[k, 1], states[k, 2],
+                               states[k, 3], states[k, 4], data)
+            if j < 2:
+                speed = max(speed, g)
+            else:
+                position = max(position, g)
+    return speed, position
+
+
+@njit(cache=True)
 def _wrap(a):
     """Angle wrapped to [−π, π)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi

@@ -23,7 +23,7 @@ from ppc_ros.planning.settings import PlannerSettings
 _STATUS = {pk.CONVERGED: 'converged', pk.MAX_ITERATIONS: 'max_iterations',
            pk.TIME_LIMIT: 'time_limit', ok.INFEASIBLE: 'infeasible'}
 _INITIAL_OBSTACLE_CAPACITY = 20
-_PLAN_RESERVE_NS = 1_000_000  # for the fallback candidates and packing the Plan
+_PLAN_RESERVE_NS = 2_000_000  # for the fallback candidates and packing the Plan
 _RESET_VIOLATION_FACTOR = 100.0
 
 
@@ -75,7 +75,7 @@ class NmpcPlanner:
         self._warm_u = np.zeros(nu)
         self._allocate_obstacles(_INITIAL_OBSTACLE_CAPACITY)
         self._use_turn_rate = s.obstacle_model == 'constant_turn_rate'
-        # the kernel's deadline keeps 1 ms (at most a fifth of the budget) for the fallback
+        # the kernel's deadline keeps 2 ms (at most a fifth of the budget) for the fallback
         # candidates and packing the Plan, counted from the start of plan()
         budget_ns = int(s.time_budget_s * 1e9)
         self._budget_ns = max(budget_ns * 4 // 5, budget_ns - _PLAN_RESERVE_NS)
@@ -217,7 +217,8 @@ class NmpcPlanner:
         self._published_fallback = False
         penalty = float(out[ok.O_PENALTY])
         violation = float(out[ok.O_VIOLATION])
-        if code != pk.CONVERGED and violation > s.fallback_violation:
+        if code != pk.CONVERGED and violation > s.fallback_violation \
+                and self._needs_fallback():
             safer = self._safer_candidate(velocity, violation)
             self._published_fallback = safer is not None
             if safer is not None:
@@ -257,6 +258,19 @@ class NmpcPlanner:
                     cost=float(out[ok.O_COST]), max_violation=float(out[ok.O_VIOLATION]),
                     solve_time_s=time.perf_counter() - start, penalty=penalty,
                     outer_iterations=int(out[ok.O_OUTER]))
+
+    def _needs_fallback(self) -> bool:
+        """True when the unfinished solve must be replaced by a safer candidate.
+
+        That is when it violates a clearance or workspace constraint by more than
+        ``fallback_violation`` or a speed limit by more than ``fallback_speed_violation``: a
+        plan a few cm/s over v_max in its later stages is refined by the next plans, a
+        fallback (braking, fleeing) is not (N = 150 cold start: 288 of 400 ticks published a
+        fallback and the robot never left).
+        """
+        s = self.settings
+        speed, position = ok.violations(self._u, self._data, np.empty_like(self._states))
+        return position > s.fallback_violation or speed > s.fallback_speed_violation
 
     def _candidates(self, velocity: NDArray[np.float64]) -> list[NDArray[np.float64]]:
         """Fallback input sequences: the warm start (previous plan shifted) and 9 manoeuvres.

@@ -78,6 +78,9 @@ class PlannerSettings:
             than this in rad) drops the warm start (> 0).
         cold_start: initial guess without a warm start: 'pursuit' (drive to the goal at the
             limits, then turn: ``ocp_kernels.pursuit_guess``) or 'zero' (u = 0).
+        fallback_speed_violation: an unfinished plan over a speed limit by more than this
+            (m/s, rad/s; > 0) is replaced too; below it (and within fallback_violation on
+            clearance and workspace) the unfinished plan is used.
         fallback_violation: a plan that did not converge and violates a constraint by more
             than this (m, m/s or rad/s; > 0) is replaced by the least-violating fallback
             candidate (shifted previous plan, braking, fleeing); below it the unfinished plan
@@ -116,6 +119,7 @@ class PlannerSettings:
     goal_reset_distance: float = 1e-3
     cold_start: str = 'pursuit'
     fallback_violation: float = 1e-3
+    fallback_speed_violation: float = 0.05
 
     def __post_init__(self) -> None:
         def setf(name: str, value: Any) -> None:
@@ -127,7 +131,8 @@ class PlannerSettings:
                 raise ConfigError(f'{name}: expected an integer >= 1, got {value!r}')
         for name in ('dt', 'v_max', 'omega_max', 'a_v_max', 'a_omega_max', 'tolerance',
                      'time_budget_s', 'constraint_tolerance', 'penalty_initial',
-                     'multiplier_max', 'goal_reset_distance', 'fallback_violation'):
+                     'multiplier_max', 'goal_reset_distance', 'fallback_violation',
+                     'fallback_speed_violation'):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) \
                     or not math.isfinite(value) or value <= 0.0:

@@ -227,3 +227,19 @@ def test_constant_turn_rate_prediction_is_a_circle():
     pred = data[ok.D_HEADER:ok.D_HEADER + 22].reshape(11, 2)
     np.testing.assert_allclose(pred[:, 0], 1.0 + 0.5 * t, atol=1e-12)
     np.testing.assert_allclose(pred[:, 1], 2.0, atol=1e-12)
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_violations_split_speed_and_position(seed):
+    data, prob, u = make_problem(n=15, seed=seed)
+    s = prob['s']
+    states = np.empty((s.horizon + 1, 5))
+    u = u * 3.0  # large accelerations: speed limits and clearance both violated
+    speed, position = ok.violations(u, data, states)
+    assert max(speed, position) == pytest.approx(ok.max_violation(u, data, states), abs=1e-15)
+    x, y, th, v, w = reference_rollout(prob['x0'], u, s.dt)
+    v_lim = np.maximum(s.v_max, abs(prob['x0'][3]) - np.arange(16) * s.dt * s.a_v_max)
+    w_lim = np.maximum(s.omega_max, abs(prob['x0'][4]) - np.arange(16) * s.dt * s.a_omega_max)
+    expected = max(0.0, float(np.max(np.abs(v[1:]) - v_lim[1:])),
+                   float(np.max(np.abs(w[1:]) - w_lim[1:])))
+    assert speed == pytest.approx(expected, abs=1e-12)
