@@ -8,6 +8,7 @@ recorder:
       - /clock
       - /odom
       - /joint_states
+      - /plant_state
       - /goal_pose
       - /obstacles
       - /obstacle_markers

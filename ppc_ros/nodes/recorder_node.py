@@ -44,6 +44,7 @@ GRAPH_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/odom': 'nav_msgs/msg/Odometry',
     '/joint_states': 'sensor_msgs/msg/JointState',
+    '/plant_state': 'sensor_msgs/msg/JointState',
     '/goal_pose': 'geometry_msgs/msg/PoseStamped',
     '/obstacles': 'sensor_msgs/msg/PointCloud2',
     '/obstacle_markers': 'visualization_msgs/msg/MarkerArray',
@@ -183,6 +184,11 @@ def make_recorder_node():
                                             clock=self._steady)
             self._drain_timer = self.create_timer(DRAIN_PERIOD_S, self._drain,
                                                   clock=self._steady)
+            # status on /diagnostics (name 'recorder'): messages recorded per topic, on each
+            # discovery tick and when a topic gets its first message (ppc-graph starts the
+            # lockstep loop only once the plant's topics are being recorded)
+            from diagnostic_msgs.msg import DiagnosticArray
+            self._status_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
             self.get_logger().info(
                 f'recording {len(self._wanted)} topic(s)'
                 f'{" + all discovered" if p["record_all"] else ""} to {out}'
@@ -264,6 +270,15 @@ def make_recorder_node():
             self._discover()
             if self.writer.flush_due():
                 self.writer.flush()
+            self._publish_status()
+
+        def _publish_status(self) -> None:
+            from ppc_ros.conversions.diagnostics import OK, diagnostic_array
+
+            counts = self.writer.counts()
+            self._status_pub.publish(diagnostic_array(
+                self.get_clock().now().nanoseconds, NODE_NAME, OK,
+                f'{sum(counts.values())} messages recorded', counts))
 
         # -- writing -------------------------------------------------------------------
         def _drain(self) -> None:
@@ -285,6 +300,9 @@ def make_recorder_node():
                 hashes = [str(i.topic_type_hash) for i in infos
                           if str(i.topic_type_hash).startswith('RIHS01_')]
                 self.writer.add_topic(topic, msgtype, qos, hashes[0] if hashes else None)
+                self.writer.write(topic, data, t_ns)
+                self._publish_status()
+                return
             self.writer.write(topic, data, t_ns)
 
         def close(self) -> None:

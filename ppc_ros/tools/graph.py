@@ -69,7 +69,7 @@ NODES: dict[str, str] = {
 # Before the plant starts: every other node is up and subscribed (the recorder subscribes to
 # every topic, so it is in each subscriber count).
 BEFORE_PLANT: dict[str, tuple[int, int]] = {
-    '/plant_state': (0, 1),  # -> controller (its one state input per step)
+    '/plant_state': (0, 2),  # -> controller (its one state input per step), recorder
     '/odom': (0, 2),  # -> planner, recorder
     '/joint_states': (0, 1),  # -> recorder
     '/clock': (0, 3),  # -> obstacles, planner, recorder (+ every use_sim_time time source)
@@ -80,13 +80,15 @@ BEFORE_PLANT: dict[str, tuple[int, int]] = {
 }
 # After the plant started: its publishers and its command subscription.
 WITH_PLANT: dict[str, tuple[int, int]] = {
-    '/plant_state': (1, 1),
+    '/plant_state': (1, 2),
     '/odom': (1, 2),
     '/joint_states': (1, 1),
     '/clock': (1, 3),
     '/wheel_torque': (1, 2),  # controller -> plant, recorder
 }
 TOPIC_EXPECTATIONS = {**BEFORE_PLANT, **WITH_PLANT}
+# The plant's per-step topics the bag must hold before the lockstep loop starts.
+PLANT_TOPICS = ('/plant_state', '/odom', '/joint_states', '/clock')
 
 EXIT_TIMEOUT = 3  # the graph did not come up, stalled or a node died
 # Lockstep waits (wall time) of the nodes: long, so a loaded host slows a run down instead of
@@ -471,6 +473,32 @@ class Probe:
                 newest = (t_ns, pose, twist)
         return newest
 
+    @property
+    def watch(self) -> str:
+        """Where the watcher reads the run's progress: 'diagnostics' or 'odom'."""
+        return self._watch
+
+    def recorded_topics(self) -> set[str] | None:
+        """Topics the recorder reports messages of, from its newest ``/diagnostics`` status.
+
+        None when no status arrived in this poll or the watcher is on ``/odom``. Takes the
+        waiting ``/diagnostics`` samples: use it before the loop runs.
+        """
+        if self._watch == 'odom':
+            return None
+        from ppc_ros.bags import cdr
+
+        newest = None
+        for raw in self._take_all():
+            try:
+                _, statuses = cdr.diagnostics(raw)
+            except Exception:  # noqa: BLE001, S112 - a malformed message is skipped
+                continue
+            for _, name, values in statuses:
+                if name == 'recorder':
+                    newest = {t for t, n in values.items() if str(n).isdigit() and int(n) > 0}
+        return newest
+
     def _odom_state(self, raw):
         from rclpy.serialization import deserialize_message
 
@@ -656,6 +684,36 @@ def wait_ready(
             what = (f'nodes not discovered: {", ".join(missing_nodes)}' if missing_nodes
                     else 'endpoints missing: ' + '; '.join(missing))
             raise GraphError(f'graph not ready after {timeout_s:.0f} s: {what}')
+        time.sleep(0.1)
+
+
+def wait_recording(probe: Probe, group: ProcessGroup, topics: Sequence[str],
+                   timeout_s: float) -> None:
+    """Wait until the recorder reports messages on every one of ``topics``.
+
+    The plant re-publishes its t_0 state until the loop starts, so this holds the loop until
+    the bag has the plant's topics (a fixed settle time alone once lost the first 5 s of
+    sim: the recorder had matched the plant's publishers only after the loop had started).
+    No-op with the ``odom`` watcher (no ``/diagnostics`` subscription).
+
+    Raises:
+        GraphError: a child exited, or ``timeout_s`` passed (names the topics missing).
+
+    """
+    if probe.watch == 'odom':
+        return
+    deadline = time.monotonic() + timeout_s
+    missing = list(topics)
+    while True:
+        _check_children(group)
+        recorded = probe.recorded_topics()
+        if recorded is not None:
+            missing = [t for t in topics if t not in recorded]
+            if not missing:
+                return
+        if time.monotonic() > deadline:
+            raise GraphError(f'recorder has no messages on {", ".join(missing)} after '
+                             f'{timeout_s:.0f} s')
         time.sleep(0.1)
 
 
@@ -870,6 +928,7 @@ def run_graph(
         wait_ready(probe, group, list(NODES), WITH_PLANT, startup_timeout_s)
         if mode == 'lockstep':
             time.sleep(settle_s)
+            wait_recording(probe, group, PLANT_TOPICS, startup_timeout_s)
             probe.set_parameter('controller', 'hold', False, timeout_s=20.0)
         shm.scan(ch.pid for ch in group.children)
         info.subscribers = probe.subscriber_counts()
