@@ -585,16 +585,19 @@ def _constraint(k, n, m, j, x, y, th, v, om, data):
 
 @njit(cache=True)
 def constraint_update(u, data, states, penalty, multiplier_max, update):
-    """Roll out u; return (max violation, ALM criterion), updating multipliers if ``update``.
+    """Roll out u; return (speed violation, position violation, ALM criterion).
 
-    Violation = max_{k,j} max(0, g_j(s_k)). ALM criterion = max_{k,j} |max(g_j, −y_j/c)|
+    Updates the multipliers if ``update``. Violations = max_{k,j} max(0, g_j(s_k)) over the
+    |v|, |ω| limits (m/s, rad/s) and over the clearance and workspace constraints (m). ALM
+    criterion = max_{k,j} |max(g_j, −y_j/c)|
     (= ‖y⁺ − y‖∞/c: primal feasibility and complementarity). Multiplier update
     y⁺ = min(y_max, max(0, y + c·g)).
     """
     n = int(data[D_N])
     m = int(data[D_M])
     rollout(u, data, states)
-    worst = 0.0
+    speed = 0.0
+    position = 0.0
     crit = 0.0
     has_ws = data[D_HAS_WS] > 0.0
     for k in range(1, n + 1):
@@ -606,47 +609,30 @@ def constraint_update(u, data, states, penalty, multiplier_max, update):
             if 2 <= j < 6 and not has_ws:
                 continue
             g, iy = _constraint(k, n, m, j, x, y, states[k, 2], v, om, data)
-            if g > worst:
-                worst = g
+            if j < 2:
+                speed = max(speed, g)
+            else:
+                position = max(position, g)
             ym = data[iy]
             r = abs(max(g, -ym / penalty)) if penalty > 0.0 else max(g, 0.0)
             if r > crit:
                 crit = r
             if update:
                 data[iy] = min(multiplier_max, max(0.0, ym + penalty * g))
-    return worst, crit
+    return speed, position, crit
 
 
 @njit(cache=True)
 def max_violation(u, data, states):
     """max over stages 1..N and constraints of max(0, g_j(s_k)) (m, m/s or rad/s)."""
-    worst, _ = constraint_update(u, data, states, 0.0, 0.0, False)
-    return worst
+    speed, position, _ = constraint_update(u, data, states, 0.0, 0.0, False)
+    return max(speed, position)
 
 
 @njit(cache=True)
 def violations(u, data, states):
-    """(speed, position) violations of u, stages 1..N.
-
-    max(0, g_j) over the |v|, |ω| limits (m/s, rad/s) and over the clearance and workspace
-    constraints (m).
-    """
-    n = int(data[D_N])
-    m = int(data[D_M])
-    rollout(u, data, states)
-    speed = 0.0
-    position = 0.0
-    has_ws = data[D_HAS_WS] > 0.0
-    for k in range(1, n + 1):
-        for j in range(6 + m if k >= 2 else 2):
-            if 2 <= j < 6 and not has_ws:
-                continue
-            g, _ = _constraint(k, n, m, j, states[k, 0], states[k, 1], states[k, 2],
-                               states[k, 3], states[k, 4], data)
-            if j < 2:
-                speed = max(speed, g)
-            else:
-                position = max(position, g)
+    """(speed, position) violations of u, stages 1..N: see :func:`constraint_update`."""
+    speed, position, _ = constraint_update(u, data, states, 0.0, 0.0, False)
     return speed, position
 
 
@@ -770,7 +756,9 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         if inner == NOT_FINITE:
             status = NOT_FINITE
             break
-        violation, criterion = constraint_update(u, data, states, c, multiplier_max, True)
+        speed, position, criterion = constraint_update(u, data, states, c, multiplier_max,
+                                                       True)
+        violation = max(speed, position)
         if inner == CONVERGED and eps <= tol and criterion <= violation_tol:
             status = CONVERGED
             break
