@@ -48,11 +48,13 @@ class NmpcPlanner:
     stage repeated; dropped (cold start u = 0, penalty back to ``penalty_initial``) when the
     goal moves by more than ``goal_reset_distance``, time goes backwards, the shift is ≥ N,
     or after a fallback. The ALM multipliers are warm-started the same way (shifted per
-    stage; kept while the obstacle count is unchanged). The penalty restarts at
-    c_prev/growth, bounded to [penalty_initial, penalty_max], after a plan that ended
-    within 100·constraint_tolerance of feasibility (converged, or out of time/iterations
-    close to it); after an ``infeasible`` plan or a larger violation penalty and multipliers
-    restart from ``penalty_initial`` and 0, so neither can compound across failed solves.
+    stage; kept while the obstacle count is unchanged). The penalty restarts, bounded to
+    [penalty_initial, penalty_max], at c_prev/growth after a plan that ended feasible
+    (violation ≤ constraint_tolerance, converged or not) and at c_prev after one that ended
+    within 100·constraint_tolerance of feasibility; after an ``infeasible`` plan or a larger
+    violation penalty and multipliers restart from ``penalty_initial`` and 0, so neither can
+    compound across failed solves. Without a warm start the guess is
+    ``ocp_kernels.pursuit_guess`` (``cold_start='pursuit'``) or u = 0.
     """
 
     def __init__(self, settings: PlannerSettings | None = None) -> None:
@@ -292,7 +294,7 @@ class NmpcPlanner:
                 gap = start - target
                 vel = target + math.copysign(1.0, gap) \
                     * np.maximum(abs(gap) - steps * dt * a_max, 0.0)
-                per_target.append(np.diff(vel) / dt)
+                per_target.append(np.clip(np.diff(vel) / dt, -a_max, a_max))
             ramps.append(per_target)
         for a_v in ramps[0]:
             for a_w in ramps[1]:
