@@ -45,7 +45,7 @@ class NmpcPlanner:
     """Plans (a_v, a_ω) over N stages for the reference robot; warm-started between calls.
 
     Warm start: the previous solution shifted by round((t − t_prev)/dt) stages, its last
-    stage repeated; dropped (cold start u = 0, penalty back to ``penalty_initial``) when the
+    stage repeated; dropped (cold start, penalty back to ``penalty_initial``) when the
     goal moves by more than ``goal_reset_distance``, time goes backwards, the shift is ≥ N,
     or after a fallback. The ALM multipliers are warm-started the same way (shifted per
     stage; kept while the obstacle count is unchanged). The penalty restarts, bounded to
