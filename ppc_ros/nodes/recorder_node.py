@@ -146,6 +146,7 @@ def make_recorder_node():
         def __init__(self) -> None:
             super().__init__(NODE_NAME)
             self.params = declare_parameters(self, PARAMS)
+            self._closing = False
             p = self.params
             out = p['output'] or default_output(p['scenario'])
             use_sim = bool(self.get_parameter('use_sim_time').value)
@@ -184,11 +185,12 @@ def make_recorder_node():
                                             clock=self._steady)
             self._drain_timer = self.create_timer(DRAIN_PERIOD_S, self._drain,
                                                   clock=self._steady)
-            # status on /diagnostics (name 'recorder'): messages recorded per topic, on each
+            # status on ~/status (name 'recorder'): messages recorded per topic, on each
             # discovery tick and when a topic gets its first message (ppc-graph starts the
-            # lockstep loop only once the plant's topics are being recorded)
+            # lockstep loop only once the plant's topics are being recorded); not on
+            # /diagnostics, which is recorded: the bag holds what the graph published
             from diagnostic_msgs.msg import DiagnosticArray
-            self._status_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+            self._status_pub = self.create_publisher(DiagnosticArray, '~/status', 10)
             self.get_logger().info(
                 f'recording {len(self._wanted)} topic(s)'
                 f'{" + all discovered" if p["record_all"] else ""} to {out}'
@@ -275,6 +277,8 @@ def make_recorder_node():
         def _publish_status(self) -> None:
             from ppc_ros.conversions.diagnostics import OK, diagnostic_array
 
+            if self._closing:  # after SIGINT/SIGTERM the context may already be gone
+                return
             counts = self.writer.counts()
             self._status_pub.publish(diagnostic_array(
                 self.get_clock().now().nanoseconds, NODE_NAME, OK,
@@ -307,6 +311,7 @@ def make_recorder_node():
 
         def close(self) -> None:
             """Take what is still waiting, finish the bag (last chunk, summary, metadata)."""
+            self._closing = True
             self._drain()
             self.writer.close()
             self._taps.destroy()

@@ -89,6 +89,7 @@ WITH_PLANT: dict[str, tuple[int, int]] = {
 TOPIC_EXPECTATIONS = {**BEFORE_PLANT, **WITH_PLANT}
 # The plant's per-step topics the bag must hold before the lockstep loop starts.
 PLANT_TOPICS = ('/plant_state', '/odom', '/joint_states', '/clock')
+STATUS_TOPIC = '/recorder/status'  # the recorder's DiagnosticArray: messages per topic
 
 EXIT_TIMEOUT = 3  # the graph did not come up, stalled or a node died
 # Lockstep waits (wall time) of the nodes: long, so a loaded host slows a run down instead of
@@ -299,6 +300,7 @@ class Probe:
 
         self._odom_type = Odometry
         self._watch = watch
+        self._status_sub = None
         if watch == 'odom':
             self._watch_type = Odometry
             self._watch_topic = '/odom'
@@ -434,11 +436,13 @@ class Probe:
         if not self.goal_pub.wait_for_all_acked(Duration(seconds=timeout_s)):
             raise GraphError(f'/goal_pose not acknowledged by the planner within {timeout_s} s')
 
-    def _take_all(self) -> list:
+    def _take_all(self, sub=None, msg_type=None) -> list:
+        sub = sub or self.watch_sub
+        msg_type = msg_type or self._watch_type
         out = []
         while True:
             try:
-                taken = self.watch_sub.handle.take_message(self._watch_type, True)
+                taken = sub.handle.take_message(msg_type, True)
             except Exception:  # noqa: BLE001 - rclpy raises RCLError variants
                 break
             if taken is None:
@@ -473,23 +477,24 @@ class Probe:
                 newest = (t_ns, pose, twist)
         return newest
 
-    @property
-    def watch(self) -> str:
-        """Where the watcher reads the run's progress: 'diagnostics' or 'odom'."""
-        return self._watch
-
     def recorded_topics(self) -> set[str] | None:
-        """Topics the recorder reports messages of, from its newest ``/diagnostics`` status.
+        """Topics the recorder reports messages of, from its newest ``/recorder/status``.
 
-        None when no status arrived in this poll or the watcher is on ``/odom``. Takes the
-        waiting ``/diagnostics`` samples: use it before the loop runs.
+        None when no status arrived since the last call.
         """
-        if self._watch == 'odom':
-            return None
+        from diagnostic_msgs.msg import DiagnosticArray
+
         from ppc_ros.bags import cdr
 
+        if self._status_sub is None:
+            from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE)
+            self._status_sub = self.node.create_subscription(
+                DiagnosticArray, STATUS_TOPIC, lambda _m: None, qos, raw=True)
         newest = None
-        for raw in self._take_all():
+        for raw in self._take_all(self._status_sub, DiagnosticArray):
             try:
                 _, statuses = cdr.diagnostics(raw)
             except Exception:  # noqa: BLE001, S112 - a malformed message is skipped
@@ -694,14 +699,11 @@ def wait_recording(probe: Probe, group: ProcessGroup, topics: Sequence[str],
     The plant re-publishes its t_0 state until the loop starts, so this holds the loop until
     the bag has the plant's topics (a fixed settle time alone once lost the first 5 s of
     sim: the recorder had matched the plant's publishers only after the loop had started).
-    No-op with the ``odom`` watcher (no ``/diagnostics`` subscription).
 
     Raises:
         GraphError: a child exited, or ``timeout_s`` passed (names the topics missing).
 
     """
-    if probe.watch == 'odom':
-        return
     deadline = time.monotonic() + timeout_s
     missing = list(topics)
     while True:
