@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
@@ -289,14 +290,21 @@ def odometry_cdr_to_arrays(
             np.array([vx, vy, wz]))
 
 
-@lru_cache(maxsize=4)
-def _joint_state_names() -> bytes:
-    """frame_id '' and the two wheel joint names, from offset 8 (after the stamp)."""
-    out = string_bytes('')
-    out += bytes(pad(8 + len(out), 4)) + struct.pack('<I', len(WHEEL_JOINTS))
-    for name in WHEEL_JOINTS:
+def _joint_names_cdr(frame_id: str, joints: Sequence[str], positions: int) -> bytes:
+    """JointState bytes from offset 8 (after the stamp) up to the position values.
+
+    frame_id, the joint names and the position count (4-aligned), padded to 8 when
+    position values follow.
+    """
+    out = string_bytes(frame_id)
+    out += bytes(pad(8 + len(out), 4)) + struct.pack('<I', len(joints))
+    for name in joints:
         out += bytes(pad(8 + len(out), 4)) + string_bytes(name)
-    return out + bytes(pad(8 + len(out), 4)) + struct.pack('<I', 0)  # position: empty
+    out += bytes(pad(8 + len(out), 4)) + struct.pack('<I', positions)
+    return out + bytes(pad(8 + len(out), 8)) if positions else out
+
+
+_JOINT_STATE_HEAD = _joint_names_cdr('', WHEEL_JOINTS, 0)  # position: empty
 
 
 def joint_state_cdr(
@@ -306,7 +314,7 @@ def joint_state_cdr(
     params: VehicleParams,
 ) -> bytes:
     """Serialised JointState, the bytes ``serialize_message(joint_state_msg(...))`` gives."""
-    names = _joint_state_names()
+    names = _JOINT_STATE_HEAD
     rate_r, rate_l = velocity_to_wheel_rates(params, float(wheel_velocity[0]),
                                              float(wheel_velocity[1]))
     pos = 8 + len(names)  # velocity count at pos (4-aligned), then 8-aligned values
@@ -381,16 +389,7 @@ def plant_state_msg(
     return msg
 
 
-@lru_cache(maxsize=4)
-def _plant_state_names() -> bytes:
-    """frame_id 'odom', the five joint names and the position count, from offset 8."""
-    out = string_bytes('odom')
-    out += bytes(pad(8 + len(out), 4)) + struct.pack('<I', len(PLANT_STATE_JOINTS))
-    for name in PLANT_STATE_JOINTS:
-        out += bytes(pad(8 + len(out), 4)) + string_bytes(name)
-    out += bytes(pad(8 + len(out), 4)) + struct.pack('<I', len(PLANT_STATE_JOINTS))
-    return out + bytes(pad(8 + len(out), 8))
-
+_PLANT_STATE_HEAD = _joint_names_cdr('odom', PLANT_STATE_JOINTS, len(PLANT_STATE_JOINTS))
 
 _FIVE = struct.Struct('<5d')
 _COUNT5 = struct.pack('<I', 5) + bytes(4)  # count, padding to 8
@@ -407,7 +406,7 @@ def plant_state_cdr(
     params: VehicleParams,
 ) -> bytes:
     """Serialised ``/plant_state`` (the message of :func:`plant_state_msg`)."""
-    names = _plant_state_names()
+    names = _PLANT_STATE_HEAD
     rate_r, rate_l = velocity_to_wheel_rates(params, float(wheel_velocity[0]),
                                              float(wheel_velocity[1]))
     # the position values start 8-aligned; after their 40 bytes the velocity count is at

@@ -130,17 +130,32 @@ class Tap:
 
     def take_all(self) -> list[bytes]:
         """Every message waiting (oldest first), as serialised bytes."""
-        out = []
-        take = self.subscription.handle.take_message
-        while True:
-            taken = take(self._type, True)
-            if taken is None:
-                return out
-            out.append(taken[0])
+        return [data for data, _ in take_waiting(self.subscription, self._type)]
 
     def destroy(self) -> None:
         """Destroy the subscription."""
         self._helper.destroy_subscription(self.subscription)
+
+
+def take_waiting(subscription, msg_type, stop_on_error: bool = False) -> list[tuple]:
+    """Take every message waiting in a raw subscription's middleware queue, oldest first.
+
+    Returns (serialised bytes, message info dict with the DDS timestamps) pairs. With
+    ``stop_on_error`` an rclpy error (a context shutting down) ends the take instead of
+    raising.
+    """
+    out = []
+    take = subscription.handle.take_message
+    while True:
+        try:
+            taken = take(msg_type, True)
+        except Exception:  # noqa: BLE001 - rclpy raises RCLError variants
+            if stop_on_error:
+                return out
+            raise
+        if taken is None:
+            return out
+        out.append(taken)
 
 
 def _ignore(_msg) -> None:

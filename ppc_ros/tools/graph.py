@@ -45,6 +45,7 @@ import numpy as np
 import yaml
 
 from ppc_ros.errors import ConfigError
+from ppc_ros.nodes.common import take_waiting
 from ppc_ros.sim import TS_NS, build
 from ppc_ros.tools.procs import ProcessGroup, ShmTracker, claim_domain_id, cpu_seconds
 from ppc_ros.tools.sim_cli import (
@@ -340,22 +341,14 @@ class Probe:
 
     def drain_deadlines(self) -> None:
         """Take every queued /odom and /wheel_torque and record the latencies."""
-        import struct
+        from ppc_ros.conversions.trajectory import cdr_stamp_ns
 
         if not hasattr(self, '_state_sub'):
             return
         for sub, typ, is_cmd in ((self._state_sub, self._odom_type, False),
                                  (self._cmd_sub, self._cmd_type, True)):
-            while True:
-                try:
-                    taken = sub.handle.take_message(typ, True)
-                except Exception:  # noqa: BLE001 - rclpy raises RCLError variants
-                    break
-                if taken is None:
-                    break
-                data, info = taken
-                sec, nsec = struct.unpack_from('<iI', data, 4)
-                stamp = sec * 1_000_000_000 + nsec
+            for data, info in take_waiting(sub, typ, stop_on_error=True):
+                stamp = cdr_stamp_ns(data)
                 if is_cmd:
                     sent = self._odom_sent.pop(stamp, None)
                     if sent is not None:
@@ -437,18 +430,9 @@ class Probe:
             raise GraphError(f'/goal_pose not acknowledged by the planner within {timeout_s} s')
 
     def _take_all(self, sub=None, msg_type=None) -> list:
-        sub = sub or self.watch_sub
-        msg_type = msg_type or self._watch_type
-        out = []
-        while True:
-            try:
-                taken = sub.handle.take_message(msg_type, True)
-            except Exception:  # noqa: BLE001 - rclpy raises RCLError variants
-                break
-            if taken is None:
-                break
-            out.append(taken[0])
-        return out
+        return [data for data, _ in take_waiting(sub or self.watch_sub,
+                                                 msg_type or self._watch_type,
+                                                 stop_on_error=True)]
 
     def latest_state(self):
         """(t_ns, pose (3,), twist (vx, vy, ωz)) of the newest state seen, or None.
