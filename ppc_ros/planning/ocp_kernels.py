@@ -415,11 +415,26 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
         yo = yb + 6 * n + k - 1
         eb = _relax_base(n, m)
         eo = eb + 4 * (n + 1)
+        tau = data[D_CLOSING]
+        jo = 2 if k < n else -2  # neighbour centre for the obstacle velocity (see below)
         for h in range(m if k >= 2 else 0):
             j = D_HEADER + h * stride + k * 2
             dx = x - data[j]
             dy = y - data[j + 1]
-            dist = math.sqrt(dx * dx + dy * dy + _DIST_EPS)
+            dist2 = dx * dx + dy * dy + _DIST_EPS
+            # quick exit for a far obstacle: the term is inactive when the clearance plus the
+            # largest possible closing margin, τ·s (+ s²/(2a) at stage N) with s = |v| + |ȯ|
+            # ≥ ċ, plus y/c stays below the distance (the relaxation only lowers g)
+            reach = rr + data[rad + h] + data[D_MARGIN] + data[yo + h * n] / penalty
+            if tau > 0.0:
+                sp = abs(v) + (abs(data[j + jo] - data[j]) + abs(data[j + jo + 1] - data[j + 1])) \
+                    / data[D_DT]
+                reach += tau * sp
+                if k == n:
+                    reach += 0.5 * sp * sp / data[D_AMAX]
+            if reach <= 0.0 or dist2 > reach * reach:
+                continue
+            dist = math.sqrt(dist2)
             mc, mx, my, mt, mv = _closing_margin(k, n, j, dx, dy, dist, cth, sth, v, data)
             p, dp = _alm_term(rr + data[rad + h] + data[D_MARGIN] + mc
                               - _obstacle_relaxation(data[eo + h], k, data) - dist,
@@ -634,6 +649,48 @@ def violations(u, data, states):
     """(speed, position) violations of u, stages 1..N: see :func:`constraint_update`."""
     speed, position, _ = constraint_update(u, data, states, 0.0, 0.0, False)
     return speed, position
+
+
+@njit(cache=True)
+def all_finite(a):
+    """True when every entry of the array ``a`` is finite."""
+    for x in a.flat:
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _shift_series(data, start, length, shift):
+    """Shift data[start:start + length] down by ``shift``, repeating the last entry."""
+    for k in range(length - shift):
+        data[start + k] = data[start + k + shift]
+    last = data[start + length - 1]
+    for k in range(max(length - shift, 0), length):
+        data[start + k] = last
+
+
+@njit(cache=True)
+def shift_multipliers(data, shift):
+    """Shift every per-stage ALM multiplier series in ``data`` by ``shift`` stages (in place).
+
+    The layout is the one of the last solve (N = data[D_N], M = data[D_M]): |v| and |ω|
+    limits (N each), the four walls per stage (4N, stage-major), then N per obstacle; the
+    freed tail repeats the last stage, as the warm-started inputs do.
+    """
+    n = int(data[D_N])
+    m = int(data[D_M])
+    yb = _multiplier_base(n, m)
+    _shift_series(data, yb, n, shift)
+    _shift_series(data, yb + n, n, shift)
+    for k in range(n - shift):
+        for w in range(4):
+            data[yb + 2 * n + 4 * k + w] = data[yb + 2 * n + 4 * (k + shift) + w]
+    for k in range(max(n - shift, 0), n):
+        for w in range(4):
+            data[yb + 2 * n + 4 * k + w] = data[yb + 2 * n + 4 * (n - 1) + w]
+    for h in range(m):
+        _shift_series(data, yb + 6 * n + h * n, n, shift)
 
 
 @njit(cache=True)

@@ -36,7 +36,7 @@ def _shift_rows(a: NDArray[np.float64], shift: int) -> None:
 
 def _as_vector(name: str, value: ArrayLike, length: int) -> NDArray[np.float64]:
     arr = np.asarray(value, dtype=np.float64).reshape(-1)
-    if arr.shape != (length,) or not np.all(np.isfinite(arr)):
+    if arr.shape != (length,) or not ok.all_finite(arr):
         raise InputError(f'{name}: expected {length} finite numbers, got {value!r}')
     return arr
 
@@ -115,7 +115,8 @@ class NmpcPlanner:
         self._t_prev = 0.0
         self._goal_prev = np.full(3, np.nan)
         self._penalty_next = self.settings.penalty_initial
-        self._multipliers_prev: NDArray[np.float64] | None = None
+        # obstacle count whose ALM multipliers ``_data`` holds (None: none to warm-start)
+        self._multiplier_count: int | None = None
         self._u[:] = 0.0
 
     def _initial_guess(self, t: float, goal: NDArray[np.float64]) -> None:
@@ -131,43 +132,28 @@ class NmpcPlanner:
             # the robot followed a fallback, not the solve's first stages: the unfinished
             # iterate, unshifted, is the closer guess (it keeps the solver's progress)
             shift = 0
-        if moved or shift < 0 or shift >= n or not np.all(np.isfinite(self._u)):
+        if moved or shift < 0 or shift >= n or not ok.all_finite(self._u):
             if s.cold_start == 'pursuit':
                 ok.pursuit_guess(self._data, self._u)
             else:
                 self._u[:] = 0.0
             self._penalty_next = s.penalty_initial
-            self._multipliers_prev = None
+            self._multiplier_count = None
         elif shift > 0:
             _shift_rows(self._u.reshape(n, 2), shift)
-            if self._multipliers_prev is not None:
-                _shift_rows(self._multipliers_prev[:, :6], shift)
-                _shift_rows(self._multipliers_prev[:, 6:], shift)
+            if self._multiplier_count is not None:
+                # the multipliers stay in ``data`` between plans, in the last solve's layout
+                ok.shift_multipliers(self._data, shift)
 
     def _load_multipliers(self, count: int) -> None:
-        """Place the warm multipliers (stage-major (N, 6 + M)) into ``data``; zero if none."""
-        n = self._n
-        base = ok.D_HEADER + count * (n + 1) * 2 + count
-        block = self._data[base:base + 6 * n + count * n]
-        prev = self._multipliers_prev
-        if prev is None or prev.shape[1] != 6 + count:
-            block[:] = 0.0
-            return
-        block[:n] = prev[:, 0]
-        block[n:2 * n] = prev[:, 1]
-        block[2 * n:6 * n] = prev[:, 2:6].reshape(-1)
-        block[6 * n:] = prev[:, 6:].T.reshape(-1)
+        """Keep the warm multipliers in ``data`` if they belong to ``count`` obstacles, else 0."""
+        if self._multiplier_count != count:
+            base = ok.D_HEADER + count * (self._n + 1) * 2 + count
+            self._data[base:base + 6 * self._n + count * self._n] = 0.0
 
     def _save_multipliers(self, count: int) -> None:
-        n = self._n
-        base = ok.D_HEADER + count * (n + 1) * 2 + count
-        block = self._data[base:base + 6 * n + count * n]
-        prev = np.empty((n, 6 + count))
-        prev[:, 0] = block[:n]
-        prev[:, 1] = block[n:2 * n]
-        prev[:, 2:6] = block[2 * n:6 * n].reshape(n, 4)
-        prev[:, 6:] = block[6 * n:].reshape(count, n).T
-        self._multipliers_prev = prev
+        """Mark the multipliers the solve left in ``data`` as the next warm start."""
+        self._multiplier_count = count
 
     def plan(self, t: float, pose: ArrayLike, velocity: ArrayLike, goal: ArrayLike,
              obstacles: ArrayLike | None = None) -> Plan:
@@ -207,7 +193,7 @@ class NmpcPlanner:
         code = int(out[ok.O_STATUS])
         self._goal_prev = goal
         self._t_prev = t
-        if code == pk.NOT_FINITE or not np.all(np.isfinite(self._states)):
+        if code == pk.NOT_FINITE or not ok.all_finite(self._states):
             self.reset()
             fallback = braking_plan(t, pose, velocity, s)
             return Plan(times=fallback.times, states=fallback.states,
@@ -243,7 +229,7 @@ class NmpcPlanner:
         if code == ok.INFEASIBLE or violation > _RESET_VIOLATION_FACTOR * s.constraint_tolerance:
             # far from feasible: multipliers and penalty say nothing useful about the next plan
             self._penalty_next = s.penalty_initial
-            self._multipliers_prev = None
+            self._multiplier_count = None
         else:
             # feasible (converged, or unfinished only on the residual): relax the penalty for
             # the next problem — a stiff c is what kept unfinished solves from finishing
@@ -322,7 +308,7 @@ class NmpcPlanner:
         arr = np.asarray(obstacles, dtype=np.float64)
         if arr.size == 0:
             return 0
-        if arr.ndim != 2 or arr.shape[1] not in (5, 6) or not np.all(np.isfinite(arr)) \
+        if arr.ndim != 2 or arr.shape[1] not in (5, 6) or not ok.all_finite(arr) \
                 or np.any(arr[:, 4] < 0.0):
             raise InputError(f'obstacles: expected a finite (M, 5) or (M, 6) array with radius '
                              f'>= 0, got shape {arr.shape}')

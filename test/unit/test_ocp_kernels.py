@@ -243,3 +243,34 @@ def test_violations_split_speed_and_position(seed):
     expected = max(0.0, float(np.max(np.abs(v[1:]) - v_lim[1:])),
                    float(np.max(np.abs(w[1:]) - w_lim[1:])))
     assert speed == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize('shift', [1, 3, 15])
+def test_shift_multipliers_shifts_every_series_and_repeats_the_last_stage(shift):
+    n, m = 15, 2
+    data, _, _ = make_problem(n=n)
+    base = ok._multiplier_base(n, m)
+    data[base:base + 6 * n + m * n] = np.random.default_rng(shift).uniform(0, 5, 6 * n + m * n)
+    block = data[base:base + 6 * n + m * n].copy()
+    # per-stage series: |v|, |ω| (N each), walls (N × 4, stage-major), obstacles (M × N)
+    series = [block[:n, None], block[n:2 * n, None], block[2 * n:6 * n].reshape(n, 4)] \
+        + [block[6 * n + h * n:6 * n + (h + 1) * n, None] for h in range(m)]
+    expected = []
+    for a in series:
+        keep = a[min(shift, n - 1):]
+        expected.append(np.vstack([keep, np.repeat(a[-1:], n - keep.shape[0], axis=0)]))
+    ok.shift_multipliers(data, shift)
+    out = data[base:base + 6 * n + m * n]
+    got = [out[:n, None], out[n:2 * n, None], out[2 * n:6 * n].reshape(n, 4)] \
+        + [out[6 * n + h * n:6 * n + (h + 1) * n, None] for h in range(m)]
+    for g, e in zip(got, expected, strict=True):
+        np.testing.assert_array_equal(g, e)
+
+
+def test_all_finite():
+    assert ok.all_finite(np.zeros((3, 4)))
+    a = np.zeros(5)
+    a[3] = np.nan
+    assert not ok.all_finite(a)
+    a[3] = -np.inf
+    assert not ok.all_finite(a)
