@@ -37,11 +37,11 @@ controller:
     nominal_mass_scale: 1.0
     nominal_inertia_scale: 1.0
     # lateral-skid compensation (docs/controller.md §2b); skid_observer_bandwidth 0 = off.
-    # Off here: the planner re-plans from the measured heading every 0.1 s, and the crab
-    # offset is then demanded anew after every re-plan (ppc-sim: all 5 shipped scenarios
-    # collide with it on, none with it off). 5.0 for a fixed reference
-    # (bench/controller_bench.py, `skid` rows).
-    skid_observer_bandwidth: 0.0  # rad/s, mu estimate from the pose
+    # On: the planner plans from its last plan (planner reanchor_*), so the crab offset is
+    # not demanded anew after every re-plan (when it re-planned from the measured heading,
+    # all 5 shipped scenarios collided with it on). Off, the skid turns the heading 0.05-0.1
+    # rad away from the parked reference and paper_nonlinear never parks.
+    skid_observer_bandwidth: 5.0  # rad/s, mu estimate from the pose
     skid_lever_gain: 5.0          # s, along-track lever at v_r ~ 0 while turning
     skid_crab_speed: 0.1          # m/s, regularisation of the crab angle at v_r -> 0
     skid_lever_leak: 1.0          # 1/s, lever decay where it is not needed

@@ -10,6 +10,8 @@ planner:
     control_period: 0.01          # s, plant step Ts; lockstep needs 1/rate = plan_every * Ts
     odom_timeout: 0.2             # s (sim): older odometry -> braking trajectory
     max_violation: 0.05           # m: a published plan violating constraints by more -> warning
+    reanchor_distance: 0.1        # m: plan from the last plan at the tick while odom is this close
+    reanchor_heading: 0.3         # rad: ... and this close in heading; else plan from odometry
     obstacle_period: 0.1          # s (sim): lockstep waits for the /obstacles of the tick
     obstacle_wait_timeout: 2.0    # s (wall): bound of that wait
     odom_poll_period: 0.0005      # s (wall): lockstep, how often the tick's /odom is looked for
@@ -35,7 +37,9 @@ planner:
     # m and s; the PlannerSettings defaults are 0.03 and 0.15. With them 2 of the 5 shipped
     # scenarios grazed an obstacle in ppc-sim (-0.4, -0.6 mm) once the closing margin became
     # smooth, and forced_reverse still did (-0.0 mm) at 0.05 / 0.3; 0.05 / 0.5 keep every
-    # scenario >= 3.8 cm clear (docs/planner.md)
+    # scenario >= 3.8 cm clear (docs/planner.md). Planning from the last plan (reanchor_*
+    # above), 0.5 let paper_nonlinear's robot be cornered (-0.5 mm); 0.8 keeps all five
+    # >= 3.4 cm clear and at the goal (0.7 and 0.9: paper_nonlinear parks 0.15-0.2 m off).
     clearance_margin: 0.05
-    clearance_closing_time: 0.5
+    clearance_closing_time: 0.8
     # workspace: [x_min, x_max, y_min, y_max]   # m; unset = no workspace constraint

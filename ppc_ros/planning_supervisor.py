@@ -4,6 +4,15 @@ The planner node and the in-process loop both run this each planning tick t_k:
 
 * the latest odometry state (pose, body velocity [vx, ωz]) — older than
   ``odom_timeout_s`` means stale: brake from it;
+* the start state of the plan (trajectory stitching, the paper's "proximal" reference
+  robot: X_r(0) = X(0), then the reference evolves by its own plan): the last published
+  plan sampled at t_k (pose and velocity, :class:`ReferenceTrajectory`'s Euler model) while
+  the odometry pose stays within ``reanchor_distance`` (m) and ``reanchor_heading`` (rad) of
+  it; otherwise — no plan yet, or the robot drifted farther — the odometry state
+  (re-anchoring). Planning from the reference keeps the published references continuous
+  (the controller absorbs slip and skid), so the reference robot can park at the goal; a
+  plan from the skidding robot's own pose re-anchored 10 times a second on a pose the
+  lateral skid had moved, and the short-horizon plan parked 0.1–0.25 m beside the goal;
 * the goal — rejected (with the reason) when the robot disc there leaves the workspace Ψ;
   no goal: brake and hold;
 * the latest obstacles with stamp t_o ≤ t_k, moved to t_k at constant velocity
@@ -21,12 +30,14 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.geometry import ns_to_seconds
 from ppc_ros.planning import braking_plan
@@ -45,12 +56,18 @@ class PlanningPolicy:
         max_violation: constraint violation of a published plan above which the decision
             carries a warning (m for clearance / workspace, the planner's units).
         obstacle_history: obstacle messages kept to pick "latest with stamp ≤ t_k" (count).
+        reanchor_distance: odometry position farther than this from the last published plan
+            at t_k makes the plan start from odometry instead of that plan (m; 0 = always
+            from odometry).
+        reanchor_heading: the same for the heading (rad; 0 = always from odometry).
 
     """
 
     odom_timeout_s: float = 0.2
     max_violation: float = 0.05
     obstacle_history: int = 16
+    reanchor_distance: float = 0.1
+    reanchor_heading: float = 0.3
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.odom_timeout_s) and self.odom_timeout_s > 0.0):
@@ -59,9 +76,38 @@ class PlanningPolicy:
         if not (math.isfinite(self.max_violation) and self.max_violation >= 0.0):
             raise ConfigError(f'PlanningPolicy.max_violation: must be >= 0, got '
                               f'{self.max_violation!r}')
+        for name in ('reanchor_distance', 'reanchor_heading'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ConfigError(f'PlanningPolicy.{name}: must be finite and >= 0, got '
+                                  f'{value!r}')
         if int(self.obstacle_history) < 1:
             raise ConfigError(f'PlanningPolicy.obstacle_history: must be >= 1, got '
                               f'{self.obstacle_history!r}')
+
+
+    # planner node parameter name -> field (the scenario's ``planning`` section uses the same)
+    PARAMETERS = {'odom_timeout': 'odom_timeout_s', 'max_violation': 'max_violation',
+                  'reanchor_distance': 'reanchor_distance',
+                  'reanchor_heading': 'reanchor_heading'}
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> PlanningPolicy:
+        """From planner node parameter names (``odom_timeout``, ``max_violation``, ...).
+
+        Raises:
+            ConfigError: an unknown name (listing the known ones) or a bad value.
+
+        """
+        unknown = sorted(set(values) - set(cls.PARAMETERS))
+        if unknown:
+            raise ConfigError(f'unknown planning policy key(s) {", ".join(unknown)}; known: '
+                              f'{", ".join(sorted(cls.PARAMETERS))}')
+        return cls(**{cls.PARAMETERS[k]: float(v) for k, v in values.items()})
+
+    def parameters(self) -> dict[str, float]:
+        """The planner node parameters that set this policy (inverse of :meth:`from_dict`)."""
+        return {k: float(getattr(self, f)) for k, f in self.PARAMETERS.items()}
 
 
 @dataclass(frozen=True)
@@ -77,6 +123,8 @@ class PlanDecision:
         obstacles: (M, 5) obstacles the plan used, at t_k.
         warning: '' or why the published NMPC plan is not a good one (infeasible, or a
             constraint violation above the policy's ``max_violation``).
+        start: what the plan started from: 'reference' (the last published plan at t_k),
+            'odometry', or '' when no plan was made.
 
     """
 
@@ -86,6 +134,7 @@ class PlanDecision:
     solved: Any
     obstacles: NDArray[np.float64]
     warning: str = ''
+    start: str = ''
 
 
 def goal_in_workspace(goal: ArrayLike, workspace: Any, margin: float = 0.0) -> bool:
@@ -121,6 +170,7 @@ class PlanningSupervisor:
         self._obstacles: deque[tuple[int, NDArray[np.float64]]] = deque(
             maxlen=int(self.policy.obstacle_history)
         )
+        self._reference: ReferenceTrajectory | None = None  # the last published plan
 
     # --- inputs --------------------------------------------------------------------------
     def set_goal(self, goal: ArrayLike) -> str:
@@ -192,13 +242,35 @@ class PlanningSupervisor:
     def _brake(self, t_ns: int, pose, velocity, reason: str, solved, obs) -> PlanDecision:
         self.planner.reset()
         plan = braking_plan(ns_to_seconds(t_ns), pose, velocity, self.settings)
-        return PlanDecision(t_ns, plan, reason, solved, obs)
+        self._reference = ReferenceTrajectory.from_plan(plan)
+        return PlanDecision(t_ns, plan, reason, solved, obs, start='odometry')
+
+    def start_state(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64]
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
+        """(pose, velocity, 'reference' | 'odometry') the plan at t (s) starts from.
+
+        The last published plan sampled at t when the odometry pose is closer than
+        ``reanchor_distance`` and ``reanchor_heading`` to it, else the odometry state. The
+        sampled heading is expressed within π of the odometry heading (same branch).
+        """
+        ref = self._reference
+        if ref is None or t < ref.t0:
+            return pose, velocity, 'odometry'
+        r_pose, r_vel, _ = ref.sample(t)
+        dheading = math.remainder(float(r_pose[2]) - float(pose[2]), 2.0 * math.pi)
+        distance = math.hypot(float(r_pose[0]) - float(pose[0]),
+                              float(r_pose[1]) - float(pose[1]))
+        if not (distance < self.policy.reanchor_distance
+                and abs(dheading) < self.policy.reanchor_heading):
+            return pose, velocity, 'odometry'
+        r_pose[2] = float(pose[2]) + dheading
+        return r_pose, r_vel, 'reference'
 
     def plan(self, t_ns: int) -> PlanDecision:
         """Plan at t_ns (ns): the NMPC plan, or a braking plan with the reason.
 
-        The plan time is t_ns; the initial state is the latest odometry (its pose and
-        velocity, not propagated).
+        The plan time is t_ns; the initial state is :meth:`start_state` of the latest
+        odometry (pose and velocity, not propagated); braking plans start from odometry.
         """
         t_ns = int(t_ns)
         obs = self.obstacles_at(t_ns)
@@ -211,8 +283,10 @@ class PlanningSupervisor:
                                obs)
         if self.goal is None:
             return self._brake(t_ns, pose, velocity, self.goal_reason, None, obs)
+        t = ns_to_seconds(t_ns)
+        start_pose, start_velocity, start = self.start_state(t, pose, velocity)
         try:
-            plan = self.planner.plan(ns_to_seconds(t_ns), pose, velocity, self.goal, obs)
+            plan = self.planner.plan(t, start_pose, start_velocity, self.goal, obs)
         except InputError as exc:
             return self._brake(t_ns, pose, velocity, f'planner input rejected: {exc}', None,
                                obs)
@@ -235,4 +309,5 @@ class PlanningSupervisor:
         elif float(plan.max_violation) > self.policy.max_violation:
             warning = (f'constraint violation {float(plan.max_violation):.4f} > '
                        f'{self.policy.max_violation}: least-violating plan published')
-        return PlanDecision(t_ns, plan, '', plan, obs, warning)
+        self._reference = ReferenceTrajectory.from_plan(plan)
+        return PlanDecision(t_ns, plan, '', plan, obs, warning, start)

@@ -59,6 +59,7 @@ _TOP_OPTIONAL = (
     'robot_radius',
     'disturbance',
     'planner',
+    'planning',
     'controller',
     'plant',
     'workspace',
@@ -424,6 +425,8 @@ class Scenario:
         obstacles: validated obstacle specs for ``sim_node.obstacles.load_obstacles``.
         disturbance: spec for ``sim_node.disturbance.disturbance_from_spec``.
         planner: PlannerSettings field overrides.
+        planning: PlanningPolicy overrides by planner node parameter name (``odom_timeout``,
+            ``max_violation``, ``reanchor_distance``, ``reanchor_heading``).
         controller: ControllerSettings field overrides.
         plant: ``initial_velocity`` (v m/s, ω rad/s) and/or ``params`` (VehicleParams fields).
         time_limit_s: sim-time budget to reach the goal (s).
@@ -444,6 +447,7 @@ class Scenario:
     obstacles: list[dict]
     disturbance: dict
     planner: dict = field(default_factory=dict)
+    planning: dict = field(default_factory=dict)
     controller: dict = field(default_factory=dict)
     plant: dict = field(default_factory=dict)
     time_limit_s: float = 60.0
@@ -496,6 +500,8 @@ def _build(data: Any, default_name: str, path: Path) -> Scenario:
         obstacles=validate_obstacles(d['obstacles'], 'obstacles'),
         disturbance=_disturbance(d.get('disturbance'), 'disturbance'),
         planner=_overrides(d.get('planner'), 'planner', 'ppc_ros.planning', 'PlannerSettings'),
+        planning=_overrides(d.get('planning'), 'planning', 'ppc_ros.planning_supervisor',
+                            'PlanningPolicy'),
         controller=_overrides(
             d.get('controller'), 'controller', 'ppc_ros.control', 'ControllerSettings'
         ),

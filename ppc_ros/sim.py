@@ -69,7 +69,8 @@ DETERMINISTIC_BUDGET_S = 10.0
 
 # Override keys: ``section.field`` for the dict-valued scenario sections and the loop's own
 # options, plain names for the scenario's scalar fields.
-_SECTIONS = ('planner', 'controller', 'plant', 'disturbance', 'goal_tolerance', 'sim')
+_SECTIONS = ('planner', 'planning', 'controller', 'plant', 'disturbance', 'goal_tolerance',
+             'sim')
 _SCALARS = ('time_limit_s', 'robot_radius', 'start', 'goal', 'workspace')
 
 
@@ -210,7 +211,8 @@ def apply_overrides(scenario, overrides: Mapping[str, Any]):
     grouped = normalize_overrides(overrides)
     sim_opts = SimOptions.from_dict(grouped.pop('sim', {}))
     changes: dict[str, Any] = {}
-    for section in ('planner', 'controller', 'plant', 'disturbance', 'goal_tolerance'):
+    for section in ('planner', 'planning', 'controller', 'plant', 'disturbance',
+                    'goal_tolerance'):
         if section in grouped:
             changes[section] = {**dict(getattr(scenario, section) or {}), **grouped[section]}
     for name in _SCALARS:
@@ -381,6 +383,7 @@ class Components:
         plant_params: the plant's true vehicle parameters.
         nominal: the controller's nominal parameters (VehicleParams defaults).
         planner_settings: ``PlannerSettings`` (scenario robot radius and workspace included).
+        planning_policy: the planning supervisor's ``PlanningPolicy``.
         controller_settings: ``ControllerSettings``.
         disturbance: the plant's slip/skid/τd profile.
         obstacles: obstacle models.
@@ -392,6 +395,7 @@ class Components:
     plant_params: VehicleParams
     nominal: VehicleParams
     planner_settings: Any
+    planning_policy: Any
     controller_settings: Any
     disturbance: Any
     obstacles: list
@@ -435,6 +439,7 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
     """
     from ppc_ros.control import ControllerSettings
     from ppc_ros.planning import PlannerSettings
+    from ppc_ros.planning_supervisor import PlanningPolicy
     from sim_node.disturbance import disturbance_from_spec
     from sim_node.obstacles import load_obstacles
 
@@ -454,6 +459,10 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
         planner_settings = PlannerSettings.from_dict(planner_dict)
     except ValueError as exc:
         raise ConfigError(f'planner: {exc}') from None
+    try:
+        planning_policy = PlanningPolicy.from_dict(dict(sc.planning))
+    except ValueError as exc:
+        raise ConfigError(f'planning: {exc}') from None
     try:
         controller_settings = ControllerSettings.from_dict(controller_dict)
     except ValueError as exc:
@@ -477,6 +486,7 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
         plant_params=plant_params,
         nominal=VehicleParams(),
         planner_settings=planner_settings,
+        planning_policy=planning_policy,
         controller_settings=controller_settings,
         disturbance=disturbance,
         obstacles=load_obstacles(sc.obstacles),
@@ -507,7 +517,8 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     plant = Plant(c.plant_params, c.disturbance)
     v0, w0 = sc.plant.get('initial_velocity', (0.0, 0.0))
     state = plant.reset(pose=tuple(float(v) for v in sc.start), velocity=(v0, w0), t=0.0)
-    planning = PlanningSupervisor(NmpcPlanner(c.planner_settings), c.planner_settings)
+    planning = PlanningSupervisor(NmpcPlanner(c.planner_settings), c.planner_settings,
+                                  c.planning_policy)
     recorder = _RecordingController(TrackingController(c.controller_settings, nominal=c.nominal))
     tracking = TrackingSupervisor(recorder)
     goal = np.asarray(sc.goal, dtype=np.float64)

@@ -23,7 +23,10 @@ Modes (``docs/lockstep.md``):
 In ``lockstep`` the node reads no clock (plan times are message stamps, the waits are
 bounded in wall time), so it runs the same with or without ``use_sim_time``.
 
-The inputs, staleness rules and the braking fallback live in
+Each plan starts from the last published plan sampled at the plan time while the odometry
+pose is within ``reanchor_distance`` / ``reanchor_heading`` of it, else from the odometry
+(diagnostics key ``start``: reference | odometry). The inputs, start state, staleness rules
+and the braking fallback live in
 :class:`ppc_ros.planning_supervisor.PlanningSupervisor` (no ROS), shared with the in-process
 loop.
 """
@@ -86,6 +89,10 @@ NODE_SPECS = [
     ParamSpec('max_violation', 0.05, 'a published plan violating constraints by more gets a '
               'warning in /diagnostics (it is already the least-violating candidate)', 'm', 0.0,
               10.0),
+    ParamSpec('reanchor_distance', 0.1, 'plan from the last published plan at the tick while '
+              'the odometry position is within this of it, else from odometry (0: always '
+              'odometry)', 'm', 0.0, 10.0),
+    ParamSpec('reanchor_heading', 0.3, 'the same for the heading', 'rad', 0.0, 3.2),
     ParamSpec('obstacle_period', 0.1, 'period of /obstacles on sim time; lockstep waits for '
               'the message of the latest multiple <= t_k (0: never wait)', 's', 0.0, 10.0),
     ParamSpec('obstacle_wait_timeout', 2.0, 'lockstep: wall-time bound of the waits for the '
@@ -124,8 +131,7 @@ _NS = 1_000_000_000
 
 
 def _policy(values: dict) -> PlanningPolicy:
-    return PlanningPolicy(odom_timeout_s=float(values['odom_timeout']),
-                          max_violation=float(values['max_violation']))
+    return PlanningPolicy.from_dict({k: values[k] for k in PlanningPolicy.PARAMETERS})
 
 
 class PlannerNode(Node):
@@ -387,6 +393,7 @@ class PlannerNode(Node):
             'horizon': int(d.plan.horizon),
             'fallback_reason': d.fallback_reason,
             'warning': d.warning,
+            'start': d.start,
             'obstacles': int(d.obstacles.shape[0]),
             'goal': '' if self._sup.goal is None else repr(self._sup.goal.tolist()),
         }))

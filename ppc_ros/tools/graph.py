@@ -608,13 +608,9 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
     sc, opts = c.scenario, c.options
     budget = budget or DeliveryBudget()
     period = 1.0 / opts.obstacle_rate_hz
-    from ppc_ros.planning_supervisor import PlanningPolicy
-
-    policy = PlanningPolicy()  # what ppc_ros.sim's PlanningSupervisor uses
     planner = {
         'mode': mode,
-        'odom_timeout': policy.odom_timeout_s,
-        'max_violation': policy.max_violation,
+        **c.planning_policy.parameters(),
         'rate': opts.planner_rate_hz,
         'control_period': TS_NS * 1e-9,
         'obstacle_period': period if mode == 'lockstep' else 0.0,

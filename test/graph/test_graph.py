@@ -23,11 +23,6 @@ SMALL_SCENARIOS = [
 ]
 
 
-ACCEPTANCE_OPEN = pytest.mark.xfail(
-    reason='issue #5 acceptance is not met yet: under the scenarios\' lateral skid the robot '
-    'ends 0.1-0.25 m beside the goal (never parked) in every shipped scenario; see '
-    'docs/planner.md, parking', strict=False)
-
 
 def _graph_cmd(*args):
     return [sys.executable, '-m', 'ppc_ros.tools.graph', *args]
@@ -136,7 +131,6 @@ def test_shipped_scenario_in_lockstep_graph_has_no_collision(lockstep_run):
     assert (_bag_path(summary) / 'metadata.yaml').is_file()
 
 
-@ACCEPTANCE_OPEN
 def test_shipped_scenario_in_lockstep_graph_reaches_goal(lockstep_run):
     name, proc, summary = lockstep_run
     assert summary['reached_goal'], (name, summary)

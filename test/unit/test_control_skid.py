@@ -98,10 +98,10 @@ def test_skid_estimate_follows_the_plants_mu_in_closed_loop():
 
 
 def test_compensation_is_off_by_default_and_off_means_off():
-    # off in the shipped node config too: the planner re-plans from the measured heading
-    # (docs/controller.md §2b)
+    # off in ControllerSettings, on in the shipped node config: the planner plans from its
+    # last plan, so the crab offset is not demanded anew at every re-plan (docs/controller.md)
     config = Path(__file__).resolve().parents[2] / 'config' / 'controller.yaml'
-    assert ControllerSettings.from_yaml(config).skid_observer_bandwidth == 0.0
+    assert ControllerSettings.from_yaml(config).skid_observer_bandwidth == 5.0
     ref = reference_profile('circle')
     s = ControllerSettings()
     assert s.skid_observer_bandwidth == 0.0

@@ -25,10 +25,10 @@ SETTINGS = PlannerSettings(horizon=10, workspace=(-1.0, 5.0, -1.0, 5.0))
 
 
 class StubPlanner:
-    def __init__(self, status='converged', violation=0.0, nan=False):
+    def __init__(self, status='converged', violation=0.0, nan=False, speed=0.0):
         self.calls = []
         self.resets = 0
-        self.status, self.violation, self.nan = status, violation, nan
+        self.status, self.violation, self.nan, self.speed = status, violation, nan, speed
 
     def reset(self):
         self.resets += 1
@@ -38,16 +38,22 @@ class StubPlanner:
                            np.array(obstacles)))
         n = SETTINGS.horizon
         states = np.tile(pose, (n + 1, 1))
+        # straight at `speed` along the start heading (Euler stages of the reference robot)
+        k = 0.1 * self.speed * np.arange(n + 1)
+        states[:, 0] += k * math.cos(pose[2])
+        states[:, 1] += k * math.sin(pose[2])
+        velocities = np.zeros((n + 1, 2))
+        velocities[:, 0] = self.speed
         if self.nan:
             states[3, 0] = math.nan
-        return Plan(t + 0.1 * np.arange(n + 1), states, np.zeros((n + 1, 2)),
+        return Plan(t + 0.1 * np.arange(n + 1), states, velocities,
                     np.zeros((n, 2)), self.status, 12, 1e-4, 3.0, self.violation, 0.002)
 
 
-def make(**stub):
+def make(policy=None, **stub):
     planner = StubPlanner(**stub)
-    sup = PlanningSupervisor(planner, SETTINGS, PlanningPolicy(odom_timeout_s=0.2,
-                                                                max_violation=0.05))
+    sup = PlanningSupervisor(planner, SETTINGS, policy or PlanningPolicy(odom_timeout_s=0.2,
+                                                                         max_violation=0.05))
     return sup, planner
 
 
@@ -172,3 +178,72 @@ def test_malformed_inputs_raise_input_error():
         sup.set_obstacles(0, np.zeros((2, 4)))
     with pytest.raises(ConfigError):
         PlanningPolicy(odom_timeout_s=0.0)
+
+
+# --- start state: the last published plan at t_k unless the robot drifted from it ---------
+
+def _two_ticks(odom_pose, policy=None, heading=0.0):
+    sup, planner = make(policy, speed=0.4)
+    assert sup.set_goal([3.0, 4.0, 0.0]) == ''
+    sup.set_odometry(0, [1.0, 2.0, heading], [0.4, 0.0])
+    first = sup.plan(0)
+    sup.set_odometry(250_000_000, odom_pose, [0.35, 0.02])
+    second = sup.plan(250_000_000)
+    return first, second, planner.calls
+
+
+def test_first_plan_starts_from_odometry_then_from_the_published_plan():
+    first, second, calls = _two_ticks([1.11, 2.01, 0.05])
+    assert first.start == 'odometry'
+    np.testing.assert_array_equal(calls[0][1], [1.0, 2.0, 0.0])
+    assert second.start == 'reference'
+    # the published plan at t = 0.25 s: stage 2 (x = 1.08) + 0.05 s · 0.4 m/s (Euler model)
+    np.testing.assert_allclose(calls[1][1], [1.0 + 0.25 * 0.4, 2.0, 0.0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(calls[1][2], [0.4, 0.0], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize('odom', [[1.0 + 0.1 + 0.101, 2.0, 0.0], [1.1, 2.0 - 0.101, 0.0],
+                                  [1.1, 2.0, 0.301], [1.1, 2.0, -0.301]])
+def test_a_robot_beyond_the_reanchor_limits_re_anchors_on_odometry(odom):
+    _, second, calls = _two_ticks(odom)
+    assert second.start == 'odometry'
+    np.testing.assert_array_equal(calls[1][1], odom)
+    np.testing.assert_array_equal(calls[1][2], [0.35, 0.02])
+
+
+def test_reanchor_zero_always_plans_from_odometry():
+    policy = PlanningPolicy(reanchor_distance=0.0, reanchor_heading=0.0)
+    _, second, calls = _two_ticks([1.1, 2.0, 0.0], policy)
+    assert second.start == 'odometry'
+
+
+def test_sampled_heading_is_on_the_odometry_branch():
+    # plan heading 2π + 0.1 (unwrapped), odometry 0.12 (wrapped): the start is 0.1, not 2π + 0.1
+    first, second, calls = _two_ticks([1.0 + 0.25 * 0.4 * math.cos(0.1),
+                                       2.0 + 0.25 * 0.4 * math.sin(0.1), 0.12],
+                                      heading=2 * math.pi + 0.1)
+    assert second.start == 'reference'
+    assert calls[1][1][2] == pytest.approx(0.1, abs=1e-12)
+
+
+def test_after_braking_the_braking_plan_is_the_reference():
+    sup, planner = make(speed=0.4)
+    sup.set_odometry(0, [1.0, 2.0, 0.0], [0.4, 0.0])
+    brake = sup.plan(0)  # no goal: brake
+    assert brake.fallback_reason == NO_GOAL and brake.start == 'odometry'
+    sup.set_goal([3.0, 4.0, 0.0])
+    sup.set_odometry(100_000_000, [1.03, 2.0, 0.0], [0.3, 0.0])
+    d = sup.plan(100_000_000)
+    assert d.start == 'reference'
+    np.testing.assert_allclose(planner.calls[-1][1], brake.plan.states[1], atol=1e-12)
+    np.testing.assert_allclose(planner.calls[-1][2], brake.plan.velocities[1], atol=1e-12)
+
+
+def test_policy_from_node_parameters():
+    p = PlanningPolicy.from_dict({'odom_timeout': 0.3, 'reanchor_distance': 0.2})
+    assert p.odom_timeout_s == 0.3 and p.reanchor_distance == 0.2
+    assert PlanningPolicy.from_dict(p.parameters()) == p
+    with pytest.raises(ConfigError, match='reanchor_distanse'):
+        PlanningPolicy.from_dict({'reanchor_distanse': 0.2})
+    with pytest.raises(ConfigError, match='reanchor_heading'):
+        PlanningPolicy(reanchor_heading=-0.1)

@@ -37,11 +37,6 @@ SUMMARY_KEYS = {
 }
 
 
-ACCEPTANCE_OPEN = pytest.mark.xfail(
-    reason='issue #5 acceptance is not met yet: under the scenarios\' lateral skid the robot '
-    'ends 0.1-0.25 m beside the goal (never parked) in every shipped scenario; see '
-    'docs/planner.md, parking', strict=False)
-
 
 @pytest.fixture(scope='module')
 def short_run():
@@ -62,7 +57,6 @@ def test_shipped_scenario_runs_without_collision(shipped_run):
 
 
 @pytest.mark.slow
-@ACCEPTANCE_OPEN
 def test_shipped_scenario_reaches_goal(shipped_run):
     name, summary = shipped_run
     assert summary['reached_goal'], (name, summary)
@@ -263,7 +257,6 @@ def test_cli_exit_code_follows_the_summary():
 
 
 @pytest.mark.slow
-@ACCEPTANCE_OPEN
 def test_cli_exit_code_zero_on_success():
     ok = _cli('--scenario', 'paper_static', '--json')
     summary = json.loads(ok.stdout)
