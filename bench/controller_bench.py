@@ -8,10 +8,9 @@ Part 1 times ``TrackingController.step`` (inputs → ``ControlOutput``, median o
 inputs recorded from a real run; target ≤ 30 µs), the bare kernel, ``ReferenceTrajectory
 .sample``, ``Plant.step`` and one whole in-process loop step (real-time factor = Ts / step).
 Part 2 runs plant + controller on every reference profile under the paper's disturbance,
-with the shipped settings of ``config/controller.yaml`` (``tuned``: tuned gains, skid
-compensation off, the EPKC of the paper), the untuned default gains, and the tuned gains with
-the lateral-skid compensation on (``skid``: ``skid_observer_bandwidth`` 5), ESO on and off,
-and prints
+with the tuned gains of ``config/controller.yaml`` and the skid compensation off (``tuned``,
+the EPKC of the paper), the untuned default gains, and the shipped settings (``skid``:
+lateral-skid compensation on, ``skid_observer_bandwidth`` 5), ESO on and off, and prints
 the tracking-error std (reference frame: along-track, cross-track, heading) over the
 evaluation window (after 5 s; straight: 5–16 s, the constant-speed part) and over the whole
 run, the window mean, the world-frame std, velocity-error RMS, ESO error against the plant's
@@ -43,7 +42,6 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGET_STD = (0.01, 0.013, 0.009)  # paper Fig. 4d: x (m), y (m), θ (rad)
 WINDOWS = {'straight': (5.0, 16.0)}
 DEFAULT_WINDOW = (5.0, None)
-SKID_BANDWIDTH = 5.0  # rad/s, the `skid` variant's skid_observer_bandwidth
 
 
 def _median_us(fn, n: int, repeats: int = 5) -> float:
@@ -180,22 +178,22 @@ def main(argv=None) -> int:
     ap.add_argument('--quick', action='store_true', help='fewer timing calls')
     ap.add_argument('--output', type=Path, default=ROOT / 'bench/results/controller.json')
     args = ap.parse_args(argv)
-    tuned = ControllerSettings.from_yaml(ROOT / 'config/controller.yaml')
+    skid = ControllerSettings.from_yaml(ROOT / 'config/controller.yaml')  # shipped
+    tuned = skid.replace(skid_observer_bandwidth=0.0)
     untuned = tuned.with_gains(ControllerSettings().gains)
     n = 5000 if args.quick else 40000
     run_tracking(reference_profile('straight'), tuned)  # compile/load the kernels first
-    t = timing(tuned, n)
+    t = timing(skid, n)
     print('== compute time per step (median) ==')
     for key in ('controller_step_us_median', 'kernel_only_us_median',
                 'reference_sample_us_median', 'plant_step_us_median', 'closed_loop_step_us'):
         print(f'{key:30s} {t[key]:8.2f} µs')
     print(f'{"closed_loop_realtime_factor":30s} {t["closed_loop_realtime_factor"]:8.0f} ×')
     print(f'controller step / 30 µs target = {t["controller_step_us_median"] / 30.0:.2f}')
-    skid = tuned.replace(skid_observer_bandwidth=SKID_BANDWIDTH)
     rows = tracking_table({'tuned': tuned, 'untuned': untuned, 'skid': skid})
     print('\n== tracking error std, reference frame (x cm, y cm, θ rad); '
           'target 1.0 1.3 0.009 ==')
-    print('(tuned = shipped, skid compensation off; skid = tuned gains, skid compensation on)')
+    print('(tuned = shipped gains, skid compensation off; skid = shipped, compensation on)')
     print(f'{"reference":14s} {"gains":8s} eso  {"window std":22s} {"window mean":22s} '
           f'{"full-run std":22s} {"world std (win)":22s} {"vel-err rms":16s} '
           f'{"ESO err (N,Nm)":16s} τmax  off/on rms')
@@ -223,10 +221,11 @@ def main(argv=None) -> int:
         'command': 'bench/controller_bench.py' + (' --quick' if args.quick else ''),
         'machine': platform.platform(), 'python': platform.python_version(),
         'tuned_gains': list(tuned.gains), 'untuned_gains': list(untuned.gains),
-        'variants': {'tuned': 'config/controller.yaml (skid compensation off)',
+        'variants': {'tuned': 'config/controller.yaml with skid_observer_bandwidth 0',
                      'untuned': 'tuned with the default k_x, k_y, k_theta',
-                     'skid': f'tuned with skid_observer_bandwidth {SKID_BANDWIDTH}'},
-        'settings': tuned.to_dict(), 'timing': t, 'target_std': TARGET_STD,
+                     'skid': 'config/controller.yaml (skid_observer_bandwidth '
+                             f'{skid.skid_observer_bandwidth})'},
+        'settings': skid.to_dict(), 'timing': t, 'target_std': TARGET_STD,
         'tracking': rows, 'skid_bound': bounds,
     }
     args.output.parent.mkdir(parents=True, exist_ok=True)

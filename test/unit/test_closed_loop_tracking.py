@@ -3,11 +3,11 @@
 Errors are reference − actual in the *reference robot's* frame (along-track x, cross-track
 y, heading θ; ``TrackingRun.error_ref``). Targets: the paper's Fig. 4d std, x ≤ 1 cm,
 y ≤ 1.3 cm, θ ≤ 0.009 rad, evaluated after the 5 s start from rest (straight: 5–16 s, its
-constant-speed part), with the shipped settings (skid compensation off) and with the skid
-compensation on (``skid``). Turning in place meets them with the skid lever, at the along-track
-offset μ/ω_r the skid forces on any controller that holds the heading; the reversing
-segment cannot (docs/controller.md §8: the crab angle flips sign at v_r = 0), and what is
-checked there instead.
+constant-speed part), with the shipped gains and the skid compensation off (``tuned``, the
+paper's EPKC) and with the shipped settings (``skid``: compensation on). Turning in place
+meets them with the skid lever, at the along-track offset μ/ω_r the skid forces on any
+controller that holds the heading; the reversing segment cannot (docs/controller.md §8: the
+crab angle flips sign at v_r = 0), and what is checked there instead.
 """
 
 from pathlib import Path
@@ -28,14 +28,17 @@ NO_SKID = ConstantDisturbance(eta1=0.03, eta2=0.03, mu=0.0, tau_d_r=0.02, tau_d_
 
 
 @pytest.fixture(scope='module')
-def tuned():
-    return ControllerSettings.from_yaml(CONFIG)
+def skid():
+    """The shipped settings: lateral-skid compensation on (docs/controller.md §2b)."""
+    shipped = ControllerSettings.from_yaml(CONFIG)
+    assert shipped.skid_observer_bandwidth == 5.0
+    return shipped
 
 
 @pytest.fixture(scope='module')
-def skid(tuned):
-    """The shipped settings with the lateral-skid compensation on (docs/controller.md §2b)."""
-    return tuned.replace(skid_observer_bandwidth=5.0)
+def tuned(skid):
+    """The shipped gains with the skid compensation off: the paper's EPKC + ESO."""
+    return skid.replace(skid_observer_bandwidth=0.0)
 
 
 def check_torques(run, tau_max=10.0):
