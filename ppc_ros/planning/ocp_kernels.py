@@ -354,9 +354,9 @@ def _speed_limit(k, data, i):
 
 
 @njit(cache=True)
-def _alm_term(g, y, c):
-    """(c/2)·max(0, g + y/c)² and its derivative w.r.t. g (0, 0 when inactive)."""
-    e = g + y / c
+def _alm_term(g, y, c, inv_c):
+    """(c/2)·max(0, g + y/c)² and its derivative w.r.t. g (0, 0 when inactive); inv_c = 1/c."""
+    e = g + y * inv_c
     if e > 0.0:
         return 0.5 * c * e * e, c * e
     return 0.0, 0.0
@@ -399,14 +399,16 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
     gv = 2.0 * qv * v
     gw = 2.0 * qw * om
     if k >= 1 and penalty > 0.0:
+        inv_c = 1.0 / penalty
         m = int(data[D_M])
         yb = _multiplier_base(n, m)
         sv = 1.0 if v > 0.0 else -1.0
-        p, dp = _alm_term(abs(v) - _speed_limit(k, data, 0), data[yb + k - 1], penalty)
+        p, dp = _alm_term(abs(v) - _speed_limit(k, data, 0), data[yb + k - 1], penalty, inv_c)
         c += p
         gv += dp * sv
         sw = 1.0 if om > 0.0 else -1.0
-        p, dp = _alm_term(abs(om) - _speed_limit(k, data, 1), data[yb + n + k - 1], penalty)
+        p, dp = _alm_term(abs(om) - _speed_limit(k, data, 1), data[yb + n + k - 1], penalty,
+                          inv_c)
         c += p
         gw += dp * sw
         rr = data[D_RADIUS]
@@ -425,7 +427,7 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
             # quick exit for a far obstacle: the term is inactive when the clearance plus the
             # largest possible closing margin, τ·s (+ s²/(2a) at stage N) with s = |v| + |ȯ|
             # ≥ ċ, plus y/c stays below the distance (the relaxation only lowers g)
-            reach = rr + data[rad + h] + data[D_MARGIN] + data[yo + h * n] / penalty
+            reach = rr + data[rad + h] + data[D_MARGIN] + data[yo + h * n] * inv_c
             if tau > 0.0:
                 sp = abs(v) + (abs(data[j + jo] - data[j]) + abs(data[j + jo + 1] - data[j + 1])) \
                     / data[D_DT]
@@ -438,7 +440,7 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
             mc, mx, my, mt, mv = _closing_margin(k, n, j, dx, dy, dist, cth, sth, v, data)
             p, dp = _alm_term(rr + data[rad + h] + data[D_MARGIN] + mc
                               - _obstacle_relaxation(data[eo + h], k, data) - dist,
-                              data[yo + h * n], penalty)
+                              data[yo + h * n], penalty, inv_c)
             if dp > 0.0:
                 c += p
                 gx += dp * (mx - dx / dist)
@@ -448,16 +450,19 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
         if data[D_HAS_WS] > 0.0 and k >= 2:
             yw = yb + 2 * n + 4 * (k - 1)
             ew = eb + 4 * k
-            p, dp = _alm_term(data[D_WS] + rr - x - data[ew], data[yw], penalty)
+            p, dp = _alm_term(data[D_WS] + rr - x - data[ew], data[yw], penalty, inv_c)
             c += p
             gx -= dp
-            p, dp = _alm_term(x - data[D_WS + 1] + rr - data[ew + 1], data[yw + 1], penalty)
+            p, dp = _alm_term(x - data[D_WS + 1] + rr - data[ew + 1], data[yw + 1], penalty,
+                              inv_c)
             c += p
             gx += dp
-            p, dp = _alm_term(data[D_WS + 2] + rr - y - data[ew + 2], data[yw + 2], penalty)
+            p, dp = _alm_term(data[D_WS + 2] + rr - y - data[ew + 2], data[yw + 2], penalty,
+                              inv_c)
             c += p
             gy -= dp
-            p, dp = _alm_term(y - data[D_WS + 3] + rr - data[ew + 3], data[yw + 3], penalty)
+            p, dp = _alm_term(y - data[D_WS + 3] + rr - data[ew + 3], data[yw + 3], penalty,
+                              inv_c)
             c += p
             gy += dp
     return c, gx, gy, gt, gv, gw
