@@ -158,9 +158,9 @@ def run(args) -> dict:
 def table(report: dict) -> str:
     """Markdown table of the report."""
     lines = ['| scenario | N | solver | median ms | p90 ms | max ms | iters | median/p90 ms, '
-             'first K steps | ×IPOPT-MS median (all / first K) | p90 / IPOPT-MS median '
-             '(first K) | goal | min clear m | final err m | steps | over budget (wall / '
-             'CPU) | statuses |',
+             'first K steps | median / IPOPT-MS median (all / first K) | p90 / IPOPT-MS '
+             'median (all / first K) | goal | min clear m | final err m | steps | over budget '
+             '(wall / CPU) | statuses |',
              '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
 
     def fmt(x):
@@ -174,11 +174,44 @@ def table(report: dict) -> str:
                 f"{o['median_ms_same_steps']:.3f} / {o['p90_ms_same_steps']:.3f} "
                 f"(K={o['same_steps']}) | {fmt(o.get('ratio_median_to_ipopt_ms'))} / "
                 f"{fmt(o.get('ratio_same_steps_median_to_ipopt_ms'))} | "
+                f"{fmt(o.get('ratio_p90_to_ipopt_ms_median'))} / "
                 f"{fmt(o.get('ratio_same_steps_p90_to_ipopt_ms_median'))} | "
                 f"{o['reached_goal']} | {o['min_clearance_m']:+.4f} | "
                 f"{o['final_position_error_m']:.4f} | {o['steps']} | "
                 f"{o.get('over_budget', '')} / {o.get('over_budget_cpu', '')} | "
                 f"{o['status_counts']} |")
+    return '\n'.join(lines)
+
+
+def targets(report: dict) -> str:
+    """Issue #3's targets per PANOC cell: met (✓) or not (✗), with the numbers.
+
+    median ≤ 0.03 × IPOPT-MS median and p90 ≤ 0.2 × IPOPT-MS median (over all steps, and over
+    the first K steps IPOPT also ran), goal reached, min clearance ≥ −1 mm, no solve over the
+    time budget, median and p90 below the paper's Table I time at that N.
+    """
+    lines = ['| scenario | N | median ≤ 0.03×MS (all / first K) | p90 ≤ 0.2×MS (all / first K) '
+             '| goal | clear ≥ −1 mm | over budget = 0 | median, p90 < paper (ms) |',
+             '|---|---|---|---|---|---|---|---|']
+
+    def mark(ok):
+        return '✓' if ok else '✗'
+
+    for row in report['results']:
+        o = row['solvers'].get('panoc')
+        if o is None or 'ratio_median_to_ipopt_ms' not in o:
+            continue
+        paper = report['paper_table_ms'].get(row['horizon'], report['paper_table_ms'].get(
+            str(row['horizon'])))
+        rm, rmk = o['ratio_median_to_ipopt_ms'], o['ratio_same_steps_median_to_ipopt_ms']
+        rp, rpk = o['ratio_p90_to_ipopt_ms_median'], o['ratio_same_steps_p90_to_ipopt_ms_median']
+        lines.append(
+            f"| {row['scenario']} | {row['horizon']} | {mark(rm <= 0.03)} {rm:.3f} / "
+            f"{mark(rmk <= 0.03)} {rmk:.3f} | {mark(rp <= 0.2)} {rp:.3f} / {mark(rpk <= 0.2)} "
+            f"{rpk:.3f} | {mark(o['reached_goal'])} | {mark(o['min_clearance_m'] >= -1e-3)} "
+            f"{o['min_clearance_m'] * 1e3:+.1f} mm | {mark(o.get('over_budget', 1) == 0)} "
+            f"{o.get('over_budget')} | {mark(o['median_ms'] < paper and o['p90_ms'] < paper)} "
+            f"{o['median_ms']:.3f}, {o['p90_ms']:.3f} < {paper} |")
     return '\n'.join(lines)
 
 
@@ -236,6 +269,8 @@ def main(argv=None) -> int:
     else:
         report = run(args)
         print(table(report))
+        print()
+        print(targets(report))
         path = args.out
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(report, indent=1) + '\n')
