@@ -17,7 +17,11 @@ The planner node and the in-process loop both run this each planning tick t_k:
   no goal: brake and hold;
 * the latest obstacles with stamp t_o ≤ t_k, moved to t_k at constant velocity
   (x + vx·(t_k − t_o), y + vy·(t_k − t_o)), an (M, 5) array [x, y, vx, vy, radius];
-* ``NmpcPlanner.plan``; a plan with non-finite values is replaced by ``braking_plan``
+* ``NmpcPlanner.plan`` — after ``solver_reset_after`` consecutive plans that did not
+  converge, its warm start and ALM state are dropped first (a cold start): starting every
+  tick from the same stationary reference, a solver stuck at a stiff penalty otherwise
+  published braking fallbacks for 30 s (paper_nonlinear started 5 cm to the right);
+  a plan with non-finite values is replaced by ``braking_plan``
   (decelerate to rest within the acceleration limits) and the planner's warm start dropped.
   An ``infeasible`` plan, or one violating constraints by more than ``max_violation``, is
   published with a ``warning``: the planner returns the least-violating of its solve, its
@@ -60,6 +64,8 @@ class PlanningPolicy:
             at t_k makes the plan start from odometry instead of that plan (m; 0 = always
             from odometry).
         reanchor_heading: the same for the heading (rad; 0 = always from odometry).
+        solver_reset_after: consecutive unconverged plans after which the next plan starts
+            cold (count; 0 = never).
 
     """
 
@@ -68,6 +74,7 @@ class PlanningPolicy:
     obstacle_history: int = 16
     reanchor_distance: float = 0.1
     reanchor_heading: float = 0.3
+    solver_reset_after: int = 5
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.odom_timeout_s) and self.odom_timeout_s > 0.0):
@@ -81,6 +88,10 @@ class PlanningPolicy:
             if not (math.isfinite(value) and value >= 0.0):
                 raise ConfigError(f'PlanningPolicy.{name}: must be finite and >= 0, got '
                                   f'{value!r}')
+        if isinstance(self.solver_reset_after, bool) or int(self.solver_reset_after) != \
+                self.solver_reset_after or self.solver_reset_after < 0:
+            raise ConfigError(f'PlanningPolicy.solver_reset_after: must be an integer >= 0, '
+                              f'got {self.solver_reset_after!r}')
         if int(self.obstacle_history) < 1:
             raise ConfigError(f'PlanningPolicy.obstacle_history: must be >= 1, got '
                               f'{self.obstacle_history!r}')
@@ -89,7 +100,8 @@ class PlanningPolicy:
     # planner node parameter name -> field (the scenario's ``planning`` section uses the same)
     PARAMETERS = {'odom_timeout': 'odom_timeout_s', 'max_violation': 'max_violation',
                   'reanchor_distance': 'reanchor_distance',
-                  'reanchor_heading': 'reanchor_heading'}
+                  'reanchor_heading': 'reanchor_heading',
+                  'solver_reset_after': 'solver_reset_after'}
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> PlanningPolicy:
@@ -103,11 +115,21 @@ class PlanningPolicy:
         if unknown:
             raise ConfigError(f'unknown planning policy key(s) {", ".join(unknown)}; known: '
                               f'{", ".join(sorted(cls.PARAMETERS))}')
-        return cls(**{cls.PARAMETERS[k]: float(v) for k, v in values.items()})
+        kwargs: dict[str, Any] = {}
+        for key, value in values.items():
+            name = cls.PARAMETERS[key]
+            if name == 'solver_reset_after':
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                        int(value) != value:
+                    raise ConfigError(f'planning.{key}: expected an integer, got {value!r}')
+                kwargs[name] = int(value)
+            else:
+                kwargs[name] = float(value)
+        return cls(**kwargs)
 
-    def parameters(self) -> dict[str, float]:
+    def parameters(self) -> dict[str, float | int]:
         """The planner node parameters that set this policy (inverse of :meth:`from_dict`)."""
-        return {k: float(getattr(self, f)) for k, f in self.PARAMETERS.items()}
+        return {k: getattr(self, f) for k, f in self.PARAMETERS.items()}
 
 
 @dataclass(frozen=True)
@@ -171,6 +193,7 @@ class PlanningSupervisor:
             maxlen=int(self.policy.obstacle_history)
         )
         self._reference: ReferenceTrajectory | None = None  # the last published plan
+        self._unconverged = 0  # consecutive NMPC plans that did not converge
 
     # --- inputs --------------------------------------------------------------------------
     def set_goal(self, goal: ArrayLike) -> str:
@@ -285,6 +308,10 @@ class PlanningSupervisor:
             return self._brake(t_ns, pose, velocity, self.goal_reason, None, obs)
         t = ns_to_seconds(t_ns)
         start_pose, start_velocity, start = self.start_state(t, pose, velocity)
+        reset_after = self.policy.solver_reset_after
+        if reset_after and self._unconverged >= reset_after:
+            self.planner.reset()
+            self._unconverged = 0
         try:
             plan = self.planner.plan(t, start_pose, start_velocity, self.goal, obs)
         except InputError as exc:
@@ -310,4 +337,5 @@ class PlanningSupervisor:
             warning = (f'constraint violation {float(plan.max_violation):.4f} > '
                        f'{self.policy.max_violation}: least-violating plan published')
         self._reference = ReferenceTrajectory.from_plan(plan)
+        self._unconverged = 0 if status == 'converged' else self._unconverged + 1
         return PlanDecision(t_ns, plan, '', plan, obs, warning, start)

@@ -93,6 +93,8 @@ NODE_SPECS = [
               'the odometry position is within this of it, else from odometry (0: always '
               'odometry)', 'm', 0.0, 10.0),
     ParamSpec('reanchor_heading', 0.3, 'the same for the heading', 'rad', 0.0, 3.2),
+    ParamSpec('solver_reset_after', 5, 'consecutive unconverged plans after which the next '
+              'plan starts cold (0: never)', '', 0, 1000),
     ParamSpec('obstacle_period', 0.1, 'period of /obstacles on sim time; lockstep waits for '
               'the message of the latest multiple <= t_k (0: never wait)', 's', 0.0, 10.0),
     ParamSpec('obstacle_wait_timeout', 2.0, 'lockstep: wall-time bound of the waits for the '

@@ -247,3 +247,35 @@ def test_policy_from_node_parameters():
         PlanningPolicy.from_dict({'reanchor_distanse': 0.2})
     with pytest.raises(ConfigError, match='reanchor_heading'):
         PlanningPolicy(reanchor_heading=-0.1)
+    assert PlanningPolicy.from_dict({'solver_reset_after': 7.0}).solver_reset_after == 7
+    with pytest.raises(ConfigError, match='solver_reset_after'):
+        PlanningPolicy.from_dict({'solver_reset_after': 2.5})
+    with pytest.raises(ConfigError, match='solver_reset_after'):
+        PlanningPolicy(solver_reset_after=-1)
+
+
+def test_solver_restarts_cold_after_consecutive_unconverged_plans():
+    sup, planner = make(PlanningPolicy(solver_reset_after=3), status='max_iterations')
+    sup.set_goal([3.0, 4.0, 0.0])
+    resets = []
+    for k in range(7):
+        sup.set_odometry(k * 100_000_000, [1.0, 2.0, 0.0], [0.0, 0.0])
+        sup.plan(k * 100_000_000)
+        resets.append(planner.resets)
+    # plans 0-2 unconverged -> reset before plan 3; plans 3-5 -> reset before plan 6
+    assert resets == [0, 0, 0, 1, 1, 1, 2]
+    sup, planner = make(PlanningPolicy(solver_reset_after=0), status='max_iterations')
+    sup.set_goal([3.0, 4.0, 0.0])
+    for k in range(7):
+        sup.set_odometry(k * 100_000_000, [1.0, 2.0, 0.0], [0.0, 0.0])
+        sup.plan(k * 100_000_000)
+    assert planner.resets == 0
+
+
+def test_converged_plans_never_restart_the_solver():
+    sup, planner = make(PlanningPolicy(solver_reset_after=1))
+    sup.set_goal([3.0, 4.0, 0.0])
+    for k in range(5):
+        sup.set_odometry(k * 100_000_000, [1.0, 2.0, 0.0], [0.0, 0.0])
+        sup.plan(k * 100_000_000)
+    assert planner.resets == 0
