@@ -12,6 +12,7 @@ planner:
     max_violation: 0.05           # m: a published plan violating constraints by more -> warning
     reanchor_distance: 0.1        # m: plan from the last plan at the tick while odom is this close
     reanchor_heading: 0.3         # rad: ... and this close in heading; else plan from odometry
+    solver_reset_after: 5         # consecutive unconverged plans -> next plan starts cold
     obstacle_period: 0.1          # s (sim): lockstep waits for the /obstacles of the tick
     obstacle_wait_timeout: 2.0    # s (wall): bound of that wait
     odom_poll_period: 0.0005      # s (wall): lockstep, how often the tick's /odom is looked for
