@@ -8,9 +8,10 @@ Part 1 times ``TrackingController.step`` (inputs → ``ControlOutput``, median o
 inputs recorded from a real run; target ≤ 30 µs), the bare kernel, ``ReferenceTrajectory
 .sample``, ``Plant.step`` and one whole in-process loop step (real-time factor = Ts / step).
 Part 2 runs plant + controller on every reference profile under the paper's disturbance,
-with the tuned gains of ``config/controller.yaml`` and the skid compensation off (``tuned``,
-the EPKC of the paper), the untuned default gains, and the shipped settings (``skid``:
-lateral-skid compensation on, ``skid_observer_bandwidth`` 5), ESO on and off, and prints
+with the tuned gains of ``config/controller.yaml``, the skid compensation off and the default
+rest gain k_theta_rest (``tuned``, the EPKC of the paper), the untuned default gains, and the
+shipped settings (``skid``: lateral-skid compensation on, ``skid_observer_bandwidth`` 5,
+``k_theta_rest`` 5), ESO on and off, and prints
 the tracking-error std (reference frame: along-track, cross-track, heading) over the
 evaluation window (after 5 s; straight: 5–16 s, the constant-speed part) and over the whole
 run, the window mean, the world-frame std, velocity-error RMS, ESO error against the plant's
@@ -179,7 +180,9 @@ def main(argv=None) -> int:
     ap.add_argument('--output', type=Path, default=ROOT / 'bench/results/controller.json')
     args = ap.parse_args(argv)
     skid = ControllerSettings.from_yaml(ROOT / 'config/controller.yaml')  # shipped
-    tuned = skid.replace(skid_observer_bandwidth=0.0)
+    # the paper's EPKC: compensation off, the ControllerSettings rest gain
+    tuned = skid.replace(skid_observer_bandwidth=0.0,
+                         k_theta_rest=ControllerSettings().k_theta_rest)
     untuned = tuned.with_gains(ControllerSettings().gains)
     n = 5000 if args.quick else 40000
     run_tracking(reference_profile('straight'), tuned)  # compile/load the kernels first
@@ -221,7 +224,8 @@ def main(argv=None) -> int:
         'command': 'bench/controller_bench.py' + (' --quick' if args.quick else ''),
         'machine': platform.platform(), 'python': platform.python_version(),
         'tuned_gains': list(tuned.gains), 'untuned_gains': list(untuned.gains),
-        'variants': {'tuned': 'config/controller.yaml with skid_observer_bandwidth 0',
+        'variants': {'tuned': 'config/controller.yaml with skid_observer_bandwidth 0 and the '
+                              'default k_theta_rest',
                      'untuned': 'tuned with the default k_x, k_y, k_theta',
                      'skid': 'config/controller.yaml (skid_observer_bandwidth '
                              f'{skid.skid_observer_bandwidth})'},

@@ -27,7 +27,8 @@ controller:
     k_x: 8.41505448491715
     k_y: 51.21288843681318
     k_theta: 5.15795556175337
-    k_theta_rest: 1.0
+    k_theta_rest: 5.0             # 1/s, heading gain at v_r = 0 (ControllerSettings default 1.0;
+                                  # see docs/controller.md §2, rest gain)
     k_v: 10.0
     k_omega: 10.0
     eso_bandwidth: 40.0

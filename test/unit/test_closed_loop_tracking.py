@@ -37,8 +37,9 @@ def skid():
 
 @pytest.fixture(scope='module')
 def tuned(skid):
-    """The shipped gains with the skid compensation off: the paper's EPKC + ESO."""
-    return skid.replace(skid_observer_bandwidth=0.0)
+    """The paper's EPKC + ESO: shipped gains, skid compensation off, default rest gain."""
+    return skid.replace(skid_observer_bandwidth=0.0,
+                        k_theta_rest=ControllerSettings().k_theta_rest)
 
 
 def check_torques(run, tau_max=10.0):
