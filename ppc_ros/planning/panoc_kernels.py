@@ -52,12 +52,16 @@ N_VEC = 11
 INFO_STATUS, INFO_ITERATIONS, INFO_RESIDUAL, INFO_COST, INFO_GAMMA = 0, 1, 2, 3, 4
 N_INFO = 5
 
+# Reassociation lets numba vectorise the dot products and norms (L-BFGS two-loop recursion,
+# residual norms); no flag that assumes finite values (the solver checks for NaN/inf).
+_FASTMATH = {'reassoc', 'contract'}
+
 _GAMMA_L = 0.95
 _MAX_BACKTRACK = 40
 _MAX_LINE_SEARCH = 10
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def lbfgs_direction(r, d, mem_s, mem_y, mem_rho, mem_alpha, count, newest):
     """d = −H r by the two-loop recursion over the ``count`` stored pairs."""
     m = mem_s.shape[0]
@@ -94,7 +98,7 @@ def lbfgs_direction(r, d, mem_s, mem_y, mem_rho, mem_alpha, count, newest):
     for i in range(n):
         d[i] = -d[i]
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def forward_backward(u, g, lo, hi, gamma, u_half, r):
     """ū = Π(u − γg), r = u − ū; returns (‖r‖², rᵀg, ‖r‖∞)."""
     rr = 0.0
@@ -128,7 +132,7 @@ def make_panoc(cost, cost_grad, cache: bool = True):
     receives status, iterations, ‖R_γ‖∞, f(u) and γ.
     """
 
-    @njit(cache=cache)
+    @njit(cache=cache, fastmath=_FASTMATH)
     def panoc(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, tol,
               max_iterations, deadline_ns, info):
         n = u.shape[0]
