@@ -96,7 +96,6 @@ class PlanningPolicy:
             raise ConfigError(f'PlanningPolicy.obstacle_history: must be >= 1, got '
                               f'{self.obstacle_history!r}')
 
-
     # planner node parameter name -> field (the scenario's ``planning`` section uses the same)
     PARAMETERS = {'odom_timeout': 'odom_timeout_s', 'max_violation': 'max_violation',
                   'reanchor_distance': 'reanchor_distance',

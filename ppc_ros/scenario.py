@@ -426,7 +426,8 @@ class Scenario:
         disturbance: spec for ``sim_node.disturbance.disturbance_from_spec``.
         planner: PlannerSettings field overrides.
         planning: PlanningPolicy overrides by planner node parameter name (``odom_timeout``,
-            ``max_violation``, ``reanchor_distance``, ``reanchor_heading``).
+            ``max_violation``, ``reanchor_distance``, ``reanchor_heading``,
+            ``solver_reset_after``).
         controller: ControllerSettings field overrides.
         plant: ``initial_velocity`` (v m/s, ω rad/s) and/or ``params`` (VehicleParams fields).
         time_limit_s: sim-time budget to reach the goal (s).

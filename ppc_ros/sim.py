@@ -383,7 +383,8 @@ class Components:
         plant_params: the plant's true vehicle parameters.
         nominal: the controller's nominal parameters (VehicleParams defaults).
         planner_settings: ``PlannerSettings`` (scenario robot radius and workspace included).
-        planning_policy: the planning supervisor's ``PlanningPolicy``.
+        planning_policy: the planning supervisor's ``PlanningPolicy`` (the shipped
+            ``planner.yaml`` values, then the scenario's ``planning`` section).
         controller_settings: ``ControllerSettings``.
         disturbance: the plant's slip/skid/τd profile.
         obstacles: obstacle models.
@@ -408,6 +409,11 @@ def shipped_settings(node: str, cls: type) -> dict[str, Any]:
     its gains there), so the in-process loop starts from the same values. Lists become
     tuples; an empty list is None (how a node declares an unset optional vector).
     """
+    return shipped_parameters(node, {f.name for f in fields(cls)})
+
+
+def shipped_parameters(node: str, names) -> dict[str, Any]:
+    """The parameters ``names`` set in the shipped ``config/<node>.yaml`` (see above)."""
     import yaml
 
     from ppc_ros.resources import config_path
@@ -420,7 +426,6 @@ def shipped_settings(node: str, cls: type) -> dict[str, Any]:
         return {}
     data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
     params = (data.get(node) or {}).get('ros__parameters') or {}
-    names = {f.name for f in fields(cls)}
     out: dict[str, Any] = {}
     for key, value in params.items():
         if key in names:
@@ -459,8 +464,10 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
         planner_settings = PlannerSettings.from_dict(planner_dict)
     except ValueError as exc:
         raise ConfigError(f'planner: {exc}') from None
+    policy_dict = shipped_parameters('planner', PlanningPolicy.PARAMETERS)
+    policy_dict.update(sc.planning)
     try:
-        planning_policy = PlanningPolicy.from_dict(dict(sc.planning))
+        planning_policy = PlanningPolicy.from_dict(policy_dict)
     except ValueError as exc:
         raise ConfigError(f'planning: {exc}') from None
     try:

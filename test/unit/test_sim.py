@@ -9,6 +9,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -182,6 +183,31 @@ def test_overrides_reach_the_algorithms():
     assert r.plans[0].solved.states.shape[0] == 8
 
 
+def test_planning_policy_comes_from_the_planner_config_and_the_scenario():
+    import yaml
+
+    from ppc_ros.planning_supervisor import PlanningPolicy
+    from ppc_ros.resources import config_path
+    from ppc_ros.sim import build
+    from ppc_ros.tools.graph import node_parameters
+
+    shipped = yaml.safe_load(config_path('planner.yaml').read_text())['planner'][
+        'ros__parameters']
+    c = build('paper_linear')
+    for key, value in c.planning_policy.parameters().items():
+        assert value == shipped[key], key  # the node's base layer, also in-process
+    c = build('paper_linear', {'planning.reanchor_distance': 0.0,
+                               'planning.solver_reset_after': 2})
+    assert c.planning_policy == PlanningPolicy(reanchor_distance=0.0, solver_reset_after=2,
+                                               reanchor_heading=shipped['reanchor_heading'])
+    params = node_parameters(c, 'lockstep', 1.0, Path('/tmp/unused-bag'))['planner']
+    assert params['reanchor_distance'] == 0.0 and params['solver_reset_after'] == 2
+    r = simulate('paper_linear', {'planning.reanchor_distance': 0.0, 'time_limit_s': 0.5})
+    assert {d.start for d in r.plans} == {'odometry'}
+    r = simulate('paper_linear', {'time_limit_s': 0.5})
+    assert [d.start for d in r.plans[:3]] == ['odometry', 'reference', 'reference']
+
+
 @pytest.mark.parametrize('key, fragment', [
     ('plannerx.horizon', 'plannerx.horizon'),
     ('nonsense', 'nonsense'),
@@ -189,6 +215,7 @@ def test_overrides_reach_the_algorithms():
     ('controller.k_q', 'k_q'),
     ('sim.speedup', 'sim.speedup'),
     ('goal_tolerance.meters', 'meters'),
+    ('planning.reanchor', 'reanchor'),
 ])
 def test_unknown_override_keys_are_rejected_by_name(key, fragment):
     with pytest.raises(ConfigError, match=fragment.replace('.', r'\.')):
