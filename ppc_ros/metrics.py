@@ -16,7 +16,10 @@ Definitions (SI units; world frame ``odom``; times in s):
   tracked at t_k (NaN where there is none); ``tracking_error_m`` = {rms, p95, max}.
 * goal reached at the first t_k with ‖p_k − p_g‖ ≤ tol_p, |wrap(θ_k − θ_g)| ≤ tol_θ and
   parked: |v_x,k| ≤ parked_speed and |ω_z,k| ≤ parked_yaw_rate (body twist; the lateral
-  skid velocity is a disturbance the wheels cannot cancel, so it is not part of "parked").
+  skid velocity is a disturbance the wheels cannot cancel, so it is not part of "parked";
+  the default 0.05 m/s lies above the longitudinal slip η1 of the shipped profiles, up to
+  0.03 m/s, which moves a robot whose wheels are at rest: with 0.02 a robot 4.6 cm from the
+  goal, aligned to 0.005 rad and at rest on its wheels did not count as parked).
   ``time_to_goal_s`` = t_goal − t_0.
 * ``torque_saturation_fraction`` = share of torque samples with max(|τR|, |τL|) ≥
   τ_max·(1 − 1e-9) (the applied torques are clipped exactly to ±τ_max).
@@ -168,7 +171,7 @@ def goal_time(
     series: RunSeries,
     position_tolerance: float = 0.05,
     heading_tolerance: float = 0.05,
-    parked_speed: float = 0.02,
+    parked_speed: float = 0.05,
     parked_yaw_rate: float = 0.05,
 ) -> float | None:
     """First sample time (s) at the goal within tolerances and parked; None if never."""
@@ -195,7 +198,7 @@ def compute_summary(
     *,
     position_tolerance: float = 0.05,
     heading_tolerance: float = 0.05,
-    parked_speed: float = 0.02,
+    parked_speed: float = 0.05,
     parked_yaw_rate: float = 0.05,
 ) -> dict[str, Any]:
     """The SPEC §6 summary dict (keys :data:`SUMMARY_KEYS`, JSON-serialisable).

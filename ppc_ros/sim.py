@@ -265,7 +265,7 @@ def _load(scenario):
 
 
 # "Parked" thresholds on the body twist (ppc_ros.metrics' definition; passed to it explicitly).
-_PARKED_SPEED = 0.02  # m/s, |v_x|
+_PARKED_SPEED = 0.05  # m/s, |v_x| (above the slip η1 ≤ 0.03 m/s; ppc_ros.metrics)
 _PARKED_YAW_RATE = 0.05  # rad/s, |ω_z|
 
 
