@@ -39,8 +39,9 @@ planner:
     # scenarios grazed an obstacle in ppc-sim (-0.4, -0.6 mm) once the closing margin became
     # smooth, and forced_reverse still did (-0.0 mm) at 0.05 / 0.3; 0.05 / 0.5 keep every
     # scenario >= 3.8 cm clear (docs/planner.md). Planning from the last plan (reanchor_*
-    # above), 0.5 let paper_nonlinear's robot be cornered (-0.5 mm); 0.8 keeps all five
-    # >= 3.4 cm clear and at the goal (0.7 and 0.9: paper_nonlinear parks 0.15-0.2 m off).
+    # above), bench/scenario_sweep.py (5 scenarios x 8 starts): 1.0 s -> 39/40 reach the
+    # goal, no collision; 0.8 / 0.9 / 1.1 / 1.2 s -> 37 / 37 / 37 / 30 with 2 / 2 / 2 / 5
+    # grazing collisions (docs/planner.md, parking: the closed loop is that sensitive).
     clearance_margin: 0.05
-    clearance_closing_time: 0.8
+    clearance_closing_time: 1.0
     # workspace: [x_min, x_max, y_min, y_max]   # m; unset = no workspace constraint

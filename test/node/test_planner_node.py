@@ -119,13 +119,19 @@ def test_realtime_plans_at_rate_on_sim_time(realtime):
     assert np.median(np.diff(stamps)) == pytest.approx(TICK, abs=TS)
     a = trajectory_msg_to_arrays(traj[-1])
     assert a.states.shape == (20, 3)  # N = 19 stages
-    np.testing.assert_allclose(a.states[0], [0.0, 0.0, 0.0], atol=1e-12)
+    # the robot here never moves: a plan starts from the last plan sampled at its stamp
+    # (stitching) while that is closer than reanchor_distance 0.1 m / reanchor_heading
+    # 0.3 rad to the odometry, else from the odometry (0, 0, 0)
+    start = a.states[0]
+    assert np.hypot(start[0], start[1]) < 0.1 and abs(start[2]) < 0.3, start
+    starts = [v['start'] for v in diag_values(tn)]
+    assert set(starts) <= {'reference', 'odometry'} and 'reference' in starts, starts
     assert np.all(np.diff(a.offsets_ns) == TICK)
     assert len(tn.received['/plan']) >= 15
     assert len(tn.received['/plan'][-1].poses) == 20
     vals = diag_values(tn)[-1]
     for key in ('solve_time_ms', 'iterations', 'residual', 'status', 'max_violation', 'cost',
-                'horizon', 'fallback_reason'):
+                'horizon', 'fallback_reason', 'start'):
         assert key in vals
     assert vals['fallback_reason'] == ''
     assert vals['status'] in ('converged', 'max_iterations', 'time_limit')

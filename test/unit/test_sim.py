@@ -161,13 +161,14 @@ def test_wire_round_trips_match_the_conversions():
 
 def test_wire_round_trip_changes_only_rounding_but_changes_bits():
     # Without the round trips the run differs from the graph's in the last bits, amplified
-    # by the iterative planner (to ~1e-4 m in 2 s), which is why the loop applies them by
-    # default; the bound only says the difference stays far below the clearance margins.
+    # by the iterative planner (measured 1e-4 m, then 1.3e-3 m in 2 s once the PANOC kernel
+    # reassociated its sums), which is why the loop applies them by default; the bound only
+    # says the difference stays far below the 5 cm clearance margin.
     a = simulate('paper_static', {'time_limit_s': 2.0})
     b = simulate('paper_static', {'time_limit_s': 2.0, 'sim.wire': False})
     assert a.steps == b.steps
     diff = np.abs(a.arrays['pose'] - b.arrays['pose']).max()
-    assert 0.0 < diff < 1e-3
+    assert 0.0 < diff < 1e-2
 
 
 def test_overrides_reach_the_algorithms():
