@@ -515,8 +515,12 @@ def _build(data: Any, default_name: str, path: Path) -> Scenario:
     )
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that rejects a key repeated in one mapping (PyYAML keeps the last one)."""
+class _UniqueKeyLoader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):
+    """Safe loader (libyaml's when PyYAML has it) that rejects a key repeated in one mapping.
+
+    PyYAML keeps the last of repeated keys; libyaml parses ≈ 10× faster than the pure-Python
+    scanner (a scenario load was ≈ 2 ms of every ``simulate`` call).
+    """
 
     def construct_mapping(self, node, deep=False):
         seen = set()

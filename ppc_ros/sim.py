@@ -414,8 +414,6 @@ def shipped_settings(node: str, cls: type) -> dict[str, Any]:
 
 def shipped_parameters(node: str, names) -> dict[str, Any]:
     """The parameters ``names`` set in the shipped ``config/<node>.yaml`` (see above)."""
-    import yaml
-
     from ppc_ros.resources import config_path
 
     try:
@@ -424,15 +422,37 @@ def shipped_parameters(node: str, names) -> dict[str, Any]:
         return {}
     if not path.is_file():
         return {}
-    data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
-    params = (data.get(node) or {}).get('ros__parameters') or {}
+    params = _node_parameters_file(path)
     out: dict[str, Any] = {}
-    for key, value in params.items():
+    for key, value in params.get(node, {}).items():
         if key in names:
             if isinstance(value, list):
                 value = tuple(value) if value else None
             out[key] = value
     return out
+
+
+_PARAMETER_FILES: dict[tuple[str, int, int], dict[str, dict[str, Any]]] = {}
+
+
+def _node_parameters_file(path) -> dict[str, dict[str, Any]]:
+    """``{node: ros__parameters}`` of a parameter file, parsed once per file version.
+
+    Keyed by (path, mtime, size), so an edited file is read again; libyaml's loader when
+    PyYAML has it (the pure-Python one took ≈ 8 ms per build for the three loads).
+    """
+    import yaml
+
+    stat = path.stat()
+    key = (str(path), stat.st_mtime_ns, stat.st_size)
+    cached = _PARAMETER_FILES.get(key)
+    if cached is None:
+        loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+        data = yaml.load(path.read_text(encoding='utf-8'), Loader=loader) or {}
+        cached = {name: dict((section or {}).get('ros__parameters') or {})
+                  for name, section in data.items() if isinstance(section, dict)}
+        _PARAMETER_FILES[key] = cached
+    return {name: dict(params) for name, params in cached.items()}
 
 
 def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
