@@ -39,8 +39,8 @@ STATE_STALE = 'state_stale'
 
 def stage_offsets_ns(times: ArrayLike) -> NDArray[np.int64]:
     """Stage times (s, absolute) → ``time_from_start`` offsets seconds_to_ns(t_i − t_0) (ns)."""
-    t = np.asarray(times, dtype=np.float64)
-    return np.array([seconds_to_ns(float(ti - t[0])) for ti in t], dtype=np.int64)
+    t = np.asarray(times, dtype=np.float64).tolist()  # Python floats: same IEEE arithmetic
+    return np.array([seconds_to_ns(ti - t[0]) for ti in t], dtype=np.int64)
 
 
 def reference_from_wire(
@@ -61,7 +61,7 @@ def reference_from_wire(
     """
     offs = np.asarray(offsets_ns, dtype=np.int64)
     t_ns = int(t_ns)
-    times = np.array([ns_to_seconds(t_ns + int(o)) for o in offs])
+    times = np.array([ns_to_seconds(t_ns + o) for o in offs.tolist()])
     return ReferenceTrajectory(
         ns_to_seconds(t_ns),
         times,
@@ -78,8 +78,7 @@ def reference_through_wire(plan: Any, t_ns: int) -> ReferenceTrajectory:
     quaternion_to_yaw(yaw_to_quaternion(θ_i)), stage times go through integer-ns offsets.
     """
     states = np.array(plan.states, dtype=np.float64)
-    for i in range(states.shape[0]):
-        states[i, 2] = quaternion_to_yaw(*yaw_to_quaternion(float(states[i, 2])))
+    states[:, 2] = [quaternion_to_yaw(*yaw_to_quaternion(th)) for th in states[:, 2].tolist()]
     return reference_from_wire(
         t_ns, stage_offsets_ns(plan.times), states, plan.velocities, plan.accelerations
     )

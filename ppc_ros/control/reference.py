@@ -72,6 +72,11 @@ class ReferenceTrajectory:
             raise InputError(f'ReferenceTrajectory.t0: must be finite, got {t0!r}')
         self.t0 = float(t0)
         self._times_list = self.times.tolist()
+        # rows as Python floats for sample(): the same IEEE operations, without NumPy scalars
+        self._rows = [tuple(st) + tuple(ve) for st, ve in zip(self.states.tolist(),
+                                                              self.velocities.tolist(),
+                                                              strict=True)]
+        self._acc_rows = [tuple(a) for a in self.accelerations.tolist()]
         for a in (self.times, self.states, self.velocities, self.accelerations):
             a.setflags(write=False)
 
@@ -102,9 +107,8 @@ class ReferenceTrajectory:
         if k >= len(times) - 1:
             return self.states[-1].copy(), self.velocities[-1].copy(), np.zeros(2)
         h = t - times[k]
-        x, y, th = self.states[k]
-        v, w = self.velocities[k]
-        av, aw = self.accelerations[k]
+        x, y, th, v, w = self._rows[k]
+        av, aw = self._acc_rows[k]
         pose = np.array([x + h * v * math.cos(th), y + h * v * math.sin(th), th + h * w])
         return pose, np.array([v + h * av, w + h * aw]), np.array([av, aw])
 
