@@ -175,8 +175,9 @@ def main() -> int:
                         help='delivery budgets to compare in lockstep (comma separated, of '
                         f'{", ".join(VARIANTS)})')
     parser.add_argument('--repeat', type=int, default=1,
-                        help='run the lockstep list this many times (interleaved); the '
-                        'median run of each is reported, every speed is listed')
+                        help='run the lockstep list this many times (interleaved), ppc-sim '
+                        'max(5, this) times; the median run of each is reported, every '
+                        'speed is listed')
     parser.add_argument('--planner-iterations', type=int, default=0,
                         help='cap every plan at this many PANOC iterations (0 = as '
                         "configured); 1 isolates the graph's own cost from the planner")
@@ -195,11 +196,18 @@ def main() -> int:
                     'realtime_deadline_misses': 0},
         'planner_iterations': args.planner_iterations or 'as configured',
     }
-    sim = run_sim(args.scenario, args.sim_seconds, args.planner_iterations)
+    # the in-process loop (≈ 0.2 s a run) runs max(5, repeat) times; the median run is
+    # reported (single runs on this shared machine varied by ±5 %), every speed is listed
+    sims = [run_sim(args.scenario, args.sim_seconds, args.planner_iterations)
+            for _ in range(max(5, args.repeat))]
+    sims.sort(key=lambda r: r['speed_vs_real_time'])
+    sim = dict(sims[len(sims) // 2])
+    sim['speeds_vs_real_time'] = [r['speed_vs_real_time'] for r in sims]
     results['in_process'] = sim
     print(f'ppc-sim:             {sim["speed_vs_real_time"]:7.1f}x real time '
           f'({sim["us_per_step"]:.0f} us/step, planner {100 * sim["planner_share_of_wall"]:.0f}%'
-          ' of it)', flush=True)
+          f' of it; runs: {", ".join(f"{v:.1f}" for v in sim["speeds_vs_real_time"])})',
+          flush=True)
     executors = [e for e in args.executors.split(',') if e]
     runs = [(executors[0], v) for v in args.variants.split(',') if v]
     runs += [(e, 'lean') for e in executors[1:]]
