@@ -266,6 +266,10 @@ def make_recorder_node():
                 return False
             if durability == 'volatile':
                 return True
+            # what already reached the middleware counts as received: take it first (a
+            # latched sample that waited in the tap was recorded twice when the count was
+            # read before it was taken — /goal_pose in the recorder test, once in 3 runs)
+            self._drain_topic(topic, current[0], self.get_clock().now().nanoseconds)
             return self.writer.counts().get(topic, 0) == 0
 
         def _tick(self) -> None:
