@@ -51,6 +51,10 @@ NO_ODOMETRY = 'no odometry'
 NO_GOAL = 'no goal'
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 @dataclass(frozen=True)
 class PlanningPolicy:
     """When the planner supervisor distrusts its inputs or the solver.
@@ -77,24 +81,23 @@ class PlanningPolicy:
     solver_reset_after: int = 5
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.odom_timeout_s) and self.odom_timeout_s > 0.0):
-            raise ConfigError(f'PlanningPolicy.odom_timeout_s: must be > 0 s, got '
-                              f'{self.odom_timeout_s!r}')
-        if not (math.isfinite(self.max_violation) and self.max_violation >= 0.0):
-            raise ConfigError(f'PlanningPolicy.max_violation: must be >= 0, got '
-                              f'{self.max_violation!r}')
-        for name in ('reanchor_distance', 'reanchor_heading'):
+        # (name, lowest value, lowest excluded): numbers become float, counts int
+        for name, low, strict in (('odom_timeout_s', 0.0, True), ('max_violation', 0.0, False),
+                                  ('reanchor_distance', 0.0, False),
+                                  ('reanchor_heading', 0.0, False)):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ConfigError(f'PlanningPolicy.{name}: must be finite and >= 0, got '
+            if not (_is_number(value) and math.isfinite(value)
+                    and (value > low if strict else value >= low)):
+                raise ConfigError(f'PlanningPolicy.{name}: must be a finite number '
+                                  f'{">" if strict else ">="} {low}, got {value!r}')
+            object.__setattr__(self, name, float(value))
+        for name, low in (('solver_reset_after', 0), ('obstacle_history', 1)):
+            value = getattr(self, name)
+            if not (_is_number(value) and math.isfinite(value) and int(value) == value
+                    and value >= low):
+                raise ConfigError(f'PlanningPolicy.{name}: must be an integer >= {low}, got '
                                   f'{value!r}')
-        if isinstance(self.solver_reset_after, bool) or int(self.solver_reset_after) != \
-                self.solver_reset_after or self.solver_reset_after < 0:
-            raise ConfigError(f'PlanningPolicy.solver_reset_after: must be an integer >= 0, '
-                              f'got {self.solver_reset_after!r}')
-        if int(self.obstacle_history) < 1:
-            raise ConfigError(f'PlanningPolicy.obstacle_history: must be >= 1, got '
-                              f'{self.obstacle_history!r}')
+            object.__setattr__(self, name, int(value))
 
     # planner node parameter name -> field (the scenario's ``planning`` section uses the same)
     PARAMETERS = {'odom_timeout': 'odom_timeout_s', 'max_violation': 'max_violation',
@@ -114,17 +117,7 @@ class PlanningPolicy:
         if unknown:
             raise ConfigError(f'unknown planning policy key(s) {", ".join(unknown)}; known: '
                               f'{", ".join(sorted(cls.PARAMETERS))}')
-        kwargs: dict[str, Any] = {}
-        for key, value in values.items():
-            name = cls.PARAMETERS[key]
-            if name == 'solver_reset_after':
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                        int(value) != value:
-                    raise ConfigError(f'planning.{key}: expected an integer, got {value!r}')
-                kwargs[name] = int(value)
-            else:
-                kwargs[name] = float(value)
-        return cls(**kwargs)
+        return cls(**{cls.PARAMETERS[key]: value for key, value in values.items()})
 
     def parameters(self) -> dict[str, float | int]:
         """The planner node parameters that set this policy (inverse of :meth:`from_dict`)."""

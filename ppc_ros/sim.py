@@ -211,8 +211,7 @@ def apply_overrides(scenario, overrides: Mapping[str, Any]):
     grouped = normalize_overrides(overrides)
     sim_opts = SimOptions.from_dict(grouped.pop('sim', {}))
     changes: dict[str, Any] = {}
-    for section in ('planner', 'planning', 'controller', 'plant', 'disturbance',
-                    'goal_tolerance'):
+    for section in _SECTIONS:  # 'sim' was popped above
         if section in grouped:
             changes[section] = {**dict(getattr(scenario, section) or {}), **grouped[section]}
     for name in _SCALARS:
