@@ -10,8 +10,9 @@ reached, min clearance, final error, ratio to IPOPT-MS, solves over the time bud
     .venv/bin/python bench/planner_bench.py --horizons 15 50 --scenarios paper_linear
     .venv/bin/python bench/planner_bench.py --startup             # compile / cache timing
 
-IPOPT at N ≥ 100 is slow; ``--ipopt-steps`` caps its closed-loop steps per N (default
-15:300, 50:100, 100:20, 150:10) so the default run stays a few minutes; PANOC always runs the
+IPOPT single shooting is slow at N ≥ 50 (0.2–2 s per solve); ``--ipopt-steps`` caps its
+closed-loop steps per N (default 15:300, 50:100, 100:20, 150:10) so the default run stays a
+few minutes. PANOC and IPOPT multiple shooting, the reference of the ratios, always run the
 whole scenario (``--max-steps``). Results go to ``bench/results/planner_bench.json``.
 """
 
@@ -114,7 +115,8 @@ def run(args) -> dict:
                     from bench.casadi_ocp import IpoptPlanner
                     solver = IpoptPlanner(settings, max_obstacles=max(1, len(scenario.obstacles)),
                                           multiple_shooting=solver_name == 'ipopt_ms')
-                    steps = min(args.max_steps, args.ipopt_steps.get(n, args.max_steps))
+                    steps = args.max_steps if solver_name == 'ipopt_ms' else \
+                        min(args.max_steps, args.ipopt_steps.get(n, args.max_steps))
                 out = closed_loop(solver, scenario, steps, settings.dt)
                 if solver_name == 'panoc':
                     # wall time over the budget, and how much of it was CPU (thread) time:
@@ -133,7 +135,7 @@ def run(args) -> dict:
                       f'median={out["median_ms"]:8.3f} ms p90={out["p90_ms"]:8.3f} ms '
                       f'reached={out["reached_goal"]} clear={out["min_clearance_m"]:+.4f} '
                       f'{out["status_counts"]}', flush=True)
-            # the IPOPT loops are capped: compare every solver over the same first K steps too
+            # IPOPT-SS is capped: compare every solver over the same first K steps too
             k_same = min(o['steps'] for o in row['solvers'].values())
             for out in row['solvers'].values():
                 first = np.array(out['solve_ms'][1:k_same] or out['solve_ms'][:1])
@@ -254,7 +256,7 @@ def main(argv=None) -> int:
     parser.add_argument('--max-steps', type=int, default=400)
     parser.add_argument('--ipopt-steps', type=json.loads,
                         default=DEFAULT_IPOPT_STEPS,
-                        help='JSON {"N": steps} cap for the IPOPT closed loops')
+                        help='JSON {"N": steps} cap for the IPOPT single-shooting closed loops')
     parser.add_argument('--planner', type=json.loads, default={},
                         help='JSON PlannerSettings overrides for every solver')
     parser.add_argument('--startup', action='store_true', help='only measure start-up')

@@ -750,6 +750,23 @@ _panoc = make_panoc(ocp_cost_z, ocp_cost_grad_z, cache=True)
 
 
 @njit(cache=True)
+def next_penalty(c, criterion, previous, violation_tol, growth, penalty_max):
+    """ALM penalty for the next outer iteration: c·growth (at most ``penalty_max``) when
+    the criterion max_j |max(g_j, −y_j/c)| neither fell below a quarter of its previous
+    value nor below ``violation_tol``, else c.
+
+    Not growing once the criterion is within the tolerance: only the inner solve is left to
+    finish then, and a stiffer c slows it (measured: a warm start at c = 10⁵ whose first
+    outer iteration was already feasible went to 10⁶, and its last inner solve took 895
+    PANOC iterations instead of finishing at 10⁵; iteration-capped closed loops, 6 cells of
+    planner_bench: 0.52 → 0.48 M iterations in all, paper_static N = 50 47 k → 12 k).
+    """
+    if criterion > 0.25 * previous and criterion > violation_tol:
+        return min(c * growth, penalty_max)
+    return c
+
+
+@njit(cache=True)
 def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obstacles,
               obstacle_count, use_turn_rate, tol, max_iterations, deadline, penalty_start,
               penalty_max, penalty_growth, multiplier_max, max_outer, violation_tol, states,
@@ -761,8 +778,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
     previous outer iterate) to an inner tolerance that starts at 10·tol and shrinks ×0.1 per
     outer iteration down to tol; then y ← min(y_max, max(0, y + c·g)). Converged when the
     last inner solve met ``tol`` and max_j |max(g_j, −y_j/c)| ≤ ``violation_tol``
-    (feasibility and complementarity). c grows ×``penalty_growth`` when that criterion did
-    not fall below a quarter of its previous value, never above ``penalty_max``; the
+    (feasibility and complementarity). c grows as :func:`next_penalty` says; the
     multipliers never exceed ``multiplier_max``. Running out of outer iterations with a
     violation left is INFEASIBLE. Iterations are summed over inner solves and capped by
     ``max_iterations``; ``deadline`` (absolute ``monotonic_ns``, ≤ 0: none) bounds the
@@ -808,7 +824,11 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
     while True:
         outer += 1
         data[D_PENALTY] = c
-        eps = max(tol, inner_tol)
+        # the schedule reaches tol after log10(INNER_TOL_START) decays; compare with a
+        # relative slack: 10·tol·0.1 rounds above tol for about a third of all tol, and with
+        # a plain ``eps <= tol`` those solves ran one needless outer iteration
+        final = inner_tol <= tol * (1.0 + 1e-9)
+        eps = tol if final else inner_tol
         inner = _panoc(z, zlo, zhi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, eps,
                        max_iterations - iterations, deadline, info)
         iterations += int(info[INFO_ITERATIONS])
@@ -821,7 +841,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         speed, position, criterion = constraint_update(u, data, states, c, multiplier_max,
                                                        True)
         violation = max(speed, position)
-        if inner == CONVERGED and eps <= tol and criterion <= violation_tol:
+        if inner == CONVERGED and final and criterion <= violation_tol:
             status = CONVERGED
             break
         if inner == TIME_LIMIT or (deadline > 0 and monotonic_ns()
@@ -834,8 +854,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         if outer >= max_outer:
             status = INFEASIBLE if violation > violation_tol else MAX_ITERATIONS
             break
-        if criterion > 0.25 * previous:
-            c = min(c * penalty_growth, penalty_max)
+        c = next_penalty(c, criterion, previous, violation_tol, penalty_growth, penalty_max)
         previous = criterion
         inner_tol *= INNER_TOL_DECAY
     rollout(u, data, states)

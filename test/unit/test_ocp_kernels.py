@@ -274,3 +274,18 @@ def test_all_finite():
     assert not ok.all_finite(a)
     a[3] = -np.inf
     assert not ok.all_finite(a)
+
+
+@pytest.mark.parametrize(('criterion', 'previous', 'expected'), [
+    (0.5, 1.0, 1000.0),      # fell by less than 4x and above the tolerance: grow
+    (0.2, 1.0, 100.0),       # fell by more than 4x: keep
+    (5e-4, 6e-4, 100.0),     # stalled, but already within the tolerance: keep
+    (0.5, math.inf, 100.0),  # first outer iteration: nothing to compare with
+])
+def test_next_penalty_grows_only_when_the_criterion_stalls_above_tolerance(
+        criterion, previous, expected):
+    assert ok.next_penalty(100.0, criterion, previous, 1e-3, 10.0, 1e8) == expected
+
+
+def test_next_penalty_is_bounded():
+    assert ok.next_penalty(5e7, 1.0, 1.0, 1e-3, 10.0, 1e8) == 1e8
