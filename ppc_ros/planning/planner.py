@@ -81,7 +81,25 @@ class NmpcPlanner:
         # candidates and packing the Plan, counted from the start of plan()
         budget_ns = int(s.time_budget_s * 1e9)
         self._budget_ns = max(budget_ns * 4 // 5, budget_ns - _PLAN_RESERVE_NS)
+        self._load_kernels()
         self.reset()
+
+    def _load_kernels(self) -> None:
+        """Compile (or load from the numba cache) the kernels that only some plans call.
+
+        numba compiles a kernel at its first call. Without this the first plan that needed a
+        fallback candidate compiled ``violations`` and ``max_violation`` inside plan():
+        337 ms for one N = 15 plan of planner_bench, 287 ms over the 50 ms budget, with the
+        cache cleared. The kernels run on the zeroed workspace (no obstacles, u = 0).
+        """
+        states = np.empty_like(self._states)
+        ok.violations(self._u, self._data, states)
+        ok.max_violation(self._u, self._data, states)
+        ok.ocp_cost_no_penalty(self._u, self._data)
+        ok.rollout(self._u, self._data, states)
+        ok.shift_multipliers(self._data, 0)
+        ok.pursuit_guess(self._data, self._u)
+        self._u[:] = 0.0
 
     def _allocate_obstacles(self, capacity: int) -> None:
         s = self.settings

@@ -217,3 +217,21 @@ def test_cold_start_setting_is_validated_and_both_guesses_solve():
                             time_budget_s=10.0)
         plan = NmpcPlanner(s).plan(0.0, [0.5, 0.5, 0.9], [0.0, 0.0], [3, 4, 0], OBSTACLES)
         assert plan.status == 'converged' and plan.max_violation <= s.constraint_tolerance
+
+
+def test_constructor_loads_the_kernels_only_some_plans_call():
+    """A fresh process: after NmpcPlanner() the fallback-path kernels are already compiled
+    (else the first plan needing a fallback compiles them inside plan(), over the budget)."""
+    import subprocess
+    code = ('from ppc_ros.planning import NmpcPlanner\n'
+            'from ppc_ros.planning import ocp_kernels as ok\n'
+            'names = ["violations", "max_violation", "ocp_cost_no_penalty", "rollout",\n'
+            '         "shift_multipliers", "pursuit_guess"]\n'
+            'before = [len(getattr(ok, n).signatures) for n in names]\n'
+            'NmpcPlanner()\n'
+            'print(before, [len(getattr(ok, n).signatures) for n in names])\n')
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, '-c', code], cwd=root, capture_output=True,
+                         text=True, timeout=600, check=True).stdout.split('] [')
+    assert out[0].strip('[] \n') == ', '.join(['0'] * 6)
+    assert all(int(x) >= 1 for x in out[1].strip('[] \n').split(','))
