@@ -5,6 +5,9 @@ solver's own first planned acceleration, warm-started every step, through the sh
 scenarios' obstacles; every solver gets the same problem (PlannerSettings, constraint
 tolerance). Per solver and N: median/p90/max solve ms, iterations, status counts, goal
 reached, min clearance, final error, ratio to IPOPT-MS, solves over the time budget.
+PANOC's solves stop at a wall-time budget, which makes its closed loop differ run to run,
+and IPOPT-MS's solve times vary between runs too (N = 15: median 5.8–8.6 ms in four runs);
+both run ``--repeats`` times (default 3) and a row pools them (see :func:`pooled`).
 
     .venv/bin/python bench/planner_bench.py                       # full default (minutes)
     .venv/bin/python bench/planner_bench.py --horizons 15 50 --scenarios paper_linear
@@ -84,8 +87,43 @@ def closed_loop(solver, scenario, max_steps: int, dt: float) -> dict:
             'first_solve_ms': float(ms[0]), 'median_ms': float(np.median(warm)),
             'p90_ms': float(np.percentile(warm, 90)), 'max_ms': float(warm.max()),
             'median_iterations': float(np.median(iters)), 'status_counts': statuses,
+            'iterations': [int(x) for x in iters],
             'solve_ms': [round(float(x), 4) for x in ms],
             'solve_cpu_ms': [round(float(x) * 1e3, 4) for x in cpu]}
+
+
+def pooled(runs: list[dict]) -> dict:
+    """One table row from R closed loops of the same solver on the same scenario.
+
+    PANOC's closed loop is chaotic: its solves stop at a wall-time budget, so every run
+    differs (paper_linear N = 150: 187–307 steps, 46–167 fallback plans over five runs of
+    the same code). The solve times of all runs are pooled (each run's first, cold solve
+    left out, as in a single run), the statuses summed, and the outcomes are the worst
+    over the runs: goal reached only if every run reached it, the smallest clearance, the
+    largest final error. ``steps`` is the shortest run (the first-K comparison needs K
+    steps in every run).
+    """
+    warm = np.concatenate([np.asarray(r['solve_ms'][1:] or r['solve_ms'][:1]) for r in runs])
+    iters = np.concatenate([np.asarray(r['iterations']) for r in runs])
+    statuses: dict[str, int] = {}
+    for r in runs:
+        for key, count in r['status_counts'].items():
+            statuses[key] = statuses.get(key, 0) + count
+    return {'repeats': len(runs), 'steps': min(r['steps'] for r in runs),
+            'steps_per_run': [r['steps'] for r in runs],
+            'reached_goal': all(r['reached_goal'] for r in runs),
+            'reached_count': sum(bool(r['reached_goal']) for r in runs),
+            'min_clearance_m': min(r['min_clearance_m'] for r in runs),
+            'final_position_error_m': max(r['final_position_error_m'] for r in runs),
+            'final_heading_error_rad': max(r['final_heading_error_rad'] for r in runs),
+            'first_solve_ms': float(np.median([r['first_solve_ms'] for r in runs])),
+            'median_ms': float(np.median(warm)), 'p90_ms': float(np.percentile(warm, 90)),
+            'max_ms': float(warm.max()), 'median_iterations': float(np.median(iters)),
+            'status_counts': statuses,
+            'runs': [{k: r[k] for k in ('steps', 'reached_goal', 'median_ms', 'p90_ms',
+                                        'min_clearance_m', 'status_counts')} for r in runs],
+            'solve_ms_runs': [r['solve_ms'] for r in runs],
+            'solve_cpu_ms_runs': [r['solve_cpu_ms'] for r in runs]}
 
 
 def scenario_settings(scenario, horizon: int, extra: dict | None = None) -> PlannerSettings:
@@ -105,24 +143,34 @@ def run(args) -> dict:
             settings = scenario_settings(scenario, n, args.planner)
             row = {'scenario': name, 'horizon': n, 'solvers': {}}
             for solver_name in args.solvers:
+                runs = []
                 if solver_name == 'panoc':
-                    solver = NmpcPlanner(settings)
-                    # load the numba cache before the loop, as the node does at start-up
-                    solver.plan(0.0, scenario.start, (0.0, 0.0), scenario.goal, None)
-                    solver.reset()
-                    steps = args.max_steps
+                    for _ in range(args.repeats):
+                        solver = NmpcPlanner(settings)
+                        # load the numba cache before the loop, as the node does at start-up
+                        solver.plan(0.0, scenario.start, (0.0, 0.0), scenario.goal, None)
+                        solver.reset()
+                        runs.append(closed_loop(solver, scenario, args.max_steps, settings.dt))
                 else:
+                    # IPOPT's closed loop is the same every run (no wall-time budget here),
+                    # its solve times are not: IPOPT-MS, the reference of every ratio, runs
+                    # --repeats times too; single shooting (seconds per solve) once, capped
                     from bench.casadi_ocp import IpoptPlanner
-                    solver = IpoptPlanner(settings, max_obstacles=max(1, len(scenario.obstacles)),
-                                          multiple_shooting=solver_name == 'ipopt_ms')
-                    steps = args.max_steps if solver_name == 'ipopt_ms' else \
+                    ms = solver_name == 'ipopt_ms'
+                    steps = args.max_steps if ms else \
                         min(args.max_steps, args.ipopt_steps.get(n, args.max_steps))
-                out = closed_loop(solver, scenario, steps, settings.dt)
+                    for _ in range(args.repeats if ms else 1):
+                        solver = IpoptPlanner(settings,
+                                              max_obstacles=max(1, len(scenario.obstacles)),
+                                              multiple_shooting=ms)
+                        runs.append(closed_loop(solver, scenario, steps, settings.dt))
+                out = pooled(runs)
                 if solver_name == 'panoc':
                     # wall time over the budget, and how much of it was CPU (thread) time:
                     # the rest is the OS descheduling the process on the shared machine
                     budget_ms = settings.time_budget_s * 1e3
-                    pairs = zip(out['solve_ms'], out['solve_cpu_ms'], strict=True)
+                    pairs = zip(sum(out['solve_ms_runs'], []), sum(out['solve_cpu_ms_runs'], []),
+                                strict=True)
                     over = [(w, c) for w, c in pairs if w > budget_ms]
                     out['over_budget'] = len(over)
                     out['over_budget_cpu'] = int(sum(c > budget_ms for _, c in over))
@@ -131,14 +179,17 @@ def run(args) -> dict:
                     out['max_overrun_cpu_ms'] = max((c - budget_ms for _, c in over),
                                                     default=0.0)
                 row['solvers'][solver_name] = out
-                print(f'{name:13s} N={n:3d} {solver_name:9s} steps={out["steps"]:4d} '
+                print(f'{name:13s} N={n:3d} {solver_name:9s} steps={out["steps_per_run"]} '
                       f'median={out["median_ms"]:8.3f} ms p90={out["p90_ms"]:8.3f} ms '
-                      f'reached={out["reached_goal"]} clear={out["min_clearance_m"]:+.4f} '
+                      f'reached={out["reached_count"]}/{out["repeats"]} '
+                      f'clear={out["min_clearance_m"]:+.4f} '
                       f'{out["status_counts"]}', flush=True)
             # IPOPT-SS is capped: compare every solver over the same first K steps too
+            # (steps 1..K−1 of every run, pooled)
             k_same = min(o['steps'] for o in row['solvers'].values())
             for out in row['solvers'].values():
-                first = np.array(out['solve_ms'][1:k_same] or out['solve_ms'][:1])
+                first = np.concatenate([np.asarray(ms[1:k_same] or ms[:1])
+                                        for ms in out['solve_ms_runs']])
                 out['same_steps'] = k_same
                 out['median_ms_same_steps'] = float(np.median(first))
                 out['p90_ms_same_steps'] = float(np.percentile(first, 90))
@@ -161,7 +212,7 @@ def table(report: dict) -> str:
     """Markdown table of the report."""
     lines = ['| scenario | N | solver | median ms | p90 ms | max ms | iters | median/p90 ms, '
              'first K steps | median / IPOPT-MS median (all / first K) | p90 / IPOPT-MS '
-             'median (all / first K) | goal | min clear m | final err m | steps | over budget '
+             'median (all / first K) | goal (runs) | min clear m | max final err m | steps per run | over budget '
              '(wall / CPU) | statuses |',
              '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
 
@@ -178,8 +229,8 @@ def table(report: dict) -> str:
                 f"{fmt(o.get('ratio_same_steps_median_to_ipopt_ms'))} | "
                 f"{fmt(o.get('ratio_p90_to_ipopt_ms_median'))} / "
                 f"{fmt(o.get('ratio_same_steps_p90_to_ipopt_ms_median'))} | "
-                f"{o['reached_goal']} | {o['min_clearance_m']:+.4f} | "
-                f"{o['final_position_error_m']:.4f} | {o['steps']} | "
+                f"{o['reached_count']}/{o['repeats']} | {o['min_clearance_m']:+.4f} | "
+                f"{o['final_position_error_m']:.4f} | {'/'.join(map(str, o['steps_per_run']))} | "
                 f"{o.get('over_budget', '')} / {o.get('over_budget_cpu', '')} | "
                 f"{o['status_counts']} |")
     return '\n'.join(lines)
@@ -254,6 +305,8 @@ def main(argv=None) -> int:
     parser.add_argument('--solvers', nargs='+', default=['panoc', 'ipopt_ss', 'ipopt_ms'],
                         choices=['panoc', 'ipopt_ss', 'ipopt_ms'])
     parser.add_argument('--max-steps', type=int, default=400)
+    parser.add_argument('--repeats', type=int, default=3,
+                        help='PANOC and IPOPT-MS closed loops per cell, pooled (IPOPT-SS: one)')
     parser.add_argument('--ipopt-steps', type=json.loads,
                         default=DEFAULT_IPOPT_STEPS,
                         help='JSON {"N": steps} cap for the IPOPT single-shooting closed loops')
