@@ -212,7 +212,8 @@ def table(report: dict) -> str:
     """Markdown table of the report."""
     lines = ['| scenario | N | solver | median ms | p90 ms | max ms | iters | median/p90 ms, '
              'first K steps | median / IPOPT-MS median (all / first K) | p90 / IPOPT-MS '
-             'median (all / first K) | goal (runs) | min clear m | max final err m | steps per run | over budget '
+             'median (all / first K) | goal (runs) | min clear m | max final err m | '
+             'steps per run | over budget '
              '(wall / CPU) | statuses |',
              '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
 

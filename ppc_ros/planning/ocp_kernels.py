@@ -751,9 +751,10 @@ _panoc = make_panoc(ocp_cost_z, ocp_cost_grad_z, cache=True)
 
 @njit(cache=True)
 def next_penalty(c, criterion, previous, violation_tol, growth, penalty_max):
-    """ALM penalty for the next outer iteration: c·growth (at most ``penalty_max``) when
-    the criterion max_j |max(g_j, −y_j/c)| neither fell below a quarter of its previous
-    value nor below ``violation_tol``, else c.
+    """ALM penalty for the next outer iteration.
+
+    c·growth (at most ``penalty_max``) when the criterion max_j |max(g_j, −y_j/c)| neither
+    fell below a quarter of its previous value nor below ``violation_tol``, else c.
 
     Not growing once the criterion is within the tolerance: only the inner solve is left to
     finish then, and a stiffer c slows it (measured: a warm start at c = 10⁵ whose first

@@ -220,8 +220,10 @@ def test_cold_start_setting_is_validated_and_both_guesses_solve():
 
 
 def test_constructor_loads_the_kernels_only_some_plans_call():
-    """A fresh process: after NmpcPlanner() the fallback-path kernels are already compiled
-    (else the first plan needing a fallback compiles them inside plan(), over the budget)."""
+    """A fresh process: after NmpcPlanner() the fallback-path kernels are compiled.
+
+    Else the first plan needing a fallback compiles them inside plan(), over the budget.
+    """
     import subprocess
     code = ('from ppc_ros.planning import NmpcPlanner\n'
             'from ppc_ros.planning import ocp_kernels as ok\n'
