@@ -39,9 +39,10 @@ planner:
     # scenarios grazed an obstacle in ppc-sim (-0.4, -0.6 mm) once the closing margin became
     # smooth, and forced_reverse still did (-0.0 mm) at 0.05 / 0.3; 0.05 / 0.5 keep every
     # scenario >= 3.8 cm clear (docs/planner.md). Planning from the last plan (reanchor_*
-    # above), bench/scenario_sweep.py (5 scenarios x 8 starts): 1.0 s -> 39/40 reach the
-    # goal, no collision; 0.8 / 0.9 / 1.1 / 1.2 s -> 37 / 37 / 37 / 30 with 2 / 2 / 2 / 5
-    # grazing collisions (docs/planner.md, parking: the closed loop is that sensitive).
+    # above), bench/scenario_sweep.py (5 scenarios x 8 starts): 1.0 s -> 40/40 reach the
+    # goal, no collision (39/40 before the ALM fixes of da7d855); with that older planner
+    # 0.8 / 0.9 / 1.1 / 1.2 s -> 37 / 37 / 37 / 30 with 2 / 2 / 2 / 5 grazing collisions
+    # (docs/planner.md, parking: the closed loop is that sensitive).
     clearance_margin: 0.05
     clearance_closing_time: 1.0
     # workspace: [x_min, x_max, y_min, y_max]   # m; unset = no workspace constraint
