@@ -1,6 +1,8 @@
 """NmpcPlanner / PlannerSettings / Plan / braking_plan behaviour."""
 
+import json
 import math
+import subprocess
 import sys
 from pathlib import Path
 
@@ -224,16 +226,17 @@ def test_constructor_loads_the_kernels_only_some_plans_call():
 
     Else the first plan needing a fallback compiles them inside plan(), over the budget.
     """
-    import subprocess
-    code = ('from ppc_ros.planning import NmpcPlanner\n'
+    code = ('import json\n'
+            'from ppc_ros.planning import NmpcPlanner\n'
             'from ppc_ros.planning import ocp_kernels as ok\n'
             'names = ["violations", "max_violation", "ocp_cost_no_penalty", "rollout",\n'
             '         "shift_multipliers", "pursuit_guess"]\n'
             'before = [len(getattr(ok, n).signatures) for n in names]\n'
             'NmpcPlanner()\n'
-            'print(before, [len(getattr(ok, n).signatures) for n in names])\n')
+            'print(json.dumps([before, [len(getattr(ok, n).signatures) for n in names]]))\n')
     root = Path(__file__).resolve().parents[2]
-    out = subprocess.run([sys.executable, '-c', code], cwd=root, capture_output=True,
-                         text=True, timeout=600, check=True).stdout.split('] [')
-    assert out[0].strip('[] \n') == ', '.join(['0'] * 6)
-    assert all(int(x) >= 1 for x in out[1].strip('[] \n').split(','))
+    run = subprocess.run([sys.executable, '-c', code], cwd=root, capture_output=True,
+                         text=True, timeout=600, check=True)
+    before, after = json.loads(run.stdout.strip().splitlines()[-1])
+    assert before == [0] * 6
+    assert all(count >= 1 for count in after)
