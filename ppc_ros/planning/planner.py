@@ -90,7 +90,8 @@ class NmpcPlanner:
         numba compiles a kernel at its first call. Without this the first plan that needed a
         fallback candidate compiled ``violations`` and ``max_violation`` inside plan():
         337 ms for one N = 15 plan of planner_bench, 287 ms over the 50 ms budget, with the
-        cache cleared. The kernels run on the zeroed workspace (no obstacles, u = 0).
+        cache cleared. The kernels run on the zeroed workspace (no obstacles, u = 0); the
+        guess they leave in ``_u`` is cleared by :meth:`reset`, which the constructor calls next.
         """
         states = np.empty_like(self._states)
         ok.violations(self._u, self._data, states)
@@ -99,7 +100,6 @@ class NmpcPlanner:
         ok.rollout(self._u, self._data, states)
         ok.shift_multipliers(self._data, 0)
         ok.pursuit_guess(self._data, self._u)
-        self._u[:] = 0.0
 
     def _allocate_obstacles(self, capacity: int) -> None:
         s = self.settings
