@@ -515,7 +515,11 @@ def _build(data: Any, default_name: str, path: Path) -> Scenario:
     )
 
 
-class _UniqueKeyLoader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):
+# libyaml's safe loader when PyYAML has it (≈ 10× faster than the pure-Python scanner)
+SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
+class _UniqueKeyLoader(SAFE_LOADER):
     """Safe loader (libyaml's when PyYAML has it) that rejects a key repeated in one mapping.
 
     PyYAML keeps the last of repeated keys; libyaml parses ≈ 10× faster than the pure-Python

@@ -442,12 +442,13 @@ def _node_parameters_file(path) -> dict[str, dict[str, Any]]:
     """
     import yaml
 
+    from ppc_ros.scenario import SAFE_LOADER
+
     stat = path.stat()
     key = (str(path), stat.st_mtime_ns, stat.st_size)
     cached = _PARAMETER_FILES.get(key)
     if cached is None:
-        loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
-        data = yaml.load(path.read_text(encoding='utf-8'), Loader=loader) or {}
+        data = yaml.load(path.read_text(encoding='utf-8'), Loader=SAFE_LOADER) or {}
         cached = {name: dict((section or {}).get('ros__parameters') or {})
                   for name, section in data.items() if isinstance(section, dict)}
         _PARAMETER_FILES[key] = cached
