@@ -22,6 +22,7 @@ whole scenario (``--max-steps``). Results go to ``bench/results/planner_bench.js
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import os
@@ -81,7 +82,7 @@ def closed_loop(solver, scenario, max_steps: int, dt: float) -> dict:
             reached = True
             break
     ms = np.array(times) * 1e3
-    warm = ms[1:] if len(ms) > 1 else ms
+    warm = without_cold_solve(ms)
     return {'steps': steps, 'reached_goal': reached, 'min_clearance_m': min_clear,
             'final_position_error_m': err, 'final_heading_error_rad': herr,
             'first_solve_ms': float(ms[0]), 'median_ms': float(np.median(warm)),
@@ -90,6 +91,11 @@ def closed_loop(solver, scenario, max_steps: int, dt: float) -> dict:
             'iterations': [int(x) for x in iters],
             'solve_ms': [round(float(x), 4) for x in ms],
             'solve_cpu_ms': [round(float(x) * 1e3, 4) for x in cpu]}
+
+
+def without_cold_solve(solve_ms):
+    """The solve times of a run without its first (cold) solve; the one solve of a 1-step run."""
+    return np.asarray(solve_ms[1:] if len(solve_ms) > 1 else solve_ms)
 
 
 def pooled(runs: list[dict]) -> dict:
@@ -103,7 +109,7 @@ def pooled(runs: list[dict]) -> dict:
     largest final error. ``steps`` is the shortest run (the first-K comparison needs K
     steps in every run).
     """
-    warm = np.concatenate([np.asarray(r['solve_ms'][1:] or r['solve_ms'][:1]) for r in runs])
+    warm = np.concatenate([without_cold_solve(r['solve_ms']) for r in runs])
     iters = np.concatenate([np.asarray(r['iterations']) for r in runs])
     statuses: dict[str, int] = {}
     for r in runs:
@@ -156,20 +162,21 @@ def run(args) -> dict:
                     # its solve times are not: IPOPT-MS, the reference of every ratio, runs
                     # --repeats times too; single shooting (seconds per solve) once, capped
                     from bench.casadi_ocp import IpoptPlanner
-                    ms = solver_name == 'ipopt_ms'
-                    steps = args.max_steps if ms else \
+                    multiple_shooting = solver_name == 'ipopt_ms'
+                    steps = args.max_steps if multiple_shooting else \
                         min(args.max_steps, args.ipopt_steps.get(n, args.max_steps))
-                    for _ in range(args.repeats if ms else 1):
+                    for _ in range(args.repeats if multiple_shooting else 1):
                         solver = IpoptPlanner(settings,
                                               max_obstacles=max(1, len(scenario.obstacles)),
-                                              multiple_shooting=ms)
+                                              multiple_shooting=multiple_shooting)
                         runs.append(closed_loop(solver, scenario, steps, settings.dt))
                 out = pooled(runs)
                 if solver_name == 'panoc':
                     # wall time over the budget, and how much of it was CPU (thread) time:
                     # the rest is the OS descheduling the process on the shared machine
                     budget_ms = settings.time_budget_s * 1e3
-                    pairs = zip(sum(out['solve_ms_runs'], []), sum(out['solve_cpu_ms_runs'], []),
+                    pairs = zip(itertools.chain.from_iterable(out['solve_ms_runs']),
+                                itertools.chain.from_iterable(out['solve_cpu_ms_runs']),
                                 strict=True)
                     over = [(w, c) for w, c in pairs if w > budget_ms]
                     out['over_budget'] = len(over)
@@ -188,7 +195,7 @@ def run(args) -> dict:
             # (steps 1..K−1 of every run, pooled)
             k_same = min(o['steps'] for o in row['solvers'].values())
             for out in row['solvers'].values():
-                first = np.concatenate([np.asarray(ms[1:k_same] or ms[:1])
+                first = np.concatenate([without_cold_solve(ms[:k_same])
                                         for ms in out['solve_ms_runs']])
                 out['same_steps'] = k_same
                 out['median_ms_same_steps'] = float(np.median(first))

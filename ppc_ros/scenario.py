@@ -515,7 +515,7 @@ def _build(data: Any, default_name: str, path: Path) -> Scenario:
     )
 
 
-# libyaml's safe loader when PyYAML has it (≈ 10× faster than the pure-Python scanner)
+# libyaml's safe loader when PyYAML has it (see _UniqueKeyLoader for why)
 SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 
 
