@@ -3,8 +3,9 @@
 ``PanocSolver(cost, cost_grad, n)`` compiles :func:`ppc_ros.planning.panoc_kernels.make_panoc`
 for two numba functions ``cost(u, data, work) -> float`` and
 ``cost_grad(u, data, work, grad_out) -> float``, allocates the workspace once and solves
-min f(u) s.t. lower ≤ u ≤ upper. The planner uses the same kernel through
-:mod:`ppc_ros.planning.ocp_kernels` (with its penalty outer loop compiled around it).
+min f(u) s.t. lower ≤ u ≤ upper, with L-BFGS or a given Newton-type ``direction`` (see
+``make_panoc``). The planner uses the same kernel through :mod:`ppc_ros.planning.ocp_solve`
+(with its ALM outer loop compiled around it).
 """
 
 from __future__ import annotations
@@ -49,16 +50,16 @@ class PanocSolver:
 
     def __init__(self, cost, cost_grad, n: int, *, memory: int = 10, tolerance: float = 1e-6,
                  max_iterations: int = 1000, time_budget_s: float | None = None,
-                 cache: bool = False) -> None:
+                 cache: bool = False, direction=None) -> None:
         if n < 1 or memory < 1 or max_iterations < 1 or tolerance <= 0.0:
             raise ConfigError(f'PanocSolver: need n, memory, max_iterations >= 1 and '
                               f'tolerance > 0, got n={n}, memory={memory}, '
                               f'max_iterations={max_iterations}, tolerance={tolerance}')
         if time_budget_s is not None and not time_budget_s > 0.0:
             raise ConfigError(f'time_budget_s: expected > 0 or None, got {time_budget_s!r}')
-        key = (cost, cost_grad, cache)
+        key = (cost, cost_grad, cache, direction)
         if key not in _KERNELS:
-            _KERNELS[key] = pk.make_panoc(cost, cost_grad, cache=cache)
+            _KERNELS[key] = pk.make_panoc(cost, cost_grad, cache=cache, direction=direction)
         self._kernel = _KERNELS[key]
         self.n = n
         self.tolerance = float(tolerance)
@@ -82,6 +83,7 @@ class PanocSolver:
                              f'lower <= upper, got length {u.shape[0]}')
         data = np.zeros(1) if data is None else np.ascontiguousarray(data, dtype=np.float64)
         work = np.zeros(1) if work is None else np.ascontiguousarray(work, dtype=np.float64)
+        self._info[pk.INFO_DAMPING] = 0.0  # each solve starts at pk.DAMPING_START
         t0 = time.perf_counter()
         deadline = 0 if self.time_budget_s is None else \
             time.monotonic_ns() + int(self.time_budget_s * 1e9)

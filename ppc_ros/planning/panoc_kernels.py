@@ -49,8 +49,8 @@ NOT_FINITE = 3
 # Rows of the (N_VEC, n) scratch array the solver uses.
 N_VEC = 11
 # Entries of the info output array.
-INFO_STATUS, INFO_ITERATIONS, INFO_RESIDUAL, INFO_COST, INFO_GAMMA = 0, 1, 2, 3, 4
-N_INFO = 5
+INFO_STATUS, INFO_ITERATIONS, INFO_RESIDUAL, INFO_COST, INFO_GAMMA, INFO_DAMPING = 0, 1, 2, 3, 4, 5
+N_INFO = 6
 
 # Reassociation lets numba vectorise the dot products and norms (L-BFGS two-loop recursion,
 # residual norms); no flag that assumes finite values (the solver checks for NaN/inf).
@@ -59,6 +59,13 @@ _FASTMATH = {'reassoc', 'contract'}
 _GAMMA_L = 0.95
 _MAX_BACKTRACK = 40
 _MAX_LINE_SEARCH = 10
+# Levenberg–Marquardt damping μ of a Newton-type direction (relative to L): start, bounds,
+# factor after a full step (τ = 1 accepted) and after a shortened or rejected one
+DAMPING_START = 1e-3
+_DAMPING_MIN = 1e-12
+_DAMPING_MAX = 1e3
+_DAMPING_DOWN = 1.0 / 3.0
+_DAMPING_UP = 4.0
 
 
 @njit(cache=True, fastmath=_FASTMATH)
@@ -121,7 +128,13 @@ def forward_backward(u, g, lo, hi, gamma, u_half, r):
     return rr, rg, rinf
 
 
-def make_panoc(cost, cost_grad, cache: bool = True):
+@njit(cache=True)
+def _no_direction(u, g, r, lo, hi, gamma, damping, data, work, d):
+    """Placeholder of :func:`make_panoc`'s ``direction`` (never called)."""
+    return None
+
+
+def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
     """Compile a box-constrained PANOC solver for the given numba cost functions.
 
     Returns ``panoc(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, tol,
@@ -129,8 +142,18 @@ def make_panoc(cost, cost_grad, cache: bool = True):
     is overwritten with the solution, ``vec`` is (N_VEC, n) scratch, ``mem_s``/``mem_y`` are
     (m, n) L-BFGS memory (m ≥ 1; m = the memory length), ``mem_rho``/``mem_alpha`` (m,),
     ``deadline_ns`` an absolute ``monotonic_ns()`` time (≤ 0: none) and ``info`` (N_INFO,)
-    receives status, iterations, ‖R_γ‖∞, f(u) and γ.
+    receives status, iterations, ‖R_γ‖∞, f(u), γ and the final damping μ.
+
+    ``direction`` (optional, numba): ``direction(u, g, r, lo, hi, gamma, damping, data, work,
+    d)`` writes a Newton-type direction into ``d`` instead of L-BFGS — a step towards the
+    minimiser of a local model with Hessian approximation H + damping·I (Levenberg–Marquardt),
+    the components the projection clips set to −r. The damping is μ·L, μ read from
+    ``info[INFO_DAMPING]`` at the start (≤ 0: DAMPING_START), divided by 3 after a full step
+    (τ = 1 accepted) and multiplied by 4 otherwise.
     """
+    use_direction = direction is not None
+    if direction is None:
+        direction = _no_direction
 
     @njit(cache=cache, fastmath=_FASTMATH)
     def panoc(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, tol,
@@ -155,6 +178,7 @@ def make_panoc(cost, cost_grad, cache: bool = True):
             elif u[i] > hi[i]:
                 u[i] = hi[i]
         f = cost_grad(u, data, work, g)
+        mu0 = info[INFO_DAMPING]
         info[INFO_ITERATIONS] = 0.0
         info[INFO_RESIDUAL] = math.inf
         info[INFO_COST] = f
@@ -187,6 +211,7 @@ def make_panoc(cost, cost_grad, cache: bool = True):
 
         count = 0
         newest = m - 1
+        mu = mu0 if mu0 > 0.0 else DAMPING_START
         longest = 0
         t_last = 0
         status = MAX_ITERATIONS
@@ -229,7 +254,9 @@ def make_panoc(cost, cost_grad, cache: bool = True):
             fbe = f - rg + 0.5 * rr / gamma
 
             # L-BFGS memory update with the last step.
-            if it > 1:
+            if use_direction:
+                direction(u, g, r, lo, hi, gamma, mu * lip, data, work, d)
+            elif it > 1:
                 ss = 0.0
                 sy = 0.0
                 j = (newest + 1) % m
@@ -245,7 +272,8 @@ def make_panoc(cost, cost_grad, cache: bool = True):
                     newest = j
                     if count < m:
                         count += 1
-            lbfgs_direction(r, d, mem_s, mem_y, mem_rho, mem_alpha, count, newest)
+            if not use_direction:
+                lbfgs_direction(r, d, mem_s, mem_y, mem_rho, mem_alpha, count, newest)
 
             tau = 1.0
             accepted = False
@@ -261,6 +289,10 @@ def make_panoc(cost, cost_grad, cache: bool = True):
                         accepted = True
                         break
                 tau *= 0.5
+            if accepted and tau == 1.0:
+                mu = max(mu * _DAMPING_DOWN, _DAMPING_MIN)
+            else:
+                mu = min(mu * _DAMPING_UP, _DAMPING_MAX)
             if not accepted:
                 for i in range(n):
                     u_new[i] = u_half[i]
@@ -284,6 +316,7 @@ def make_panoc(cost, cost_grad, cache: bool = True):
         info[INFO_RESIDUAL] = rinf / gamma
         info[INFO_COST] = f
         info[INFO_GAMMA] = gamma
+        info[INFO_DAMPING] = mu
         return status
 
     return panoc

@@ -66,6 +66,30 @@ def test_unconstrained_qp_matches_closed_form(seed):
     assert res.residual <= 1e-9
 
 
+@njit
+def qp_newton_direction(u, g, r, lo, hi, gamma, damping, data, work, d):
+    """Semismooth Newton on the QP.
+
+    d_i = −r_i where the projection clips, else (H + damping·I)_FF d_F = −g_F − H_FA d_A.
+    """
+    n = u.shape[0]
+    H = data[:n * n].reshape((n, n))
+    active = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        t = u[i] - gamma * g[i]
+        active[i] = t <= lo[i] or t >= hi[i]
+        if active[i]:
+            d[i] = -r[i]
+    free = np.where(~active)[0]
+    if free.size:
+        A = H[free][:, free] + damping * np.eye(free.size)
+        rhs = -g[free]
+        for j in range(n):
+            if active[j]:
+                rhs -= H[free, j] * d[j]
+        d[free] = np.linalg.solve(A, rhs)
+
+
 @pytest.mark.parametrize('seed', [0, 1, 2])
 def test_box_qp_matches_scipy(seed):
     n = 20
@@ -80,6 +104,13 @@ def test_box_qp_matches_scipy(seed):
     assert np.all(np.abs(res.u) <= 1.0)
     np.testing.assert_allclose(res.u, ref.x, atol=1e-6)
     assert res.cost <= ref.fun + 1e-9 * abs(ref.fun)
+    # the same problem with a Newton-type direction: same answer, a handful of iterations
+    newton = PanocSolver(qp_cost, qp_cost_grad, n, tolerance=1e-9, max_iterations=5000,
+                         direction=qp_newton_direction)
+    res_n = newton.solve(np.zeros(n), -1.0, 1.0, np.concatenate([H.ravel(), c]))
+    assert res_n.status == 'converged'
+    np.testing.assert_allclose(res_n.u, ref.x, atol=1e-6)
+    assert res_n.iterations <= 25 < res.iterations
 
 
 def test_box_rosenbrock_matches_scipy_lbfgsb():
