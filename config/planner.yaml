@@ -19,9 +19,12 @@ planner:
     frame_id: odom
     publish_path: true
     # --- NMPC (PlannerSettings) — the paper's values (SPEC §3) -----------------------------
-    # Solver internals (tolerance, max_iterations, time_budget_s, lbfgs_memory, terminal
-    # weights, penalty/ALM settings) keep the PlannerSettings defaults unless set here;
-    # `--help` lists every key with its default.
+    # Solver internals (tolerance, max_iterations, time_budget_s, lbfgs_memory, direction,
+    # terminal weights, penalty/ALM settings) keep the PlannerSettings defaults unless set
+    # here; `--help` lists every key with its default. direction: gauss_newton has up to 7.7x
+    # lower p90 solve times in bench/planner_bench.py but grazed obstacles in 7 of 120
+    # ppc-sim sweep runs with these settings, lbfgs (the default) in 1 (docs/planner.md).
+    direction: lbfgs
     horizon: 19                   # N stages (read-only: sizes the workspace)
     dt: 0.1                       # s, planner Euler step
     q_pose: [6.0, 11.0, 0.02]

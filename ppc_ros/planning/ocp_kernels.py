@@ -37,22 +37,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
-from ppc_ros.planning.clock import monotonic_ns
-from ppc_ros.planning.panoc_kernels import (
-    CONVERGED,
-    INFO_ITERATIONS,
-    INFO_RESIDUAL,
-    MAX_ITERATIONS,
-    N_INFO,
-    NOT_FINITE,
-    TIME_LIMIT,
-    make_panoc,
-)
-
-INFEASIBLE = 4
+INFEASIBLE = 4  # solve status after PANOC's (panoc_kernels) ones, see ocp_solve.solve_ocp
 
 # ``data`` layout.
 D_N, D_DT = 0, 1
@@ -82,10 +69,6 @@ N_OUT = 7
 
 _DIST_EPS = 1e-12
 CLOSING_SMOOTHING = 0.05  # m/s, ε of the smoothed closing-speed margin
-INNER_TOL_START = 10.0  # the first inner solve stops at this × tol ...
-INNER_TOL_DECAY = 0.1  # ... and each later one at this × the previous (down to tol)
-RELATIVE_TOL = 0.1  # a solve cuts the warm start's residual by this factor ...
-RELATIVE_TOL_FLOOR = 0.1  # ... but never below this × tol
 
 
 def set_goal(data, goal) -> None:
@@ -96,8 +79,12 @@ def set_goal(data, goal) -> None:
 
 
 def work_size(horizon: int) -> int:
-    """Length of ``work``: states (N+1)·5, cos/sin (N+1)·2, then u = D·z (2N)."""
-    return 7 * (horizon + 1) + 2 * horizon
+    """Length of ``work``: states (N+1)·5, cos/sin (N+1)·2, u = D·z (2N), then more.
+
+    The Gauss–Newton direction's stage Hessians (N+1)·25, stage gradients (N+1)·5, feedback
+    gains N·10 and feedforward terms N·2.
+    """
+    return 37 * (horizon + 1) + 14 * horizon
 
 
 def data_size(horizon: int, max_obstacles: int) -> int:
@@ -363,8 +350,24 @@ def _alm_term(g, y, c, inv_c):
 
 
 @njit(cache=True)
-def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
-    """ℓ(s_k) + ALM terms at s_k and the gradient (x, y, θ, v, ω); terminal ℓ when k = n."""
+def _add_outer(hess, c, a0, a1, a2, a3):
+    """hess[:4, :4] += c·a aᵀ, a = (a0, a1, a2, a3)."""
+    a = (a0, a1, a2, a3)
+    for i in range(4):
+        ci = c * a[i]
+        for j in range(4):
+            hess[i, j] += ci * a[j]
+
+
+@njit(cache=True)
+def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty, hess):
+    """ℓ(s_k) + ALM terms at s_k and the gradient (x, y, θ, v, ω); terminal ℓ when k = n.
+
+    With a (5, 5) ``hess`` (None: none; numba compiles each case on its own) also adds to it
+    the Gauss–Newton Hessian of the terms w.r.t. s_k: diag(2q_x, 2q_y,
+    2q_θ·w·max(cos(θ − θ_g), 0), 2q_v, 2q_ω) (the fading weight's cross terms left out)
+    plus c·∇g ∇gᵀ for every active ALM term.
+    """
     if k < n:
         qo = D_Q
         qvo = D_QV
@@ -388,6 +391,7 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
     sig2 = data[D_HEADING_RADIUS] * data[D_HEADING_RADIUS]
     heading = 2.0 * qt * (1.0 - ce)
     gt = 2.0 * qt * se
+    w = 1.0
     if sig2 > 0.0:
         den = 1.0 / (sig2 + ex * ex + ey * ey)
         w = sig2 * den
@@ -396,6 +400,12 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
         gt *= w
         heading *= w
     c = qx * ex * ex + qy * ey * ey + heading + qv * v * v + qw * om * om
+    if hess is not None:
+        hess[0, 0] += 2.0 * qx
+        hess[1, 1] += 2.0 * qy
+        hess[2, 2] += 2.0 * qt * max(ce, 0.0) * w
+        hess[3, 3] += 2.0 * qv
+        hess[4, 4] += 2.0 * qw
     gv = 2.0 * qv * v
     gw = 2.0 * qw * om
     if k >= 1 and penalty > 0.0:
@@ -406,11 +416,15 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
         p, dp = _alm_term(abs(v) - _speed_limit(k, data, 0), data[yb + k - 1], penalty, inv_c)
         c += p
         gv += dp * sv
+        if hess is not None and dp > 0.0:
+            hess[3, 3] += penalty
         sw = 1.0 if om > 0.0 else -1.0
         p, dp = _alm_term(abs(om) - _speed_limit(k, data, 1), data[yb + n + k - 1], penalty,
                           inv_c)
         c += p
         gw += dp * sw
+        if hess is not None and dp > 0.0:
+            hess[4, 4] += penalty
         rr = data[D_RADIUS]
         stride = (n + 1) * 2
         rad = D_HEADER + m * stride
@@ -443,28 +457,40 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty):
                               data[yo + h * n], penalty, inv_c)
             if dp > 0.0:
                 c += p
-                gx += dp * (mx - dx / dist)
-                gy += dp * (my - dy / dist)
+                ax = mx - dx / dist
+                ay = my - dy / dist
+                gx += dp * ax
+                gy += dp * ay
                 gt += dp * mt
                 gv += dp * mv
+                if hess is not None:
+                    _add_outer(hess, penalty, ax, ay, mt, mv)
         if data[D_HAS_WS] > 0.0 and k >= 2:
             yw = yb + 2 * n + 4 * (k - 1)
             ew = eb + 4 * k
             p, dp = _alm_term(data[D_WS] + rr - x - data[ew], data[yw], penalty, inv_c)
             c += p
             gx -= dp
+            if hess is not None and dp > 0.0:
+                hess[0, 0] += penalty
             p, dp = _alm_term(x - data[D_WS + 1] + rr - data[ew + 1], data[yw + 1], penalty,
                               inv_c)
             c += p
             gx += dp
+            if hess is not None and dp > 0.0:
+                hess[0, 0] += penalty
             p, dp = _alm_term(data[D_WS + 2] + rr - y - data[ew + 2], data[yw + 2], penalty,
                               inv_c)
             c += p
             gy -= dp
+            if hess is not None and dp > 0.0:
+                hess[1, 1] += penalty
             p, dp = _alm_term(y - data[D_WS + 3] + rr - data[ew + 3], data[yw + 3], penalty,
                               inv_c)
             c += p
             gy += dp
+            if hess is not None and dp > 0.0:
+                hess[1, 1] += penalty
     return c, gx, gy, gt, gv, gw
 
 
@@ -479,14 +505,15 @@ def _cost(u, data, penalty):
     for k in range(n):
         cth = math.cos(th)
         sth = math.sin(th)
-        c, _, _, _, _, _ = _state_terms(k, n, x, y, cth, sth, v, om, data, penalty)
+        c, _, _, _, _, _ = _state_terms(k, n, x, y, cth, sth, v, om, data, penalty,
+                                        None)
         av = u[2 * k]
         aw = u[2 * k + 1]
         total += c + rv * av * av + rw * aw * aw
         x, y, th, v, om = (x + dt * v * cth, y + dt * v * sth,
                            th + dt * om, v + dt * av, om + dt * aw)
     c, _, _, _, _, _ = _state_terms(n, n, x, y, math.cos(th), math.sin(th), v, om, data,
-                                    penalty)
+                                    penalty, None)
     return total + c
 
 
@@ -552,7 +579,7 @@ def ocp_cost_grad(u, data, work, grad):
     cs = work[5 * (n + 1): 7 * (n + 1)].reshape((n + 1, 2))
     _rollout_cs(u, data, states, cs)
     c, lx, ly, lt, lv, lw = _state_terms(n, n, states[n, 0], states[n, 1], cs[n, 0], cs[n, 1],
-                                         states[n, 3], states[n, 4], data, penalty)
+                                         states[n, 3], states[n, 4], data, penalty, None)
     total = c
     for k in range(n - 1, -1, -1):
         av = u[2 * k]
@@ -563,7 +590,7 @@ def ocp_cost_grad(u, data, work, grad):
         st = cs[k, 1]
         v = states[k, 3]
         c, gx, gy, gt, gv, gw = _state_terms(k, n, states[k, 0], states[k, 1], ct, st, v,
-                                             states[k, 4], data, penalty)
+                                             states[k, 4], data, penalty, None)
         total += c + rv * av * av + rw * aw * aw
         lx, ly, lt, lv, lw = (gx + lx, gy + ly, gt + lt + dt * v * (ly * ct - lx * st),
                               gv + lv + dt * (lx * ct + ly * st), gw + lw + dt * lt)
@@ -744,126 +771,3 @@ def pursuit_guess(data, u):
         x, y, th = x + dt * v * math.cos(th), y + dt * v * math.sin(th), th + dt * om
         v += dt * av
         om += dt * aw
-
-
-_panoc = make_panoc(ocp_cost_z, ocp_cost_grad_z, cache=True)
-
-
-@njit(cache=True)
-def next_penalty(c, criterion, previous, violation_tol, growth, penalty_max):
-    """ALM penalty for the next outer iteration.
-
-    c·growth (at most ``penalty_max``) when the criterion max_j |max(g_j, −y_j/c)| neither
-    fell below a quarter of its previous value nor below ``violation_tol``, else c.
-
-    Not growing once the criterion is within the tolerance: only the inner solve is left to
-    finish then, and a stiffer c slows it (measured: a warm start at c = 10⁵ whose first
-    outer iteration was already feasible went to 10⁶, and its last inner solve took 895
-    PANOC iterations instead of finishing at 10⁵; iteration-capped closed loops, 6 cells of
-    planner_bench: 0.52 → 0.48 M iterations in all, paper_static N = 50 47 k → 12 k).
-    """
-    if criterion > 0.25 * previous and criterion > violation_tol:
-        return min(c * growth, penalty_max)
-    return c
-
-
-@njit(cache=True)
-def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obstacles,
-              obstacle_count, use_turn_rate, tol, max_iterations, deadline, penalty_start,
-              penalty_max, penalty_growth, multiplier_max, max_outer, violation_tol, states,
-              out):
-    """The whole planner solve: obstacle prediction, ALM outer loop around PANOC, rollout.
-
-    Outer loop (augmented Lagrangian, OpEn's ALM for g(u) ≤ 0): PANOC minimises
-    f(u) + Σ (c/2)·max(0, g_j + y_j/c)² over the acceleration box (warm-started from the
-    previous outer iterate) to an inner tolerance that starts at 10·tol and shrinks ×0.1 per
-    outer iteration down to tol; then y ← min(y_max, max(0, y + c·g)). Converged when the
-    last inner solve met ``tol`` and max_j |max(g_j, −y_j/c)| ≤ ``violation_tol``
-    (feasibility and complementarity). c grows as :func:`next_penalty` says; the
-    multipliers never exceed ``multiplier_max``. Running out of outer iterations with a
-    violation left is INFEASIBLE. Iterations are summed over inner solves and capped by
-    ``max_iterations``; ``deadline`` (absolute ``monotonic_ns``, ≤ 0: none) bounds the
-    call's wall time: no outer iteration starts when the average one would overrun it.
-    ``out`` receives status, iterations, residual, J without penalty, max violation, final
-    penalty, outer iterations; ``states`` (N+1, 5) the rollout of the returned ``u``.
-    """
-    t0 = monotonic_ns()
-    predict_obstacles(obstacles, obstacle_count, data, use_turn_rate)
-    set_relaxation(data)
-    set_scaling(data)
-    n = int(data[D_N])
-    sb = _scale_base(n, obstacle_count)
-    nu = 2 * n
-    z = np.empty(nu)
-    zlo = np.empty(nu)
-    zhi = np.empty(nu)
-    for i in range(nu):
-        dsc = data[sb + i]
-        z[i] = u[i] / dsc
-        zlo[i] = lo[i] / dsc
-        zhi[i] = hi[i] / dsc
-    info = np.empty(N_INFO)
-    c = min(max(penalty_start, 1e-12), penalty_max)
-    # Relative stop: the solve also has to cut the warm start's stationarity residual
-    # ‖z − Π(z − ∇)‖∞ tenfold (down to RELATIVE_TOL_FLOOR·tol). With the absolute ``tol``
-    # alone a warm start near the goal, where every gradient is small, passed at once and
-    # the robot stopped short (6.6 cm in paper_linear, N = 15).
-    data[D_PENALTY] = c
-    grad = np.empty(nu)
-    ocp_cost_grad_z(z, data, work, grad)
-    r0 = 0.0
-    for i in range(nu):
-        r0 = max(r0, abs(z[i] - min(zhi[i], max(zlo[i], z[i] - grad[i]))))
-    tol = min(tol, max(RELATIVE_TOL_FLOOR * tol, RELATIVE_TOL * r0))
-    iterations = 0
-    status = MAX_ITERATIONS
-    residual = math.inf
-    violation = math.inf
-    previous = math.inf
-    inner_tol = INNER_TOL_START * tol
-    outer = 0
-    while True:
-        outer += 1
-        data[D_PENALTY] = c
-        # the schedule reaches tol after log10(INNER_TOL_START) decays; compare with a
-        # relative slack: 10·tol·0.1 rounds above tol for about a third of all tol, and with
-        # a plain ``eps <= tol`` those solves ran one needless outer iteration
-        final = inner_tol <= tol * (1.0 + 1e-9)
-        eps = tol if final else inner_tol
-        inner = _panoc(z, zlo, zhi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, eps,
-                       max_iterations - iterations, deadline, info)
-        iterations += int(info[INFO_ITERATIONS])
-        residual = info[INFO_RESIDUAL]
-        for i in range(nu):
-            u[i] = min(hi[i], max(lo[i], data[sb + i] * z[i]))
-        if inner == NOT_FINITE:
-            status = NOT_FINITE
-            break
-        speed, position, criterion = constraint_update(u, data, states, c, multiplier_max,
-                                                       True)
-        violation = max(speed, position)
-        if inner == CONVERGED and final and criterion <= violation_tol:
-            status = CONVERGED
-            break
-        if inner == TIME_LIMIT or (deadline > 0 and monotonic_ns()
-                                   + (monotonic_ns() - t0) // outer >= deadline):
-            status = TIME_LIMIT
-            break
-        if iterations >= max_iterations:
-            status = MAX_ITERATIONS
-            break
-        if outer >= max_outer:
-            status = INFEASIBLE if violation > violation_tol else MAX_ITERATIONS
-            break
-        c = next_penalty(c, criterion, previous, violation_tol, penalty_growth, penalty_max)
-        previous = criterion
-        inner_tol *= INNER_TOL_DECAY
-    rollout(u, data, states)
-    out[O_STATUS] = status
-    out[O_ITERATIONS] = iterations
-    out[O_RESIDUAL] = residual
-    out[O_COST] = _cost(u, data, 0.0)
-    out[O_VIOLATION] = violation if status != NOT_FINITE else math.inf
-    out[O_PENALTY] = c
-    out[O_OUTER] = outer
-    return status

@@ -1,6 +1,6 @@
 """NMPC planner (SPEC §3, §9): owns settings, the preallocated workspace and the warm start.
 
-One ``plan()`` is one call of the compiled :func:`ppc_ros.planning.ocp_kernels.solve_ocp`
+One ``plan()`` is one call of the compiled :func:`ppc_ros.planning.ocp_solve.solve_ocp`
 (obstacle prediction, penalty outer loop around PANOC, rollout); this class only packs the
 inputs, shifts the warm start and wraps the outcome in a :class:`Plan`.
 """
@@ -17,6 +17,7 @@ from ppc_ros.errors import InputError
 from ppc_ros.planning import ocp_kernels as ok
 from ppc_ros.planning import panoc_kernels as pk
 from ppc_ros.planning.braking import braking_plan
+from ppc_ros.planning.ocp_solve import solve_ocp
 from ppc_ros.planning.plan import Plan
 from ppc_ros.planning.settings import PlannerSettings
 
@@ -200,13 +201,13 @@ class NmpcPlanner:
         self._initial_guess(t, goal)
         self._load_multipliers(count)
         self._warm_u[:] = self._u
-        ok.solve_ocp(self._u, self._lo, self._hi, d, self._work, self._vec, self._mem_s,
-                     self._mem_y, self._mem_rho, self._mem_alpha, self._obstacles, count,
-                     self._use_turn_rate, s.tolerance, s.max_iterations,
-                     deadline_ns, self._penalty_next, s.penalty_max,
-                     s.penalty_growth, s.multiplier_max, s.max_outer_iterations,
-                     s.constraint_tolerance,
-                     self._states, self._out)
+        solve_ocp(self._u, self._lo, self._hi, d, self._work, self._vec, self._mem_s,
+                  self._mem_y, self._mem_rho, self._mem_alpha, self._obstacles, count,
+                  self._use_turn_rate, s.tolerance, s.max_iterations,
+                  deadline_ns, self._penalty_next, s.penalty_max,
+                  s.penalty_growth, s.multiplier_max, s.max_outer_iterations,
+                  s.constraint_tolerance, self._states, self._out,
+                  s.direction == 'gauss_newton')
         out = self._out
         code = int(out[ok.O_STATUS])
         self._goal_prev = goal

@@ -11,6 +11,7 @@ from ppc_ros.errors import ConfigError
 
 OBSTACLE_MODELS = ('constant_velocity', 'constant_turn_rate')
 COLD_STARTS = ('pursuit', 'zero')
+DIRECTIONS = ('lbfgs', 'gauss_newton')
 
 
 def _vector(name: str, value: Any, length: int) -> tuple[float, ...]:
@@ -62,7 +63,13 @@ class PlannerSettings:
         tolerance: PANOC stop on ‖R_γ‖∞ = ‖u − T_γ(u)‖∞/γ (gradient units, > 0).
         max_iterations: cap on PANOC iterations per plan, summed over outer iterations (≥ 1).
         time_budget_s: wall-time budget of one plan (s, > 0).
-        lbfgs_memory: L-BFGS memory length (≥ 1).
+        lbfgs_memory: L-BFGS memory length (≥ 1; used with direction 'lbfgs').
+        direction: PANOC's direction: 'lbfgs' (quasi-Newton on the fixed-point residual;
+            default) or 'gauss_newton' (Levenberg–Marquardt Gauss–Newton step by a Riccati
+            recursion, O(N): 1 000–5 800 → 20–250 iterations in obstacle encounters, up to
+            7.7× lower p90 solve times in bench/planner_bench.py, but in ppc-sim's skid-slip
+            closed loop it grazed obstacles in 7 of 120 sweep runs where L-BFGS grazed one;
+            docs/planner.md).
         constraint_tolerance: accepted maximum violation of the penalised constraints
             (m for clearance/workspace, m/s and rad/s for velocities; > 0).
         penalty_initial: augmented-Lagrangian penalty c at a cold start (> 0).
@@ -109,6 +116,7 @@ class PlannerSettings:
     max_iterations: int = 5000
     time_budget_s: float = 0.05
     lbfgs_memory: int = 10
+    direction: str = 'lbfgs'
     constraint_tolerance: float = 1e-3
     penalty_initial: float = 100.0
     penalty_growth: float = 10.0
@@ -176,6 +184,9 @@ class PlannerSettings:
                 raise ConfigError(f'workspace: x_max − x_min and y_max − y_min must exceed '
                                   f'2·robot_radius ({2 * self.robot_radius} m), got {ws}')
             setf('workspace', ws)
+        if self.direction not in DIRECTIONS:
+            raise ConfigError(f'direction: expected one of {DIRECTIONS}, got '
+                              f'{self.direction!r}')
         if self.cold_start not in COLD_STARTS:
             raise ConfigError(f'cold_start: expected one of {COLD_STARTS}, got '
                               f'{self.cold_start!r}')

@@ -11,6 +11,7 @@ import pytest
 
 from ppc_ros.planning import PlannerSettings
 from ppc_ros.planning import ocp_kernels as ok
+from ppc_ros.planning.ocp_solve import next_penalty
 from ppc_ros.planning.planner import NmpcPlanner
 
 
@@ -284,8 +285,8 @@ def test_all_finite():
 ])
 def test_next_penalty_grows_only_when_the_criterion_stalls_above_tolerance(
         criterion, previous, expected):
-    assert ok.next_penalty(100.0, criterion, previous, 1e-3, 10.0, 1e8) == expected
+    assert next_penalty(100.0, criterion, previous, 1e-3, 10.0, 1e8) == expected
 
 
 def test_next_penalty_is_bounded():
-    assert ok.next_penalty(5e7, 1.0, 1.0, 1e-3, 10.0, 1e8) == 1e8
+    assert next_penalty(5e7, 1.0, 1.0, 1e-3, 10.0, 1e8) == 1e8

@@ -221,6 +221,22 @@ def test_cold_start_setting_is_validated_and_both_guesses_solve():
         assert plan.status == 'converged' and plan.max_violation <= s.constraint_tolerance
 
 
+def test_direction_setting_is_validated_and_both_directions_find_the_same_plan():
+    with pytest.raises(ConfigError, match='direction'):
+        PlannerSettings(direction='newton')
+    plans = {}
+    for direction in ('gauss_newton', 'lbfgs'):
+        s = PlannerSettings(horizon=30, workspace=WORKSPACE, cold_start='zero', direction=direction,
+                            time_budget_s=10.0, max_iterations=100000)
+        plans[direction] = NmpcPlanner(s).plan(0.0, [0.5, 0.5, 0.9], [0.3, 0.1], [3, 4, 0],
+                                               OBSTACLES)
+        assert plans[direction].status == 'converged'
+        assert plans[direction].max_violation <= s.constraint_tolerance
+    gn, lbfgs = plans['gauss_newton'], plans['lbfgs']
+    assert gn.cost == pytest.approx(lbfgs.cost, rel=1e-3)
+    assert gn.iterations < lbfgs.iterations
+
+
 def test_constructor_loads_the_kernels_only_some_plans_call():
     """A fresh process: after NmpcPlanner() the fallback-path kernels are compiled.
 
