@@ -22,6 +22,7 @@ whole scenario (``--max-steps``). Results go to ``bench/results/planner_bench.js
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 import math
@@ -43,6 +44,8 @@ from ppc_ros.scenario import load_scenario  # noqa: E402
 from sim_node.obstacles import load_obstacles, obstacle_array  # noqa: E402
 
 PAPER_TABLE_MS = {15: 1.2, 50: 6.12, 100: 7.80, 150: 8.22}
+# our planner, by PANOC direction: the default (L-BFGS) and the Gauss–Newton option
+PANOC_DIRECTIONS = {'panoc': 'lbfgs', 'panoc_gn': 'gauss_newton'}
 DEFAULT_IPOPT_STEPS = {15: 300, 50: 100, 100: 20, 150: 10}
 
 
@@ -142,6 +145,13 @@ def scenario_settings(scenario, horizon: int, extra: dict | None = None) -> Plan
 
 def run(args) -> dict:
     """The benchmark table: one closed loop per (scenario, N, solver)."""
+    # unmeasured closed loops first: in one run the first cell's PANOC solves took 1.7× the
+    # CPU time of the same solves (same iterations) in a later process (0.22 vs 0.13 ms)
+    warm_scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{args.scenarios[0]}.yaml')
+    warm_settings = scenario_settings(warm_scenario, args.horizons[0], args.planner)
+    for _, direction in itertools.product(range(args.warmup), PANOC_DIRECTIONS.values()):
+        closed_loop(NmpcPlanner(dataclasses.replace(warm_settings, direction=direction)),
+                    warm_scenario, args.max_steps, warm_settings.dt)
     results = []
     for name in args.scenarios:
         scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{name}.yaml')
@@ -150,9 +160,11 @@ def run(args) -> dict:
             row = {'scenario': name, 'horizon': n, 'solvers': {}}
             for solver_name in args.solvers:
                 runs = []
-                if solver_name == 'panoc':
+                if solver_name in PANOC_DIRECTIONS:
+                    panoc_settings = dataclasses.replace(
+                        settings, direction=PANOC_DIRECTIONS[solver_name])
                     for _ in range(args.repeats):
-                        solver = NmpcPlanner(settings)
+                        solver = NmpcPlanner(panoc_settings)
                         # load the numba cache before the loop, as the node does at start-up
                         solver.plan(0.0, scenario.start, (0.0, 0.0), scenario.goal, None)
                         solver.reset()
@@ -171,7 +183,7 @@ def run(args) -> dict:
                                               multiple_shooting=multiple_shooting)
                         runs.append(closed_loop(solver, scenario, steps, settings.dt))
                 out = pooled(runs)
-                if solver_name == 'panoc':
+                if solver_name in PANOC_DIRECTIONS:
                     # wall time over the budget, and how much of it was CPU (thread) time:
                     # the rest is the OS descheduling the process on the shared machine
                     budget_ms = settings.time_budget_s * 1e3
@@ -251,15 +263,16 @@ def targets(report: dict) -> str:
     the first K steps IPOPT also ran), goal reached, min clearance ≥ −1 mm, no solve over the
     time budget, median and p90 below the paper's Table I time at that N.
     """
-    lines = ['| scenario | N | median ≤ 0.03×MS (all / first K) | p90 ≤ 0.2×MS (all / first K) '
-             '| goal | clear ≥ −1 mm | over budget = 0 | median, p90 < paper (ms) |',
-             '|---|---|---|---|---|---|---|---|']
+    lines = ['| scenario | N | solver | median ≤ 0.03×MS (all / first K) | p90 ≤ 0.2×MS '
+             '(all / first K) | goal | clear ≥ −1 mm | over budget = 0 | median, p90 < paper '
+             '(ms) |',
+             '|---|---|---|---|---|---|---|---|---|']
 
     def mark(ok):
         return '✓' if ok else '✗'
 
-    for row in report['results']:
-        o = row['solvers'].get('panoc')
+    for row, name in itertools.product(report['results'], PANOC_DIRECTIONS):
+        o = row['solvers'].get(name)
         if o is None or 'ratio_median_to_ipopt_ms' not in o:
             continue
         paper = report['paper_table_ms'].get(row['horizon'], report['paper_table_ms'].get(
@@ -267,7 +280,7 @@ def targets(report: dict) -> str:
         rm, rmk = o['ratio_median_to_ipopt_ms'], o['ratio_same_steps_median_to_ipopt_ms']
         rp, rpk = o['ratio_p90_to_ipopt_ms_median'], o['ratio_same_steps_p90_to_ipopt_ms_median']
         lines.append(
-            f"| {row['scenario']} | {row['horizon']} | {mark(rm <= 0.03)} {rm:.3f} / "
+            f"| {row['scenario']} | {row['horizon']} | {name} | {mark(rm <= 0.03)} {rm:.3f} / "
             f"{mark(rmk <= 0.03)} {rmk:.3f} | {mark(rp <= 0.2)} {rp:.3f} / {mark(rpk <= 0.2)} "
             f"{rpk:.3f} | {mark(o['reached_goal'])} | {mark(o['min_clearance_m'] >= -1e-3)} "
             f"{o['min_clearance_m'] * 1e3:+.1f} mm | {mark(o.get('over_budget', 1) == 0)} "
@@ -310,14 +323,17 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--scenarios', nargs='+', default=['paper_linear', 'paper_static'])
     parser.add_argument('--horizons', nargs='+', type=int, default=[15, 50, 100, 150])
-    parser.add_argument('--solvers', nargs='+', default=['panoc', 'ipopt_ss', 'ipopt_ms'],
-                        choices=['panoc', 'ipopt_ss', 'ipopt_ms'])
+    parser.add_argument('--solvers', nargs='+',
+                        default=[*PANOC_DIRECTIONS, 'ipopt_ss', 'ipopt_ms'],
+                        choices=[*PANOC_DIRECTIONS, 'ipopt_ss', 'ipopt_ms'])
     parser.add_argument('--max-steps', type=int, default=400)
     parser.add_argument('--repeats', type=int, default=3,
                         help='PANOC and IPOPT-MS closed loops per cell, pooled (IPOPT-SS: one)')
     parser.add_argument('--ipopt-steps', type=json.loads,
                         default=DEFAULT_IPOPT_STEPS,
                         help='JSON {"N": steps} cap for the IPOPT single-shooting closed loops')
+    parser.add_argument('--warmup', type=int, default=1,
+                        help='unmeasured PANOC closed loops (per direction) before the first cell')
     parser.add_argument('--planner', type=json.loads, default={},
                         help='JSON PlannerSettings overrides for every solver')
     parser.add_argument('--startup', action='store_true', help='only measure start-up')
