@@ -253,10 +253,10 @@ def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
             it += 1
             fbe = f - rg + 0.5 * rr / gamma
 
-            # L-BFGS memory update with the last step.
             if use_direction:
                 direction(u, g, r, lo, hi, gamma, mu * lip, data, work, d)
             elif it > 1:
+                # L-BFGS memory update with the last step
                 ss = 0.0
                 sy = 0.0
                 j = (newest + 1) % m
@@ -289,10 +289,11 @@ def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
                         accepted = True
                         break
                 tau *= 0.5
-            if accepted and tau == 1.0:
-                mu = max(mu * _DAMPING_DOWN, _DAMPING_MIN)
-            else:
-                mu = min(mu * _DAMPING_UP, _DAMPING_MAX)
+            if use_direction:
+                if accepted and tau == 1.0:
+                    mu = max(mu * _DAMPING_DOWN, _DAMPING_MIN)
+                else:
+                    mu = min(mu * _DAMPING_UP, _DAMPING_MAX)
             if not accepted:
                 for i in range(n):
                     u_new[i] = u_half[i]
