@@ -32,6 +32,20 @@ from ppc_ros.planning.ocp_kernels import (
 
 
 @njit(cache=True)
+def _one_clipped(kff, gain, qux, k, clipped, delta, qu_free, h_cross, h_free):
+    """Stage k's policy with input ``clipped`` fixed at du = delta and the other one free.
+
+    du_free = −(q_u,free + H_uu,free·clipped·delta + Q_ux,free·dx) / H_uu,free·free.
+    """
+    free = 1 - clipped
+    kff[k, clipped] = delta
+    kff[k, free] = -(qu_free + h_cross * delta) / h_free
+    for j in range(5):
+        gain[k, clipped, j] = 0.0
+        gain[k, free, j] = -qux[free, j] / h_free
+
+
+@njit(cache=True)
 def gauss_newton_direction(z, g, r, lo, hi, gamma, damping, data, work, d):
     """Levenberg–Marquardt Gauss–Newton direction d (z units) by a Riccati recursion, O(N).
 
@@ -125,17 +139,9 @@ def gauss_newton_direction(z, g, r, lo, hi, gamma, damping, data, work, d):
                 gain[k, 0, j] = 0.0
                 gain[k, 1, j] = 0.0
         elif fix0:
-            kff[k, 0] = -r[i0] * d0
-            kff[k, 1] = -(qu1 + h01 * kff[k, 0]) / h11
-            for j in range(5):
-                gain[k, 0, j] = 0.0
-                gain[k, 1, j] = -qux[1, j] / h11
+            _one_clipped(kff, gain, qux, k, 0, -r[i0] * d0, qu1, h01, h11)
         elif fix1:
-            kff[k, 1] = -r[i1] * d1
-            kff[k, 0] = -(qu0 + h01 * kff[k, 1]) / h00
-            for j in range(5):
-                gain[k, 1, j] = 0.0
-                gain[k, 0, j] = -qux[0, j] / h00
+            _one_clipped(kff, gain, qux, k, 1, -r[i1] * d1, qu0, h01, h00)
         else:
             det = h00 * h11 - h01 * h01
             i00 = h11 / det

@@ -99,6 +99,40 @@ def test_clipped_components_go_to_the_bound_and_the_rest_solve_the_reduced_syste
                                atol=1e-7 * np.abs(expected).max())
 
 
+@pytest.mark.parametrize('component', [0, 1])
+def test_one_clipped_input_of_a_stage_couples_to_the_free_one(component):
+    """One input of the most coupled stage clips, by a large step.
+
+    The other input of that stage must take the 2×2 block's cross term into account.
+    """
+    data, u = active_instance(2)
+    hz, gz, dsc = dense_model(u, data)
+    z = u / dsc
+    cross = np.abs(hz[0::2, 1::2].diagonal()) / np.sqrt(hz[0::2, 0::2].diagonal()
+                                                       * hz[1::2, 1::2].diagonal())
+    i = 2 * int(np.argmax(cross[:-1])) + component
+    assert cross.max() > 0.01
+    gamma = 1.0
+    lo, hi = np.full(z.size, -1e9), np.full(z.size, 1e9)
+    # the bound halfway along the forward-backward step of component i
+    if gz[i] > 0.0:
+        lo[i] = z[i] - 0.5 * gamma * gz[i]
+    else:
+        hi[i] = z[i] - 0.5 * gamma * gz[i]
+    t = z - gamma * gz
+    r = z - np.clip(t, lo, hi)
+    active = (t <= lo) | (t >= hi)
+    assert np.flatnonzero(active).tolist() == [i]
+    d = np.empty_like(z)
+    gauss_newton_direction(z, gz, r, lo, hi, gamma, 1.0, data, np.zeros(ok.work_size(N)), d)
+    free = ~active
+    a = hz[np.ix_(free, free)] + np.eye(free.sum())
+    expected = np.linalg.solve(a, -gz[free] - hz[np.ix_(free, active)] @ d[active])
+    assert d[i] == pytest.approx(-r[i], rel=1e-12)
+    np.testing.assert_allclose(d[free], expected, rtol=1e-6,
+                               atol=1e-9 * np.abs(expected).max())
+
+
 def test_stage_hessian_is_exact_for_the_cost_and_gauss_newton_for_each_active_term():
     s = PlannerSettings(horizon=N, workspace=(-0.5, 2.0, -0.5, 3.0), heading_weight_radius=0.0)
     planner = NmpcPlanner(s)
