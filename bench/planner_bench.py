@@ -44,8 +44,10 @@ from ppc_ros.scenario import load_scenario  # noqa: E402
 from sim_node.obstacles import load_obstacles, obstacle_array  # noqa: E402
 
 PAPER_TABLE_MS = {15: 1.2, 50: 6.12, 100: 7.80, 150: 8.22}
-# our planner, by PANOC direction: the default (L-BFGS) and the Gauss–Newton option
-PANOC_DIRECTIONS = {'panoc': 'lbfgs', 'panoc_gn': 'gauss_newton'}
+# our planner: the defaults (L-BFGS), and the Gauss–Newton direction with the stiffer start
+# of the ALM that suits it (penalty_initial 1e5: docs/planner.md); --planner overrides both
+PANOC_VARIANTS = {'panoc': {'direction': 'lbfgs'},
+                  'panoc_gn': {'direction': 'gauss_newton', 'penalty_initial': 1e5}}
 DEFAULT_IPOPT_STEPS = {15: 300, 50: 100, 100: 20, 150: 10}
 
 
@@ -149,8 +151,9 @@ def run(args) -> dict:
     # CPU time of the same solves (same iterations) in a later process (0.22 vs 0.13 ms)
     warm_scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{args.scenarios[0]}.yaml')
     warm_settings = scenario_settings(warm_scenario, args.horizons[0], args.planner)
-    for _, direction in itertools.product(range(args.warmup), PANOC_DIRECTIONS.values()):
-        closed_loop(NmpcPlanner(dataclasses.replace(warm_settings, direction=direction)),
+    for _, variant in itertools.product(range(args.warmup), PANOC_VARIANTS.values()):
+        closed_loop(NmpcPlanner(dataclasses.replace(warm_settings,
+                                                    **{**variant, **args.planner})),
                     warm_scenario, args.max_steps, warm_settings.dt)
     results = []
     for name in args.scenarios:
@@ -160,9 +163,9 @@ def run(args) -> dict:
             row = {'scenario': name, 'horizon': n, 'solvers': {}}
             for solver_name in args.solvers:
                 runs = []
-                if solver_name in PANOC_DIRECTIONS:
+                if solver_name in PANOC_VARIANTS:
                     panoc_settings = dataclasses.replace(
-                        settings, direction=PANOC_DIRECTIONS[solver_name])
+                        settings, **{**PANOC_VARIANTS[solver_name], **args.planner})
                     for _ in range(args.repeats):
                         solver = NmpcPlanner(panoc_settings)
                         # load the numba cache before the loop, as the node does at start-up
@@ -183,7 +186,7 @@ def run(args) -> dict:
                                               multiple_shooting=multiple_shooting)
                         runs.append(closed_loop(solver, scenario, steps, settings.dt))
                 out = pooled(runs)
-                if solver_name in PANOC_DIRECTIONS:
+                if solver_name in PANOC_VARIANTS:
                     # wall time over the budget, and how much of it was CPU (thread) time:
                     # the rest is the OS descheduling the process on the shared machine
                     budget_ms = settings.time_budget_s * 1e3
@@ -271,7 +274,7 @@ def targets(report: dict) -> str:
     def mark(ok):
         return '✓' if ok else '✗'
 
-    for row, name in itertools.product(report['results'], PANOC_DIRECTIONS):
+    for row, name in itertools.product(report['results'], PANOC_VARIANTS):
         o = row['solvers'].get(name)
         if o is None or 'ratio_median_to_ipopt_ms' not in o:
             continue
@@ -324,8 +327,8 @@ def main(argv=None) -> int:
     parser.add_argument('--scenarios', nargs='+', default=['paper_linear', 'paper_static'])
     parser.add_argument('--horizons', nargs='+', type=int, default=[15, 50, 100, 150])
     parser.add_argument('--solvers', nargs='+',
-                        default=[*PANOC_DIRECTIONS, 'ipopt_ss', 'ipopt_ms'],
-                        choices=[*PANOC_DIRECTIONS, 'ipopt_ss', 'ipopt_ms'])
+                        default=[*PANOC_VARIANTS, 'ipopt_ss', 'ipopt_ms'],
+                        choices=[*PANOC_VARIANTS, 'ipopt_ss', 'ipopt_ms'])
     parser.add_argument('--max-steps', type=int, default=400)
     parser.add_argument('--repeats', type=int, default=3,
                         help='PANOC and IPOPT-MS closed loops per cell, pooled (IPOPT-SS: one)')
@@ -333,7 +336,7 @@ def main(argv=None) -> int:
                         default=DEFAULT_IPOPT_STEPS,
                         help='JSON {"N": steps} cap for the IPOPT single-shooting closed loops')
     parser.add_argument('--warmup', type=int, default=1,
-                        help='unmeasured PANOC closed loops (per direction) before the first cell')
+                        help='unmeasured PANOC closed loops (per variant) before the first cell')
     parser.add_argument('--planner', type=json.loads, default={},
                         help='JSON PlannerSettings overrides for every solver')
     parser.add_argument('--startup', action='store_true', help='only measure start-up')

@@ -66,9 +66,10 @@ class PlannerSettings:
         lbfgs_memory: L-BFGS memory length (≥ 1; used with direction 'lbfgs').
         direction: PANOC's direction: 'lbfgs' (quasi-Newton on the fixed-point residual;
             default) or 'gauss_newton' (Levenberg–Marquardt Gauss–Newton step by a Riccati
-            recursion, O(N): 1 000–5 800 → 20–250 iterations in obstacle encounters, up to
-            7.7× lower p90 solve times in bench/planner_bench.py, but in ppc-sim's skid-slip
-            closed loop it grazed obstacles in 7 of 120 sweep runs where L-BFGS grazed one;
+            recursion, O(N): 1 000–5 800 → 20–250 iterations in obstacle encounters; with
+            penalty_initial 1e5, its better start, 0.8–75× lower p90 solve times than L-BFGS
+            in bench/planner_bench.py; but in ppc-sim's skid-slip closed loop it reached the
+            goal in 131 of 160 sweep runs with 2 grazing collisions, L-BFGS in 156 with 1;
             docs/planner.md).
         constraint_tolerance: accepted maximum violation of the penalised constraints
             (m for clearance/workspace, m/s and rad/s for velocities; > 0).
