@@ -44,10 +44,11 @@ from ppc_ros.scenario import load_scenario  # noqa: E402
 from sim_node.obstacles import load_obstacles, obstacle_array  # noqa: E402
 
 PAPER_TABLE_MS = {15: 1.2, 50: 6.12, 100: 7.80, 150: 8.22}
-# our planner: the defaults (L-BFGS), and the Gauss–Newton direction with the stiffer start
-# of the ALM that suits it (penalty_initial 1e5: docs/planner.md); --planner overrides both
+# our planner: the defaults (L-BFGS), and the Gauss–Newton direction with the stiffer ALM
+# that suits it (docs/planner.md); --planner overrides both
 PANOC_VARIANTS = {'panoc': {'direction': 'lbfgs'},
-                  'panoc_gn': {'direction': 'gauss_newton', 'penalty_initial': 1e5}}
+                  'panoc_gn': {'direction': 'gauss_newton', 'penalty_initial': 1e5,
+                               'penalty_cold_start': 1e6}}
 DEFAULT_IPOPT_STEPS = {15: 300, 50: 100, 100: 20, 150: 10}
 
 

@@ -22,9 +22,10 @@ planner:
     # Solver internals (tolerance, max_iterations, time_budget_s, lbfgs_memory, direction,
     # terminal weights, penalty/ALM settings) keep the PlannerSettings defaults unless set
     # here; `--help` lists every key with its default. direction: gauss_newton (with
-    # penalty_initial 1e5) has up to 75x lower p90 solve times in bench/planner_bench.py, but
-    # with these settings ppc-sim's sweep reached the goal in 131 of 160 runs with 2 grazing
-    # collisions, lbfgs (the default) in 156 with 1 (docs/planner.md).
+    # penalty_initial 1e5, penalty_cold_start 1e6) meets every solve-time target of
+    # bench/planner_bench.py, but with these settings ppc-sim's sweep reached the goal in 133
+    # of 160 runs (it parks beside the crossing_traffic goal), lbfgs (the default) in 156
+    # (docs/planner.md).
     direction: lbfgs
     horizon: 19                   # N stages (read-only: sizes the workspace)
     dt: 0.1                       # s, planner Euler step

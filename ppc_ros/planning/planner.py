@@ -46,7 +46,8 @@ class NmpcPlanner:
     """Plans (a_v, a_ω) over N stages for the reference robot; warm-started between calls.
 
     Warm start: the previous solution shifted by round((t − t_prev)/dt) stages, its last
-    stage repeated; dropped (cold start, penalty back to ``penalty_initial``) when the
+    stage repeated; dropped (cold start, penalty back to ``penalty_cold_start``, by default
+    ``penalty_initial``) when the
     goal moves by more than ``goal_reset_distance``, time goes backwards, the shift is ≥ N,
     or after a fallback. The ALM multipliers are warm-started the same way (shifted per
     stage; kept while the obstacle count is unchanged). The penalty restarts, bounded to
@@ -78,6 +79,7 @@ class NmpcPlanner:
         self._warm_u = np.zeros(nu)
         self._allocate_obstacles(_INITIAL_OBSTACLE_CAPACITY)
         self._use_turn_rate = s.obstacle_model == 'constant_turn_rate'
+        self._cold_penalty = s.penalty_cold_start or s.penalty_initial
         # the kernel's deadline keeps 2 ms (at most a fifth of the budget) for the fallback
         # candidates and packing the Plan, counted from the start of plan()
         budget_ns = int(s.time_budget_s * 1e9)
@@ -133,7 +135,7 @@ class NmpcPlanner:
         self._published_fallback = False
         self._t_prev = 0.0
         self._goal_prev = np.full(3, np.nan)
-        self._penalty_next = self.settings.penalty_initial
+        self._penalty_next = self._cold_penalty
         # obstacle count whose ALM multipliers ``_data`` holds (None: none to warm-start)
         self._multiplier_count: int | None = None
         self._u[:] = 0.0
@@ -156,7 +158,7 @@ class NmpcPlanner:
                 ok.pursuit_guess(self._data, self._u)
             else:
                 self._u[:] = 0.0
-            self._penalty_next = s.penalty_initial
+            self._penalty_next = self._cold_penalty
             self._multiplier_count = None
         elif shift > 0:
             _shift_rows(self._u.reshape(n, 2), shift)

@@ -66,14 +66,19 @@ class PlannerSettings:
         lbfgs_memory: L-BFGS memory length (≥ 1; used with direction 'lbfgs').
         direction: PANOC's direction: 'lbfgs' (quasi-Newton on the fixed-point residual;
             default) or 'gauss_newton' (Levenberg–Marquardt Gauss–Newton step by a Riccati
-            recursion, O(N): 1 000–5 800 → 20–250 iterations in obstacle encounters; with
-            penalty_initial 1e5, its better start, 0.8–75× lower p90 solve times than L-BFGS
-            in bench/planner_bench.py; but in ppc-sim's skid-slip closed loop it reached the
-            goal in 131 of 160 sweep runs with 2 grazing collisions, L-BFGS in 156 with 1;
-            docs/planner.md).
+            recursion, O(N): 1 000–5 800 → 20–250 iterations in obstacle encounters). With
+            penalty_initial 1e5 and penalty_cold_start 1e6 it meets every solve-time target
+            of bench/planner_bench.py, L-BFGS does not; but in ppc-sim's skid-slip closed
+            loop it parks beside the crossing_traffic goal (133 of 160 sweep runs at the
+            goal, L-BFGS 156; docs/planner.md).
         constraint_tolerance: accepted maximum violation of the penalised constraints
             (m for clearance/workspace, m/s and rad/s for velocities; > 0).
-        penalty_initial: augmented-Lagrangian penalty c at a cold start (> 0).
+        penalty_initial: augmented-Lagrangian penalty c at a cold start (> 0), the floor c
+            relaxes to after feasible plans and the restart after an infeasible one.
+        penalty_cold_start: c of a plan without warm start instead (≥ penalty_initial; 0 =
+            penalty_initial): the Gauss–Newton direction handles a stiff start, and without
+            warm multipliers a long horizon then needs fewer outer iterations (1e6 with
+            penalty_initial 1e5: paper_linear N = 150 p90 29 → 0.9 ms, docs/planner.md).
         penalty_growth: factor on c after an outer iteration that did not cut the ALM
             criterion to a quarter (> 1).
         penalty_max: bound on c (≥ penalty_initial).
@@ -120,6 +125,7 @@ class PlannerSettings:
     direction: str = 'lbfgs'
     constraint_tolerance: float = 1e-3
     penalty_initial: float = 100.0
+    penalty_cold_start: float = 0.0
     penalty_growth: float = 10.0
     penalty_max: float = 1e8
     multiplier_max: float = 1e8
@@ -167,6 +173,14 @@ class PlannerSettings:
             raise ConfigError(f'penalty_max: expected a finite number >= penalty_initial '
                               f'({self.penalty_initial}), got {self.penalty_max!r}')
         setf('penalty_max', float(self.penalty_max))
+        value = self.penalty_cold_start
+        if not isinstance(value, (int, float)) or isinstance(value, bool) \
+                or not math.isfinite(value) \
+                or not (value == 0.0 or self.penalty_initial <= value <= self.penalty_max):
+            raise ConfigError(f'penalty_cold_start: expected 0 or a number in [penalty_initial, '
+                              f'penalty_max] = [{self.penalty_initial}, {self.penalty_max}], '
+                              f'got {value!r}')
+        setf('penalty_cold_start', float(value))
         setf('q_pose', _vector('q_pose', self.q_pose, 3))
         setf('q_velocity', _vector('q_velocity', self.q_velocity, 2))
         setf('r_accel', _vector('r_accel', self.r_accel, 2))

@@ -21,7 +21,8 @@ WORKSPACE = (-0.5, 3.5, -0.5, 4.5)
     ('a_omega_max', math.inf), ('q_pose', (1.0, -1.0, 0.0)), ('r_accel', (1.0,)),
     ('lbfgs_memory', 0), ('time_budget_s', 0.0), ('penalty_growth', 1.0),
     ('penalty_max', 1.0), ('workspace', (0.0, 0.5, 0.0, 5.0)), ('obstacle_model', 'magic'),
-    ('robot_radius', -0.1), ('tolerance', 0.0),
+    ('robot_radius', -0.1), ('tolerance', 0.0), ('penalty_cold_start', 50.0),
+    ('penalty_cold_start', 1e9), ('penalty_cold_start', -1.0), ('direction', 'newton'),
 ])
 def test_settings_reject_bad_values_naming_the_field(field, value):
     with pytest.raises(ConfigError, match=field):
@@ -221,9 +222,22 @@ def test_cold_start_setting_is_validated_and_both_guesses_solve():
         assert plan.status == 'converged' and plan.max_violation <= s.constraint_tolerance
 
 
+def test_cold_start_penalty_starts_a_plan_without_warm_start_and_only_that_one():
+    s = PlannerSettings(horizon=15, workspace=WORKSPACE, penalty_cold_start=1e6,
+                        time_budget_s=10.0)
+    planner = NmpcPlanner(s)
+    first = planner.plan(0.0, [0.5, 0.5, 0.9], [0.0, 0.0], [3, 4, 0], OBSTACLES)
+    assert first.status == 'converged' and first.penalty >= 1e6
+    # the warm start after it begins relaxed, at c_prev / growth (floor penalty_initial)
+    assert planner._penalty_next == pytest.approx(first.penalty / s.penalty_growth)
+    planner.reset()  # and a cold start again begins at the cold-start value
+    assert planner._penalty_next == 1e6
+    default = NmpcPlanner(PlannerSettings(horizon=15, workspace=WORKSPACE, time_budget_s=10.0))
+    assert default._penalty_next == default.settings.penalty_initial
+    assert default.plan(0.0, [0.5, 0.5, 0.9], [0.0, 0.0], [3, 4, 0], OBSTACLES).penalty < 1e6
+
+
 def test_direction_setting_is_validated_and_both_directions_find_the_same_plan():
-    with pytest.raises(ConfigError, match='direction'):
-        PlannerSettings(direction='newton')
     plans = {}
     for direction in ('gauss_newton', 'lbfgs'):
         s = PlannerSettings(horizon=30, workspace=WORKSPACE, cold_start='zero', direction=direction,
