@@ -5,8 +5,8 @@ solver's own first planned acceleration, warm-started every step, through the sh
 scenarios' obstacles; every solver gets the same problem (PlannerSettings, constraint
 tolerance). Our planner runs twice (``PANOC_VARIANTS``): as shipped (``panoc``, L-BFGS) and
 as the Gauss–Newton variant (``panoc_gn``). Per solver and N: median/p90/max solve ms,
-iterations, status counts, goal
-reached, min clearance, final error, ratio to IPOPT-MS, solves over the time budget.
+iterations, status counts, goal reached, min clearance, final error, ratio to IPOPT-MS,
+solves over the time budget.
 PANOC's solves stop at a wall-time budget, which makes its closed loop differ run to run,
 and IPOPT-MS's solve times vary between runs too (N = 15: median 5.8–8.6 ms in four runs);
 both run ``--repeats`` times (default 3) and a row pools them (see :func:`pooled`).
