@@ -3,8 +3,8 @@
 The reference robot (kinematic, pure rolling, Euler at the planner dt) is driven by each
 solver's own first planned acceleration, warm-started every step, through the shipped
 scenarios' obstacles; every solver gets the same problem (PlannerSettings, constraint
-tolerance). Our planner runs twice (``PANOC_VARIANTS``): as shipped (``panoc``, L-BFGS) and
-as the Gauss–Newton variant (``panoc_gn``). Per solver and N: median/p90/max solve ms,
+tolerance). Our planner runs twice (``PANOC_VARIANTS``): as shipped (``panoc``, Gauss–Newton)
+and with PANOC's L-BFGS direction (``panoc_lbfgs``). Per solver and N: median/p90/max solve ms,
 iterations, status counts, goal reached, min clearance, final error, ratio to IPOPT-MS,
 solves over the time budget.
 PANOC's solves stop at a wall-time budget, which makes its closed loop differ run to run,
@@ -46,11 +46,11 @@ from ppc_ros.scenario import load_scenario  # noqa: E402
 from sim_node.obstacles import load_obstacles, obstacle_array  # noqa: E402
 
 PAPER_TABLE_MS = {15: 1.2, 50: 6.12, 100: 7.80, 150: 8.22}
-# our planner: the defaults (L-BFGS), and the Gauss–Newton direction with the stiffer ALM
-# that suits it (docs/planner.md); --planner overrides both
-PANOC_VARIANTS = {'panoc': {'direction': 'lbfgs'},
-                  'panoc_gn': {'direction': 'gauss_newton', 'penalty_initial': 1e5,
-                               'penalty_cold_start': 1e6}}
+# our planner: the defaults (Gauss–Newton), and PANOC's L-BFGS direction with the ALM start
+# it was tuned with (docs/planner.md); --planner overrides both
+PANOC_VARIANTS = {'panoc': {},
+                  'panoc_lbfgs': {'direction': 'lbfgs', 'penalty_initial': 100.0,
+                                  'penalty_cold_start': 0.0}}
 DEFAULT_IPOPT_STEPS = {15: 300, 50: 100, 100: 20, 150: 10}
 
 

@@ -19,17 +19,18 @@ planner:
     frame_id: odom
     publish_path: true
     # --- NMPC (PlannerSettings) — the paper's values (SPEC §3) -----------------------------
-    # Solver internals (tolerance, max_iterations, time_budget_s, lbfgs_memory, direction,
+    # Solver internals (tolerance, max_iterations, time_budget_s, direction, lbfgs_memory,
     # terminal weights, penalty/ALM settings) keep the PlannerSettings defaults unless set
-    # here; `--help` lists every key with its default. direction: gauss_newton (with
-    # penalty_initial 1e5, penalty_cold_start 1e6) meets every solve-time target of
-    # bench/planner_bench.py, but with these settings ppc-sim's sweep reached the goal in 133
-    # of 160 runs (it parks beside the crossing_traffic goal), lbfgs (the default) in 156
-    # (docs/planner.md).
-    direction: lbfgs
+    # here; `--help` lists every key with its default.
     horizon: 19                   # N stages (read-only: sizes the workspace)
     dt: 0.1                       # s, planner Euler step
-    q_pose: [6.0, 11.0, 0.02]
+    # q_theta 0.2, the paper's 0.02 x 10: the stage heading weight counts only near the goal
+    # (heading_weight_radius fades it), where it makes the robot turn to the goal heading
+    # before the lateral skid pushes it out of the tolerance. With 0.02 the Gauss-Newton
+    # planner parked 12-24 cm beside the crossing_traffic goal in 27 of 32 sweep runs;
+    # with 0.2, 278 of 280 ppc-sim sweep runs reach the goal (L-BFGS with 0.02: 272;
+    # docs/planner.md).
+    q_pose: [6.0, 11.0, 0.2]
     q_velocity: [0.02, 0.02]
     r_accel: [0.04, 0.04]
     v_max: 0.45                   # m/s

@@ -7,6 +7,7 @@ inputs, shifts the warm start and wraps the outcome in a :class:`Plan`.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 
@@ -185,7 +186,22 @@ class NmpcPlanner:
         for none. Raises InputError on malformed inputs (wrong shape, non-finite values);
         every solve outcome, including a non-finite one (→ a braking plan, status
         'fallback'), is returned as data.
+
+        Python's cyclic garbage collector is paused for the call (and restored after): a full
+        collection in a process with many objects takes 10–30 ms (33 ms measured with
+        CasADi loaded), and one falling inside a plan ran it 11.6 ms past its 50 ms budget
+        in planner_bench; it now runs after the plan instead.
         """
+        collecting = gc.isenabled()
+        gc.disable()
+        try:
+            return self._plan(t, pose, velocity, goal, obstacles)
+        finally:
+            if collecting:
+                gc.enable()
+
+    def _plan(self, t: float, pose: ArrayLike, velocity: ArrayLike, goal: ArrayLike,
+              obstacles: ArrayLike | None) -> Plan:
         start = time.perf_counter()
         deadline_ns = time.monotonic_ns() + self._budget_ns
         s = self.settings

@@ -11,7 +11,7 @@ from ppc_ros.errors import ConfigError
 
 OBSTACLE_MODELS = ('constant_velocity', 'constant_turn_rate')
 COLD_STARTS = ('pursuit', 'zero')
-DIRECTIONS = ('lbfgs', 'gauss_newton')
+DIRECTIONS = ('gauss_newton', 'lbfgs')
 
 
 def _vector(name: str, value: Any, length: int) -> tuple[float, ...]:
@@ -64,21 +64,22 @@ class PlannerSettings:
         max_iterations: cap on PANOC iterations per plan, summed over outer iterations (≥ 1).
         time_budget_s: wall-time budget of one plan (s, > 0).
         lbfgs_memory: L-BFGS memory length (≥ 1; used with direction 'lbfgs').
-        direction: PANOC's direction: 'lbfgs' (quasi-Newton on the fixed-point residual;
-            default) or 'gauss_newton' (Levenberg–Marquardt Gauss–Newton step by a Riccati
-            recursion, O(N): 1 000–5 800 → 20–250 iterations in obstacle encounters). With
-            penalty_initial 1e5 and penalty_cold_start 1e6 it meets every solve-time target
-            of bench/planner_bench.py, L-BFGS does not; but in ppc-sim's skid-slip closed
-            loop it parks beside the crossing_traffic goal (133 of 160 sweep runs at the
-            goal, L-BFGS 156; docs/planner.md).
+        direction: PANOC's direction: 'gauss_newton' (Levenberg–Marquardt Gauss–Newton
+            step by a Riccati recursion, O(N): 20–250 iterations where L-BFGS took
+            1 000–5 800 in obstacle encounters; default) or 'lbfgs' (PANOC's quasi-Newton
+            direction on the fixed-point residual, memory lbfgs_memory; use it with
+            penalty_initial 100 and penalty_cold_start 0, the values it was tuned with).
+            The defaults meet every solve-time target of bench/planner_bench.py; L-BFGS
+            does not (docs/planner.md).
         constraint_tolerance: accepted maximum violation of the penalised constraints
             (m for clearance/workspace, m/s and rad/s for velocities; > 0).
-        penalty_initial: augmented-Lagrangian penalty c at a cold start (> 0), the floor c
-            relaxes to after feasible plans and the restart after an infeasible one.
-        penalty_cold_start: c of a plan without warm start instead (≥ penalty_initial; 0 =
-            penalty_initial): the Gauss–Newton direction handles a stiff start, and without
-            warm multipliers a long horizon then needs fewer outer iterations (1e6 with
-            penalty_initial 1e5: paper_linear N = 150 p90 29 → 0.9 ms, docs/planner.md).
+        penalty_initial: augmented-Lagrangian penalty c after a warm start relaxes (its
+            floor) and after an infeasible plan (> 0; 1e5: Gauss–Newton handles the stiff
+            penalty, and a soft one costs the long horizons outer iterations).
+        penalty_cold_start: c of a plan without warm start (0 = penalty_initial, else in
+            [penalty_initial, penalty_max]; 1e6: without warm multipliers a long horizon
+            then needs fewer outer iterations — paper_linear N = 150 p90 29 → 0.9 ms; 1e6
+            as the floor too deadlocked paper_static N = 15 in front of an obstacle).
         penalty_growth: factor on c after an outer iteration that did not cut the ALM
             criterion to a quarter (> 1).
         penalty_max: bound on c (≥ penalty_initial).
@@ -122,10 +123,10 @@ class PlannerSettings:
     max_iterations: int = 5000
     time_budget_s: float = 0.05
     lbfgs_memory: int = 10
-    direction: str = 'lbfgs'
+    direction: str = 'gauss_newton'
     constraint_tolerance: float = 1e-3
-    penalty_initial: float = 100.0
-    penalty_cold_start: float = 0.0
+    penalty_initial: float = 1e5
+    penalty_cold_start: float = 1e6
     penalty_growth: float = 10.0
     penalty_max: float = 1e8
     multiplier_max: float = 1e8

@@ -154,7 +154,10 @@ def test_warm_start_and_goal_change():
     first = planner.plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], None)
     again = planner.plan(0.0, [0, 0, 0], [0, 0], [3, 4, 0], None)
     assert again.iterations <= first.iterations
-    np.testing.assert_allclose(again.accelerations, first.accelerations, atol=0.05)
+    # the same plan: the same cost, the same first half (the stages the robot follows; the
+    # last ones lie in directions where the cost is nearly flat and may move more)
+    assert again.cost == pytest.approx(first.cost, rel=1e-5)
+    np.testing.assert_allclose(again.accelerations[:10], first.accelerations[:10], atol=0.05)
     other = planner.plan(0.1, [0, 0, 0], [0, 0], [-3, -4, 0], None)
     assert other.states[-1, 1] < 0.0  # re-initialised towards the new goal
     planner.reset()
@@ -223,8 +226,8 @@ def test_cold_start_setting_is_validated_and_both_guesses_solve():
 
 
 def test_cold_start_penalty_starts_a_plan_without_warm_start_and_only_that_one():
-    s = PlannerSettings(horizon=15, workspace=WORKSPACE, penalty_cold_start=1e6,
-                        time_budget_s=10.0)
+    s = PlannerSettings(horizon=15, workspace=WORKSPACE, penalty_initial=100.0,
+                        penalty_cold_start=1e6, time_budget_s=10.0)
     planner = NmpcPlanner(s)
     first = planner.plan(0.0, [0.5, 0.5, 0.9], [0.0, 0.0], [3, 4, 0], OBSTACLES)
     assert first.status == 'converged' and first.penalty >= 1e6
@@ -232,9 +235,11 @@ def test_cold_start_penalty_starts_a_plan_without_warm_start_and_only_that_one()
     assert planner._penalty_next == pytest.approx(first.penalty / s.penalty_growth)
     planner.reset()  # and a cold start again begins at the cold-start value
     assert planner._penalty_next == 1e6
-    default = NmpcPlanner(PlannerSettings(horizon=15, workspace=WORKSPACE, time_budget_s=10.0))
-    assert default._penalty_next == default.settings.penalty_initial
-    assert default.plan(0.0, [0.5, 0.5, 0.9], [0.0, 0.0], [3, 4, 0], OBSTACLES).penalty < 1e6
+    # 0: a cold start begins at penalty_initial
+    same = NmpcPlanner(PlannerSettings(horizon=15, workspace=WORKSPACE, penalty_initial=100.0,
+                                       penalty_cold_start=0.0, time_budget_s=10.0))
+    assert same._penalty_next == 100.0
+    assert same.plan(0.0, [0.5, 0.5, 0.9], [0.0, 0.0], [3, 4, 0], OBSTACLES).penalty < 1e6
 
 
 def test_direction_setting_is_validated_and_both_directions_find_the_same_plan():
@@ -270,3 +275,30 @@ def test_constructor_loads_the_kernels_only_some_plans_call():
     before, after = json.loads(run.stdout.strip().splitlines()[-1])
     assert before == [0] * 6
     assert all(count >= 1 for count in after)
+
+
+def test_plan_pauses_the_garbage_collector_and_restores_its_state(monkeypatch):
+    import gc
+
+    import ppc_ros.planning.planner as planner_module
+    seen = []
+    solve = planner_module.solve_ocp
+
+    def spy(*args):
+        seen.append(gc.isenabled())
+        return solve(*args)
+
+    monkeypatch.setattr(planner_module, 'solve_ocp', spy)
+    planner = NmpcPlanner(PlannerSettings(horizon=15))
+    assert gc.isenabled()
+    planner.plan(0.0, [0, 0, 0], [0, 0], [1, 1, 0], None)
+    assert seen == [False] and gc.isenabled()
+    gc.disable()
+    try:
+        planner.plan(0.1, [0, 0, 0], [0, 0], [1, 1, 0], None)
+        assert not gc.isenabled()  # a caller's choice is kept
+    finally:
+        gc.enable()
+    with pytest.raises(InputError):
+        planner.plan(0.2, [0, 0], [0, 0], [1, 1, 0], None)
+    assert gc.isenabled()  # restored on errors too
