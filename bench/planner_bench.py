@@ -148,16 +148,20 @@ def scenario_settings(scenario, horizon: int, extra: dict | None = None) -> Plan
                                       'workspace': scenario.workspace, **(extra or {})})
 
 
+def variant_settings(settings: PlannerSettings, name: str, args) -> PlannerSettings:
+    """``settings`` with PANOC variant ``name``'s values, then the --planner overrides."""
+    return dataclasses.replace(settings, **{**PANOC_VARIANTS[name], **args.planner})
+
+
 def run(args) -> dict:
     """The benchmark table: one closed loop per (scenario, N, solver)."""
     # unmeasured closed loops first: in one run the first cell's PANOC solves took 1.7× the
     # CPU time of the same solves (same iterations) in a later process (0.22 vs 0.13 ms)
     warm_scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{args.scenarios[0]}.yaml')
     warm_settings = scenario_settings(warm_scenario, args.horizons[0], args.planner)
-    for _, variant in itertools.product(range(args.warmup), PANOC_VARIANTS.values()):
-        closed_loop(NmpcPlanner(dataclasses.replace(warm_settings,
-                                                    **{**variant, **args.planner})),
-                    warm_scenario, args.max_steps, warm_settings.dt)
+    for _, name in itertools.product(range(args.warmup), PANOC_VARIANTS):
+        closed_loop(NmpcPlanner(variant_settings(warm_settings, name, args)), warm_scenario,
+                    args.max_steps, warm_settings.dt)
     results = []
     for name in args.scenarios:
         scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{name}.yaml')
@@ -167,8 +171,7 @@ def run(args) -> dict:
             for solver_name in args.solvers:
                 runs = []
                 if solver_name in PANOC_VARIANTS:
-                    panoc_settings = dataclasses.replace(
-                        settings, **{**PANOC_VARIANTS[solver_name], **args.planner})
+                    panoc_settings = variant_settings(settings, solver_name, args)
                     for _ in range(args.repeats):
                         solver = NmpcPlanner(panoc_settings)
                         # load the numba cache before the loop, as the node does at start-up

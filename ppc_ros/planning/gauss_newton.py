@@ -170,11 +170,11 @@ def gauss_newton_direction(z, g, r, lo, hi, gamma, damping, data, work, d):
         # V_k = Q_xx + KᵀQ_uu K + KᵀQ_ux + Q_uxᵀK, v_k = q_x + KᵀQ_uu kff + Kᵀq_u + Q_uxᵀkff
         k0 = kff[k, 0]
         k1 = kff[k, 1]
+        hk0 = h00 * k0 + h01 * k1
+        hk1 = h01 * k0 + h11 * k1
         for i in range(5):
             a0 = gain[k, 0, i]
             a1 = gain[k, 1, i]
-            hk0 = h00 * k0 + h01 * k1
-            hk1 = h01 * k0 + h11 * k1
             vv[i] = qs[k, i] + qx[i] + a0 * (hk0 + qu0) + a1 * (hk1 + qu1) \
                 + qux[0, i] * k0 + qux[1, i] * k1
         for i in range(5):

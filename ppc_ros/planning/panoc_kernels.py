@@ -178,7 +178,6 @@ def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
             elif u[i] > hi[i]:
                 u[i] = hi[i]
         f = cost_grad(u, data, work, g)
-        mu0 = info[INFO_DAMPING]
         info[INFO_ITERATIONS] = 0.0
         info[INFO_RESIDUAL] = math.inf
         info[INFO_COST] = f
@@ -211,7 +210,7 @@ def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
 
         count = 0
         newest = m - 1
-        mu = mu0 if mu0 > 0.0 else DAMPING_START
+        mu = info[INFO_DAMPING] if info[INFO_DAMPING] > 0.0 else DAMPING_START
         longest = 0
         t_last = 0
         status = MAX_ITERATIONS
