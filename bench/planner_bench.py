@@ -50,7 +50,7 @@ PAPER_TABLE_MS = {15: 1.2, 50: 6.12, 100: 7.80, 150: 8.22}
 # it was tuned with (docs/planner.md); --planner overrides both
 PANOC_VARIANTS = {'panoc': {},
                   'panoc_lbfgs': {'direction': 'lbfgs', 'penalty_initial': 100.0,
-                                  'penalty_cold_start': 0.0}}
+                                  'penalty_cold_start': 0.0, 'penalty_restart': 0.0}}
 DEFAULT_IPOPT_STEPS = {15: 300, 50: 100, 100: 20, 150: 10}
 
 

@@ -112,7 +112,7 @@ _PLANNER_RANGES = {
     'robot_radius': (0.0, 10.0), 'tolerance': (1e-12, 1e3), 'max_iterations': (1, 100000),
     'time_budget_s': (1e-4, 10.0), 'lbfgs_memory': (1, 100),
     'constraint_tolerance': (1e-9, 1.0), 'penalty_initial': (1e-9, 1e12),
-    'penalty_cold_start': (0.0, 1e15),
+    'penalty_cold_start': (0.0, 1e15), 'penalty_restart': (0.0, 1e15),
     'penalty_growth': (1.0, 1e6), 'penalty_max': (1e-9, 1e15),
     'max_outer_iterations': (1, 1000), 'goal_reset_distance': (1e-9, 100.0),
     'multiplier_max': (1e-9, 1e15), 'clearance_margin': (0.0, 1.0),

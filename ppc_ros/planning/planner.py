@@ -47,17 +47,22 @@ class NmpcPlanner:
     """Plans (a_v, a_ω) over N stages for the reference robot; warm-started between calls.
 
     Warm start: the previous solution shifted by round((t − t_prev)/dt) stages, its last
-    stage repeated; dropped (cold start, penalty back to ``penalty_cold_start``, by default
-    ``penalty_initial``) when the
-    goal moves by more than ``goal_reset_distance``, time goes backwards, the shift is ≥ N,
-    or after a fallback. The ALM multipliers are warm-started the same way (shifted per
-    stage; kept while the obstacle count is unchanged). The penalty restarts, bounded to
-    [penalty_initial, penalty_max], at c_prev/growth after a plan that ended feasible
-    (violation ≤ constraint_tolerance, converged or not) and at c_prev after one that ended
-    within 100·constraint_tolerance of feasibility; after an ``infeasible`` plan or a larger
-    violation penalty and multipliers restart from ``penalty_initial`` and 0, so neither can
-    compound across failed solves. Without a warm start the guess is
-    ``ocp_kernels.pursuit_guess`` (``cold_start='pursuit'``) or u = 0.
+    stage repeated; dropped (cold start: ``cold_start`` guess, penalty
+    ``penalty_cold_start``, by default 1e6, no multipliers) when the goal moves by more than
+    ``goal_reset_distance``, time goes backwards, the shift is ≥ N, or after a non-finite
+    solve. After a plan that published a fallback candidate the next solve restarts from
+    that candidate, shifted like a warm start (the robot follows it), at ``penalty_restart``
+    without multipliers: the unfinished iterate it replaced is typically stuck in an
+    infeasible local minimum of the augmented Lagrangian. It does so after the 1st, 2nd,
+    4th, 8th, ... fallback in a row; after the others the solve continues the unfinished
+    iterate (unshifted, same penalty and multipliers), so a solve that needs many budgets
+    still gets them. The ALM multipliers are otherwise warm-started like the inputs
+    (shifted per stage; kept while the obstacle count is unchanged). The penalty restarts,
+    bounded to [penalty_initial, penalty_max], at c_prev/growth after a plan that ended
+    feasible (violation ≤ constraint_tolerance, converged or not) and at c_prev after one
+    that ended within 100·constraint_tolerance of feasibility; after an ``infeasible`` plan
+    or a larger violation penalty and multipliers restart from ``penalty_initial`` and 0, so
+    neither can compound across failed solves.
     """
 
     def __init__(self, settings: PlannerSettings | None = None) -> None:
@@ -81,6 +86,9 @@ class NmpcPlanner:
         self._allocate_obstacles(_INITIAL_OBSTACLE_CAPACITY)
         self._use_turn_rate = s.obstacle_model == 'constant_turn_rate'
         self._cold_penalty = s.penalty_cold_start or s.penalty_initial
+        self._restart_penalty = s.penalty_restart or s.penalty_initial
+        # the fallback candidate the last plan published (None: it published the solve)
+        self._fallback_u: NDArray[np.float64] | None = None
         # the kernel's deadline keeps 2 ms (at most a fifth of the budget) for the fallback
         # candidates and packing the Plan, counted from the start of plan()
         budget_ns = int(s.time_budget_s * 1e9)
@@ -133,7 +141,9 @@ class NmpcPlanner:
     def reset(self) -> None:
         """Drop the warm start (next plan starts from u = 0 at the initial penalty)."""
         self._has_warm = False
-        self._published_fallback = False
+        self._fallback_u = None
+        # fallback plans published in a row
+        self._fallback_run = 0
         self._t_prev = 0.0
         self._goal_prev = np.full(3, np.nan)
         self._penalty_next = self._cold_penalty
@@ -150,10 +160,6 @@ class NmpcPlanner:
                  or abs(math.remainder(goal[2] - self._goal_prev[2], 2 * math.pi))
                  > s.goal_reset_distance)
         shift = round((t - self._t_prev) / s.dt) if not moved else 0
-        if self._published_fallback and shift > 0:
-            # the robot followed a fallback, not the solve's first stages: the unfinished
-            # iterate, unshifted, is the closer guess (it keeps the solver's progress)
-            shift = 0
         if moved or shift < 0 or shift >= n or not ok.all_finite(self._u):
             if s.cold_start == 'pursuit':
                 ok.pursuit_guess(self._data, self._u)
@@ -161,6 +167,23 @@ class NmpcPlanner:
                 self._u[:] = 0.0
             self._penalty_next = self._cold_penalty
             self._multiplier_count = None
+            return
+        if self._fallback_u is not None:
+            run = self._fallback_run
+            if run & (run - 1) == 0:
+                # the 1st, 2nd, 4th, 8th, ... fallback in a row: restart from it. The robot
+                # follows it, and the unfinished iterate it replaced is typically stuck in an
+                # infeasible local minimum (paper_linear N ≥ 100: always continued, 11–37
+                # ticks at the budget in 12 of 28 closed loops)
+                self._u[:] = self._fallback_u
+                self._penalty_next = self._restart_penalty
+                self._multiplier_count = None
+                if shift > 0:
+                    _shift_rows(self._u.reshape(n, 2), shift)
+            # else continue the unfinished solve, unshifted (the robot followed the fallback,
+            # not its first stages): between restarts ever longer, so a solve that needs
+            # many budgets still gets them (restarted after every fallback, L-BFGS never left
+            # the start of paper_static N = 100: 400 fallbacks in 400 ticks)
         elif shift > 0:
             _shift_rows(self._u.reshape(n, 2), shift)
             if self._multiplier_count is not None:
@@ -239,21 +262,20 @@ class NmpcPlanner:
                         residual=math.nan, cost=math.nan, max_violation=math.nan,
                         solve_time_s=time.perf_counter() - start)
         self._has_warm = True
-        self._published_fallback = False
+        self._fallback_u = None
         penalty = float(out[ok.O_PENALTY])
         violation = float(out[ok.O_VIOLATION])
         if code != pk.CONVERGED and violation > s.fallback_violation \
                 and self._needs_fallback():
             safer = self._safer_candidate(velocity, violation)
-            self._published_fallback = safer is not None
             if safer is not None:
-                # publish the safer candidate; the solve's own iterate stays the warm start
-                # (its progress carries over to the next plan)
-                u_safe = safer[0]
+                # publish the safer candidate; the next solve restarts from it or continues
+                # this one (same penalty and multipliers; see _initial_guess)
+                u_safe, self._fallback_u = safer[0], safer[0]
+                self._fallback_run += 1
                 states = np.empty_like(self._states)
                 ok.rollout(u_safe, d, states)
                 self._save_multipliers(count)
-                # unfinished: continue the ALM where it stopped (same penalty)
                 self._penalty_next = min(max(penalty, s.penalty_initial), s.penalty_max)
                 return Plan(times=t + s.dt * np.arange(self._n + 1),
                             states=states[:, :3].copy(), velocities=states[:, 3:].copy(),
@@ -263,6 +285,7 @@ class NmpcPlanner:
                             cost=float(ok.ocp_cost_no_penalty(u_safe, d)),
                             max_violation=safer[1], solve_time_s=time.perf_counter() - start,
                             penalty=0.0, outer_iterations=int(out[ok.O_OUTER]))
+        self._fallback_run = 0
         if code == ok.INFEASIBLE or violation > _RESET_VIOLATION_FACTOR * s.constraint_tolerance:
             # far from feasible: multipliers and penalty say nothing useful about the next plan
             self._penalty_next = s.penalty_initial

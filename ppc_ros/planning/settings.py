@@ -68,7 +68,8 @@ class PlannerSettings:
             step by a Riccati recursion, O(N): 20–250 iterations where L-BFGS took
             1 000–5 800 in obstacle encounters; default) or 'lbfgs' (PANOC's quasi-Newton
             direction on the fixed-point residual, memory lbfgs_memory; use it with
-            penalty_initial 100 and penalty_cold_start 0, the values it was tuned with).
+            penalty_initial 100, penalty_cold_start 0 and penalty_restart 0, the values it
+            was tuned with).
             The defaults meet every solve-time target of bench/planner_bench.py; L-BFGS
             does not (docs/planner.md).
         constraint_tolerance: accepted maximum violation of the penalised constraints
@@ -80,6 +81,12 @@ class PlannerSettings:
             [penalty_initial, penalty_max]; 1e6: without warm multipliers a long horizon
             then needs fewer outer iterations — paper_linear N = 150 p90 29 → 0.9 ms; 1e6
             as the floor too deadlocked paper_static N = 15 in front of an obstacle).
+        penalty_restart: c of a plan that restarts from the fallback candidate the previous
+            plan published (after the 1st, 2nd, 4th, ... fallback in a row; no multipliers;
+            0 = penalty_initial, else in (0, penalty_max]). 1e4: from that feasible guess a
+            soft start keeps the plan out of the infeasible local minimum the replaced
+            iterate sat in; paper_linear N = 100 / 150, 14 closed loops each: at most 8
+            ticks over 12 ms per loop, against up to 37 when the iterate was continued.
         penalty_growth: factor on c after an outer iteration that did not cut the ALM
             criterion to a quarter (> 1).
         penalty_max: bound on c (≥ penalty_initial).
@@ -127,6 +134,7 @@ class PlannerSettings:
     constraint_tolerance: float = 1e-3
     penalty_initial: float = 1e5
     penalty_cold_start: float = 1e6
+    penalty_restart: float = 1e4
     penalty_growth: float = 10.0
     penalty_max: float = 1e8
     multiplier_max: float = 1e8
@@ -182,6 +190,12 @@ class PlannerSettings:
                               f'penalty_max] = [{self.penalty_initial}, {self.penalty_max}], '
                               f'got {value!r}')
         setf('penalty_cold_start', float(value))
+        value = self.penalty_restart
+        if not isinstance(value, (int, float)) or isinstance(value, bool) \
+                or not math.isfinite(value) or not 0.0 <= value <= self.penalty_max:
+            raise ConfigError(f'penalty_restart: expected 0 or a number in (0, penalty_max] = '
+                              f'(0, {self.penalty_max}], got {value!r}')
+        setf('penalty_restart', float(value))
         setf('q_pose', _vector('q_pose', self.q_pose, 3))
         setf('q_velocity', _vector('q_velocity', self.q_velocity, 2))
         setf('r_accel', _vector('r_accel', self.r_accel, 2))

@@ -11,6 +11,8 @@ import pytest
 
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.planning import NmpcPlanner, PlannerSettings, braking_plan
+from ppc_ros.planning import ocp_kernels as ok
+from ppc_ros.planning import planner as planner_module
 
 OBSTACLES = np.array([[1.2, 1.6, 0.0, 0.0, 0.2], [2.0, 3.0, 0.0, 0.0, 0.2]])
 WORKSPACE = (-0.5, 3.5, -0.5, 4.5)
@@ -23,6 +25,7 @@ WORKSPACE = (-0.5, 3.5, -0.5, 4.5)
     ('penalty_max', 1.0), ('workspace', (0.0, 0.5, 0.0, 5.0)), ('obstacle_model', 'magic'),
     ('robot_radius', -0.1), ('tolerance', 0.0), ('penalty_cold_start', 50.0),
     ('penalty_cold_start', 1e9), ('penalty_cold_start', -1.0), ('direction', 'newton'),
+    ('penalty_restart', -1.0), ('penalty_restart', 1e9), ('penalty_restart', math.nan),
 ])
 def test_settings_reject_bad_values_naming_the_field(field, value):
     with pytest.raises(ConfigError, match=field):
@@ -240,6 +243,53 @@ def test_cold_start_penalty_starts_a_plan_without_warm_start_and_only_that_one()
                                        penalty_cold_start=0.0, time_budget_s=10.0))
     assert same._penalty_next == 100.0
     assert same.plan(0.0, [0.5, 0.5, 0.9], [0.0, 0.0], [3, 4, 0], OBSTACLES).penalty < 1e6
+
+
+def test_plan_after_a_published_fallback_restarts_from_it(monkeypatch):
+    """The robot follows the fallback: the next solve starts from it, soft, without multipliers.
+
+    After the 1st, 2nd, 4th, 8th, ... fallback in a row; after the others it continues the
+    unfinished solve (unshifted, same penalty), so a solve needing many budgets gets them.
+    """
+    s = PlannerSettings(horizon=19, max_iterations=1, penalty_restart=5e3)
+    planner = NmpcPlanner(s)
+    # on the straight line to the goal: the pursuit guess runs through it, braking does not
+    block = np.array([[1.0, 0.0, 0.0, 0.0, 0.3]])
+    first = planner.plan(0.0, [0, 0, 0], [0.3, 0.0], [3, 0, 0], block)
+    assert first.status == 'fallback' and first.max_violation <= s.constraint_tolerance
+    calls = []
+    solve = planner_module.solve_ocp
+
+    def spy(u, lo, hi, data, *args):
+        count = args[7]
+        base = ok.D_HEADER + count * (s.horizon + 1) * 2 + count
+        calls.append((u.copy(), args[12], data[base:base + 6 * s.horizon
+                                              + count * s.horizon].copy()))
+        return solve(u, lo, hi, data, *args)
+
+    monkeypatch.setattr(planner_module, 'solve_ocp', spy)
+    state = (first.states[1], first.velocities[1], [3, 0, 0], block)
+    planner.plan(0.1, *state)
+    guess, penalty, multipliers = calls[-1]
+    shifted = np.vstack([first.accelerations[1:], first.accelerations[-1:]])
+    np.testing.assert_array_equal(guess, shifted.reshape(-1))
+    assert penalty == 5e3
+    assert not multipliers.any()
+    # the rule on the count of fallbacks in a row (what a run of failed solves leaves)
+    for run, restarts in ((2, True), (3, False), (4, True), (5, False), (8, True)):
+        planner._fallback_u, planner._fallback_run = first.accelerations.reshape(-1), run
+        planner._t_prev, planner._goal_prev = 0.0, np.array([3.0, 0.0, 0.0])
+        unfinished, c_prev = planner._u.copy(), planner._penalty_next
+        planner.plan(0.1, *state)
+        guess, penalty, _ = calls[-1]
+        if restarts:
+            np.testing.assert_array_equal(guess, shifted.reshape(-1))
+            assert penalty == 5e3
+        else:
+            np.testing.assert_array_equal(guess, unfinished)
+            assert penalty == c_prev
+    # 0 = penalty_initial
+    assert NmpcPlanner(PlannerSettings(penalty_restart=0.0))._restart_penalty == 1e5
 
 
 def test_direction_setting_is_validated_and_both_directions_find_the_same_plan():
