@@ -139,7 +139,7 @@ class NmpcPlanner:
             d[ok.D_WS:ok.D_WS + 4] = s.workspace
 
     def reset(self) -> None:
-        """Drop the warm start (next plan starts from u = 0 at the initial penalty)."""
+        """Drop the warm start: the next plan is a cold start (see the class docstring)."""
         self._has_warm = False
         self._fallback_u = None
         # fallback plans published in a row
@@ -167,6 +167,7 @@ class NmpcPlanner:
                 self._u[:] = 0.0
             self._penalty_next = self._cold_penalty
             self._multiplier_count = None
+            self._fallback_run = 0  # a new problem: its first fallback restarts again
             return
         if self._fallback_u is not None:
             run = self._fallback_run
