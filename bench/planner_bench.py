@@ -159,7 +159,8 @@ def run(args) -> dict:
     # CPU time of the same solves (same iterations) in a later process (0.22 vs 0.13 ms)
     warm_scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{args.scenarios[0]}.yaml')
     warm_settings = scenario_settings(warm_scenario, args.horizons[0], args.planner)
-    for _, name in itertools.product(range(args.warmup), PANOC_VARIANTS):
+    variants = [name for name in PANOC_VARIANTS if name in args.solvers]
+    for _, name in itertools.product(range(args.warmup), variants):
         closed_loop(NmpcPlanner(variant_settings(warm_settings, name, args)), warm_scenario,
                     args.max_steps, warm_settings.dt)
     results = []

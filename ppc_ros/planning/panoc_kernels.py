@@ -254,24 +254,24 @@ def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
 
             if use_direction:
                 direction(u, g, r, lo, hi, gamma, mu * lip, data, work, d)
-            elif it > 1:
-                # L-BFGS memory update with the last step
-                ss = 0.0
-                sy = 0.0
-                j = (newest + 1) % m
-                for i in range(n):
-                    si = u[i] - u_prev[i]
-                    yi = r[i] - r_prev[i]
-                    mem_s[j, i] = si
-                    mem_y[j, i] = yi
-                    ss += si * si
-                    sy += si * yi
-                if ss > 0.0 and sy >= 1e-8 * math.sqrt(rr) * ss:
-                    mem_rho[j] = 1.0 / sy
-                    newest = j
-                    if count < m:
-                        count += 1
-            if not use_direction:
+            else:
+                if it > 1:
+                    # L-BFGS memory update with the last step
+                    ss = 0.0
+                    sy = 0.0
+                    j = (newest + 1) % m
+                    for i in range(n):
+                        si = u[i] - u_prev[i]
+                        yi = r[i] - r_prev[i]
+                        mem_s[j, i] = si
+                        mem_y[j, i] = yi
+                        ss += si * si
+                        sy += si * yi
+                    if ss > 0.0 and sy >= 1e-8 * math.sqrt(rr) * ss:
+                        mem_rho[j] = 1.0 / sy
+                        newest = j
+                        if count < m:
+                            count += 1
                 lbfgs_direction(r, d, mem_s, mem_y, mem_rho, mem_alpha, count, newest)
 
             tau = 1.0
