@@ -68,7 +68,13 @@ from ppc_ros.nodes.settings_params import (
     with_default_params_file,
 )
 from ppc_ros.planning import NmpcPlanner, PlannerSettings
-from ppc_ros.planning_supervisor import NO_GOAL, NO_ODOMETRY, PlanningPolicy, PlanningSupervisor
+from ppc_ros.planning_supervisor import (
+    NO_GOAL,
+    NO_ODOMETRY,
+    PlanDecision,
+    PlanningPolicy,
+    PlanningSupervisor,
+)
 
 NAME = 'planner'
 SUMMARY = (
@@ -365,13 +371,12 @@ class PlannerNode(Node):
         if d.plan is None:
             self._warn('no_plan', f'no plan at t={t_ns * 1e-9:.3f} s: {d.fallback_reason}')
             self._diag_pub.publish(diagnostic_array(
-                t_ns, NAME, WARN, NO_ODOMETRY, {'fallback_reason': NO_ODOMETRY}))
+                t_ns, NAME, WARN, NO_ODOMETRY, self._diagnostic_values(d)))
             return
         self._last_plan_t = t_ns
         self._traj_pub.publish(plan_to_trajectory_cdr(d.t_ns, d.plan, self._frame))
         if self._values['publish_path']:
             self._path_pub.publish(plan_to_path_cdr(d.t_ns, d.plan, self._frame))
-        solved = d.solved
         status = str(d.plan.status)
         if d.fallback_reason and d.fallback_reason != NO_GOAL:
             level, message = WARN, f'braking: {d.fallback_reason}'
@@ -384,22 +389,28 @@ class PlannerNode(Node):
         else:
             level = OK if status == 'converged' else WARN
             message = status
+        self._diag_pub.publish(diagnostic_array(d.t_ns, NAME, level, message,
+                                                self._diagnostic_values(d)))
+
+    def _diagnostic_values(self, d: PlanDecision) -> dict[str, object]:
+        """The key/values of every planner diagnostic: the same keys with or without a plan."""
+        solved = d.solved
         nan = math.nan
-        self._diag_pub.publish(diagnostic_array(d.t_ns, NAME, level, message, {
-            'status': status,
+        return {
+            'status': str(d.plan.status) if d.plan is not None else 'not run',
             'solver_status': str(solved.status) if solved is not None else 'not run',
             'solve_time_ms': 1e3 * float(solved.solve_time_s) if solved is not None else 0.0,
             'iterations': int(solved.iterations) if solved is not None else 0,
             'residual': float(solved.residual) if solved is not None else nan,
             'max_violation': float(solved.max_violation) if solved is not None else nan,
             'cost': float(solved.cost) if solved is not None else nan,
-            'horizon': int(d.plan.horizon),
+            'horizon': int(d.plan.horizon if d.plan is not None else self._sup.settings.horizon),
             'fallback_reason': d.fallback_reason,
             'warning': d.warning,
             'start': d.start,
             'obstacles': int(d.obstacles.shape[0]),
             'goal': '' if self._sup.goal is None else repr(self._sup.goal.tolist()),
-        }))
+        }
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -99,6 +99,11 @@ def realtime(ros_env):
 
 def test_realtime_plans_at_rate_on_sim_time(realtime):
     proc, tn, drv = realtime
+    for _ in range(100):  # the clock runs, no odometry yet: 'no odometry' diagnostics
+        drv.step(10, odom_on=False)
+        if any(v['status'] == 'not run' for v in diag_values(tn)):
+            break
+    assert any(v['fallback_reason'] == 'no odometry' for v in diag_values(tn))
     tn.publish('/goal_pose', goal_msg(0, (3.0, 4.0, 0.0)))
     traj = tn.received['/reference_trajectory']
     for _ in range(100):  # until discovery has delivered odometry and a first plan came
@@ -124,7 +129,10 @@ def test_realtime_plans_at_rate_on_sim_time(realtime):
     # 0.3 rad to the odometry, else from the odometry (0, 0, 0)
     start = a.states[0]
     assert np.hypot(start[0], start[1]) < 0.1 and abs(start[2]) < 0.3, start
-    starts = [v['start'] for v in diag_values(tn)]
+    diags = diag_values(tn)
+    # every planner diagnostic (before odometry arrived too) carries the same keys
+    assert len({tuple(sorted(v)) for v in diags}) == 1, [sorted(v) for v in diags]
+    starts = [v['start'] for v in diags if v['status'] != 'not run']
     assert set(starts) <= {'reference', 'odometry'} and 'reference' in starts, starts
     assert np.all(np.diff(a.offsets_ns) == TICK)
     assert len(tn.received['/plan']) >= 15
