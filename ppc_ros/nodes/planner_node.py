@@ -110,6 +110,9 @@ NODE_SPECS = [
     ParamSpec('frame_id', 'odom', 'world frame of odometry, goal, obstacles and plans',
               read_only=True),
     ParamSpec('publish_path', True, 'also publish /plan (nav_msgs/Path)'),
+    ParamSpec('goal', [], 'goal [x, y, theta] in frame_id held from start-up (a restarted '
+              'planner resumes it; /goal_pose replaces it; empty: wait for /goal_pose)',
+              'm, m, rad', read_only=True),
 ]
 
 _PLANNER_RANGES = {
@@ -170,6 +173,11 @@ class PlannerNode(Node):
         planner = NmpcPlanner(settings)
         self._warm_up(planner, settings)
         self._sup = PlanningSupervisor(planner, settings, policy)
+        if v['goal'] is not None:
+            reason = self._sup.set_goal(v['goal'])
+            if reason:
+                raise ParameterError(f"parameter 'goal': {reason}")
+            self.get_logger().info(f'goal set from parameter: {v["goal"]}')
 
         self._odom_raw: bytes | None = None
         self._odom_raw_t = -1
@@ -303,13 +311,22 @@ class PlannerNode(Node):
         else:
             self.get_logger().info(f'goal set: {goal.tolist()}')
 
+    _obstacle_count = 0  # obstacles in the last accepted /obstacles cloud
+
     def _on_obstacles(self, msg: PointCloud2) -> None:
+        """Store the cloud; an empty one is legal ("no obstacles") but logged after non-empty."""
         try:
             t_ns, arr, _ = pointcloud_to_obstacles(msg, self._frame)
             self._sup.set_obstacles(t_ns, arr)
         except InputError as exc:
             self._warn('obstacles', f'obstacles ignored (last good kept): {exc}')
             return
+        count, previous = int(arr.shape[0]), self._obstacle_count
+        self._obstacle_count = count
+        if count == 0 and previous > 0:
+            self._warn('obstacles_empty',
+                       f'{self._obstacle_topic}: empty cloud at t={t_ns * 1e-9:.3f} s after '
+                       f'{previous} obstacle(s): planning with no obstacles')
         self._service_pending()
 
     # --- planning ticks -------------------------------------------------------------------

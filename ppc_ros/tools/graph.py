@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ppc_ros.errors import ConfigError
+from ppc_ros.errors import BagError, ConfigError, PpcError
 from ppc_ros.nodes.common import take_waiting
 from ppc_ros.sim import TS_NS, build
 from ppc_ros.tools.procs import ProcessGroup, ShmTracker, claim_domain_id, cpu_seconds
@@ -54,6 +54,7 @@ from ppc_ros.tools.sim_cli import (
     print_summary,
     summary_exit_code,
 )
+from ppc_ros.tools.supervise import Launch, NodeDiedError, SupervisionPolicy, Supervisor
 
 __all__ = ['main', 'DeliveryBudget', 'GraphRun', 'NODES', 'TOPIC_EXPECTATIONS', 'run_graph']
 
@@ -98,8 +99,24 @@ EXIT_TIMEOUT = 3  # the graph did not come up, stalled or a node died
 LOCKSTEP_WAIT_S = 20.0
 
 
-class GraphError(RuntimeError):
-    """The graph did not come up, stalled, or a node died; the message says which and why."""
+class GraphError(PpcError):
+    """The graph did not come up, stalled, or a node died; the message says which and why.
+
+    ``summary`` and ``info`` hold what the run had when it ended (the summary of the bag
+    recorded so far and the run's :class:`GraphRun`), or None.
+    """
+
+    def __init__(self, message: str, summary: dict | None = None,
+                 info: GraphRun | None = None) -> None:
+        super().__init__(message)
+        self.summary = summary
+        self.info = info
+
+
+class GraphInterruptedError(GraphError):
+    """Ctrl-C, SIGTERM or SIGHUP ended the run; ``exit_code`` is 130 or 128 + the signal."""
+
+    exit_code = 130
 
 
 # Topics that only viewers and bags consume; the loop's own (/odom, /joint_states,
@@ -180,6 +197,9 @@ class GraphRun:
     removed_shm: list | None = None
     leftover_shm: list | None = None
     subscribers: dict | None = None  # topic -> subscriptions at run start (ppc-graph's too)
+    events: list | None = None  # supervision: (wall s since start, node, what happened)
+    respawns: dict | None = None  # node -> times it was respawned
+    recovered_bag: str = ''  # the reindex report when the recorder left no finished bag
 
 
 def _run_id(scenario_name: str) -> str:
@@ -313,6 +333,7 @@ class Probe:
             self._watch_topic = '/diagnostics'
         self.watch_sub = self.node.create_subscription(
             self._watch_type, self._watch_topic, lambda _m: None, latest, raw=True)
+        self.heartbeats: dict[str, float] = {}  # node -> wall time of its newest diagnostics
 
     def monitor_deadlines(self, period_s: float) -> None:
         """Real-time mode: measure the controller's latency per step from middleware stamps.
@@ -450,7 +471,9 @@ class Probe:
                 t_ns, statuses = cdr.diagnostics(raw)
             except Exception:  # noqa: BLE001, S112 - a malformed message is skipped
                 continue
+            now = time.monotonic()
             for _, name, values in statuses:
+                self.heartbeats[name] = now
                 if name != 'plant' or (newest is not None and t_ns <= newest[0]):
                     continue
                 try:
@@ -615,6 +638,8 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
         'control_period': TS_NS * 1e-9,
         'obstacle_period': period if mode == 'lockstep' else 0.0,
         'obstacle_wait_timeout': LOCKSTEP_WAIT_S,
+        # the mission's goal: a respawned planner resumes it without a new /goal_pose
+        'goal': [float(v) for v in sc.goal],
         **settings_values(c.planner_settings),
     }
     recorder = {
@@ -821,19 +846,32 @@ def run_graph(
     executor: str = 'events',
     settle_s: float = 1.5,
     budget: DeliveryBudget | None = None,
+    respawn: bool | None = None,
+    max_respawns: int = 3,
+    heartbeat_timeout_s: float | None = None,
 ) -> tuple[dict, GraphRun]:
     """Run ``scenario`` on the DDS graph; return (summary from the bag, run info).
 
     ``budget`` chooses the per-step deliveries (default :class:`DeliveryBudget`: viewer
-    topics at 20 Hz, the watcher on the plant's /diagnostics).
+    topics at 20 Hz, the watcher on the plant's /diagnostics). ``respawn`` (default: on in
+    real-time mode, off in lockstep, where a new node could not replay the steps it missed)
+    starts a dead planner, controller or obstacle node again, at most ``max_respawns`` times
+    each; ``heartbeat_timeout_s`` (wall s; default real time max(1, 1/rate) s, lockstep 0 =
+    off) reports a node whose ``/diagnostics`` stopped (:mod:`ppc_ros.tools.supervise`).
 
     Raises:
         ConfigError: bad scenario or override (nothing was started).
-        GraphError: the graph did not come up, stalled, or a node died (everything stopped).
+        GraphError: the graph did not come up, stalled, or a node died (everything stopped);
+            its ``summary`` is the bag's summary up to then when the loop had started.
 
     """
     overrides = dict(overrides or {})
     budget = budget or DeliveryBudget()
+    realtime = mode == 'realtime'
+    policy = SupervisionPolicy(
+        respawn=realtime if respawn is None else bool(respawn), max_respawns=max_respawns,
+        stall_timeout_s=(max(1.0, 1.0 / rate) if realtime else 0.0)
+        if heartbeat_timeout_s is None else heartbeat_timeout_s)
     if mode == 'realtime':
         overrides.setdefault('sim.deterministic', False)  # a real-time graph keeps its budget
     c = build(scenario, overrides)
@@ -853,9 +891,23 @@ def run_graph(
     params_file = log_dir / 'params.yaml'
     write_params_file(params_file, node_parameters(c, mode, rate, bag, budget))
     group = ProcessGroup()
+    launches: dict[str, Launch] = {}
+    supervisor = Supervisor(group, launches, policy, _log)
     shm = ShmTracker(lock.domain_id)
     probe: Probe | None = None
     stopped = False
+    error: GraphError | None = None
+    loop_started = False
+    last_t = -1
+    run_wall = 0.0
+
+    def start(node: str) -> None:
+        launch = Launch(node_command(node, params_file, uses_sim_time(node, mode), executor),
+                        env, log_dir, nice=budget.recorder_nice if node == 'recorder' else 0,
+                        cpus=frozenset(budget.cpus(node) or ()) or None)
+        launches[node] = launch
+        group.start(node, launch.argv, env, log_dir / f'{node}.log', nice=launch.nice,
+                    cpus=launch.cpus)
 
     def stop_all() -> None:
         nonlocal stopped
@@ -897,16 +949,12 @@ def run_graph(
         # SIGCONT it first had to catch up with the discovery it missed, 0.2-3 s here.)
         others = [n for n in NODES if n != 'plant']
         for node in others:
-            group.start(
-                node, node_command(node, params_file, uses_sim_time(node, mode), executor), env,
-                log_dir / f'{node}.log', nice=budget.recorder_nice if node == 'recorder' else 0,
-                cpus=budget.cpus(node))
+            start(node)
         probe = Probe(lock.domain_id, budget.watch)
         wait_ready(probe, group, others, BEFORE_PLANT, startup_timeout_s)
         probe.send_goal(sc.goal, timeout_s=10.0)
         # (Real time: the plant's timer starts stepping at once, so holding gates nothing.)
-        group.start('plant', node_command('plant', params_file, False, executor), env,
-                    log_dir / 'plant.log', cpus=budget.cpus('plant'))
+        start('plant')
         wait_ready(probe, group, list(NODES), WITH_PLANT, startup_timeout_s)
         if mode == 'lockstep':
             time.sleep(settle_s)
@@ -921,10 +969,12 @@ def run_graph(
         cpu0['ppc-graph'] = time.process_time()
         run_wall0 = time.monotonic()
         watcher = Watcher(c)
-        last_t, last_progress = -1, time.monotonic()
+        last_progress = time.monotonic()
         first = None  # (t_ns, wall) of the first state after t_0
+        loop_started = True
+        supervisor.arm()
         while True:
-            _check_children(group)
+            supervisor.poll(probe.heartbeats)
             probe.drain_deadlines()
             state = probe.latest_state()
             now = time.monotonic()
@@ -956,18 +1006,54 @@ def run_graph(
                       for ch in group.children}
         info.cpu_s['ppc-graph'] = time.process_time() - cpu0['ppc-graph']
         shm.scan(ch.pid for ch in group.children if ch.alive())
+    except NodeDiedError as exc:
+        error = GraphError(str(exc))
+    except GraphError as exc:
+        error = exc
+    except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C; SIGTERM/SIGHUP (handlers)
+        error = GraphInterruptedError('interrupted; every node stopped')
+        error.exit_code = 130 if isinstance(exc, KeyboardInterrupt) else int(exc.code or 1)
     finally:
         stop_all()
         atexit.unregister(stop_all)
         for sig, handler in old_handlers.items():
             with contextlib.suppress(ValueError, OSError):
                 signal.signal(sig, handler)
-    if not (bag / 'metadata.yaml').is_file():
-        raise GraphError(f'the recorder left no bag at {bag} (log: {log_dir / "recorder.log"})')
+        info.events = [(round(t - wall0, 3), node, what) for t, node, what in supervisor.events]
+        info.respawns = dict(supervisor.respawns)
+    if error is None and not (bag / 'metadata.yaml').is_file():
+        error = GraphError(f'the recorder left no finished bag at {bag} '
+                           f'(log: {log_dir / "recorder.log"})')
+    if error is not None:
+        error.info = info
+        if loop_started:
+            error.summary = _partial_summary(c, bag, info, time.monotonic() - wall0, last_t)
+        raise error
     summary = _summary_from_bag(c, bag, run_wall, last_t)
     if info.deadlines is not None:
         summary['controller_deadlines'] = info.deadlines
     return summary, info
+
+
+def _partial_summary(c, bag: Path, info: GraphRun, wall_s: float, last_t: int) -> dict | None:
+    """The summary of what a failed run recorded; reindexes a bag its recorder left unfinished.
+
+    None (and a log line saying why) when nothing could be read.
+    """
+    from ppc_ros.bags.reindex import reindex
+
+    if not (bag / 'metadata.yaml').is_file():
+        try:
+            info.recovered_bag = reindex(bag).describe()
+        except (BagError, OSError) as exc:
+            _log(f'no summary: the bag could not be recovered: {exc}')
+            return None
+        _log(f'the recorder left an unfinished bag; {info.recovered_bag}')
+    try:
+        return _summary_from_bag(c, bag, wall_s, last_t)
+    except (BagError, ConfigError, OSError, ValueError) as exc:
+        _log(f'no summary from {bag}: {exc}')
+        return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -1000,9 +1086,21 @@ def main(argv: Sequence[str] | None = None) -> int:
                         'step); /odom, /joint_states and /wheel_torque always every step')
     parser.add_argument('--startup-timeout', type=float, default=90.0,
                         help='seconds to wait for the graph to come up (default 90)')
+    parser.add_argument('--respawn', action=argparse.BooleanOptionalAction, default=None,
+                        help='start a dead planner, controller or obstacle node again '
+                        '(default: on with --realtime, off with --lockstep)')
+    parser.add_argument('--max-respawns', type=int, default=3,
+                        help='respawns per node before its death ends the run (default 3)')
+    parser.add_argument('--heartbeat-timeout', type=float, default=None,
+                        help='report a node whose /diagnostics stopped for this many wall '
+                        'seconds (default: real time max(1, 1/rate) s; lockstep off)')
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     if not (args.rate > 0.0):
         parser.error(f'--rate must be > 0, got {args.rate}')
+    if args.max_respawns < 0:
+        parser.error(f'--max-respawns must be >= 0, got {args.max_respawns}')
+    if args.heartbeat_timeout is not None and not (args.heartbeat_timeout >= 0.0):
+        parser.error(f'--heartbeat-timeout must be >= 0 s, got {args.heartbeat_timeout}')
     # Fast DDS writes its own log lines to file descriptor 1; keep stdout for the summary
     # (so ``--json`` output parses) by pointing fd 1 at stderr while DDS runs.
     sys.stdout.flush()
@@ -1021,24 +1119,37 @@ def _main(args: argparse.Namespace, summary_out) -> int:
             bag_root=args.bag_dir, domain_id=args.domain_id,
             startup_timeout_s=args.startup_timeout, executor=args.executor,
             budget=DeliveryBudget(viewer_divider=args.viewer_divider),
+            respawn=args.respawn, max_respawns=args.max_respawns,
+            heartbeat_timeout_s=args.heartbeat_timeout,
         )
     except ConfigError as exc:
         print(f'ppc-graph: error: {exc}', file=sys.stderr)
         return 2
     except GraphError as exc:
-        print(f'ppc-graph: error: {exc}', file=sys.stderr)
-        return EXIT_TIMEOUT
+        interrupted = isinstance(exc, GraphInterruptedError)
+        print(f'ppc-graph: {"" if interrupted else "error: "}{exc}', file=sys.stderr)
+        if exc.info is not None:
+            _report(exc.summary, exc.info, args.json, summary_out)
+        return exc.exit_code if interrupted else EXIT_TIMEOUT
     except KeyboardInterrupt:
         print('ppc-graph: interrupted; every node stopped', file=sys.stderr)
         return 130
-    with contextlib.redirect_stdout(summary_out):
-        print_summary(summary, args.json)
-        if not args.json:
-            print(f'\nbag: {info.bag}\nfigures: ppc-bag plot {info.bag} '
-                  f'(PNG files go to {info.bag / "plots"})')
+    _report(summary, info, args.json, summary_out)
+    return summary_exit_code(summary)
+
+
+def _report(summary: dict | None, info: GraphRun, as_json: bool, out) -> None:
+    """Print the summary (when there is one) and the bag path."""
+    with contextlib.redirect_stdout(out):
+        if summary is not None:
+            print_summary(summary, as_json)
+        if not as_json:
+            bag = info.bag if info.bag.exists() else None
+            print(f'\nbag: {bag or "none (nothing was recorded)"}')
+            if bag is not None:
+                print(f'figures: ppc-bag plot {bag} (PNG files go to {bag / "plots"})')
     if info.leftover_shm:
         _log(f'shared-memory files still in use by others: {", ".join(info.leftover_shm)}')
-    return summary_exit_code(summary)
 
 
 if __name__ == '__main__':
