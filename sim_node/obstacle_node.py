@@ -10,7 +10,9 @@ Timing (``docs/lockstep.md``), with P = 1/``rate`` as integer nanoseconds:
   enters a new multiple k·P (k = ⌊t/P⌋ greater than the last one published), it publishes the
   obstacle states *at* k·P, stamped k·P, with the motion models evaluated at
   ``ns_to_seconds(k·P)`` — the same float time the in-process loop uses, so every run sees
-  the same numbers. A clock that jumps back (a bag played in a loop) restarts the sequence.
+  the same numbers. Time never goes back (docs/robustness.md): a reading in an earlier
+  multiple than the last one published is ignored and logged (throttled); restart the node
+  to start the sequence over.
   Without ``/clock`` nothing is published. The ``/clock`` subscription is reliable by
   default (``clock_qos``), so the lockstep graph never misses a crossing.
 * ``use_sim_time: false``: a wall-clock timer at ``rate``; scenario time starts at 0 when the
@@ -147,9 +149,11 @@ class ObstacleNode(Node):
                 return
             if k < self._last_k:
                 self._jumps_back += 1
-                self.get_logger().info(
-                    f'clock went back to {k * self._period_ns} ns: restarting the sequence'
-                )
+                self.get_logger().warning(
+                    f'/clock ignored: went back to {k * self._period_ns} ns from '
+                    f'{self._last_k * self._period_ns} ns (time never goes back)',
+                    throttle_duration_sec=1.0)
+                return
         self._last_k = k
         scenario_ns = k * self._period_ns
         stamp_ns = self._t0_ns + scenario_ns

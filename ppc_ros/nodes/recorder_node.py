@@ -7,7 +7,8 @@ discovery timer, to every other listed topic (or every discovered topic with
 rosbag2's: best effort if any publisher is best effort, transient local if all are. A topic's
 connection is added to the bag at its first message with the offered QoS profiles and the
 RIHS01 type hash its publishers advertise. Log time = the node clock when the batch is
-taken (ns; sim time with ``use_sim_time``; ``ppc-graph`` publishes /clock at 10 Hz of sim
+taken (ns; sim time with ``use_sim_time``; never decreasing: a clock that went back is
+logged and the log time held; ``ppc-graph`` publishes /clock at 10 Hz of sim
 time, so log times step in 0.1 s anyway). Writing: ``ppc_ros.bags.writer.BagWriter``
 (chunks flushed at least every ``flush_period`` s). SIGINT/SIGTERM close the bag cleanly
 (summary, footer, metadata.yaml); after a SIGKILL, ``ppc-bag reindex`` recovers all but the
@@ -147,6 +148,7 @@ def make_recorder_node():
             super().__init__(NODE_NAME)
             self.params = declare_parameters(self, PARAMS)
             self._closing = False
+            self._last_log_ns = -(2 ** 63)
             p = self.params
             out = p['output'] or default_output(p['scenario'])
             use_sim = bool(self.get_parameter('use_sim_time').value)
@@ -223,7 +225,7 @@ def make_recorder_node():
             )
             old = self._subs.get(topic)
             if old is not None:
-                self._drain_topic(topic, old[0], self.get_clock().now().nanoseconds)
+                self._drain_topic(topic, old[0], self._log_time())
             tap = self._taps.tap(cls, topic, qos)
             self._subs[topic] = (tap, msgtype, reliability, durability)
             if old is not None:
@@ -269,7 +271,7 @@ def make_recorder_node():
             # what already reached the middleware counts as received: take it first (a
             # latched sample that waited in the tap was recorded twice when the count was
             # read before it was taken — /goal_pose in the recorder test, once in 3 runs)
-            self._drain_topic(topic, current[0], self.get_clock().now().nanoseconds)
+            self._drain_topic(topic, current[0], self._log_time())
             return self.writer.counts().get(topic, 0) == 0
 
         def _tick(self) -> None:
@@ -291,9 +293,24 @@ def make_recorder_node():
         # -- writing -------------------------------------------------------------------
         def _drain(self) -> None:
             """Write every waiting message, logged at the node clock now."""
-            t_ns = self.get_clock().now().nanoseconds
+            t_ns = self._log_time()
             for topic, entry in list(self._subs.items()):
                 self._drain_topic(topic, entry[0], t_ns)
+
+        def _log_time(self) -> int:
+            """The node clock now (ns), never below a log time already written.
+
+            Time never goes back (docs/robustness.md): after a /clock that went back the log
+            time holds at the newest one (logged, throttled), so the bag stays in order.
+            """
+            now = self.get_clock().now().nanoseconds
+            if now < self._last_log_ns:
+                self.get_logger().warning(
+                    f'clock went back to {now} ns from {self._last_log_ns} ns: log time held '
+                    '(time never goes back)', throttle_duration_sec=1.0)
+                return self._last_log_ns
+            self._last_log_ns = now
+            return now
 
         def _drain_topic(self, topic: str, tap, t_ns: int) -> None:
             for data in tap.take_all():

@@ -137,19 +137,19 @@ def test_sim_time_publishes_states_at_period_multiples(ros_env, probe):
         probe.wait_for(lambda: stamp_to_ns(probe.clouds[-1].header.stamp) == 2_000_000_000,
                        10, 'the /obstacles stamped 2 s')
         probe.publish_clock(2_000_000_000)  # same multiple again: no new message
-        probe.publish_clock(510_000_000)  # clock jumps back: the sequence restarts at 0.5 s
-        probe.wait_for(lambda: stamp_to_ns(probe.clouds[-1].header.stamp) == 500_000_000,
-                       10, 'the restarted /obstacles at 0.5 s')
+        probe.publish_clock(510_000_000)  # clock jumps back: ignored (time never goes back)
+        probe.publish_clock(2_050_000_000)  # forward again: the next multiple, 2.05 s
+        probe.wait_for(lambda: stamp_to_ns(probe.clouds[-1].header.stamp) == 2_050_000_000,
+                       10, 'the /obstacles stamped 2.05 s')
         time.sleep(0.3)
         with probe.lock:
             clouds, markers = list(probe.clouds), list(probe.markers)
             diags = list(probe.diags)
         stamps = [stamp_to_ns(c.header.stamp) for c in clouds]
-        assert stamps[0] == 0 and stamps[-1] == 500_000_000
-        forward = stamps[:-1]
+        assert stamps[0] == 0 and stamps[-1] == 2_050_000_000
         assert all(s % PERIOD_NS == 0 for s in stamps)
-        assert all(b > a for a, b in zip(forward, forward[1:], strict=False))
-        assert len(forward) == 41  # reliable /clock: every multiple 0, 50 ms, ..., 2 s
+        assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False)), 'never back'
+        assert len(stamps) == 42  # reliable /clock: every multiple 0, 50 ms, ..., 2.05 s
         for c in clouds:
             t_ns, arr, ids = pointcloud_to_obstacles(c)
             np.testing.assert_array_equal(arr, _expected('paper_nonlinear', t_ns))
@@ -162,6 +162,7 @@ def test_sim_time_publishes_states_at_period_multiples(ros_env, probe):
         rc, _, err = _stop(proc, signal.SIGINT)
     assert rc == 0, err
     assert 'negative time' in err
+    assert 'went back to 500000000 ns from 2000000000 ns' in err
 
 
 def test_wall_time_rate_and_sigterm(ros_env, probe):

@@ -250,3 +250,51 @@ def test_params_file_and_default_output_name(ros_env, tmp_path):
     (bag,) = list((tmp_path / 'bags').glob('paper_linear_*'))
     assert (bag / 'metadata.yaml').exists()
     assert bag_summary(bag, allow_empty=True).custom_data['ppc_ros.scenario'] == 'paper_linear'
+
+
+def test_a_clock_that_goes_back_holds_the_log_time(ros_env, tmp_path):
+    """Time never goes back (docs/robustness.md): the log time holds, the bag stays in order."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from harness import NodeProcess, RosTestNode
+    from rosgraph_msgs.msg import Clock
+
+    from ppc_ros.conversions.time import stamp_to_ns
+    from ppc_ros.conversions.trajectory import goal_msg
+
+    out = tmp_path / 'rec'
+    proc = NodeProcess('ppc_ros.nodes.recorder_node',
+                       {'output': str(out), 'discovery_period': 0.05}, ros_env)
+    tn = RosTestNode('recorder_clock_test')
+    try:
+        tn.publisher('/clock', Clock)
+        tn.publisher('/goal_pose', PoseStamped)
+        status = tn.collect('/recorder/status', DiagnosticArray)
+        tn.wait_for_node(proc, ['/clock', '/goal_pose'], ['/recorder/status'])
+
+        def at(t_ns: int) -> None:  # until the recorder's clock reads t_ns (its status stamp)
+            status.clear()
+            tn.wait_until(lambda: (tn.clock(t_ns) or True) and any(
+                stamp_to_ns(m.header.stamp) == t_ns for m in status), 30.0, f'clock {t_ns}')
+
+        def goal(x: float) -> None:  # published and recorded (the status counts it)
+            tn.publish('/goal_pose', goal_msg(0, (x, 0.0, 0.0)))
+            n = round(x)
+            tn.wait_until(lambda: any(kv.key == '/goal_pose' and int(kv.value) >= n
+                                      for m in status for kv in m.status[0].values),
+                          30.0, f'goal {n} recorded')
+
+        at(1_000_000_000)
+        goal(1.0)
+        at(500_000_000)  # back (the node clock follows /clock): the log time stays at 1 s
+        goal(2.0)
+        at(2_000_000_000)
+        goal(3.0)
+    finally:
+        tn.close()
+        code = proc.stop(signal.SIGINT)
+    assert code == 0, proc.log()
+    times = [t for _, _, t in read_messages(out, ['/goal_pose'], raw=True)]
+    assert len(times) == 3
+    assert times[0] >= 1_000_000_000 and times[1] >= times[0] and times[2] >= 2_000_000_000
+    assert 'clock went back to 500000000 ns' in proc.log()
