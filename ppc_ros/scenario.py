@@ -36,6 +36,7 @@ __all__ = [
     'DISTURBANCE_PROFILES',
     'MOTION_TYPES',
     'Scenario',
+    'initial_obstacle_position',
     'list_scenarios',
     'load_scenario',
     'scenario_path',
@@ -405,6 +406,52 @@ def _check_inside(pose: NDArray, ws: tuple | None, radius: float, path: str) -> 
         )
 
 
+def initial_obstacle_position(spec: Mapping) -> tuple[float, float]:
+    """Centre (x, y) in m at t = 0 of a *validated* obstacle spec, in closed form.
+
+    The motion models of ``sim_node.obstacles`` start there: static/linear/weave at p0, arc
+    at c + R(cos φ0, sin φ0), spline at its first waypoint (a = s·t = 0); a unit test checks
+    this against every model's ``state(0)``. No spline is built, so loading stays cheap.
+    """
+    m = spec['motion']
+    kind = m['type']
+    if kind == 'static':
+        return m['position']
+    if kind in ('linear', 'weave'):
+        return m['start']
+    if kind == 'arc':
+        phi = m['start_angle_rad']
+        return (m['center'][0] + m['radius'] * math.cos(phi),
+                m['center'][1] + m['radius'] * math.sin(phi))
+    return m['waypoints'][0]  # spline
+
+
+def _check_clear_of_obstacles(
+    pose: NDArray, what: str, radius: float, obstacles: Sequence[dict], static_only: bool
+) -> None:
+    """The robot disc at ``pose`` must not overlap an obstacle disc at t = 0 (d < r + r_o).
+
+    Touching (d = r + r_o) is allowed. ``static_only`` restricts the check to static
+    obstacles (goals: a moving obstacle passing over the goal is legal).
+    """
+    x, y = float(pose[0]), float(pose[1])
+    for i, spec in enumerate(obstacles):
+        kind = spec['motion']['type']
+        if static_only and kind != 'static':
+            continue
+        ox, oy = initial_obstacle_position(spec)
+        dist = math.hypot(x - ox, y - oy)
+        reach = radius + spec['radius']
+        if dist < reach:
+            label = 'static obstacle' if static_only else 'obstacle'
+            when = '' if static_only else ' at t = 0'
+            raise ConfigError(
+                f'{what} ({x:g}, {y:g}) lies inside {label} {spec["id"]}{when} '
+                f'(distance {dist:.3g} m < {reach:.3g} m = robot {radius:g} + obstacle '
+                f'{spec["radius"]:g}; obstacles[{i}] is {kind}, centre ({ox:g}, {oy:g}))'
+            )
+
+
 # --------------------------------------------------------------------------------------------
 # the scenario
 
@@ -491,6 +538,12 @@ def _build(data: Any, default_name: str, path: Path) -> Scenario:
     _check_inside(goal, workspace, radius, 'goal')
     for i, dest in enumerate(destinations):
         _check_inside(dest, workspace, radius, f'destinations[{i}]')
+    obstacles = validate_obstacles(d['obstacles'], 'obstacles')
+    _check_clear_of_obstacles(start, 'start', radius, obstacles, static_only=False)
+    if 'goal' in d:  # else the goal is destinations[0], checked below
+        _check_clear_of_obstacles(goal, 'goal', radius, obstacles, static_only=True)
+    for i, dest in enumerate(destinations):
+        _check_clear_of_obstacles(dest, f'destinations[{i}]', radius, obstacles, True)
     return Scenario(
         name=name,
         path=path,
@@ -498,7 +551,7 @@ def _build(data: Any, default_name: str, path: Path) -> Scenario:
         start=start,
         goal=goal,
         robot_radius=radius,
-        obstacles=validate_obstacles(d['obstacles'], 'obstacles'),
+        obstacles=obstacles,
         disturbance=_disturbance(d.get('disturbance'), 'disturbance'),
         planner=_overrides(d.get('planner'), 'planner', 'ppc_ros.planning', 'PlannerSettings'),
         planning=_overrides(d.get('planning'), 'planning', 'ppc_ros.planning_supervisor',

@@ -6,8 +6,9 @@ ROS field names (``msg.header.stamp.sec``, ``msg.pose.pose.position.x``; numeric
 NumPy arrays). ``t_ns`` is the log time (when the recorder received the message, ns).
 
 Bad input raises :class:`ppc_ros.errors.BagError` with a one-line message naming the file and
-the problem. Topics whose type the Jazzy typestore does not know are skipped with one
-warning each (their definition is never guessed).
+the problem; for an MCAP that is truncated or corrupt the message ends with the repair
+command, ``ppc-bag reindex <path>``. Topics whose type the Jazzy typestore does not know
+are skipped with one warning each (their definition is never guessed).
 """
 
 from __future__ import annotations
@@ -102,6 +103,28 @@ def _check_path(path: Path) -> None:
         raise BagError(f'{path}: not a bag (expected a directory or a .mcap file)')
 
 
+_MCAP_MAGIC = b'\x89MCAP0\r\n'
+
+
+def _damaged(path: Path, detail: str) -> BagError:
+    """The error for a truncated/corrupt MCAP: names the file and the repair command."""
+    return BagError(f'{path}: truncated or corrupt storage: {detail.rstrip(".")}; '
+                    f'run `ppc-bag reindex {path}` to recover its intact chunks')
+
+
+def _starts_like_mcap(path: Path) -> bool:
+    """Every MCAP file of the bag begins with the MCAP magic (so reindex can work on it)."""
+    files = sorted(path.glob('*.mcap')) if path.is_dir() else [path]
+    heads = []
+    try:
+        for file in files:
+            with file.open('rb') as f:
+                heads.append(f.read(len(_MCAP_MAGIC)))
+    except OSError:
+        return False
+    return bool(heads) and all(h == _MCAP_MAGIC for h in heads)
+
+
 def _open(path: Path) -> Reader:
     _check_path(path)
     try:
@@ -110,6 +133,8 @@ def _open(path: Path) -> Reader:
     except BagError:
         raise
     except Exception as exc:  # rosbags ReaderError, OSError, struct/zstd errors
+        if _starts_like_mcap(path):  # an MCAP cut short or damaged, e.g. no summary/footer
+            raise _damaged(path, f'cannot open bag: {_one_line(exc)}') from None
         raise BagError(f'{path}: cannot open bag: {_one_line(exc)}') from None
     return reader
 
@@ -244,21 +269,21 @@ def read_messages(
         deserialize = store.deserialize_cdr
         it = reader.messages(connections=conns, start=start_ns, stop=stop_ns)
         # rosbags can stop early, silently, inside a damaged chunk: hold the count read
-        # against the count the metadata promises
+        # against the count the metadata promises (when the window holds the whole bag)
         expected = sum(c.msgcount for c in conns)
+        whole = ((start_ns is None or start_ns <= reader.start_time)
+                 and (stop_ns is None or stop_ns >= reader.end_time))
         count = 0
         while True:
             try:
                 conn, t_ns, data = next(it)
             except StopIteration:
-                if start_ns is None and stop_ns is None and count != expected:
-                    raise BagError(
-                        f'{path}: corrupt or truncated storage: read {count} of the '
-                        f'{expected} messages the metadata lists'
-                    ) from None
+                if whole and count != expected:
+                    raise _damaged(path, f'read {count} of the {expected} messages the '
+                                   'metadata lists') from None
                 break
             except Exception as exc:  # truncated chunk, bad zstd frame, bad record
-                raise BagError(f'{path}: corrupt or truncated storage: {_one_line(exc)}') from None
+                raise _damaged(path, _one_line(exc)) from None
             count += 1
             if raw:
                 yield conn.topic, data, t_ns

@@ -13,7 +13,9 @@ flush period of messages; ``ppc-bag reindex`` rebuilds the bag from the chunks o
 
 from __future__ import annotations
 
+import struct
 import time
+import zlib
 from collections.abc import Mapping, Sequence
 from io import BytesIO
 from pathlib import Path
@@ -60,8 +62,19 @@ def default_qos(
 class _McapWriter(McapWriter):
     """rosbags' MCAP writer with rosbag2 Jazzy's ``topic_type_hash`` channel metadata.
 
-    Adds an explicit :meth:`flush` that closes the pending chunk and pushes it to disk.
+    Adds an explicit :meth:`flush` that closes the pending chunk and pushes it to disk, and
+    the chunk's uncompressed CRC-32 (rosbags writes 0 = "no CRC"), so that readers and
+    ``ppc-bag reindex`` detect a chunk whose bytes changed but still decompress.
     """
+
+    def close_chunk(self) -> None:  # noqa: D102
+        crc = zlib.crc32(self.chunk.bio.getbuffer())
+        start = self.bio.tell()
+        super().close_chunk()
+        end = self.bio.tell()
+        self.bio.seek(start + 1 + 8 + 8 + 8 + 8)  # opcode, length, start, end, size
+        self.bio.write(struct.pack('<I', crc))
+        self.bio.seek(end)
 
     def add_connection(self, connection, offered_qos_profiles: str) -> None:  # noqa: D102
         metadata = BytesIO()

@@ -172,6 +172,37 @@ def test_malformed_inputs_are_logged_and_survived(realtime):
     assert diag_values(tn)[-1]['fallback_reason'] == '', 'the good goal is kept'
 
 
+def test_empty_obstacle_cloud_after_obstacles_is_used_and_logged(realtime):
+    proc, tn, drv = realtime
+    marker = 'empty cloud at t='
+    drv.step(20)  # one obstacle in every cloud
+    tn.spin_for(0.2)
+    assert marker not in proc.log()
+    t = drv.k * TS
+    tn.publish('/obstacles', obstacles_to_pointcloud(
+        t, np.zeros((0, 5)), np.zeros(0, dtype=np.uint32)))
+    for _ in range(50):  # bounded: until a plan has used the empty cloud and the log says so
+        drv.step(10, obstacles_on=False)
+        vals = diag_values(tn)
+        if marker in proc.log() and vals and vals[-1]['obstacles'] == '0':
+            break
+    log = proc.log()
+    assert proc.alive()
+    # legal "no obstacles": the plans drop the obstacle ...
+    assert diag_values(tn)[-1]['obstacles'] == '0'
+    # ... and a warning names the topic and the previous count, once (not per empty cloud)
+    line = next(x for x in log.splitlines() if marker in x)
+    assert 'WARN' in line and '/obstacles: empty cloud at t=' in line, line
+    assert 'after 1 obstacle(s)' in line, line
+    tn.publish('/obstacles', obstacles_to_pointcloud(
+        drv.k * TS, np.zeros((0, 5)), np.zeros(0, dtype=np.uint32)))
+    drv.step(10, obstacles_on=False)
+    drv.step(20)  # obstacles are back
+    tn.spin_for(0.2)
+    assert proc.log().count(marker) == 1
+    assert diag_values(tn)[-1]['obstacles'] == '1'
+
+
 def test_goal_outside_workspace_brakes_and_says_so(realtime):
     proc, tn, drv = realtime
     drv.v = 0.3  # moving: the braking trajectory must bring it to rest

@@ -186,20 +186,22 @@ def test_bad_inputs_are_one_line_errors(tmp_path):
     shutil.copytree(FIXTURE, trunc)
     data = (trunc / 'tiny.mcap').read_bytes()
     (trunc / 'tiny.mcap').write_bytes(data[: len(data) // 2])
-    _assert_one_line_error(_cli('info', str(trunc)), str(trunc))
-    _assert_one_line_error(_cli('plot', str(trunc), '-o', str(tmp_path / 'p')), str(trunc))
+    fix = f'ppc-bag reindex {trunc}'  # the error says how to recover
+    _assert_one_line_error(_cli('info', str(trunc)), str(trunc), fix)
+    _assert_one_line_error(_cli('plot', str(trunc), '-o', str(tmp_path / 'p')), str(trunc), fix)
     # corrupted: bytes of the compressed chunk overwritten
     bad = tmp_path / 'corrupt'
     shutil.copytree(FIXTURE, bad)
     blob = bytearray((bad / 'tiny.mcap').read_bytes())
     blob[2000:6000] = b'\xff' * 4000
     (bad / 'tiny.mcap').write_bytes(bytes(blob))
-    _assert_one_line_error(_cli('export', str(bad), '-o', str(tmp_path / 'c')), str(bad))
+    _assert_one_line_error(_cli('export', str(bad), '-o', str(tmp_path / 'c')), str(bad),
+                           f'ppc-bag reindex {bad}')
     # not an MCAP at all
     junk = tmp_path / 'junk.mcap'
     junk.write_bytes(b'not an mcap file' * 100)
     _assert_one_line_error(_cli('info', str(junk)), str(junk))
-    _assert_one_line_error(_cli('reindex', str(junk)), str(junk))
+    _assert_one_line_error(_cli('reindex', str(junk)), str(junk), 'not an MCAP file')
     # missing metadata.yaml: points at reindex
     nometa = tmp_path / 'nometa'
     shutil.copytree(FIXTURE, nometa)

@@ -13,6 +13,7 @@ from ppc_ros.errors import ConfigError
 from ppc_ros.resources import scenario_dir
 from ppc_ros.scenario import (
     Scenario,
+    initial_obstacle_position,
     list_scenarios,
     load_scenario,
     validate_obstacles,
@@ -237,3 +238,101 @@ def test_destinations_and_map(tmp_path):
     f.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match=r'destinations\[1\]: robot .* inside the workspace'):
         load_scenario(f)
+
+
+# --- feasibility at t = 0: start clear of every obstacle, goal clear of static ones --------
+
+# one spec per motion type whose disc centre at t = 0 is (1.0, 1.0)
+_AT_1_1 = {
+    'static': {'type': 'static', 'position': [1.0, 1.0]},
+    'linear': {'type': 'linear', 'start': [1.0, 1.0], 'heading_deg': 30.0, 'speed': 0.3},
+    'arc': {'type': 'arc', 'center': [0.0, 1.0], 'radius': 1.0, 'speed': 0.3,
+            'start_angle_deg': 0.0, 'direction': 'cw'},
+    'weave': {'type': 'weave', 'start': [1.0, 1.0], 'heading_deg': 90.0, 'speed': 0.2,
+              'amplitude': 0.3, 'wavelength': 1.0},
+    'spline': {'type': 'spline', 'waypoints': [[1.0, 1.0], [2.0, 1.5], [3.0, 1.0]],
+               'speed': 0.2},
+    'spline_loop': {'type': 'spline', 'waypoints': [[1.0, 1.0], [2.0, 1.5], [2.0, 0.5]],
+                    'speed': 0.2, 'loop': True},
+}
+
+
+def _with_obstacle(motion, start=(0.0, 0.0), goal=(3.0, 4.0), radius=0.2, oid=7):
+    data = _base()
+    data['start'] = {'x': start[0], 'y': start[1]}
+    data['goal'] = {'x': goal[0], 'y': goal[1]}
+    data['obstacles'].append({'id': oid, 'radius': radius, 'motion': copy.deepcopy(motion)})
+    return data
+
+
+def _load(tmp_path, data, name='case.yaml'):
+    f = tmp_path / name
+    f.write_text(yaml.safe_dump(data))
+    return f, load_scenario(f)
+
+
+@pytest.mark.parametrize('kind', sorted(_AT_1_1))
+def test_initial_position_matches_the_motion_model(kind):
+    spec = validate_obstacles([{'id': 1, 'radius': 0.2, 'motion': _AT_1_1[kind]}])[0]
+    model = load_obstacles([spec])[0]
+    x, y = initial_obstacle_position(spec)
+    assert (x, y) == pytest.approx((1.0, 1.0), abs=1e-12)
+    assert model.state(0.0)[:2] == pytest.approx((x, y), abs=1e-9)
+
+
+@pytest.mark.parametrize('name', list_scenarios())
+def test_initial_positions_match_the_models_for_shipped_scenarios(name):
+    specs = load_scenario(name).obstacles
+    a = obstacle_array(load_obstacles(specs), 0.0)
+    closed = np.array([initial_obstacle_position(s) for s in specs])
+    np.testing.assert_allclose(closed, a[:, :2], atol=1e-9)
+
+
+@pytest.mark.parametrize('kind', sorted(_AT_1_1))
+def test_start_inside_an_obstacle_at_t0_is_rejected_for_every_motion(tmp_path, kind):
+    # robot 0.3 + obstacle 0.2 = 0.5 m; the start is 0.4 m from the centre (1, 1)
+    data = _with_obstacle(_AT_1_1[kind], start=(1.4, 1.0))
+    with pytest.raises(ConfigError) as info:
+        _load(tmp_path, data)
+    text = str(info.value)
+    assert text.startswith(f'{tmp_path / "case.yaml"}: start (1.4, 1) lies inside obstacle 7 '
+                           'at t = 0 (distance 0.4 m < 0.5 m = robot 0.3 + obstacle 0.2'), text
+    assert 'obstacles[4]' in text, text
+
+
+def test_start_just_clear_or_touching_is_accepted(tmp_path):
+    for x in (1.5, 1.6):  # touching (d = 0.5 m) and 0.1 m clear
+        _, sc = _load(tmp_path, _with_obstacle(_AT_1_1['linear'], start=(x, 1.0)))
+        assert sc.start[0] == x
+    # a moving obstacle that is *later* where the robot starts is not a t = 0 overlap
+    moving = {'type': 'linear', 'start': [1.0, 1.0], 'heading_deg': 180.0, 'speed': 0.5}
+    _, sc = _load(tmp_path, _with_obstacle(moving, start=(0.0, 1.0)))
+    assert len(sc.obstacles) == 5
+
+
+def test_goal_inside_a_static_obstacle_is_rejected(tmp_path):
+    data = _with_obstacle(_AT_1_1['static'], goal=(1.0, 1.3), radius=0.25)
+    with pytest.raises(ConfigError) as info:
+        _load(tmp_path, data)
+    text = str(info.value)
+    assert text.startswith(f'{tmp_path / "case.yaml"}: goal (1, 1.3) lies inside static '
+                           'obstacle 7 (distance 0.3 m < 0.55 m = robot 0.3 + obstacle 0.25'), text
+
+
+@pytest.mark.parametrize('kind', ['linear', 'arc', 'weave', 'spline', 'spline_loop'])
+def test_goal_where_a_moving_obstacle_starts_is_accepted(tmp_path, kind):
+    # paper_linear's obstacle 3 also starts on the goal; moving obstacles leave it
+    _, sc = _load(tmp_path, _with_obstacle(_AT_1_1[kind], goal=(1.0, 1.0)))
+    np.testing.assert_array_equal(sc.goal[:2], [1.0, 1.0])
+
+
+def test_destination_inside_a_static_obstacle_is_rejected(tmp_path):
+    data = _with_obstacle(_AT_1_1['static'])
+    del data['goal']
+    data['destinations'] = [{'x': 3.0, 'y': 4.0}, {'x': 1.1, 'y': 1.1}]
+    with pytest.raises(ConfigError, match=r'case\.yaml: destinations\[1\] \(1\.1, 1\.1\) lies '
+                                          r'inside static obstacle 7 \(distance 0\.141 m'):
+        _load(tmp_path, data)
+    data['destinations'].reverse()  # the goal defaults to destinations[0]: named as such
+    with pytest.raises(ConfigError, match=r'case\.yaml: destinations\[0\] \(1\.1, 1\.1\)'):
+        _load(tmp_path, data)
