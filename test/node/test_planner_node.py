@@ -263,6 +263,38 @@ def test_bad_start_parameter_exits_2_naming_it(ros_env):
     assert code == 2 and 'q_pose' in proc.log()
 
 
+def test_goal_parameter_is_planned_to_without_a_goal_message(ros_env):
+    """A (re)started planner resumes the goal of its ``goal`` parameter (ppc-graph sets it)."""
+    proc = NodeProcess('ppc_ros.nodes.planner_node',
+                       {'goal': '[3.0,4.0,0.0]', 'workspace': WORKSPACE}, ros_env)
+    tn = make_test_node('planner_goal_param_test')
+    try:
+        tn.wait_for_node(proc, ['/odom', '/obstacles'], ['/reference_trajectory'])
+        drv = Driver(tn)
+        for _ in range(100):  # until a planning diagnostic without fallback (discovery)
+            drv.step(10)
+            if any(v['fallback_reason'] == '' and v['status'] != 'not run'
+                   for v in diag_values(tn)):
+                break
+        vals = [v for v in diag_values(tn) if v['status'] != 'not run']
+        assert vals and vals[-1]['fallback_reason'] == '', vals[-1:]
+        assert vals[-1]['goal'] == '[3.0, 4.0, 0.0]'
+        assert 'goal set from parameter' in proc.log()
+    finally:
+        tn.close()
+        proc.stop(signal.SIGKILL)
+
+
+def test_goal_parameter_outside_the_workspace_exits_2(ros_env):
+    proc = NodeProcess('ppc_ros.nodes.planner_node',
+                       {'goal': '[30.0,4.0,0.0]', 'workspace': WORKSPACE}, ros_env)
+    try:
+        proc.proc.wait(timeout=120)
+    finally:
+        code = proc.stop(signal.SIGKILL)
+    assert code == 2 and "parameter 'goal'" in proc.log() and 'outside workspace' in proc.log()
+
+
 def test_sigint_exits_zero(realtime):
     proc, tn, drv = realtime
     assert proc.stop(signal.SIGINT) == 0, proc.log()
