@@ -5,9 +5,10 @@ control step, so the DDS graph and the in-process loop compute the same numbers:
 
 1. pose X = [x, y, θ] with θ = ``geometry.quaternion_to_yaw`` of the odometry quaternion,
    Ω = ``model.wheel_rates_to_velocity`` of the joint rates (the wheel-derived velocity);
-2. :meth:`TrackingSupervisor.step` at t_k: pick the reference (the latest plan, or a stop at
-   the current pose when the plan is older than ``reference_timeout_s``), sample it at t_k,
-   call ``TrackingController.step``;
+2. :meth:`TrackingSupervisor.step` at t_k: pick the reference (the latest plan; once it is
+   older than ``reference_timeout_s``, the contingency: the same plan to its last stage, then
+   a stop from that stage — or, with ``follow_stale_plan`` off, a stop at the current pose),
+   sample it at t_k, call ``TrackingController.step``;
 3. when the state (odometry/joint states) is older than the node's timeout the node calls
    :meth:`TrackingSupervisor.hold` instead: zero torque, and the controller is reset before
    it runs again (its observer state no longer describes the vehicle).
@@ -33,7 +34,8 @@ from ppc_ros.geometry import ns_to_seconds, quaternion_to_yaw, seconds_to_ns, ya
 # Watchdog states (reported in diagnostics).
 TRACKING = 'tracking'
 NO_REFERENCE = 'no_reference'
-REFERENCE_STALE = 'reference_stale'
+REFERENCE_STALE = 'reference_stale'  # stopping: no fresh plan, the stale one is used up
+FOLLOWING_STALE = 'following_stale'  # no fresh plan: the last one is followed to its end
 STATE_STALE = 'state_stale'
 
 
@@ -90,15 +92,19 @@ class SupervisorSettings:
 
     Attributes:
         reference_timeout_s: a reference older than this (s, sim time; age = t − plan time)
-            is replaced by a stop at the current pose.
-        brake_accel_v: longitudinal deceleration limit of that stop (m/s²).
-        brake_accel_omega: yaw deceleration limit of that stop (rad/s²).
+            is stale: the contingency below takes over until a fresh plan arrives.
+        brake_accel_v: longitudinal deceleration limit of the stop (m/s²).
+        brake_accel_omega: yaw deceleration limit of the stop (rad/s²).
+        follow_stale_plan: the contingency follows the stale plan (obstacle-aware over its
+            horizon) to its last stage and stops from there; False stops at once from the
+            current pose (docs/system.md, "When plans stop coming").
 
     """
 
     reference_timeout_s: float = 0.3
     brake_accel_v: float = 3.0
     brake_accel_omega: float = math.radians(45.0)
+    follow_stale_plan: bool = True
 
     def __post_init__(self) -> None:
         for name in ('reference_timeout_s', 'brake_accel_v', 'brake_accel_omega'):
@@ -106,6 +112,9 @@ class SupervisorSettings:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ConfigError(f'SupervisorSettings.{name}: must be a finite number > 0, '
                                   f'got {value!r}')
+        if not isinstance(self.follow_stale_plan, bool):
+            raise ConfigError(f'SupervisorSettings.follow_stale_plan: expected true/false, '
+                              f'got {self.follow_stale_plan!r}')
 
 
 @dataclass(frozen=True)
@@ -119,7 +128,8 @@ class TrackingStep:
         disturbance_estimate: (2,) ESO estimate as a body wrench (N, N·m).
         velocity_error: (2,) Ω − û_c (m/s, rad/s).
         saturated: a wheel torque hit its limit.
-        watchdog: TRACKING / NO_REFERENCE / REFERENCE_STALE / STATE_STALE.
+        watchdog: TRACKING / FOLLOWING_STALE / NO_REFERENCE / REFERENCE_STALE /
+            STATE_STALE.
         reference_age_s: t − plan time of the tracked plan (s; inf without one).
 
     """
@@ -181,9 +191,11 @@ class TrackingSupervisor:
     def step(self, t: float, pose: ArrayLike, wheel_velocity: ArrayLike) -> TrackingStep:
         """One control step at t (s) from pose [x, y, θ] and wheel-derived Ω = [v, ω].
 
-        The plan is tracked while its age ≤ ``reference_timeout_s``; otherwise a stop at the
-        pose and Ω of the moment it went stale (``stop_reference``, within the braking
-        limits) is tracked until a fresh plan arrives.
+        The plan is tracked while its age ≤ ``reference_timeout_s``. Then, until a fresh plan
+        arrives: with ``follow_stale_plan`` the same plan up to its last stage, then a stop
+        from that stage's pose and velocity; otherwise (or without any plan) a stop from the
+        pose and Ω of the moment it went stale. Stops are ``stop_reference`` within the
+        braking limits, made once.
         """
         pose = np.asarray(pose, dtype=np.float64)
         omega = np.asarray(wheel_velocity, dtype=np.float64)
@@ -191,16 +203,26 @@ class TrackingSupervisor:
             self.controller.reset()
             self._needs_reset = False
         age = self.reference_age(t)
-        if age <= self.settings.reference_timeout_s:
+        s = self.settings
+        plan = self._reference
+        if age <= s.reference_timeout_s:
             self._stop = None
-            ref = self._reference
+            ref = plan
             watchdog = TRACKING
+        elif plan is not None and s.follow_stale_plan and t <= plan.end_time:
+            ref = plan
+            watchdog = FOLLOWING_STALE
         else:
             if self._stop is None:
-                s = self.settings
-                self._stop = stop_reference(pose, omega, s.brake_accel_v, s.brake_accel_omega, t)
+                if plan is not None and s.follow_stale_plan:
+                    end = plan.end_time  # stop from the plan's last stage, where it left off
+                    self._stop = stop_reference(plan.states[-1], plan.velocities[-1],
+                                                s.brake_accel_v, s.brake_accel_omega, end)
+                else:
+                    self._stop = stop_reference(pose, omega, s.brake_accel_v,
+                                                s.brake_accel_omega, t)
             ref = self._stop
-            watchdog = NO_REFERENCE if self._reference is None else REFERENCE_STALE
+            watchdog = NO_REFERENCE if plan is None else REFERENCE_STALE
         ref_pose, ref_vel, ref_acc = ref.sample(t)
         out = self.controller.step(pose, omega, ref_pose, ref_vel, ref_acc)
         return TrackingStep(

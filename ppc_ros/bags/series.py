@@ -52,10 +52,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ppc_ros.bags import cdr
 from ppc_ros.bags.reader import bag_summary, newest_messages, read_messages
 from ppc_ros.bags.writer import jazzy_typestore
 from ppc_ros.control.reference import ReferenceTrajectory
+from ppc_ros.conversions import cdr
 from ppc_ros.geometry import quaternion_to_yaw
 from ppc_ros.metrics import RunSeries
 from ppc_ros.model import VehicleParams, wheel_rates_to_velocity, wrench_to_wheel_torques
@@ -256,7 +256,7 @@ def plan_from_cdr(raw) -> Plan:
         ValueError: a message the controller rejects (see the module docstring).
 
     """
-    t0, offsets, tf, tw, ac = cdr.trajectory(raw)
+    t0, _, _, offsets, tf, tw, ac = cdr.trajectory(raw)
     n = offsets.shape[0]
     if n < 2:
         raise ValueError(f'reference_trajectory: need at least 2 points, got {n}')
@@ -360,11 +360,12 @@ def load_bag_data(
                     odom_log.append(log_ns)
             elif topic == '/cmd_vel':
                 cv_log.append(log_ns)
-                cv.append(cdr.twist(raw))
+                w = cdr.twist(raw)
+                cv.append((w[0], w[5]))
             elif topic == '/reference_trajectory':
                 data.plans.append(plan_from_cdr(raw))
             elif topic == '/diagnostics':
-                t, statuses = cdr.diagnostics(raw)
+                t, _, statuses = cdr.diagnostics(raw)
                 for _, name, values in statuses:
                     if 'planner' in name:
                         val = _solve_time(values)
@@ -425,7 +426,7 @@ def load_bag_data(
 
 def _last_stamp(summary, topic: str) -> float | None:
     """Newest header stamp (s) of ``topic`` among its messages of the bag's last second."""
-    stamps = [cdr.Cursor(raw).stamp_ns() for raw, _ in newest_messages(summary, topic)]
+    stamps = [cdr.header_stamp_ns(raw) for raw, _ in newest_messages(summary, topic)]
     return max(stamps) * (1.0 / _NS) if stamps else None  # as every stamp here: ns · 1e-9
 
 
@@ -481,7 +482,7 @@ def _batched_series(data: BagData, raws: dict[str, list], odom_log: np.ndarray,
         n = t.shape[0]
         right, left = np.zeros(n, dtype=np.int64), np.ones(n, dtype=np.int64)
         ok = np.ones(n, dtype=bool)
-        for idx, (_, names, *_rest) in groups:
+        for idx, (_, _, names, *_rest) in groups:
             if WHEEL_JOINTS[0] in names and WHEEL_JOINTS[1] in names:
                 right[idx], left[idx] = names.index(WHEEL_JOINTS[0]), names.index(WHEEL_JOINTS[1])
             else:

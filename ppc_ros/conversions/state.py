@@ -44,11 +44,11 @@ from nav_msgs.msg import Odometry
 from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
 
+from ppc_ros.conversions import cdr
 from ppc_ros.conversions.cdr import (
     ENCAP_LE,
     Reader,
     check_finite,
-    is_little_endian_cdr,
     pad,
     stamp_bytes,
     string_bytes,
@@ -218,7 +218,7 @@ def joint_state_to_wheel_velocity(
     return t_ns, omega
 
 
-# --- CDR codec (XCDR1 little endian; layouts in ppc_ros.conversions.cdr) -------------------
+# --- CDR codec (writes little endian; reads both orders with ppc_ros.conversions.cdr) ------
 #
 # Odometry: stamp, frame_id, child_frame_id, [pad to 8], pose 7 f64 (position xyz,
 # orientation xyzw), 36 f64 covariance, twist 6 f64 (linear xyz, angular xyz), 36 f64.
@@ -260,28 +260,20 @@ def odometry_cdr_to_arrays(
 ) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
     """Serialised Odometry → ``(t_ns, pose, twist)`` as :func:`odometry_to_arrays` gives.
 
-    Data in another encapsulation is deserialised with rclpy first.
+    Either CDR byte order (:func:`ppc_ros.conversions.cdr.odometry`).
 
     Raises:
         InputError: as :func:`odometry_to_arrays`, or truncated data.
 
     """
-    if not is_little_endian_cdr(data):
-        return odometry_to_arrays(_deserialise(data, Odometry, 'odometry'), frame_id,
-                                  child_frame_id)
-    r = Reader(data, 'odometry')
-    t_ns = r.stamp_ns()
-    frame = r.string()
-    child = r.string()
+    t_ns, frame, child, pose, twist = cdr.odometry(data)
     if frame != frame_id:
         raise InputError(f'odometry header.frame_id: expected {frame_id!r}, got {frame!r}')
     if child != child_frame_id:
         raise InputError(f'odometry child_frame_id: expected {child_frame_id!r}, '
                          f'got {child!r}')
-    px, py, _, qx, qy, qz, qw = r.f64(7)
-    r.skip(8 * 36)
-    vx, vy, _, _, _, wz = r.f64(6)
-    r.skip(8 * 36)
+    px, py, _, qx, qy, qz, qw = pose
+    vx, vy, _, _, _, wz = twist
     check_finite('odometry pose', (px, py, qx, qy, qz, qw))
     check_finite('odometry twist', (vx, vy, wz))
     if qx * qx + qy * qy + qz * qz + qw * qw < 1e-12:
@@ -334,9 +326,7 @@ def joint_state_cdr_to_arrays(
         InputError: as :func:`joint_state_to_arrays`, or truncated data.
 
     """
-    if not is_little_endian_cdr(data):
-        return joint_state_to_arrays(_deserialise(data, JointState, 'joint_states'), params)
-    t_ns, names, _, velocity, effort_all = _read_joint_state(data, 'joint_states')
+    t_ns, _, names, _, velocity, effort_all = cdr.joint_state(Reader(data, 'joint_states'))
     n = len(names)
     idx = []
     for joint in WHEEL_JOINTS:
@@ -464,31 +454,6 @@ def plant_state_cdr_to_arrays(
         InputError: as :func:`plant_state_to_arrays`, or truncated data.
 
     """
-    if not is_little_endian_cdr(data):
-        return plant_state_to_arrays(_deserialise(data, JointState, 'plant_state'), params)
-    t_ns, names, position, velocity, _ = _read_joint_state(data, 'plant_state')
+    t_ns, _, names, position, velocity, _ = cdr.joint_state(Reader(data, 'plant_state'))
     return _plant_state_values(t_ns, names, position, velocity, params)
 
-
-def _read_joint_state(data: bytes, what: str):
-    """Little-endian CDR JointState → (t_ns, names, position, velocity, effort) as read."""
-    r = Reader(data, what)
-    t_ns = r.stamp_ns()
-    r.string()  # frame_id
-    n = r.u32()
-    if n > len(data):
-        raise InputError(f'{what}: {n} names exceed the data')
-    names = [r.string() for _ in range(n)]
-    position = r.f64_seq()
-    velocity = r.f64_seq()
-    effort = r.f64_seq()
-    return t_ns, names, position, velocity, effort
-
-
-def _deserialise(data: bytes, msg_type, what: str):
-    from rclpy.serialization import deserialize_message
-
-    try:
-        return deserialize_message(bytes(data), msg_type)
-    except Exception as exc:  # noqa: BLE001 - the C deserialiser raises bare exceptions
-        raise InputError(f'{what}: cannot deserialise ({exc})') from None

@@ -41,7 +41,9 @@ from nav_msgs.msg import Path
 from numpy.typing import NDArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from ppc_ros.conversions.cdr import ENCAP_LE, pad, string_bytes
+from ppc_ros.conversions import cdr
+from ppc_ros.conversions.cdr import ENCAP_LE, TRAJECTORY_POINT, pad, string_bytes
+from ppc_ros.conversions.cdr import header_stamp_ns as cdr_stamp_ns  # noqa: F401 - nodes' name
 from ppc_ros.conversions.time import ns_to_stamp, stamp_to_ns
 from ppc_ros.errors import InputError
 from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion
@@ -195,26 +197,11 @@ def trajectory_msg_to_arrays(msg: MultiDOFJointTrajectory) -> TrajectoryArrays:
                           vel, acc)
 
 
-# --- CDR codec (XCDR1 little endian, as rmw_fastrtps serialises ROS 2 messages) -----------
+# --- CDR codec (writes little endian; reads both orders with ppc_ros.conversions.cdr) ------
 #
 # Layout after the 4-byte encapsulation header (alignment counted from its end):
 #   int32 sec, uint32 nanosec, string frame_id (uint32 length incl. NUL, bytes, NUL),
-#   sequence<string> joint_names, uint32 n_points, then per point:
-#   uint32 1, [pad to 8], 7 float64 (translation xyz, rotation xyzw),
-#   uint32 1, pad 4, 6 float64 (velocity twist), uint32 1, pad 4, 6 float64 (acceleration),
-#   int32 sec, uint32 nanosec (time_from_start).
-# A point that starts 8-aligned is 184 bytes; one that starts at 4 mod 8 has no pad after
-# its first count and is 180 bytes; either way every following point starts 8-aligned.
-
-_POINT = np.dtype(
-    [
-        ('n_tr', '<u4'), ('pad0', '<u4'), ('tr', '<f8', (7,)),
-        ('n_vel', '<u4'), ('pad1', '<u4'), ('vel', '<f8', (6,)),
-        ('n_acc', '<u4'), ('pad2', '<u4'), ('acc', '<f8', (6,)),
-        ('sec', '<i4'), ('nsec', '<u4'),
-    ]
-)
-assert _POINT.itemsize == 184
+#   sequence<string> joint_names, uint32 n_points, then the points (cdr.TRAJECTORY_POINT).
 
 
 def plan_to_trajectory_cdr(t_ns: int, plan: Any, frame_id: str = 'odom') -> bytes:
@@ -233,7 +220,7 @@ def plan_to_trajectory_cdr(t_ns: int, plan: Any, frame_id: str = 'odom') -> byte
     head += string_bytes(JOINT)
     head += b'\x00' * pad(len(head), 4)
     head += struct.pack('<I', n)
-    pts = np.zeros(n, dtype=_POINT)
+    pts = np.zeros(n, dtype=TRAJECTORY_POINT)
     pts['n_tr'] = 1
     pts['n_vel'] = 1
     pts['n_acc'] = 1
@@ -256,69 +243,20 @@ def plan_to_trajectory_cdr(t_ns: int, plan: Any, frame_id: str = 'odom') -> byte
     return ENCAP_LE + bytes(head) + body
 
 
-def _read_string(data: memoryview, pos: int) -> tuple[str, int]:
-    pos += pad(pos, 4)
-    (length,) = struct.unpack_from('<I', data, pos)
-    pos += 4
-    if length < 1 or pos + length > len(data):
-        raise InputError(f'reference_trajectory: bad string length {length} at byte {pos}')
-    return bytes(data[pos: pos + length - 1]).decode('utf-8', 'replace'), pos + length
-
-
 def trajectory_cdr_to_arrays(data: bytes) -> TrajectoryArrays:
     """Serialised MultiDOFJointTrajectory → :class:`TrajectoryArrays` without message objects.
 
-    Messages in another layout (a point with zero or several transforms) are decoded with
-    ``rclpy.serialization.deserialize_message`` and :func:`trajectory_msg_to_arrays`.
+    Either CDR byte order (:func:`ppc_ros.conversions.cdr.trajectory`).
 
     Raises:
         InputError: as :func:`trajectory_msg_to_arrays`, or truncated/corrupt bytes.
 
     """
-    if len(data) < 4 or bytes(data[:2]) != b'\x00\x01':
-        raise InputError('reference_trajectory: not little-endian CDR data')
-    buf = memoryview(data)[4:]
-    try:
-        sec, nsec = struct.unpack_from('<iI', buf, 0)
-        frame_id, pos = _read_string(buf, 8)
-        pos += pad(pos, 4)
-        (n_names,) = struct.unpack_from('<I', buf, pos)
-        pos += 4
-        names = []
-        for _ in range(min(n_names, 64)):
-            name, pos = _read_string(buf, pos)
-            names.append(name)
-        if names != [JOINT]:
-            raise InputError(f'reference_trajectory: joint_names must be [{JOINT!r}], got {names}')
-        pos += pad(pos, 4)
-        (n,) = struct.unpack_from('<I', buf, pos)
-        pos += 4
-    except struct.error as exc:
-        raise InputError(f'reference_trajectory: truncated header ({exc})') from None
-    body = bytes(buf[pos:])
-    if pos % 8 == 4 and n > 0:
-        body = body[:4] + b'\x00\x00\x00\x00' + body[4:]
-    if n == 0 or len(body) < n * _POINT.itemsize:
-        return _fallback(data)
-    pts = np.frombuffer(body, dtype=_POINT, count=n)
-    if not (np.all(pts['n_tr'] == 1) and np.all(pts['n_vel'] == 1) and np.all(pts['n_acc'] == 1)):
-        return _fallback(data)
-    tr = pts['tr']
+    t_ns, frame_id, names, offsets, tr, vel, acc = cdr.trajectory(data)
+    if names != [JOINT]:
+        raise InputError(f'reference_trajectory: joint_names must be [{JOINT!r}], got {names}')
     xyq = np.column_stack((tr[:, 0], tr[:, 1], tr[:, 3], tr[:, 4], tr[:, 5], tr[:, 6]))
-    vel = np.column_stack((pts['vel'][:, 0], pts['vel'][:, 5]))
-    acc = np.column_stack((pts['acc'][:, 0], pts['acc'][:, 5]))
-    offsets = pts['sec'].astype(np.int64) * _NS + pts['nsec'].astype(np.int64)
-    return _finish_arrays(int(sec) * _NS + int(nsec), frame_id, offsets, xyq, vel, acc)
-
-
-def _fallback(data: bytes) -> TrajectoryArrays:
-    from rclpy.serialization import deserialize_message
-
-    try:
-        msg = deserialize_message(bytes(data), MultiDOFJointTrajectory)
-    except Exception as exc:  # noqa: BLE001 - the C deserialiser raises bare exceptions
-        raise InputError(f'reference_trajectory: cannot deserialise ({exc})') from None
-    return trajectory_msg_to_arrays(msg)
+    return _finish_arrays(t_ns, frame_id, offsets, xyq, vel[:, [0, 5]], acc[:, [0, 5]])
 
 
 def plan_to_path(t_ns: int, plan: Any, frame_id: str = 'odom') -> Path:
@@ -414,15 +352,3 @@ def goal_to_array(msg: PoseStamped, frame_id: str = 'odom') -> tuple[int, NDArra
 def cmd_vel_msg(v: float, omega: float) -> Twist:
     """EPKC velocity command û_c = (v, ω) → Twist (linear.x m/s, angular.z rad/s)."""
     return Twist(linear=Vector3(x=float(v)), angular=Vector3(z=float(omega)))
-
-
-def cdr_stamp_ns(data: bytes) -> int:
-    """Header stamp (ns) of any serialised message that starts with ``std_msgs/Header``.
-
-    Reads the first 8 bytes after the CDR encapsulation header (int32 sec, uint32 nanosec),
-    so a raw subscription can decide whether a message is needed before deserialising it.
-    """
-    if len(data) < 12:
-        raise InputError(f'serialised message too short for a header ({len(data)} bytes)')
-    sec, nsec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
-    return int(sec) * _NS + int(nsec)

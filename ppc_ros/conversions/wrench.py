@@ -24,15 +24,8 @@ import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from numpy.typing import NDArray
 
-from ppc_ros.conversions.cdr import (
-    ENCAP_LE,
-    Reader,
-    check_finite,
-    is_little_endian_cdr,
-    pad,
-    stamp_bytes,
-    string_bytes,
-)
+from ppc_ros.conversions import cdr
+from ppc_ros.conversions.cdr import ENCAP_LE, check_finite, pad, stamp_bytes, string_bytes
 from ppc_ros.conversions.time import ns_to_stamp, stamp_to_ns
 from ppc_ros.errors import InputError
 from ppc_ros.model import VehicleParams, wheel_torques_to_wrench, wrench_to_wheel_torques
@@ -146,24 +139,15 @@ def body_wrench_from_cdr(
 ) -> tuple[int, NDArray[np.float64]]:
     """Serialised WrenchStamped → ``(t_ns, [F, T])`` as :func:`body_wrench_from_msg`.
 
+    Either CDR byte order (:func:`ppc_ros.conversions.cdr.wrench_stamped`).
+
     Raises:
         InputError: as :func:`body_wrench_from_msg`, or truncated data.
 
     """
-    if not is_little_endian_cdr(data):
-        from rclpy.serialization import deserialize_message
-
-        try:
-            msg = deserialize_message(bytes(data), WrenchStamped)
-        except Exception as exc:  # noqa: BLE001 - the C deserialiser raises bare exceptions
-            raise InputError(f'wrench: cannot deserialise ({exc})') from None
-        return body_wrench_from_msg(msg, frame_id)
-    r = Reader(data, 'wrench')
-    t_ns = r.stamp_ns()
-    frame = r.string()
+    t_ns, frame, w = cdr.wrench_stamped(data)
     if frame != frame_id:
         raise InputError(f'wrench header.frame_id: expected {frame_id!r}, got {frame!r}')
-    w = r.f64(6)
     check_finite('wrench', w)
     return t_ns, np.array([w[0], w[5]])
 

@@ -26,8 +26,10 @@ timer, adds no sampling delay and gives the same sequence of steps on every run.
 ``/reference_trajectory`` stamped t_k — if a planner publishes — at most
 ``reference_wait_timeout`` s of wall time (then it computes with the plan it has and warns).
 
-Watchdogs: a plan older than ``reference_timeout`` (sim time) is replaced by a stop at the
-current pose within ``brake_accel_v``/``brake_accel_omega``; a state older than
+Watchdogs: a plan older than ``reference_timeout`` (sim time) is stale: with
+``follow_stale_plan`` it is followed to its last stage and a stop from there takes over,
+else a stop at the current pose (both within ``brake_accel_v``/``brake_accel_omega``;
+docs/system.md); a state older than
 ``odom_timeout`` gives zero torque and the controller is reset before it runs again — at a
 step when the last good odometry or joint state is that much older than the step's stamp
 (malformed messages), and in ``realtime`` also from a timer on the node clock when the state
@@ -106,8 +108,10 @@ NODE_SPECS = [
     ParamSpec('planner_period', 0.1, 'planner period; planning ticks are stamps that are '
               'multiples of it (plan_every = planner_period / control_period)', 's', 1e-3,
               10.0, read_only=True),
-    ParamSpec('reference_timeout', 0.3, 'a plan older than this (sim time) is replaced by '
-              'a stop at the current pose', 's', 1e-3, 60.0),
+    ParamSpec('reference_timeout', 0.3, 'a plan older than this (sim time) is stale: the '
+              'contingency (follow_stale_plan) takes over', 's', 1e-3, 60.0),
+    ParamSpec('follow_stale_plan', True, 'a stale plan is followed to its last stage, then a '
+              'stop from there; false: a stop at the current pose at once'),
     ParamSpec('odom_timeout', 0.1, 'state (odom/joint_states) older than this: zero torque',
               's', 1e-3, 60.0),
     ParamSpec('reference_wait_timeout', 2.0, 'lockstep: wall-time bound of the wait for the '
@@ -144,7 +148,8 @@ _NS = 1_000_000_000
 def _supervisor_settings(values: dict) -> SupervisorSettings:
     return SupervisorSettings(reference_timeout_s=float(values['reference_timeout']),
                               brake_accel_v=float(values['brake_accel_v']),
-                              brake_accel_omega=float(values['brake_accel_omega']))
+                              brake_accel_omega=float(values['brake_accel_omega']),
+                              follow_stale_plan=bool(values['follow_stale_plan']))
 
 
 class ControllerNode(Node):

@@ -463,12 +463,12 @@ class Probe:
         raws = self._take_all()
         if self._watch == 'odom':
             return self._odom_state(raws[-1]) if raws else None
-        from ppc_ros.bags import cdr
+        from ppc_ros.conversions import cdr
 
         newest = None
         for raw in raws:
             try:
-                t_ns, statuses = cdr.diagnostics(raw)
+                t_ns, _, statuses = cdr.diagnostics(raw)
             except Exception:  # noqa: BLE001, S112 - a malformed message is skipped
                 continue
             now = time.monotonic()
@@ -491,7 +491,7 @@ class Probe:
         """
         from diagnostic_msgs.msg import DiagnosticArray
 
-        from ppc_ros.bags import cdr
+        from ppc_ros.conversions import cdr
 
         if self._status_sub is None:
             from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -503,7 +503,7 @@ class Probe:
         newest = None
         for raw in self._take_all(self._status_sub, DiagnosticArray):
             try:
-                _, statuses = cdr.diagnostics(raw)
+                _, _, statuses = cdr.diagnostics(raw)
             except Exception:  # noqa: BLE001, S112 - a malformed message is skipped
                 continue
             for _, name, values in statuses:
@@ -615,6 +615,7 @@ def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None
         'reference_timeout': sup.reference_timeout_s,
         'brake_accel_v': sup.brake_accel_v,
         'brake_accel_omega': sup.brake_accel_omega,
+        'follow_stale_plan': sup.follow_stale_plan,
         'cmd_vel_divider': budget.viewer_divider,
         'disturbance_estimate_divider': budget.viewer_divider,
         **settings_values(c.controller_settings),

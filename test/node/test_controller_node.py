@@ -167,23 +167,25 @@ def test_one_command_per_state_stamp_equal_to_the_in_process_supervisor(realtime
     loop.step(50)  # no plan yet: a stop at the current pose
     loop.reference(straight_plan(50 * TS), 50 * TS)
     loop.step(50)  # tracking
-    loop.step(40)  # no new plan: stale after 0.3 s
+    loop.step(40)  # no new plan: stale after 0.3 s, followed to its end (2.4 s)
+    loop.step(110)  # past the plan's end: the stop from its last stage
     tn.spin_for(0.3)
-    stamps = [k * TS for k in range(140)]
+    stamps = [k * TS for k in range(250)]
     torques = tn.received['/wheel_torque']
     # rate on sim time: exactly one command per plant step (100 per simulated second)
     assert sorted(stamp_to_ns(m.header.stamp) for m in torques) == stamps
-    assert len(tn.received['/cmd_vel']) == 140
+    assert len(tn.received['/cmd_vel']) == 250
     assert sorted(stamp_to_ns(m.header.stamp) for m in tn.received['/disturbance_estimate']) \
         == stamps
     assert_commands_match(tn, loop, stamps)
     assert {loop.want[k * TS][1] for k in range(50)} == {'no_reference'}
     assert {loop.want[k * TS][1] for k in range(50, 80)} == {'tracking'}
-    assert loop.want[139 * TS][1] == 'reference_stale'
+    assert {loop.want[k * TS][1] for k in range(81, 240)} == {'following_stale'}
+    assert {loop.want[k * TS][1] for k in range(241, 250)} == {'reference_stale'}
     watchdogs = [v['watchdog'] for v in diag_values(tn)]
     assert watchdogs[0] == 'no_reference' and 'tracking' in watchdogs
-    assert watchdogs[-1] == 'reference_stale'
-    assert 10 <= len(watchdogs) <= 25  # ~10/s of sim time plus watchdog changes
+    assert 'following_stale' in watchdogs and watchdogs[-1] == 'reference_stale'
+    assert 20 <= len(watchdogs) <= 35  # ~10/s of sim time plus watchdog changes
     vals = diag_values(tn)[-1]
     for key in ('saturated', 'torque_r', 'torque_l', 'reference_age_s', 'mode', 'watchdog'):
         assert key in vals

@@ -15,6 +15,7 @@ from ppc_ros.control import TrackingController
 from ppc_ros.control.reference import ReferenceTrajectory, stop_reference
 from ppc_ros.errors import ConfigError
 from ppc_ros.tracking_supervisor import (
+    FOLLOWING_STALE,
     NO_REFERENCE,
     REFERENCE_STALE,
     STATE_STALE,
@@ -74,7 +75,8 @@ def test_no_reference_tracks_a_stop_at_the_current_pose():
 
 
 def test_stale_reference_switches_to_a_stop_made_once_then_recovers():
-    sup = TrackingSupervisor(TrackingController(), SupervisorSettings(reference_timeout_s=0.3))
+    sup = TrackingSupervisor(TrackingController(), SupervisorSettings(
+        reference_timeout_s=0.3, follow_stale_plan=False))
     check = TrackingController()
     plan = straight_plan(0.0)
     sup.set_reference(plan)
@@ -103,6 +105,37 @@ def test_stale_reference_switches_to_a_stop_made_once_then_recovers():
     np.testing.assert_array_equal(out.torque, want.torque)
 
 
+def test_stale_plan_is_followed_to_its_end_then_a_stop_from_its_last_stage():
+    """The contingency (docs/system.md): the last plan is obstacle-aware over its horizon."""
+    sup = TrackingSupervisor(TrackingController())  # follow_stale_plan by default
+    check = TrackingController()
+    plan = straight_plan(0.0, n=20)  # last stage at t = 2.0 s, x = 0.6 m, v = 0.3 m/s
+    sup.set_reference(plan)
+    omega = np.array([0.3, 0.0])
+    stop = stop_reference(plan.states[-1], plan.velocities[-1], *LIMITS, plan.end_time)
+    for k in range(0, 260):  # 2.6 s: fresh, stale and followed, then the stop
+        t = 0.01 * k
+        pose = np.array([0.3 * t, 0.002, 0.0])
+        out = sup.step(t, pose, omega)
+        if t <= 0.3:
+            assert out.watchdog == TRACKING
+            want = check.step(pose, omega, *plan.sample(t))
+        elif t <= plan.end_time:
+            assert out.watchdog == FOLLOWING_STALE, t
+            want = check.step(pose, omega, *plan.sample(t))
+        else:
+            assert out.watchdog == REFERENCE_STALE, t
+            want = check.step(pose, omega, *stop.sample(t))
+        np.testing.assert_array_equal(out.torque, want.torque)
+    # the stop brakes along the plan, from where it ended, to rest
+    p_end, v_end, _ = stop.sample(plan.end_time + 1.0)
+    np.testing.assert_allclose(v_end, 0.0, atol=1e-12)
+    assert p_end[0] > plan.states[-1, 0]
+    # a fresh plan ends the contingency
+    assert sup.set_reference(straight_plan(2.6))
+    assert sup.step(2.6, np.array([0.78, 0.0, 0.0]), omega).watchdog == TRACKING
+
+
 def test_hold_gives_zero_torque_and_resets_the_controller():
     sup = TrackingSupervisor(TrackingController())
     plan = straight_plan(0.0)
@@ -123,3 +156,5 @@ def test_settings_validation_names_the_field():
         SupervisorSettings(reference_timeout_s=0.0)
     with pytest.raises(ConfigError, match='brake_accel_v'):
         SupervisorSettings(brake_accel_v=float('nan'))
+    with pytest.raises(ConfigError, match='follow_stale_plan'):
+        SupervisorSettings(follow_stale_plan=1)
