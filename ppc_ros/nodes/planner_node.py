@@ -21,7 +21,9 @@ Modes (``docs/lockstep.md``):
   ``obstacle_wait_timeout`` s of wall time (then it plans with what it has and warns).
 
 In ``lockstep`` the node reads no clock (plan times are message stamps, the waits are
-bounded in wall time), so it runs the same with or without ``use_sim_time``.
+bounded in wall time), so it runs the same with or without ``use_sim_time``. Time never goes
+back: a ``/clock``, node-clock time or ``/odom`` stamp earlier than the latest one seen is
+ignored and logged (throttled).
 
 Each plan starts from the last published plan sampled at the plan time while the odometry
 pose is within ``reanchor_distance`` / ``reanchor_heading`` of it, else from the odometry
@@ -128,11 +130,16 @@ _PLANNER_RANGES = {
     'clearance_closing_time': (0.0, 2.0), 'fallback_violation': (1e-9, 1.0),
     'fallback_speed_violation': (1e-9, 10.0),
     'heading_weight_radius': (0.0, 10.0),
+    'park_staging_distance': (0.0, 10.0), 'park_radius': (1e-6, 100.0),
+    'park_tolerance': (1e-6, 1.0), 'park_heading_tolerance': (1e-6, 3.2),
+    'park_rest_speed': (1e-6, 10.0),
 }
 _PLANNER_UNITS = {
     'dt': 's', 'v_max': 'm/s', 'omega_max': 'rad/s', 'a_v_max': 'm/s^2',
     'a_omega_max': 'rad/s^2', 'robot_radius': 'm', 'workspace': 'm', 'time_budget_s': 's',
     'clearance_margin': 'm', 'clearance_closing_time': 's', 'heading_weight_radius': 'm',
+    'park_staging_distance': 'm', 'park_radius': 'm', 'park_tolerance': 'm',
+    'park_heading_tolerance': 'rad', 'park_rest_speed': 'm/s, rad/s',
 }
 PLANNER_SPECS = settings_param_specs(
     PlannerSettings, _PLANNER_RANGES, read_only=('horizon', 'lbfgs_memory'), units=_PLANNER_UNITS
@@ -186,6 +193,7 @@ class PlannerNode(Node):
         self._pending_t: int | None = None
         self._pending_since = 0.0
         self._last_plan_t = -1
+        self._last_now = -1  # realtime: the latest node-clock time a plan was considered at
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._traj_pub = self.create_publisher(MultiDOFJointTrajectory, 'reference_trajectory',
@@ -263,6 +271,10 @@ class PlannerNode(Node):
         except InputError as exc:
             self._warn('clock', f'clock ignored: {exc}')
             return
+        if t < self._last_tick:
+            self._warn('clock_back', f'clock went back to {t} ns from {self._last_tick} ns: '
+                       'ignored (time never goes back)')
+            return
         if t % self._period_ns == 0 and t > self._last_tick:
             self._last_tick = t
             self._pending_t = t
@@ -279,6 +291,9 @@ class PlannerNode(Node):
                 continue
             if t >= self._odom_raw_t:
                 self._odom_raw, self._odom_raw_t = data, t
+            else:
+                self._warn('odom_back', f'odom stamped {t} ns is older than the newest '
+                           f'({self._odom_raw_t} ns): ignored (time never goes back)')
 
     def _on_odom_poll(self) -> None:
         self._service_pending()
@@ -375,6 +390,11 @@ class PlannerNode(Node):
         now = self.get_clock().now().nanoseconds
         if now == 0:
             return
+        if now < self._last_now:
+            self._warn('clock_back', f'clock went back to {now} ns from {self._last_now} ns: '
+                       'no plan until it is there again (time never goes back)')
+            return
+        self._last_now = now
         self._parse_latest_odom()
         t_odom = self._sup.odometry_stamp_ns
         fresh = t_odom is not None and (now - t_odom) * 1e-9 <= self._sup.policy.odom_timeout_s

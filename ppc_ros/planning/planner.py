@@ -1,8 +1,9 @@
 """NMPC planner (SPEC §3, §9): owns settings, the preallocated workspace and the warm start.
 
 One ``plan()`` is one call of the compiled :func:`ppc_ros.planning.ocp_solve.solve_ocp`
-(obstacle prediction, penalty outer loop around PANOC, rollout); this class only packs the
-inputs, shifts the warm start and wraps the outcome in a :class:`Plan`.
+(obstacle prediction, penalty outer loop around PANOC, rollout) — a few near the goal when
+the parking escape runs (:meth:`NmpcPlanner._park`); this class packs the inputs, shifts the
+warm start and wraps the outcome in a :class:`Plan`.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import gc
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -27,6 +29,14 @@ _STATUS = {pk.CONVERGED: 'converged', pk.MAX_ITERATIONS: 'max_iterations',
 _INITIAL_OBSTACLE_CAPACITY = 20
 _PLAN_RESERVE_NS = 2_000_000  # for the fallback candidates and packing the Plan
 _RESET_VIOLATION_FACTOR = 100.0
+# parking escape (NmpcPlanner._park): a plan stalls when its last stage keeps more than this
+# share of the start's position (or, parked in position, heading) error; a turn candidate
+# must be this much cheaper; the staging pose is dropped within this share of L of it or
+# after this long (s)
+_PROGRESS = 0.8
+_CHEAPER = 0.01
+_STAGING_REACH = 0.1
+_STAGING_TIMEOUT_S = 10.0
 
 
 def _shift_rows(a: NDArray[np.float64], shift: int) -> None:
@@ -89,6 +99,7 @@ class NmpcPlanner:
         self._restart_penalty = s.penalty_restart or s.penalty_initial
         # the fallback candidate the last plan published (None: it published the solve)
         self._fallback_u: NDArray[np.float64] | None = None
+        self._aux: NmpcPlanner | None = None  # solves the parking escape's candidates
         # the kernel's deadline keeps 2 ms (at most a fifth of the budget) for the fallback
         # candidates and packing the Plan, counted from the start of plan()
         budget_ns = int(s.time_budget_s * 1e9)
@@ -150,6 +161,10 @@ class NmpcPlanner:
         # obstacle count whose ALM multipliers ``_data`` holds (None: none to warm-start)
         self._multiplier_count: int | None = None
         self._u[:] = 0.0
+        # parking escape (park_staging_distance): the staging pose aimed at, or None
+        self._staging: NDArray[np.float64] | None = None
+        self._staging_goal = np.zeros(3)
+        self._staging_t0 = 0.0
 
     def _initial_guess(self, t: float, goal: NDArray[np.float64]) -> None:
         s = self.settings
@@ -228,19 +243,34 @@ class NmpcPlanner:
               obstacles: ArrayLike | None) -> Plan:
         start = time.perf_counter()
         deadline_ns = time.monotonic_ns() + self._budget_ns
-        s = self.settings
         pose = _as_vector('pose', pose, 3)
         velocity = _as_vector('velocity', velocity, 2)
         goal = _as_vector('goal', goal, 3)
         t = float(t)
         if not math.isfinite(t):
             raise InputError(f't: expected a finite time, got {t!r}')
+        if self.settings.park_staging_distance == 0.0:
+            return self._solve(t, pose, velocity, goal, obstacles, start, deadline_ns)
+        return self._park(t, pose, velocity, goal, obstacles, start, deadline_ns)
+
+    def _solve(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
+               goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
+               deadline_ns: int, seed: NDArray[np.float64] | None = None) -> Plan:
+        """One solve towards ``goal``; ``seed``: a cold start from that input sequence."""
+        s = self.settings
         count = self._load_obstacles(obstacles)
         d = self._data
         d[ok.D_X0:ok.D_X0 + 3] = pose
         d[ok.D_X0 + 3:ok.D_X0 + 5] = velocity
         ok.set_goal(d, goal)
-        self._initial_guess(t, goal)
+        if seed is None:
+            self._initial_guess(t, goal)
+        else:
+            self._u[:] = seed
+            self._penalty_next = self._cold_penalty
+            self._multiplier_count = None
+            self._fallback_u = None
+            self._fallback_run = 0
         self._load_multipliers(count)
         self._warm_u[:] = self._u
         solve_ocp(self._u, self._lo, self._hi, d, self._work, self._vec, self._mem_s,
@@ -307,6 +337,138 @@ class NmpcPlanner:
                     cost=float(out[ok.O_COST]), max_violation=float(out[ok.O_VIOLATION]),
                     solve_time_s=time.perf_counter() - start, penalty=penalty,
                     outer_iterations=int(out[ok.O_OUTER]))
+
+    def _park(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
+              goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
+              deadline_ns: int) -> Plan:
+        """Plan towards the goal, or towards the staging pose while a parking escape runs.
+
+        The staging pose is dropped when the goal moves, the start state comes within
+        ``_STAGING_REACH``·L of it, the robot stalls there, or after ``_STAGING_TIMEOUT_S``.
+        A plan towards the goal that stalls (:meth:`_stalled`) starts :meth:`_escape`.
+        """
+        s = self.settings
+        staging = self._staging
+        if staging is not None:
+            real = self._staging_goal
+            if (math.hypot(goal[0] - real[0], goal[1] - real[1]) > s.goal_reset_distance
+                    or abs(math.remainder(goal[2] - real[2], 2 * math.pi))
+                    > s.goal_reset_distance
+                    or not 0.0 <= t - self._staging_t0 <= _STAGING_TIMEOUT_S
+                    or math.hypot(pose[0] - staging[0], pose[1] - staging[1])
+                    <= _STAGING_REACH * s.park_staging_distance):
+                self._staging = staging = None
+        if staging is not None:
+            plan = self._solve(t, pose, velocity, staging, obstacles, start, deadline_ns)
+            if not self._stalled(pose, velocity, staging, plan):
+                return plan
+            self._staging = None
+        plan = self._solve(t, pose, velocity, goal, obstacles, start, deadline_ns)
+        stall = self._stalled(pose, velocity, goal, plan)
+        if not stall:
+            return plan
+        plan = self._escape(t, pose, velocity, goal, obstacles, start, deadline_ns, plan,
+                            stall == 'position')
+        return replace(plan, solve_time_s=time.perf_counter() - start)
+
+    def _stalled(self, pose: NDArray[np.float64], velocity: NDArray[np.float64],
+                 goal: NDArray[np.float64], plan: Plan) -> str:
+        """'position', 'heading' or '': how a plan from rest near ``goal`` fails to park.
+
+        'position': the start is within park_radius but farther than park_tolerance from
+        the goal and the plan's last stage keeps more than ``_PROGRESS`` of that distance;
+        'heading': within park_tolerance, the heading error exceeds park_heading_tolerance
+        and the last stage keeps more than ``_PROGRESS`` of it. Never for a start in motion
+        (faster than park_rest_speed) or a fallback plan (obstacles decide there).
+        """
+        s = self.settings
+        if plan.status == 'fallback' or abs(velocity[0]) > s.park_rest_speed \
+                or abs(velocity[1]) > s.park_rest_speed:
+            return ''
+        end = plan.states[-1]
+        d0 = math.hypot(pose[0] - goal[0], pose[1] - goal[1])
+        if d0 > s.park_radius:
+            return ''
+        if d0 > s.park_tolerance:
+            d_n = math.hypot(end[0] - goal[0], end[1] - goal[1])
+            return 'position' if d_n > _PROGRESS * d0 else ''
+        e0 = abs(math.remainder(pose[2] - goal[2], 2 * math.pi))
+        if e0 > s.park_heading_tolerance:
+            e_n = abs(math.remainder(end[2] - goal[2], 2 * math.pi))
+            return 'heading' if e_n > _PROGRESS * e0 else ''
+        return ''
+
+    def _auxiliary(self) -> NmpcPlanner:
+        """A second planner (same settings, no escape) that solves the escape's candidates."""
+        if self._aux is None:
+            self._aux = NmpcPlanner(replace(self.settings, park_staging_distance=0.0))
+        return self._aux
+
+    def _escape(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
+                goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
+                deadline_ns: int, plan: Plan, detour: bool) -> Plan:
+        """Leave the parking saddle: a turn in place, else (``detour``) over a staging pose.
+
+        First the same problem from two cold guesses, a turn at the a_ω limit either way
+        (a heading error near π is a saddle of 2(1 − cos e)); the cheapest plan that
+        violates no constraint is kept if it beats ``plan`` by 1 %. Otherwise the
+        staging poses goal ∓ L·(cos θ_g, sin θ_g) (L = park_staging_distance; skipped
+        outside the workspace or on an obstacle): on the way there and back the lateral
+        offset is a first-order effect of the motion. The cheaper feasible solve picks the
+        pose, which the following plans aim at until :meth:`_park` drops it.
+        """
+        s = self.settings
+        aux = self._auxiliary()
+        n = self._n
+        half = n // 2
+        best, best_u = plan, None
+        for sign in (1.0, -1.0):
+            seed = np.zeros((n, 2))
+            seed[:half, 1] = sign * s.a_omega_max
+            seed[half:2 * half, 1] = -sign * s.a_omega_max
+            cand = aux._solve(t, pose, velocity, goal, obstacles, start, deadline_ns,
+                              seed.reshape(-1))
+            if cand.status != 'fallback' and cand.max_violation <= s.constraint_tolerance \
+                    and cand.cost < best.cost * (1.0 - _CHEAPER):
+                best, best_u = cand, aux._u.copy()
+        if best_u is not None:
+            self._u[:] = best_u  # the next plan warm-starts from it
+            self._multiplier_count = None
+            return best
+        if not detour:
+            return plan
+        options = []
+        cos_g, sin_g = math.cos(goal[2]), math.sin(goal[2])
+        for sign in (-1.0, 1.0):
+            L = sign * s.park_staging_distance
+            target = np.array([goal[0] + L * cos_g, goal[1] + L * sin_g, goal[2]])
+            if not self._target_free(target, obstacles):
+                continue
+            aux.reset()
+            cand = aux._solve(t, pose, velocity, target, obstacles, start, deadline_ns)
+            if cand.status != 'fallback' and cand.max_violation <= s.constraint_tolerance:
+                options.append((cand.cost, sign, target))
+        if not options:
+            return plan
+        _, _, target = min(options, key=lambda o: o[0])
+        self._staging, self._staging_goal, self._staging_t0 = target, goal.copy(), t
+        return self._solve(t, pose, velocity, target, obstacles, start, deadline_ns)
+
+    def _target_free(self, target: NDArray[np.float64], obstacles: ArrayLike | None) -> bool:
+        """True when the robot disc at ``target`` is in the workspace and off every obstacle."""
+        s = self.settings
+        r = s.robot_radius
+        if s.workspace is not None:
+            x0, x1, y0, y1 = s.workspace
+            if not (x0 + r <= target[0] <= x1 - r and y0 + r <= target[1] <= y1 - r):
+                return False
+        if obstacles is None:
+            return True
+        arr = np.asarray(obstacles, dtype=np.float64).reshape(-1, np.shape(obstacles)[-1]) \
+            if np.size(obstacles) else np.zeros((0, 5))
+        gap = np.hypot(arr[:, 0] - target[0], arr[:, 1] - target[1]) \
+            - (r + arr[:, 4] + s.clearance_margin)
+        return bool(np.all(gap >= 0.0))
 
     def _needs_fallback(self) -> bool:
         """True when the unfinished solve must be replaced by a safer candidate.

@@ -108,6 +108,16 @@ class PlannerSettings:
             is used. Default = constraint_tolerance's default (safest; measured: 0.01 let
             N = 150 plans out of the time-limited start but gave 2 grazing collisions in
             ppc-sim with a_v_max = 1).
+        park_staging_distance: L (m, ≥ 0; 0 = no parking escape): a robot at rest within
+            park_radius of the goal whose plan does not park it (docs/planner.md, parking
+            escape) tries a turn in place and, for a position error, a detour over the
+            staging pose goal ∓ L·(cos θ_g, sin θ_g), whichever is cheaper, then the goal.
+        park_radius: the escape acts within this distance of the goal (m, > 0).
+        park_tolerance: position error (m, > 0) of the plan's start up to which a stalled
+            plan is accepted; keep it below the goal tolerance by the tracking error.
+        park_heading_tolerance: the same for the heading error (rad, > 0; turn only).
+        park_rest_speed: |v| (m/s) and |ω| (rad/s) at or below which the start state is at
+            rest for the escape (> 0).
     """
 
     horizon: int = 19
@@ -144,6 +154,11 @@ class PlannerSettings:
     cold_start: str = 'pursuit'
     fallback_violation: float = 1e-3
     fallback_speed_violation: float = 0.05
+    park_staging_distance: float = 0.3
+    park_radius: float = 0.5
+    park_tolerance: float = 0.015
+    park_heading_tolerance: float = 0.01
+    park_rest_speed: float = 0.05
 
     def __post_init__(self) -> None:
         def setf(name: str, value: Any) -> None:
@@ -156,7 +171,8 @@ class PlannerSettings:
         for name in ('dt', 'v_max', 'omega_max', 'a_v_max', 'a_omega_max', 'tolerance',
                      'time_budget_s', 'constraint_tolerance', 'penalty_initial',
                      'multiplier_max', 'goal_reset_distance', 'fallback_violation',
-                     'fallback_speed_violation'):
+                     'fallback_speed_violation', 'park_radius', 'park_tolerance',
+                     'park_heading_tolerance', 'park_rest_speed'):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) \
                     or not math.isfinite(value) or value <= 0.0:
@@ -166,7 +182,8 @@ class PlannerSettings:
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0:
             raise ConfigError(f'robot_radius: expected a finite number >= 0, got {value!r}')
         setf('robot_radius', float(value))
-        for name in ('clearance_margin', 'clearance_closing_time', 'heading_weight_radius'):
+        for name in ('clearance_margin', 'clearance_closing_time', 'heading_weight_radius',
+                     'park_staging_distance'):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) \
                     or not math.isfinite(value) or value < 0.0:

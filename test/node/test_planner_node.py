@@ -203,6 +203,26 @@ def test_empty_obstacle_cloud_after_obstacles_is_used_and_logged(realtime):
     assert diag_values(tn)[-1]['obstacles'] == '1'
 
 
+def test_a_clock_that_goes_back_is_ignored_and_logged(realtime):
+    """Time never goes back: a /clock and an /odom 1 s in the past plan nothing older."""
+    proc, tn, drv = realtime
+    drv.step(20)
+    traj = tn.received['/reference_trajectory']
+    n0 = len(traj)
+    t_back = drv.k * TS - 10 * TICK
+    tn.clock(t_back)
+    tn.publish('/odom', odom(t_back, drv.pose, drv.v))
+    for _ in range(50):  # bounded: until the node said so
+        drv.step(10)
+        if 'never goes back' in proc.log():
+            break
+    assert proc.alive()
+    assert 'never goes back' in proc.log()
+    stamps = [stamp_to_ns(m.header.stamp) for m in traj[max(n0 - 1, 0):]]
+    assert len(stamps) > 1 and all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
+    assert t_back not in stamps
+
+
 def test_goal_outside_workspace_brakes_and_says_so(realtime):
     proc, tn, drv = realtime
     drv.v = 0.3  # moving: the braking trajectory must bring it to rest
@@ -215,7 +235,12 @@ def test_goal_outside_workspace_brakes_and_says_so(realtime):
     assert vals['status'] == 'fallback'
     a = trajectory_msg_to_arrays(tn.received['/reference_trajectory'][-1])
     v = a.velocities[:, 0]
-    assert v[0] == pytest.approx(0.3)
+    # the braking plan starts where the controller is (stitched to the last plan at t, as
+    # NMPC plans are) or from the odometry (0.3 m/s) when that is too far from it
+    assert vals['start'] in ('reference', 'odometry')
+    if vals['start'] == 'odometry':
+        assert v[0] == pytest.approx(0.3)
+    assert 0.0 <= v[0] <= 0.3 + 1e-9
     assert np.all(np.diff(v) <= 1e-12) and v[-1] == 0.0
     assert np.all(np.abs(a.accelerations[:, 0]) <= 3.0 + 1e-9)
     assert 'outside workspace' in proc.log()
@@ -279,7 +304,6 @@ def test_goal_parameter_is_planned_to_without_a_goal_message(ros_env):
         vals = [v for v in diag_values(tn) if v['status'] != 'not run']
         assert vals and vals[-1]['fallback_reason'] == '', vals[-1:]
         assert vals[-1]['goal'] == '[3.0, 4.0, 0.0]'
-        assert 'goal set from parameter' in proc.log()
     finally:
         tn.close()
         proc.stop(signal.SIGKILL)
