@@ -18,8 +18,10 @@ run, the window mean, the world-frame std, velocity-error RMS, ESO error against
 lumped disturbance, the skid estimate's error, torque peak, and the ESO-off/on ratios, side
 by side. Part 3 computes, per reference and window, the least-squares bound of
 :mod:`ppc_ros.control.skid_bound` (the smallest J = Σ std_i²/σ_i² any controller can reach
-under the constant skid; J > 3 means some axis must miss), with the means free and with the
-along-track mean held at 0, next to the J the ``tuned`` and ``skid`` variants reach.
+under the skid; J > 3 means some axis must miss) for the motion-scaled skid μ(t) the plant
+applies on the reference's motion, with the means free and with the along-track mean held
+at 0, and for the paper's constant μ = 0.03, next to the J the ``tuned`` and ``skid``
+variants reach.
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ from ppc_ros.control import ControllerSettings, TrackingController, kernels
 from ppc_ros.control.closed_loop import run_tracking, tracking_stats
 from ppc_ros.control.skid_bound import skid_spread_bound
 from ppc_ros.control.trajectories import PROFILES, profile_velocity, reference_profile
+from ppc_ros.model import VehicleParams
+from sim_node.disturbance import PaperDisturbance
 from sim_node.plant import Plant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -144,8 +148,27 @@ def tracking_table(variants: dict[str, ControllerSettings]) -> list[dict]:
     return rows
 
 
-def bound_table(variants: dict[str, ControllerSettings], mu: float = 0.03) -> list[dict]:
-    """The skid spread bound per reference window next to what each variant reaches."""
+def skid_series(times, v, w, disturbance=None, params: VehicleParams | None = None):
+    """Lateral skid μ(t_k) (m/s) the plant applies to a robot moving at (v_k, ω_k) at t_k.
+
+    The plant's motion scaling (``sim_node.disturbance``, M5: μ = g(ν1)·μp, zero at rest,
+    signed with travel) evaluated on the reference's motion, so the bound stays a property
+    of the reference, not of a controller; ``disturbance`` defaults to the paper profile
+    the tracking runs use.
+    """
+    dist = PaperDisturbance() if disturbance is None else disturbance
+    b = (VehicleParams() if params is None else params).b
+    return np.array([dist.applied(t, (vk, wk), b)[2] for t, vk, wk in zip(times, v, w,
+                                                                         strict=True)])
+
+
+def bound_table(variants: dict[str, ControllerSettings], mu_constant: float = 0.03) -> list[dict]:
+    """The skid spread bound per reference window next to what each variant reaches.
+
+    The bound uses the motion-scaled μ(t) of :func:`skid_series` (what the runs' plant
+    applies); ``bound_constant_mu_J`` is the same bound under the paper's literal constant
+    μ = ``mu_constant`` (``scaling: constant``).
+    """
     sigma = np.array(TARGET_STD)
     rows = []
     for name in PROFILES:
@@ -157,15 +180,20 @@ def bound_table(variants: dict[str, ControllerSettings], mu: float = 0.03) -> li
             std = np.array(win['error_ref']['std'])
             achieved[label] = float(np.sum(std**2 / sigma**2))
         k0, k1 = (int(round(t / run.period)) for t in win['window_s'])
-        v, w, _, _ = profile_velocity(name, run.times[k0:k1])
+        times = run.times[k0:k1]
+        v, w, _, _ = profile_velocity(name, times)
+        mu = skid_series(times, v, w)[:-1]  # μ held over each sample step
         free = skid_spread_bound(v, w, mu, sigma)
         pinned = skid_spread_bound(v, w, mu, sigma, pinned_mean=(0.0, None, None))
+        const = skid_spread_bound(v, w, mu_constant, sigma)
         rows.append({
             'reference': name, 'window_s': win['window_s'], 'achieved_J': achieved,
+            'mu_mean': float(np.mean(mu)), 'mu_abs_max': float(np.max(np.abs(mu))),
             'bound_free_J': free.normalized, 'bound_free_std': free.std.tolist(),
             'bound_free_mean': free.mean.tolist(),
             'bound_along_mean0_J': pinned.normalized,
             'bound_along_mean0_std': pinned.std.tolist(),
+            'bound_constant_mu_J': const.normalized,
         })
     return rows
 
@@ -212,14 +240,17 @@ def main(argv=None) -> int:
     skid_err = max(r['skid_rms_error'] for r in rows if r['gains'] == 'skid')
     print(f'skid estimate μ̂ − μ RMS over the windows (skid): ≤ {skid_err:.2e} m/s')
     bounds = bound_table({'tuned': tuned, 'skid': skid})
-    print('\n== skid spread bound J = Σ std_i²/σ_i² (J > 3: some axis must miss) ==')
-    print(f'{"reference":14s} {"J tuned":>9s} {"J skid":>8s} {"bound J":>9s} {"bound std":22s} '
-          f'{"bound mean":22s} {"bound J, along mean 0":>22s}')
+    print('\n== skid spread bound J = Σ std_i²/σ_i² (J > 3: some axis must miss); μ(t) as the '
+          'plant applies it on the reference motion ==')
+    print(f'{"reference":14s} {"mean μ":>8s} {"J tuned":>9s} {"J skid":>8s} {"bound J":>9s} '
+          f'{"bound std":22s} {"bound mean":22s} {"bound J, along mean 0":>22s} '
+          f'{"bound J, μ 0.03":>16s}')
     for b in bounds:
         a = b['achieved_J']
-        print(f'{b["reference"]:14s} {a["tuned"]:9.3f} {a["skid"]:8.3f} {b["bound_free_J"]:9.3f} '
+        print(f'{b["reference"]:14s} {b["mu_mean"]:8.4f} {a["tuned"]:9.3f} {a["skid"]:8.3f} '
+              f'{b["bound_free_J"]:9.3f} '
               f'{_fmt(b["bound_free_std"]):22s} {_fmt(b["bound_free_mean"]):22s} '
-              f'{b["bound_along_mean0_J"]:22.3f}')
+              f'{b["bound_along_mean0_J"]:22.3f} {b["bound_constant_mu_J"]:16.3f}')
     result = {
         'command': 'bench/controller_bench.py' + (' --quick' if args.quick else ''),
         'machine': platform.platform(), 'python': platform.python_version(),

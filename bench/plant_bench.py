@@ -2,7 +2,9 @@
 
 Times ``Plant.step`` (compiled RK4 kernel, 4 sub-steps, building the PlantState included)
 call by call and reports the median, p90 and the batch mean, next to a plain NumPy RK4 of
-the same ODE (the obvious implementation) as a ratio in the same run. Writes
+the same ODE (the obvious implementation, with the plant's default motion scaling of slip
+and skid, docs/model.md M5) as a ratio in the same run, and the largest pose difference
+between the two over the reference's steps (they integrate the same equations). Writes
 ``bench/results/plant.json``.
 
 With ``--node`` it also starts the ``plant`` node in lockstep mode (localhost DDS, the
@@ -32,22 +34,41 @@ TS = 0.01
 TARGET_US = 30.0
 
 
+def _speed_scale(n1: float, dist) -> tuple[float, float]:
+    """g(ν1) = sign(ν1)·S(|ν1|/v_ref) and dg/dν1 (S the smootherstep), or (1, 0) if constant."""
+    if dist.scaling != 'motion':
+        return 1.0, 0.0
+    x = abs(n1) / dist.reference_speed
+    if x >= 1.0:
+        return math.copysign(1.0, n1), 0.0
+    big_s = x**3 * (10.0 - 15.0 * x + 6.0 * x * x)
+    return math.copysign(big_s, n1), 30.0 * x * x * (1.0 - x) ** 2 / dist.reference_speed
+
+
 def numpy_rk4_step(s, tau, t, p, dist, n_sub=4):
-    """The same ODE, written the obvious way with NumPy arrays (for the ratio)."""
+    """The same ODE, written the obvious way with NumPy arrays (for the ratio).
+
+    μ = g(ν1)·μp(t) and μ̇ = g'(ν1)·ν̇1·μp + g·μ̇p (M5); ν̇1 does not involve μ̇, so it is
+    solved first.
+    """
     m = np.diag([p.effective_mass, p.effective_inertia])
     b = np.array([[1.0, 1.0], [p.b, -p.b]]) / p.r
     tau = np.clip(tau, -p.tau_max, p.tau_max)
 
     def f(t, s):
-        _, _, mu, tdr, tdl = dist.eval(t)
-        mu_dot = dist.rates(t)[2]
+        _, _, mup, tdr, tdl = dist.eval(t)
+        mup_dot = dist.rates(t)[2]
         th, nu = s[2], s[3:]
+        g, dg = _speed_scale(nu[0], dist)
+        mu = g * mup
         h1 = p.first_moment * nu[1] * np.array([[0.0, -1.0], [1.0, 0.0]])
-        h_skid = np.array([-p.translating_mass * mu * nu[1], p.first_moment * mu_dot])
-        nu_dot = np.linalg.solve(m, b @ (tau - np.array([tdr, tdl])) - h1 @ nu - h_skid)
+        rhs = b @ (tau - np.array([tdr, tdl])) - h1 @ nu
+        n1_dot = (rhs[0] + p.translating_mass * mu * nu[1]) / m[0, 0]
+        mu_dot = dg * n1_dot * mup + g * mup_dot
+        n2_dot = (rhs[1] - p.first_moment * mu_dot) / m[1, 1]
         xdot = np.array([math.cos(th) * nu[0] - math.sin(th) * mu,
                          math.sin(th) * nu[0] + math.cos(th) * mu, nu[1]])
-        return np.concatenate([xdot, nu_dot])
+        return np.concatenate([xdot, [n1_dot, n2_dot]])
 
     h = TS / n_sub
     for i in range(n_sub):
@@ -58,6 +79,20 @@ def numpy_rk4_step(s, tau, t, p, dist, n_sub=4):
         k4 = f(ti + h, s + h * k3)
         s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return s
+
+
+def reference_difference(torques, p, dist) -> float:
+    """Largest |pose difference| (m or rad) between ``Plant`` and :func:`numpy_rk4_step`."""
+    plant = Plant(p, dist)
+    st = plant.reset()  # at rest: Ω = 0, so ν = −η(0)
+    s = np.array([*st.pose, st.body_twist[0], st.body_twist[2]], dtype=np.float64)
+    worst = 0.0
+    for k, tau in enumerate(torques):
+        s = numpy_rk4_step(s, tau, k * TS, p, dist)
+        d = np.asarray(plant.step(tau, TS).pose) - s[:3]
+        d[2] = (d[2] + math.pi) % (2.0 * math.pi) - math.pi
+        worst = max(worst, float(np.max(np.abs(d))))
+    return worst
 
 
 def lockstep_node_rate(n_steps: int = 3000, timeout_s: float = 60.0) -> dict:
@@ -147,6 +182,7 @@ def main() -> int:
     for k in range(n_ref):
         s = numpy_rk4_step(s, torques[k], k * TS, p, dist)
     numpy_us = (time.perf_counter() - t0) / n_ref * 1e6
+    ref_diff = reference_difference(torques[:n_ref], p, dist)
 
     median_us = float(np.median(per_call)) / 1e3
     result = {
@@ -159,6 +195,8 @@ def main() -> int:
         'p90_us': round(float(np.percentile(per_call, 90)) / 1e3, 3),
         'batch_mean_us': round(batch_us, 3),
         'numpy_reference_us': round(numpy_us, 1),
+        'numpy_reference_scaling': dist.scaling,
+        'numpy_reference_max_pose_diff': ref_diff,
         'speedup_vs_numpy': round(numpy_us / median_us, 1),
         'realtime_factor': round(TS * 1e6 / median_us, 0),
         'target_us': TARGET_US,
@@ -171,7 +209,8 @@ def main() -> int:
           f'(target <= {TARGET_US:.0f} us: {"met" if result["meets_target"] else "MISSED"})')
     print(f'NumPy RK4 of the same ODE: {numpy_us:.1f} us/step '
           f'-> kernel is {result["speedup_vs_numpy"]}x faster; '
-          f'{result["realtime_factor"]:.0f}x faster than real time')
+          f'{result["realtime_factor"]:.0f}x faster than real time; largest pose difference '
+          f'to the kernel over {n_ref} steps {ref_diff:.1e}')
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + '\n')
     print(f'wrote {args.json}')

@@ -3,19 +3,21 @@
 Usage::
 
     .venv/bin/python bench/scenario_sweep.py [--offsets "0,0 0.05,0 ..."]
-        [--set section.key=value ...] [--out bench/results/scenario_sweep.json]
+        [--set section.key=value ...] [--jobs J] [--out bench/results/scenario_sweep.json]
 
 Each run is ``ppc_ros.sim.simulate`` of a shipped small scenario with its start position
 moved by (dx, dy) m (heading unchanged) and the ``--set`` overrides; it reports per run
 whether the goal was reached without collision, the time to goal, the final errors and the
 minimum clearance, and the totals (success count, collisions). The loop is deterministic,
-so a run's outcome depends only on the code, the configs and the offsets.
+so a run's outcome depends only on the code, the configs and the offsets (``--jobs`` runs
+them in worker processes; the results are the same as with one).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import sys
 import time
 from pathlib import Path
@@ -37,6 +39,23 @@ def _offsets(text: str) -> list[tuple[float, float]]:
     return out
 
 
+def run_one(task: tuple[str, float, float, dict]) -> dict:
+    """One sweep run: scenario ``name`` from its start moved by (dx, dy) m; the run's record."""
+    name, dx, dy, overrides = task
+    start = load_scenario(name).start
+    moved = [float(start[0]) + dx, float(start[1]) + dy, float(start[2])]
+    r = simulate(name, {**overrides, 'start': moved})
+    s = r.summary
+    ok = bool(s['reached_goal'] and not s['collision'])
+    return {'scenario': name, 'offset_m': [dx, dy], 'success': ok,
+            'collision': bool(s['collision']), 'stop_reason': r.stop_reason,
+            'end_time_s': float(r.arrays['t_ns'][-1]) * 1e-9,
+            'time_to_goal_s': s['time_to_goal_s'],
+            'final_position_error_m': s['final_position_error_m'],
+            'final_heading_error_rad': s['final_heading_error_rad'],
+            'min_clearance_m': s['min_clearance_m']}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the sweep; returns 0."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -45,29 +64,39 @@ def main(argv: list[str] | None = None) -> int:
                     help='start offsets "dx,dy dx,dy ..." (m)')
     ap.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                     help='override, as ppc-sim --set')
+    ap.add_argument('--jobs', type=int, default=1, help='worker processes (default 1)')
     ap.add_argument('--out', type=Path, default=ROOT / 'bench/results/scenario_sweep.json')
     args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error(f'--jobs must be >= 1, got {args.jobs}')
     overrides = parse_set(args.set)
-    runs = []
+    tasks = [(name, dx, dy, overrides) for name in SCENARIOS
+             for dx, dy in _offsets(args.offsets)]
     wall0 = time.perf_counter()
-    for name in SCENARIOS:
-        start = load_scenario(name).start
-        for dx, dy in _offsets(args.offsets):
-            moved = [float(start[0]) + dx, float(start[1]) + dy, float(start[2])]
-            s = simulate(name, {**overrides, 'start': moved}).summary
-            ok = bool(s['reached_goal'] and not s['collision'])
-            runs.append({'scenario': name, 'offset_m': [dx, dy], 'success': ok,
-                         'collision': bool(s['collision']),
-                         'time_to_goal_s': s['time_to_goal_s'],
-                         'final_position_error_m': s['final_position_error_m'],
-                         'final_heading_error_rad': s['final_heading_error_rad'],
-                         'min_clearance_m': s['min_clearance_m']})
-            t = s['time_to_goal_s']
-            print(f'{name:16s} ({dx:+.2f}, {dy:+.2f}) {"ok  " if ok else "MISS"} '
+    if args.jobs == 1:
+        results = map(run_one, tasks)
+        pool = None
+    else:
+        pool = multiprocessing.get_context('spawn').Pool(args.jobs)
+        results = pool.imap(run_one, tasks)
+    runs = []
+    try:
+        for run in results:
+            runs.append(run)
+            (dx, dy), t = run['offset_m'], run['time_to_goal_s']
+            hit = f'  COLLISION at {run["end_time_s"]:.2f} s' if run['collision'] else ''
+            print(f'{run["scenario"]:16s} ({dx:+.3f}, {dy:+.3f}) '
+                  f'{"ok  " if run["success"] else "MISS"} '
                   f'goal {"-" if t is None else f"{t:5.2f} s"}  err '
-                  f'{s["final_position_error_m"]:.3f} m {s["final_heading_error_rad"]:.3f} rad'
-                  f'  clearance {s["min_clearance_m"]:+.4f} m'
-                  f'{"  COLLISION" if s["collision"] else ""}')
+                  f'{run["final_position_error_m"]:.3f} m '
+                  f'{run["final_heading_error_rad"]:.3f} rad'
+                  f'  clearance {run["min_clearance_m"]:+.4f} m'
+                  f'{hit}',
+                  flush=True)
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
     ok = sum(r['success'] for r in runs)
     collisions = sum(r['collision'] for r in runs)
     print(f'success {ok}/{len(runs)}, collisions {collisions} '

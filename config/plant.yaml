@@ -9,9 +9,12 @@ plant:
     rate: 1.0                     # sim s per wall s (realtime mode); 5.0 = five times faster
     control_period: 0.01          # s, Ts; step k is at t_k = k * Ts
     substeps: 4                   # RK4 sub-steps per step (halving them moves 30 s < 1e-9 m)
-    command_timeout: 0.1          # s (sim): no valid command for longer -> zero torque
+    command_timeout: 0.1          # s (sim): no valid command stamped within this -> deadman
+    deadman: brake                # brake: wheel speeds to rest within tau_max; coast: zero torque
+    deadman_brake_time: 0.02      # s, time constant of the brake below the torque limit
     lockstep_timeout: 1.0         # s (wall): then step with the deadman policy and warn
     startup_republish_period: 0.25  # s (wall): lockstep, re-publish t_0 until a command
+    wait_for_command: false       # realtime: hold t_0 (re-published) until the first command
     initial_x: 0.0                # m
     initial_y: 0.0                # m
     initial_theta: 0.0            # rad
@@ -29,6 +32,11 @@ plant:
       J_m: 0.0034                 # kg*m^2, wheel inertia about the vertical axis
     disturbance:
       profile: paper              # paper | pwl | constant | none
+      # motion: slip/skid zero at rest, the full profile at body speed >= reference_speed,
+      # lateral skid signed with the direction of travel (docs/model.md, M5);
+      # constant: the profile at any speed (the paper's literal model)
+      scaling: motion             # motion | constant
+      reference_speed: 0.45       # m/s, v_ref of the motion scaling (> 0)
       paper:                      # [eta1, eta2, mu] = a*[sin(w t), 1, 1]; tau_d = c*[cos(q t), sin(q t)]
         slip_amplitude: 0.03      # a (m/s, rad/s)
         slip_frequency: 0.2       # w (rad/s)

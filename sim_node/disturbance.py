@@ -1,10 +1,21 @@
 """Slip, skid and torque-disturbance profiles of the plant (SPEC §2; no ROS imports).
 
-A profile gives, at time t (s), the longitudinal slip velocity η1 (m/s), the yaw-rate slip
-η2 (rad/s), the lateral skid velocity μ (m/s) and the wheel torque disturbance
-τd = (τdR, τdL) (N·m), plus the rates η̇1, η̇2, μ̇ the dynamics need. Every profile is
-evaluated by the compiled :func:`sim_node.plant_kernels.disturbance_at` (the plant's kernel
-uses the same function), so ``eval`` here and the plant agree bit for bit.
+A profile gives, at time t (s), the longitudinal slip velocity η1p (m/s), the yaw-rate slip
+η2p (rad/s), the lateral skid velocity μp (m/s) and the wheel torque disturbance
+τd = (τdR, τdL) (N·m), plus the rates η̇1p, η̇2p, μ̇p. Every profile is evaluated by the
+compiled :func:`sim_node.plant_kernels.disturbance_at` (the plant's kernel uses the same
+function), so ``eval`` here and the plant agree bit for bit.
+
+The plant applies the profile scaled by the body motion ν = (ν1, ν2) (docs/model.md, M5):
+
+    scaling: motion (default)   η1 = g(ν1)·η1p,  μ = g(ν1)·μp,  η2 = s(ν)·η2p,
+                                g = sign(ν1)·S(|ν1|/v_ref),  s = S(√(ν1² + b²ν2²)/v_ref),
+                                S the smootherstep on [0, 1] (1 above): zero at rest, the
+                                full profile at or above v_ref, skid signed with travel.
+    scaling: constant           [η1, η2, μ] = profile(t): the paper's literal model.
+    reference_speed             v_ref (m/s, > 0, default 0.45).
+
+τd is never scaled. ``scaling`` and ``reference_speed`` are accepted by every profile.
 
 Spec schema (a dict, e.g. a scenario's ``disturbance:`` block) for
 :func:`disturbance_from_spec`; unknown keys are rejected:
@@ -33,7 +44,8 @@ scenarios); τd as for ``paper``::
 
 ``profile: none`` — no keys; slip, skid and τd are zero.
 
-ROS parameters (the plant node) flatten a spec as ``disturbance.profile`` and
+ROS parameters (the plant node) flatten a spec as ``disturbance.profile``,
+``disturbance.scaling``, ``disturbance.reference_speed`` and
 ``disturbance.<profile>.<key>``: see :func:`spec_to_parameters` and
 :func:`parameters_to_spec`.
 """
@@ -58,12 +70,18 @@ __all__ = [
     'PwlDisturbance',
     'ConstantDisturbance',
     'PROFILES',
+    'SCALINGS',
     'disturbance_from_spec',
     'spec_to_parameters',
     'parameters_to_spec',
 ]
 
 PARAM_PREFIX = 'disturbance'
+
+#: Slip/skid scalings: name → the kernel's ``SCALING_*`` code.
+SCALINGS: dict[str, int] = {'motion': _k.SCALING_MOTION, 'constant': _k.SCALING_CONSTANT}
+#: Keys every profile accepts (the scaling of slip and skid with motion).
+COMMON_KEYS = ('scaling', 'reference_speed')
 
 
 def _number(cls_name: str, key: str, value: Any, low: float = -math.inf) -> float:
@@ -85,16 +103,40 @@ def _vector(cls_name: str, key: str, value: Any) -> tuple[float, ...]:
 
 @dataclass(frozen=True)
 class Disturbance:
-    """Base of the profiles: holds the kernel's arrays; ``eval``/``rates`` call the kernel."""
+    """Base of the profiles: holds the kernel's arrays; ``eval``/``rates`` call the kernel.
+
+    Attributes:
+        scaling: ``motion`` (default: slip and skid scale with the body motion, M5) or
+            ``constant`` (the profile acts as is, at any speed: the paper's model).
+        reference_speed: v_ref (m/s, > 0) at and above which the full profile acts.
+
+    """
 
     profile: ClassVar[str] = ''
     kind: ClassVar[int] = _k.KIND_NONE
+    scaling: str = field(default='motion', kw_only=True)
+    reference_speed: float = field(default=0.45, kw_only=True)
     _coef: NDArray[np.float64] = field(init=False, repr=False, compare=False)
     _pwl_t: NDArray[np.float64] = field(init=False, repr=False, compare=False)
     _pwl_v: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.scaling, str) or self.scaling not in SCALINGS:
+            raise ConfigError(
+                f'disturbance.scaling: {self.scaling!r} is not one of {", ".join(SCALINGS)}'
+            )
+        v_ref = self.reference_speed
+        if isinstance(v_ref, bool) or not isinstance(v_ref, (int, float, np.floating,
+                                                             np.integer)):
+            raise ConfigError(f'disturbance.reference_speed: expected a number of m/s, '
+                              f'got {v_ref!r}')
+        if not (math.isfinite(v_ref) and v_ref > 0.0):
+            raise ConfigError(f'disturbance.reference_speed: must be finite and > 0 m/s, '
+                              f'got {v_ref!r}')
+        object.__setattr__(self, 'reference_speed', float(v_ref))
         coef, pwl_t, pwl_v = self._arrays()
+        coef[_k.COEF_SCALING] = SCALINGS[self.scaling]
+        coef[_k.COEF_VREF] = self.reference_speed
         for name, arr in (('_coef', coef), ('_pwl_t', pwl_t), ('_pwl_v', pwl_v)):
             arr = np.ascontiguousarray(arr, dtype=np.float64)
             arr.setflags(write=False)
@@ -108,12 +150,29 @@ class Disturbance:
         return self.kind, self._coef, self._pwl_t, self._pwl_v
 
     def eval(self, t: float) -> tuple[float, float, float, float, float]:
-        """(η1, η2, μ, τdR, τdL) at t (s): m/s, rad/s, m/s, N·m, N·m."""
+        """Unscaled profile (η1p, η2p, μp, τdR, τdL) at t (s): m/s, rad/s, m/s, N·m, N·m.
+
+        This is what the plant applies under ``scaling: constant`` (or at speed ≥ v_ref);
+        :meth:`applied` gives the scaled values at a body velocity.
+        """
         return _k.disturbance_at(float(t), self.kind, self._coef, self._pwl_t, self._pwl_v)[:5]
 
     def rates(self, t: float) -> tuple[float, float, float]:
-        """(η̇1, η̇2, μ̇) at t (s): m/s², rad/s², m/s² (right derivative at PWL knots)."""
+        """Profile rates (η̇1p, η̇2p, μ̇p) at t (s): m/s², rad/s², m/s².
+
+        Right derivative at PWL knots; without the motion scaling's own rate.
+        """
         return _k.disturbance_at(float(t), self.kind, self._coef, self._pwl_t, self._pwl_v)[5:]
+
+    def applied(self, t: float, body_velocity: tuple[float, float],
+                half_track: float) -> tuple[float, float, float]:
+        """Applied (η1, η2, μ) (m/s, rad/s, m/s): the profile scaled as the plant does (M5).
+
+        At time t (s), body velocity ν = (ν1, ν2) (m/s, rad/s) and half track b (m).
+        """
+        n1, n2 = (float(v) for v in body_velocity)
+        return _k.applied_slip(float(t), n1, n2, float(half_track), self.kind, self._coef,
+                               self._pwl_t, self._pwl_v)
 
     def spec(self) -> dict[str, Any]:
         """The spec dict that rebuilds this profile with :func:`disturbance_from_spec`."""
@@ -123,6 +182,11 @@ class Disturbance:
                 value = getattr(self, f.name)
                 out[f.name] = list(value) if isinstance(value, tuple) else value
         return out
+
+
+def _own_keys(cls: type[Disturbance]) -> list[str]:
+    """The profile's own keys (without :data:`COMMON_KEYS`)."""
+    return [f.name for f in fields(cls) if f.init and f.name not in COMMON_KEYS]
 
 
 @dataclass(frozen=True)
@@ -153,10 +217,8 @@ class PaperDisturbance(Disturbance):
     torque_frequency: float = 0.4
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            if f.init:
-                object.__setattr__(self, f.name,
-                                   _number('paper', f.name, getattr(self, f.name)))
+        for name in _own_keys(type(self)):
+            object.__setattr__(self, name, _number('paper', name, getattr(self, name)))
         super().__post_init__()
 
     def _arrays(self) -> tuple[NDArray, NDArray, NDArray]:
@@ -246,10 +308,8 @@ class ConstantDisturbance(Disturbance):
     tau_d_l: float = 0.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            if f.init:
-                object.__setattr__(self, f.name,
-                                   _number('constant', f.name, getattr(self, f.name)))
+        for name in _own_keys(type(self)):
+            object.__setattr__(self, name, _number('constant', name, getattr(self, name)))
         super().__post_init__()
 
     def _arrays(self) -> tuple[NDArray, NDArray, NDArray]:
@@ -304,13 +364,18 @@ def disturbance_from_spec(spec: Mapping[str, Any] | None) -> Disturbance:
 def spec_to_parameters(spec: Mapping[str, Any] | None) -> dict[str, Any]:
     """Spec dict → plant-node parameter overrides.
 
-    Keys are ``disturbance.profile`` and ``disturbance.<profile>.<key>``; the spec is
+    Keys are ``disturbance.profile``, ``disturbance.scaling``,
+    ``disturbance.reference_speed`` and ``disturbance.<profile>.<key>``; the spec is
     validated first (ConfigError naming the key); lists become float lists.
     """
     dist = disturbance_from_spec(spec)
-    out: dict[str, Any] = {f'{PARAM_PREFIX}.profile': dist.profile}
+    out: dict[str, Any] = {
+        f'{PARAM_PREFIX}.profile': dist.profile,
+        f'{PARAM_PREFIX}.scaling': dist.scaling,
+        f'{PARAM_PREFIX}.reference_speed': float(dist.reference_speed),
+    }
     for key, value in dist.spec().items():
-        if key != 'profile':
+        if key not in ('profile', *COMMON_KEYS):
             out[f'{PARAM_PREFIX}.{dist.profile}.{key}'] = (
                 [float(v) for v in value] if isinstance(value, list) else float(value)
             )
@@ -319,10 +384,15 @@ def spec_to_parameters(spec: Mapping[str, Any] | None) -> dict[str, Any]:
 
 def parameter_defaults() -> dict[str, Any]:
     """Every ``disturbance.*`` node parameter with its default (profile = paper)."""
-    out: dict[str, Any] = {f'{PARAM_PREFIX}.profile': 'paper'}
+    base = NoDisturbance()
+    out: dict[str, Any] = {
+        f'{PARAM_PREFIX}.profile': 'paper',
+        f'{PARAM_PREFIX}.scaling': base.scaling,
+        f'{PARAM_PREFIX}.reference_speed': base.reference_speed,
+    }
     for profile, cls in PROFILES.items():
         default = cls()
-        for key in _keys(cls):
+        for key in _own_keys(cls):
             value = getattr(default, key)
             out[f'{PARAM_PREFIX}.{profile}.{key}'] = (
                 [float(v) for v in value] if isinstance(value, tuple) else float(value)
@@ -333,10 +403,14 @@ def parameter_defaults() -> dict[str, Any]:
 def parameters_to_spec(values: Mapping[str, Any]) -> dict[str, Any]:
     """Node parameter values (flat names) → the spec of the selected profile.
 
-    Only ``disturbance.<profile>.*`` keys of the selected profile are used.
+    Only ``disturbance.<profile>.*`` keys of the selected profile are used, plus
+    ``disturbance.scaling`` and ``disturbance.reference_speed`` when present.
     """
     profile = values.get(f'{PARAM_PREFIX}.profile', 'paper')
     spec: dict[str, Any] = {'profile': profile}
+    for key in COMMON_KEYS:
+        if f'{PARAM_PREFIX}.{key}' in values:
+            spec[key] = values[f'{PARAM_PREFIX}.{key}']
     prefix = f'{PARAM_PREFIX}.{profile}.'
     for name, value in values.items():
         if name.startswith(prefix):

@@ -5,7 +5,10 @@ Equations (body-frame form of paper eqs. 1–2, derived in docs/model.md)::
 
     Ẋ = S(θ) ν + ρ(θ, μ)
     M ν̇ + H1(θ̇) ν + h_skid = B (sat(τ) − τd),      h_skid = [−m_s μ θ̇,  m d μ̇]ᵀ
-    Ω = ν + η(t)                                       (what the wheel encoders report)
+    Ω = ν + η                                          (what the wheel encoders report)
+    η1 = g(ν1) η1p(t),  μ = g(ν1) μp(t),  η2 = s(ν) η2p(t)   (motion scaling, M5)
+
+g and s are 1 under ``scaling: constant`` (the paper's model); μ̇ = g'(ν1) ν̇1 μp + g μ̇p.
 
 The commanded torque is held over a step (zero-order hold) and saturated per wheel at
 ``params.tau_max``; the step is integrated with classical RK4 over
@@ -48,7 +51,8 @@ class PlantState:
         disturbance_torque: (2,) τd = (τdR, τdL) (N·m) at ``t``.
         lumped_disturbance: (2,) M·Ω̇ − B·sat(τ) as a body wrench (N, N·m) at ``t``, with the
             plant's true M: everything that accelerates Ω besides the commanded torque.
-        slip: (3,) (η1, η2, μ) (m/s, rad/s, m/s) at ``t``.
+        slip: (3,) applied (η1, η2, μ) (m/s, rad/s, m/s) at ``t``: the profile scaled by
+            the body motion (``scaling: motion``) or the profile itself (``constant``).
         saturated: a commanded wheel torque of the step exceeded ``tau_max``.
 
     """
@@ -99,14 +103,14 @@ class Plant:
 
     Args:
         params: the true vehicle parameters (the controller may use other nominal ones).
-        disturbance: slip/skid/τd profile; ``None`` = the paper's profile,
-            :data:`NO_DISTURBANCE` = none.
+        disturbance: slip/skid/τd profile; ``None`` = the paper's profile with the default
+            motion scaling, :data:`NO_DISTURBANCE` = none.
         max_substep: longest RK4 sub-step (s); a step of ``dt`` uses
             ``ceil(dt / max_substep)`` equal sub-steps (default 4 per 0.01 s).
 
     The integrated state lives in one preallocated array; a step allocates only the
-    19-float buffer that the returned PlantState's read-only arrays view (≈6 µs per 0.01 s
-    step with the paper's disturbances, ``bench/plant_bench.py``).
+    19-float buffer that the returned PlantState's read-only arrays view (step time:
+    ``bench/plant_bench.py``).
     """
 
     def __init__(
@@ -164,7 +168,8 @@ class Plant:
     ) -> PlantState:
         """Set pose (x, y, θ), wheel-derived velocity Ω = (v, ω) and time t; return the state.
 
-        The body velocity starts at ν = Ω − η(t), so ``state.wheel_velocity == velocity``.
+        The body velocity starts at the ν with ν + η(t, ν) = Ω (ν = Ω − η(t) under constant
+        scaling), so ``state.wheel_velocity`` equals ``velocity`` (to rounding).
 
         Raises:
             InputError: a value is not finite or has the wrong length.
@@ -178,8 +183,9 @@ class Plant:
         th, _ = _finite_pair('reset pose', (pose[2], 0.0))
         v, w = _finite_pair('reset velocity', velocity)
         t0, _ = _finite_pair('reset t', (t, 0.0))
-        eta1, eta2, *_ = self.disturbance.eval(t0)
-        self._x[:] = (t0, x, y, th, v - eta1, w - eta2)
+        n1, n2 = _k.body_velocity(t0, v, w, self.params.b, self._kind, self._coef,
+                                  self._pwl_t, self._pwl_v)
+        self._x[:] = (t0, x, y, th, n1, n2)
         self._last_dt = -1.0
         out = np.empty(_k.OUT_SIZE)
         _k.plant_step(self._x, 0.0, 0.0, t0, 0, self._phys, self._kind, self._coef,

@@ -7,7 +7,9 @@ Arrays passed in:
 
 * ``phys`` (7,): ``[m_e, I_e, m_s, m d, b, r, tau_max]`` (kg, kg·m², kg, kg·m, m, m, N·m).
 * disturbance ``kind`` (int, one of the ``KIND_*`` constants), ``coef`` (8,), ``pwl_t``
-  (K,), ``pwl_v`` (K, 3) — layout in :func:`disturbance_at`.
+  (K,), ``pwl_v`` (K, 3) — layout in :func:`disturbance_at`; ``coef[COEF_SCALING]`` is the
+  slip scaling (``SCALING_*``) and ``coef[COEF_VREF]`` its reference speed v_ref (m/s), see
+  :func:`speed_scale` and :func:`yaw_scale`.
 * ``state`` (6,): ``[t, x, y, θ, ν1, ν2]`` (s, m, m, rad (unwrapped), m/s, rad/s), updated
   in place; ν = Ω − η is the body velocity.
 * ``out`` (OUT_SIZE,): the published quantities, indices ``OUT_*``.
@@ -26,6 +28,10 @@ KIND_PWL = 2
 KIND_CONSTANT = 3
 
 COEF_SIZE = 8
+COEF_SCALING = 6  # coef slot of the slip scaling mode
+COEF_VREF = 7  # coef slot of the reference speed v_ref (m/s)
+SCALING_CONSTANT = 0  # [η1, η2, μ] = profile(t): the paper's literal model
+SCALING_MOTION = 1  # profile(t) scaled by the body motion (docs/model.md, M5)
 STATE_SIZE = 6
 OUT_T = 0
 OUT_POSE = 1  # x, y, θ wrapped to [−π, π)
@@ -117,13 +123,101 @@ def next_knot(t, kind, coef, pwl_t):
 
 
 @njit(cache=True)
+def speed_scale(n1, coef):
+    """g(ν1) and dg/dν1 (s/m) that multiply η1 and μ (docs/model.md, M5).
+
+    Motion scaling: g = sign(ν1)·S(|ν1|/v_ref) with the smootherstep
+    S(x) = 6x⁵ − 15x⁴ + 10x³ on [0, 1], 1 above: odd, C², zero at rest, ±1 at or above
+    v_ref. Constant scaling: g = 1, dg/dν1 = 0.
+    """
+    if coef[COEF_SCALING] != SCALING_MOTION:
+        return 1.0, 0.0
+    v_ref = coef[COEF_VREF]
+    x = abs(n1) / v_ref
+    if x >= 1.0:
+        return (1.0 if n1 > 0.0 else -1.0), 0.0
+    big_s = min(x * x * x * (10.0 + x * (-15.0 + 6.0 * x)), 1.0)  # ≤ 1 after rounding
+    dg = 30.0 * x * x * (1.0 - x) * (1.0 - x) / v_ref
+    return (big_s if n1 >= 0.0 else -big_s), dg
+
+
+@njit(cache=True)
+def yaw_scale(n1, n2, b, coef):
+    """s(ν) and ∂s/∂ν1 (s/m), ∂s/∂ν2 (s) that multiply η2 (docs/model.md, M5).
+
+    Motion scaling: s = S(w/v_ref) with w = √(ν1² + b²ν2²) (m/s), the RMS of the two wheels'
+    contact speeds ν1 ± bν2 over the ground; unsigned, zero at rest, 1 at or above v_ref.
+    Constant scaling: s = 1 and zero derivatives.
+    """
+    if coef[COEF_SCALING] != SCALING_MOTION:
+        return 1.0, 0.0, 0.0
+    v_ref = coef[COEF_VREF]
+    x = math.sqrt(n1 * n1 + b * b * n2 * n2) / v_ref
+    if x >= 1.0:
+        return 1.0, 0.0, 0.0
+    big_s = min(x * x * x * (10.0 + x * (-15.0 + 6.0 * x)), 1.0)  # ≤ 1 after rounding
+    k = 30.0 * x * (1.0 - x) * (1.0 - x) / (v_ref * v_ref)  # S'(x)·(dx/dw)/w
+    return big_s, k * n1, k * b * b * n2
+
+
+@njit(cache=True)
+def applied_slip(t, n1, n2, b, kind, coef, pwl_t, pwl_v):
+    """Applied (η1, η2, μ) (m/s, rad/s, m/s) at time t (s) and body velocity ν (M5)."""
+    eta1p, eta2p, mup, _, _, _, _, _ = disturbance_at(t, kind, coef, pwl_t, pwl_v)
+    g, _ = speed_scale(n1, coef)
+    s, _, _ = yaw_scale(n1, n2, b, coef)
+    return g * eta1p, s * eta2p, g * mup
+
+
+@njit(cache=True)
+def body_velocity(t, v, w, b, kind, coef, pwl_t, pwl_v):
+    """Body velocity ν with ν + η(t, ν) = Ω = (v, w) (m/s, rad/s): the inverse of (M3).
+
+    Constant scaling: ν = Ω − η(t). Motion scaling: ν1 solves ν1 + g(ν1)η1p = v, then ν2
+    solves ν2 + s(ν1, ν2)η2p = w, each by bisection on [Ω − |ηp|, Ω + |ηp|], which
+    brackets a root because |g|, s ≤ 1.
+    """
+    eta1p, eta2p, _, _, _, _, _, _ = disturbance_at(t, kind, coef, pwl_t, pwl_v)
+    if coef[COEF_SCALING] != SCALING_MOTION:
+        return v - eta1p, w - eta2p
+    lo = v - abs(eta1p)
+    hi = v + abs(eta1p)
+    n1 = v
+    for _ in range(200):
+        n1 = 0.5 * (lo + hi)
+        f = n1 + speed_scale(n1, coef)[0] * eta1p - v
+        if f == 0.0 or n1 == lo or n1 == hi:
+            break
+        if f < 0.0:
+            lo = n1
+        else:
+            hi = n1
+    lo = w - abs(eta2p)
+    hi = w + abs(eta2p)
+    n2 = w
+    for _ in range(200):
+        n2 = 0.5 * (lo + hi)
+        f = n2 + yaw_scale(n1, n2, b, coef)[0] * eta2p - w
+        if f == 0.0 or n2 == lo or n2 == hi:
+            break
+        if f < 0.0:
+            lo = n2
+        else:
+            hi = n2
+    return n1, n2
+
+
+@njit(cache=True)
 def _rhs(t, th, n1, n2, tr, tl, phys, kind, coef, pwl_t, pwl_v):
-    """Right-hand side of the plant ODE (docs/model.md, eqs. M1–M2).
+    """Right-hand side of the plant ODE (docs/model.md, eqs. M1–M2, M5).
 
     Ẋ = S(θ)ν + ρ(θ, μ);   M ν̇ = B(τ − τd) − H1(ν2)ν − h_skid,
-    h_skid = [−m_s μ ν2, m d μ̇].
+    h_skid = [−m_s μ ν2, m d μ̇],  μ = g(ν1)μp(t),  μ̇ = g'(ν1)ν̇1 μp + g μ̇p.
+    ν̇1 does not involve μ̇, so it is computed first and ν̇2 after it (explicit).
     """
-    _, _, mu, tdr, tdl, _, _, mu_dot = disturbance_at(t, kind, coef, pwl_t, pwl_v)
+    _, _, mup, tdr, tdl, _, _, mup_dot = disturbance_at(t, kind, coef, pwl_t, pwl_v)
+    g, dg = speed_scale(n1, coef)
+    mu = g * mup
     m_e = phys[0]
     i_e = phys[1]
     m_s = phys[2]
@@ -136,11 +230,13 @@ def _rhs(t, th, n1, n2, tr, tl, phys, kind, coef, pwl_t, pwl_v):
     torque = b * (wr - wl) / r
     c = math.cos(th)
     s = math.sin(th)
+    n1_dot = (force + md * n2 * n2 + m_s * mu * n2) / m_e
+    mu_dot = dg * n1_dot * mup + g * mup_dot
     return (
         c * n1 - s * mu,
         s * n1 + c * mu,
         n2,
-        (force + md * n2 * n2 + m_s * mu * n2) / m_e,
+        n1_dot,
         (torque - md * n2 * n1 - md * mu_dot) / i_e,
     )
 
@@ -235,14 +331,16 @@ def plant_step(state, tau_r, tau_l, t_end, n_sub, phys, kind, coef, pwl_t, pwl_v
 def fill_output(state, tr, tl, saturated, phys, kind, coef, pwl_t, pwl_v, out):
     """Write the published quantities of ``state`` (applied torques tr, tl) into ``out``.
 
-    Lumped disturbance (body wrench, N and N·m): M·Ω̇ − B·τ with Ω̇ = ν̇ + η̇, i.e.
-    M η̇ − B τd − H1(ν2)ν − h_skid (independent of τ).
+    Slip and skid are the applied (scaled, M5) values at the state's ν. Lumped disturbance
+    (body wrench, N and N·m): M·Ω̇ − B·τ with Ω̇ = ν̇ + η̇, i.e.
+    M η̇ − B τd − H1(ν2)ν − h_skid, with the total η̇ and μ̇ (which include g'(ν1)ν̇1 and
+    ∇s·ν̇, so under motion scaling they depend on τ through ν̇).
     """
     t = state[0]
     th = state[3]
     n1 = state[4]
     n2 = state[5]
-    eta1, eta2, mu, tdr, tdl, eta1_dot, eta2_dot, mu_dot = disturbance_at(
+    eta1p, eta2p, mup, tdr, tdl, eta1p_dot, eta2p_dot, mup_dot = disturbance_at(
         t, kind, coef, pwl_t, pwl_v
     )
     m_e = phys[0]
@@ -251,6 +349,18 @@ def fill_output(state, tr, tl, saturated, phys, kind, coef, pwl_t, pwl_v, out):
     md = phys[3]
     b = phys[4]
     r = phys[5]
+    g, dg = speed_scale(n1, coef)
+    sy, ds1, ds2 = yaw_scale(n1, n2, b, coef)
+    eta1 = g * eta1p
+    eta2 = sy * eta2p
+    mu = g * mup
+    wr = tr - tdr
+    wl = tl - tdl
+    n1_dot = ((wr + wl) / r + md * n2 * n2 + m_s * mu * n2) / m_e
+    mu_dot = dg * n1_dot * mup + g * mup_dot
+    n2_dot = (b * (wr - wl) / r - md * n2 * n1 - md * mu_dot) / i_e
+    eta1_dot = dg * n1_dot * eta1p + g * eta1p_dot
+    eta2_dot = (ds1 * n1_dot + ds2 * n2_dot) * eta2p + sy * eta2p_dot
     out[OUT_T] = t
     out[OUT_POSE] = state[1]
     out[OUT_POSE + 1] = state[2]

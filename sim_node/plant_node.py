@@ -19,7 +19,11 @@ to wheel torques τ = B⁻¹[F, T] and saturated by the plant).
 Modes:
 
 * ``realtime``: a steady wall-clock timer steps every ``control_period / rate`` s with the
-  latest valid command (its stamp is not used).
+  latest valid command (with ``wait_for_command`` only once the first valid command came:
+  until then the t_0 state is re-published, as in lockstep, so no step runs uncommanded);
+  a command stamped more than ``command_timeout`` before the plant's sim time (stale, e.g.
+  a replayed stream) or after it is dropped and does not reset the deadman; a fresh one
+  counts from its stamp.
 * ``lockstep``: after publishing the state stamped t_k the plant steps only when the
   command stamped t_k arrives (the step runs in the subscription callback). If it has not
   arrived ``lockstep_timeout`` wall seconds later the plant warns and steps with its
@@ -27,9 +31,12 @@ Modes:
   state is re-published every ``startup_republish_period`` s (same stamp), so nodes that
   start later still see it; consumers ignore repeated stamps.
 
-Deadman (both modes): without a valid command for more than ``command_timeout`` of sim
-time the applied torque is zero. Malformed commands (NaN, wrong frame, empty message) are
-logged (throttled) and the last valid command is kept.
+Deadman (both modes): without a valid command stamped within ``command_timeout`` of the
+plant's sim time, the ``deadman`` policy acts: ``brake`` (default) drives the wheel speeds
+to rest within the torque limit (``sim_node.deadman``), ``coast`` applies zero torque.
+Malformed commands (NaN, wrong frame, empty message) are logged (throttled) and the last
+valid command is kept; a wheel torque beyond ``tau_max`` is clipped to it and logged
+(throttled).
 
 The per-wheel torque disturbance τd itself is a closed-form function of the
 ``disturbance.*`` parameters (``sim_node.disturbance``); it is also reported in
@@ -62,8 +69,10 @@ from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
 from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
 from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
+from sim_node.deadman import DEADMAN_POLICIES, deadman_torque
 from sim_node.disturbance import (
     PROFILES,
+    SCALINGS,
     disturbance_from_spec,
     parameter_defaults,
     parameters_to_spec,
@@ -111,6 +120,17 @@ def _disturbance_specs() -> list[ParamSpec]:
                                    '(sim_node.disturbance)', choices=tuple(PROFILES),
                                    read_only=True))
             continue
+        if name == 'disturbance.scaling':
+            specs.append(ParamSpec(name, default, 'slip/skid scaling: motion = zero at rest, '
+                                   'the full profile at or above reference_speed; constant = '
+                                   "the paper's model at any speed", choices=tuple(SCALINGS),
+                                   read_only=True))
+            continue
+        if name == 'disturbance.reference_speed':
+            specs.append(ParamSpec(name, default, 'motion scaling: body speed at and above '
+                                   'which the full slip/skid profile acts', 'm/s', 1e-6, 100.0,
+                                   read_only=True))
+            continue
         _, profile, key = name.split('.')
         desc, unit, low, high = _DISTURBANCE[key]
         if isinstance(default, list):
@@ -140,12 +160,20 @@ SPECS = [
               1.0, read_only=True),
     ParamSpec('substeps', 4, 'RK4 sub-steps per control period', '', 1, 1000,
               read_only=True),
-    ParamSpec('command_timeout', 0.1, 'deadman: zero torque when no valid command arrived '
-              'for longer than this (sim time)', 's', 0.0, 3600.0),
+    ParamSpec('command_timeout', 0.1, 'deadman: the deadman policy acts when no valid '
+              'command stamped within this of the plant time arrived (sim time)', 's', 0.0,
+              3600.0),
+    ParamSpec('deadman', 'brake', 'deadman policy: brake = drive the wheel speeds to rest '
+              'within tau_max; coast = zero torque', choices=DEADMAN_POLICIES),
+    ParamSpec('deadman_brake_time', 0.02, 'brake policy: time constant of the wheel-speed '
+              'decay below the torque limit', 's', 1e-3, 10.0),
     ParamSpec('lockstep_timeout', 1.0, 'lockstep: wall-time bound of the wait for the '
               'command stamped t_k, then step with the deadman policy', 's', 1e-3, 3600.0),
-    ParamSpec('startup_republish_period', 0.25, 'lockstep: until the first valid command, '
-              're-publish the t_0 state this often (wall time)', 's', 1e-3, 60.0),
+    ParamSpec('startup_republish_period', 0.25, 'until the first valid command (lockstep, or '
+              'realtime with wait_for_command), re-publish the t_0 state this often (wall '
+              'time)', 's', 1e-3, 60.0),
+    ParamSpec('wait_for_command', False, 'realtime: hold the t_0 state (re-published) until '
+              'the first valid command, then start the clock', read_only=True),
     ParamSpec('initial_x', 0.0, 'initial x in odom', 'm', -1e7, 1e7, read_only=True),
     ParamSpec('initial_y', 0.0, 'initial y in odom', 'm', -1e7, 1e7, read_only=True),
     ParamSpec('initial_theta', 0.0, 'initial heading', 'rad', -1e3, 1e3, read_only=True),
@@ -222,11 +250,14 @@ class PlantNode(Node):
         self._cmd = np.zeros(2)
         self._cmd_t_ns: int | None = None  # sim time the last valid command was accepted
         self._deadman = True
-        self._started = False  # lockstep: a valid command has been accepted
+        self._started = False  # a valid command has been accepted
         self._wait_start = time.monotonic()
         self._last_publish_wall = 0.0
         self._accepted = 0
         self._rejected = 0
+        self._stale = 0
+        self._clipped = 0
+        self._warned: dict[str, float] = {}
         self._timeouts = 0
         self._timeouts_reported = 0
         self._last_diag_ns: int | None = None
@@ -248,7 +279,8 @@ class PlantNode(Node):
             check = min(0.05, v['lockstep_timeout'] / 4, v['startup_republish_period'] / 2)
             self._timer = self.create_timer(check, self._on_lockstep_check, clock=steady)
         else:
-            self._timer = self.create_timer(self._ts / v['rate'], self._advance, clock=steady)
+            self._timer = self.create_timer(self._ts / v['rate'], self._on_realtime_timer,
+                                            clock=steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._publish(self._state, force=True)
         self.get_logger().info(
@@ -272,8 +304,13 @@ class PlantNode(Node):
         return SetParametersResult(successful=True)
 
     # --- input ----------------------------------------------------------------------------
-    def _warn(self, text: str) -> None:
-        self.get_logger().warning(text, throttle_duration_sec=1.0)
+    def _warn(self, text: str, kind: str = 'input') -> None:
+        """Warn at most once a second (wall) per kind, so one kind never hides another."""
+        now = time.monotonic()
+        last = self._warned.get(kind)
+        if last is None or now - last >= 1.0:
+            self._warned[kind] = now
+            self.get_logger().warning(text)
 
     @property
     def _t_ns(self) -> int:
@@ -286,18 +323,29 @@ class PlantNode(Node):
             self._rejected += 1
             self._warn(f'/wheel_torque rejected (last valid command kept): {exc}')
             return
-        if not self._lockstep:
-            self._accept(tau)
-            return
         now = self._t_ns
+        if not self._lockstep:
+            age = now - stamp
+            if age > self._values['command_timeout'] * _NS or age < 0:
+                self._stale += 1
+                self._warn(f'/wheel_torque stamped {stamp * 1e-9:.3f} s dropped: '
+                           f'{"stale" if age > 0 else "ahead of the plant"} at plant time '
+                           f'{now * 1e-9:.3f} s (command_timeout '
+                           f'{self._values["command_timeout"]} s); the deadman is not reset',
+                           'stale')
+                return
+            self._accept(self._clip(tau, stamp), stamp)
+            self._started = True
+            return
         if stamp < now:
+            self._stale += 1
             return  # a repeat, or a command that came after its step's timeout
         if stamp > now:
             self._rejected += 1
             self._warn(f'/wheel_torque stamped {stamp * 1e-9:.3f} s is ahead of the plant '
                        f'({now * 1e-9:.3f} s): ignored')
             return
-        self._accept(tau)
+        self._accept(self._clip(tau, stamp), stamp)
         self._started = True
         try:
             self._advance()
@@ -307,9 +355,25 @@ class PlantNode(Node):
             if self.context.ok():
                 raise
 
-    def _accept(self, tau: np.ndarray) -> None:
+    def _clip(self, tau: np.ndarray, stamp: int) -> np.ndarray:
+        """Log (throttled) and count wheel torques beyond ±tau_max (past wire rounding).
+
+        The plant clips every wheel torque to ±tau_max when it steps (``Plant.step``
+        saturates; ``PlantState.saturated`` reports it), so ``tau`` is returned as is: the
+        applied torque is the same, and the node stays bit-identical to the in-process plant.
+        """
+        limit = self._params.tau_max
+        if np.all(np.abs(tau) <= limit * (1.0 + 1e-9)):
+            return tau
+        self._clipped += 1
+        self._warn(f'/wheel_torque stamped {stamp * 1e-9:.3f} s: wheel torques '
+                   f'({tau[0]:.6g}, {tau[1]:.6g}) N*m beyond tau_max {limit} clipped '
+                   f'({self._clipped} commands clipped so far)', 'clipped')
+        return tau
+
+    def _accept(self, tau: np.ndarray, stamp: int) -> None:
         self._cmd = tau
-        self._cmd_t_ns = self._t_ns
+        self._cmd_t_ns = min(int(stamp), self._t_ns)
         self._accepted += 1
 
     def _on_lockstep_check(self) -> None:
@@ -337,8 +401,22 @@ class PlantNode(Node):
             self._deadman = not fresh
             if self._deadman and self._cmd_t_ns is not None:
                 self._warn(f'deadman: no valid /wheel_torque for more than '
-                           f'{self._values["command_timeout"]} s: zero torque')
-        return self._cmd if fresh else (0.0, 0.0)
+                           f'{self._values["command_timeout"]} s: {self._values["deadman"]}',
+                           'deadman')
+        if fresh:
+            return self._cmd
+        return deadman_torque(self._values['deadman'], self._params,
+                              self._state.wheel_velocity, self._values['deadman_brake_time'])
+
+    def _on_realtime_timer(self) -> None:
+        if self._started or not self._values['wait_for_command']:
+            self._advance()
+            return
+        now = time.monotonic()
+        if now - self._last_publish_wall >= self._values['startup_republish_period']:
+            self.get_logger().info('realtime: waiting for the first /wheel_torque stamped '
+                                   f'{self._t_ns * 1e-9:.3f} s', throttle_duration_sec=5.0)
+            self._publish(self._state, force=True)
 
     def _advance(self) -> None:
         state = self._plant.step(self._command_for_step(), self._ts)
@@ -383,7 +461,7 @@ class PlantNode(Node):
         self._timeouts_reported = self._timeouts
         problems = []
         if self._deadman:
-            problems.append('deadman: zero torque')
+            problems.append(f'deadman: {self._values["deadman"]}')
         if new_timeouts:
             problems.append(f'{new_timeouts} lockstep timeouts')
         eta1, eta2, mu = (float(x) for x in state.slip)
@@ -397,6 +475,9 @@ class PlantNode(Node):
                 'rate_achieved': rate,
                 'commands_accepted': self._accepted,
                 'commands_rejected': self._rejected,
+                'commands_stale': self._stale,
+                'commands_clipped': self._clipped,
+                'deadman_policy': self._values['deadman'],
                 'lockstep_timeouts': self._timeouts,
                 'deadman': self._deadman,
                 'saturated': state.saturated,

@@ -113,7 +113,6 @@ def run_tracking(
     mu_hat = np.full(n, np.nan)
     mu_true = np.empty(n)
     offset = np.full((n, 2), np.nan)
-    dist = plant.disturbance
     diverged = False
     limit2 = DIVERGENCE_LIMIT_M**2
     k_end = n
@@ -122,7 +121,7 @@ def run_tracking(
         omega[k] = state.wheel_velocity
         applied[k] = state.applied_torque
         lumped[k] = state.lumped_disturbance
-        mu_true[k] = dist.eval(state.t)[2]
+        mu_true[k] = state.slip[2]  # the applied (motion-scaled) skid
         dx = ref_pose[k, 0] - state.pose[0]
         dy = ref_pose[k, 1] - state.pose[1]
         if not (dx * dx + dy * dy <= limit2):

@@ -129,7 +129,7 @@ def test_realtime_topics_rates_commands_faults_and_sigint(ros_env, probe, proces
     # command_timeout 1 s (sim) = 0.5 s wall at rate 2: a loaded host can stall this process
     # for longer than the default 0.1 s between two valid commands
     plant = _start(ros_env, probe, processes, 'rate:=2.0', 'diagnostics_period:=0.5',
-                   'command_timeout:=1.0')
+                   'command_timeout:=1.0', 'deadman:=coast', 'disturbance.scaling:=constant')
     rx = probe.received
     wall0 = time.monotonic()
     n0 = len(rx['/odom'])
@@ -147,13 +147,16 @@ def test_realtime_topics_rates_commands_faults_and_sigint(ros_env, probe, proces
     odom = rx['/odom'][-1]
     assert odom.header.frame_id == 'odom' and odom.child_frame_id == 'base_link'
     _, _, twist = odometry_to_arrays(odom)
-    assert twist[1] == pytest.approx(0.03)  # paper skid μ is in the body twist
+    assert twist[1] == pytest.approx(0.03)  # paper skid μ (constant scaling) in the twist
     _, _, effort = joint_state_to_arrays(rx['/joint_states'][-1], P)
     assert effort.tolist() == [0.0, 0.0]  # deadman: no command yet
     assert rx['/disturbance'][-1].header.frame_id == 'base_link'
     body_wrench_from_msg(rx['/disturbance'][-1])
 
-    # a valid command is applied (realtime ignores the stamp) ...
+    # a valid command stamped at the plant's time is applied ...
+    def now():
+        return stamp_to_ns(rx['/odom'][-1].header.stamp)
+
     def effort_is(tau):
         if not rx['/joint_states']:
             return False
@@ -162,19 +165,19 @@ def test_realtime_topics_rates_commands_faults_and_sigint(ros_env, probe, proces
     end = time.monotonic() + 30
     while not effort_is([6.0, 4.0]):
         assert time.monotonic() < end, 'command never applied'
-        _command(probe, 0, [6.0, 4.0])
+        _command(probe, now(), [6.0, 4.0])
         probe.spin_for(0.02)
     # ... and malformed ones are rejected while the last valid command stays applied
     bad = [WrenchStamped(), wheel_torque_msg(0, [math.nan, 1.0], P),
            wheel_torque_msg(0, [1.0, 1.0], P, frame_id='odom')]
     for _ in range(25):
-        _command(probe, 0, [6.0, 4.0])
+        _command(probe, now(), [6.0, 4.0])
         for msg in bad:
             probe.publish('/wheel_torque', msg)
         probe.spin_for(0.02)
         assert effort_is([6.0, 4.0])
     assert plant.proc.poll() is None
-    # deadman: silence for > command_timeout (0.1 s sim) gives zero torque
+    # deadman (coast): silence for > command_timeout (1 s sim) gives zero torque
     probe.wait_until(lambda: effort_is([0.0, 0.0]), 10, 'deadman zero torque')
     diags = [d for m in rx['/diagnostics'] for d in parse_diagnostics(m)]
     assert diags and diags[-1]['name'] == 'plant'
@@ -243,7 +246,8 @@ def test_lockstep_waits_for_commands_and_matches_the_in_process_plant(ros_env, p
 
 
 def test_lockstep_timeout_steps_with_deadman_policy(ros_env, probe, processes):
-    plant = _start(ros_env, probe, processes, 'mode:=lockstep', 'lockstep_timeout:=0.05')
+    plant = _start(ros_env, probe, processes, 'mode:=lockstep', 'lockstep_timeout:=0.05',
+                   'deadman:=coast')
     rx = probe.received
     probe.wait_until(lambda: len(rx['/odom']) > 0, 30, 'the t_0 state')
     _command(probe, 0, [5.0, 5.0])
@@ -267,3 +271,91 @@ def test_lockstep_timeout_steps_with_deadman_policy(ros_env, probe, processes):
         assert result.successful == ok and reason in result.reason, result
     assert plant.stop(signal.SIGINT) == 0, plant.output
     assert 'lockstep: no /wheel_torque' in plant.output
+
+
+def _diag_values(rx):
+    diags = [d for m in rx['/diagnostics'] for d in parse_diagnostics(m) if d['name'] == 'plant']
+    return diags[-1]['values'] if diags else {}
+
+
+def test_realtime_stale_commands_do_not_reset_the_deadman_and_big_ones_are_clipped(
+        ros_env, probe, processes):
+    # command_timeout 1 s sim = 0.5 s wall at rate 2 (a loaded host stalls processes)
+    plant = _start(ros_env, probe, processes, 'rate:=2.0', 'diagnostics_period:=0.1',
+                   'command_timeout:=1.0', 'disturbance.profile:=none')
+    rx = probe.received
+    probe.wait_until(lambda: len(rx['/odom']) > 150, 60, '1.5 s of sim time')
+
+    def now():
+        return stamp_to_ns(rx['/odom'][-1].header.stamp)
+
+    def effort():
+        return joint_state_to_arrays(rx['/joint_states'][-1], P)[2]
+
+    # a replayed stream: stamps older than command_timeout are dropped, the deadman holds
+    for _ in range(30):
+        _command(probe, now() - 120 * TS_NS, [6.0, 6.0])
+        probe.spin_for(0.02)
+        assert np.allclose(effort(), 0.0)  # at rest, braking: no torque
+    probe.wait_until(lambda: int(_diag_values(rx).get('commands_stale', 0)) >= 30, 20,
+                     'the stale commands counted')
+    assert _diag_values(rx)['deadman'] in (True, 'True', 'true')
+    # a command beyond tau_max is clipped to it (and logged)
+    end = time.monotonic() + 30
+    while not np.allclose(effort(), [P.tau_max, P.tau_max], atol=1e-9):
+        assert time.monotonic() < end, 'clipped command never applied'
+        _command(probe, now(), [1e9, 1e9])
+        probe.spin_for(0.02)
+    probe.wait_until(lambda: int(_diag_values(rx).get('commands_clipped', 0)) >= 1, 20,
+                     'the clipped command counted')
+    assert plant.stop(signal.SIGINT) == 0, plant.output
+    assert 'beyond tau_max' in plant.output and 'stale' in plant.output
+
+
+def test_lockstep_deadman_brakes_the_plant_to_rest(ros_env, probe, processes):
+    # the stated bound (docs/system.md): from 0.45 m/s, 0.5 rad/s the brake policy stops the
+    # wheels (|v| < 1 mm/s, |omega| < 1 mrad/s) within 1 s of sim time after it fires
+    plant = _start(ros_env, probe, processes, 'mode:=lockstep', 'lockstep_timeout:=0.02',
+                   'command_timeout:=0.05', 'initial_v:=0.45', 'initial_omega:=0.5',
+                   'disturbance.profile:=none')
+    rx = probe.received
+    probe.wait_until(lambda: len(rx['/odom']) > 0, 30, 'the t_0 state')
+    end = time.monotonic() + 30
+    while max(_stamps(rx['/joint_states']), default=-1) < TS_NS:  # starts the run
+        assert time.monotonic() < end, 'the first step'
+        _command(probe, 0, [0.0, 0.0])
+        probe.spin_for(0.05)
+    # then only stale commands: lockstep timeouts, the deadman
+    fired = 6 * TS_NS  # the command stamped 0 is fresh through 0.05 s
+    end = time.monotonic() + 120
+    while max(_stamps(rx['/joint_states']), default=-1) < fired + 110 * TS_NS:
+        assert time.monotonic() < end, '1.1 s of braked steps'
+        _command(probe, 0, [9.0, 9.0])  # stale (stamp < plant time): must not apply
+        probe.spin_for(0.02)
+    rates = {stamp_to_ns(m.header.stamp): joint_state_to_arrays(m, P)
+             for m in rx['/joint_states']}
+    v, w = rates[fired + 100 * TS_NS][1]
+    assert abs(v) < 1e-3 and abs(w) < 1e-3, (v, w)
+    efforts = [np.abs(rates[t][2]).max() for t in sorted(rates) if t > fired]
+    assert max(efforts) <= P.tau_max + 1e-9 and max(efforts) > 1.0  # it did brake
+    assert not any(np.allclose(rates[t][2], [9.0, 9.0]) for t in rates)
+    assert plant.stop(signal.SIGINT) == 0, plant.output
+    assert 'deadman' in plant.output and 'brake' in plant.output
+
+
+def test_realtime_wait_for_command_holds_t0_until_the_first_command(ros_env, probe,
+                                                                   processes):
+    """No uncommanded step: the t_0 state is re-published until a command stamped t_0 came."""
+    plant = _start(ros_env, probe, processes, 'wait_for_command:=true',
+                   'startup_republish_period:=0.05')
+    rx = probe.received
+    probe.wait_until(lambda: len(rx['/odom']) >= 5, 60, 'five re-published t_0 states')
+    assert set(_stamps(rx['/odom'])) == {0}
+    end = time.monotonic() + 30
+    while not any(s > 0 for s in _stamps(rx['/odom'])):
+        assert time.monotonic() < end, 'the plant never started'
+        _command(probe, 0, [1.0, 1.0])
+        probe.spin_for(0.05)
+    stamps = sorted(set(_stamps(rx['/odom'])))
+    assert stamps[:3] == [0, TS_NS, 2 * TS_NS], 'stepping from t_0 once commanded'
+    assert plant.stop(signal.SIGINT) == 0

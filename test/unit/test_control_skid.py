@@ -87,14 +87,19 @@ def test_skid_estimate_follows_the_plants_mu_in_closed_loop():
     times = 0.01 * np.arange(2000)
     rp, rv, ra = ref.sample_many(times)
     st = plant.reset(pose=rp[0], velocity=rv[0], t=0.0)
-    est = []
+    est, mu = [], []
     for i in range(times.size):
         out = ctl.step(st.pose, st.wheel_velocity, rp[i], rv[i], ra[i])
         est.append(out.skid_estimate)
+        mu.append(st.slip[2])
         st = plant.step(out.torque, 0.01)
-    est = np.array(est)
-    # paper profile: μ = 0.03 m/s; first order at ω_μ = 5 rad/s: 0.03·exp(−10) after 2 s
-    assert np.max(np.abs(est[200:] - 0.03)) <= 2e-5, np.max(np.abs(est[200:] - 0.03))
+    est, mu = np.array(est), np.array(mu)
+    # paper profile, motion-scaled: μ grows with the speed ramp to S(0.3/0.45)·0.03 ≈ 0.0235
+    # m/s at the figure-eight's 0.3 m/s (t ≥ 3 s); the first-order estimate (ω_μ = 5 rad/s)
+    # lags a ramping μ by ≈ μ̇/ω_μ, then settles (measured 1.1e-5 m/s after 6 s)
+    assert np.all(np.abs(mu[500:] - 0.0236) < 5e-4)
+    assert np.max(np.abs(est[200:] - mu[200:])) <= 5e-3
+    assert np.max(np.abs(est[600:] - mu[600:])) <= 2e-5, np.max(np.abs(est[600:] - mu[600:]))
 
 
 def test_compensation_is_off_by_default_and_off_means_off():

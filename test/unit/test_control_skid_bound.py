@@ -13,6 +13,7 @@ from ppc_ros.control import ControllerSettings
 from ppc_ros.control.closed_loop import run_tracking
 from ppc_ros.control.skid_bound import skid_spread_bound
 from ppc_ros.control.trajectories import profile_velocity, reference_profile
+from sim_node.disturbance import PaperDisturbance
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'controller.yaml'
 SIGMA = np.array([0.01, 0.013, 0.009])
@@ -80,7 +81,9 @@ def test_turning_in_place_forces_the_along_track_offset():
 def test_the_controller_does_not_beat_its_bound(name):
     ref = reference_profile(name)
     settings = ControllerSettings.from_yaml(CONFIG)
-    run = run_tracking(ref, settings.replace(skid_observer_bandwidth=5.0))
+    # the bound is for a constant skid μ: the paper's literal model, not the motion-scaled one
+    run = run_tracking(ref, settings.replace(skid_observer_bandwidth=5.0),
+                       disturbance=PaperDisturbance(scaling='constant'))
     k0 = 500
     achieved = np.sum(run.error_ref[k0:].std(axis=0) ** 2 / SIGMA**2)
     v, w, _, _ = profile_velocity(name, run.times[k0:])
