@@ -8,7 +8,8 @@ controller:
     # lockstep: on planning ticks also wait for the /reference_trajectory stamped t_k.
     mode: realtime
     planner_period: 0.1           # s; planning ticks are stamps that are multiples of it
-    reference_timeout: 0.3        # s (sim): older plan -> track a stop at the current pose
+    reference_timeout: 0.3        # s (sim): older plan is stale -> the contingency below
+    follow_stale_plan: true       # stale plan followed to its last stage, then a stop from there
     odom_timeout: 0.1             # s (sim): older state -> zero torque
     reference_wait_timeout: 2.0   # s (wall): lockstep bound of the wait for the plan
     brake_accel_v: 3.0            # m/s^2, deceleration of the stop reference
@@ -47,3 +48,7 @@ controller:
     skid_crab_speed: 0.1          # m/s, regularisation of the crab angle at v_r -> 0
     skid_lever_leak: 1.0          # 1/s, lever decay where it is not needed
     skid_lever_cross_gain: 0.5    # 1/s, cross-track feedback through the lever
+    # torque ripple at the 10 Hz replanning rate (docs/controller.md §5b): low-pass the
+    # plan's stepwise acceleration in the feed-forward; slower command observer
+    feedforward_time_constant: 0.1    # s (0 = unfiltered, the paper's law)
+    command_observer_bandwidth: 10.0  # rad/s (0 = eso_bandwidth)

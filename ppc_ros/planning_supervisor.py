@@ -50,6 +50,11 @@ from ppc_ros.planning import braking_plan
 NO_ODOMETRY = 'no odometry'
 NO_GOAL = 'no goal'
 
+# A braking reference slower than this is at rest (m/s, rad/s): the hold takes the
+# odometry's cross-track offset over (PlanningSupervisor._brake).
+_REST_SPEED = 1e-3
+_REST_YAW_RATE = 1e-3
+
 
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
@@ -255,10 +260,31 @@ class PlanningSupervisor:
 
     # --- one tick ------------------------------------------------------------------------
     def _brake(self, t_ns: int, pose, velocity, reason: str, solved, obs) -> PlanDecision:
+        """Braking plan from :meth:`start_state` (stitched to the last plan when close).
+
+        Braking from the odometry state at every tick re-anchored the hold 10 times a second
+        on the pose the slip had moved the robot to (and on the slip's wheel speed), and the
+        controller chased each new anchor: a limit cycle of ±10 N·m while holding. From the
+        last plan, a robot at rest gets the same stationary reference every tick. Once that
+        plan is at rest (|v| < ``_REST_SPEED``, |ω| < ``_REST_YAW_RATE``) the cross-track
+        offset of the odometry from it is taken over: a base at rest cannot correct it, and
+        a lateral skid would otherwise grow it to a re-anchor jump (while moving, the
+        reference stays continuous instead).
+        """
         self.planner.reset()
-        plan = braking_plan(ns_to_seconds(t_ns), pose, velocity, self.settings)
+        t = ns_to_seconds(t_ns)
+        start_pose, start_velocity, start = self.start_state(t, pose, velocity)
+        if (start == 'reference' and abs(float(start_velocity[0])) < _REST_SPEED
+                and abs(float(start_velocity[1])) < _REST_YAW_RATE):
+            nx, ny = -math.sin(float(start_pose[2])), math.cos(float(start_pose[2]))
+            lateral = (nx * (float(pose[0]) - float(start_pose[0]))
+                       + ny * (float(pose[1]) - float(start_pose[1])))
+            start_pose = start_pose.copy()
+            start_pose[0] += lateral * nx
+            start_pose[1] += lateral * ny
+        plan = braking_plan(t, start_pose, start_velocity, self.settings)
         self._reference = ReferenceTrajectory.from_plan(plan)
-        return PlanDecision(t_ns, plan, reason, solved, obs, start='odometry')
+        return PlanDecision(t_ns, plan, reason, solved, obs, start=start)
 
     def start_state(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64]
                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
@@ -285,7 +311,7 @@ class PlanningSupervisor:
         """Plan at t_ns (ns): the NMPC plan, or a braking plan with the reason.
 
         The plan time is t_ns; the initial state is :meth:`start_state` of the latest
-        odometry (pose and velocity, not propagated); braking plans start from odometry.
+        odometry (pose and velocity, not propagated), for braking plans too.
         """
         t_ns = int(t_ns)
         obs = self.obstacles_at(t_ns)

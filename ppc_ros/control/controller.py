@@ -81,11 +81,15 @@ class TrackingController:
         m0, i0 = nominal_inertia(self.nominal, s.nominal_mass_scale, s.nominal_inertia_scale)
         l1, l2 = eso_gains(s.eso_bandwidth, s.control_period)
         a_mu = -math.expm1(-s.skid_observer_bandwidth * s.control_period)
+        a_ff = (-math.expm1(-s.control_period / s.feedforward_time_constant)
+                if s.feedforward_time_constant > 0.0 else 1.0)
+        l1c, l2c = eso_gains(s.command_observer_bandwidth or s.eso_bandwidth, s.control_period)
         self._params, self._state, self._out = kernels.new_workspace()
         self._params[:] = (
             s.k_x, s.k_y, s.k_theta, s.k_theta_rest, s.k_v, s.k_omega, float(s.use_eso),
             s.control_period, s.tau_max, m0, i0, self.nominal.b, self.nominal.r, l1, l2,
             a_mu, s.skid_lever_gain, s.skid_crab_speed, s.skid_lever_leak, s.skid_lever_cross_gain,
+            a_ff, l1c, l2c,
         )
         self.reset()
 

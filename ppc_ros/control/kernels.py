@@ -14,17 +14,20 @@ Layouts (indices into the float64 arrays):
     13 l1 (–), 14 l2 (1/s)  — the discrete ESO gains of :func:`eso_gains`;
     15 a_μ = 1 − exp(−ω_μ Ts) (–), the skid observer's smoothing (0: skid compensation off),
     16 γ lever gain (s), 17 ε_v crab regularisation speed (m/s), 18 β lever leak (1/s),
-    19 k_l lever cross-track gain (1/s).
+    19 k_l lever cross-track gain (1/s); 20 a_f = 1 − exp(−Ts/T_f) (–), the smoothing of
+    the feed-forward acceleration (1: unfiltered); 21 l1c (–), 22 l2c (1/s), the command
+    observer's gains (:func:`eso_gains` of its own bandwidth).
 ``state`` (``STATE_SIZE``):
     0, 1 Ω̂ = (v̂, ω̂); 2, 3 ẑ (m/s², rad/s²); 4, 5 M0⁻¹B0·sat(τ) applied in the last
     period (m/s², rad/s²); 6 initialised flag; 7, 8 û_c estimate of the command observer;
     9, 10 ŵ, the part of dû_c/dt the analytic formula misses; 11, 12 the analytic dû_c/dt
     of the previous step; 13, 14, 15 the previous pose (x, y, θ) of the skid observer;
-    16 μ̂ (m/s); 17 e1* the along-track lever offset (m).
+    16 μ̂ (m/s); 17 e1* the along-track lever offset (m); 18, 19 ā, the low-passed reference
+    acceleration of the feed-forward (m/s², rad/s²).
 ``out`` (``OUT_SIZE``):
     0, 1 τ = (τR, τL) saturated (N·m); 2, 3 û_c = (v_c, ω_c); 4, 5 M0·ẑ = (F, T) (N, N·m);
-    6, 7 δ = Ω − û_c; 8 saturated flag; 9, 10 the feed-forward dû_c/dt used (analytic + ŵ
-    with the ESO on, analytic only with it off); 11, 12, 13 body-frame error e;
+    6, 7 δ = Ω − û_c; 8 saturated flag; 9, 10 the feed-forward dû_c/dt used (analytic with
+    ā, + ŵ with the ESO on); 11, 12, 13 body-frame error e;
     14 μ̂ (m/s); 15, 16 the skid offsets (e1* (m), e3* (rad)) the EPKC regulates e to.
 """
 
@@ -35,8 +38,8 @@ import math
 import numpy as np
 from numba import njit
 
-PARAM_SIZE = 20
-STATE_SIZE = 18
+PARAM_SIZE = 23
+STATE_SIZE = 20
 OUT_SIZE = 17
 
 #: Bound on sin e3* of the crab feed-forward (30°).
@@ -244,11 +247,14 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
     :func:`lever_update`. With a_μ = 0 (``skid_observer_bandwidth`` 0) μ̂ = e1* = e3* = 0
     and the EPKC sees e itself: bit for bit the plain EPKC.
 
-    Two observers of the same design (:func:`eso_update`, gains l1, l2) split the paper's
-    z_D of eq. 27: the ESO on Ω estimates the physical lumped disturbance ẑ; the command
-    observer on û_c, driven by the analytic dû_c/dt, estimates ŵ, what that derivative
-    misses (slip and skid move the true pose, the formula uses the wheel velocity). With
-    the ESO on, the law uses dû_c/dt + ŵ − ẑ; with it off, dû_c/dt only.
+    Two observers of the same design (:func:`eso_update`; gains l1, l2 and l1c, l2c) split
+    the paper's z_D of eq. 27: the ESO on Ω estimates the physical lumped disturbance ẑ; the
+    command observer on û_c, driven by the analytic dû_c/dt, estimates ŵ, what that
+    derivative misses (slip and skid move the true pose, the formula uses the wheel
+    velocity). The law's feed-forward is the same derivative with the reference
+    acceleration low-passed (ā += a_f (a_r − ā)): the plan's acceleration is piecewise
+    constant per stage and steps at every stage. With the ESO on, the law uses
+    dû_c/dt(ā) + ŵ − ẑ; with it off, dû_c/dt(ā) only.
 
     Inputs are float64 arrays: pose (3,) in ``odom``, Ω (2,) wheel-derived, reference pose
     (3,), velocity (2,), acceleration (2,). Returns STATUS_OK, or STATUS_NON_FINITE (and
@@ -282,8 +288,20 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
         state[17] = lever_update(lever, residual, e2, vr, wr, params[16], params[18],
                                  params[17], params[19], ts)
         e3c = wrap_angle(e3 - e3s)
-    vc, wc, dvc, dwc = epkc(e1 - lever, e2, e3c, vr, wr, ref_acc[0], ref_acc[1], v, w,
+    av = ref_acc[0]
+    aw = ref_acc[1]
+    vc, wc, dvc, dwc = epkc(e1 - lever, e2, e3c, vr, wr, av, aw, v, w,
                             params[0], params[1], params[2], params[3])
+    if state[6] == 0.0:
+        state[18] = av
+        state[19] = aw
+    else:
+        state[18] += params[20] * (av - state[18])
+        state[19] += params[20] * (aw - state[19])
+    # the law's feed-forward: the same derivative with the low-passed acceleration ā (the
+    # derivative is affine in the acceleration); the command observer keeps the exact one
+    _, _, dvc_ff, dwc_ff = epkc(e1 - lever, e2, e3c, vr, wr, state[18], state[19], v, w,
+                                params[0], params[1], params[2], params[3])
     if state[6] == 0.0:
         state[0] = v
         state[1] = w
@@ -299,11 +317,13 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
         state[1], state[3] = eso_update(state[1], state[3], state[5], w, ts, l1, l2)
         # command observer: û_c driven by the analytic derivative (trapezoid over the period)
         state[7], state[9] = eso_update(state[7], state[9], 0.5 * (state[11] + dvc), vc, ts,
-                                        l1, l2)
+                                        params[21], params[22])
         state[8], state[10] = eso_update(state[8], state[10], 0.5 * (state[12] + dwc), wc, ts,
-                                         l1, l2)
+                                         params[21], params[22])
     state[11] = dvc
     state[12] = dwc
+    dvc = dvc_ff
+    dwc = dwc_ff
     use_eso = params[6] != 0.0
     if use_eso:
         dvc += state[9]

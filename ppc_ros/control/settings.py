@@ -32,6 +32,8 @@ PARAMETER_RANGES: dict[str, tuple[float, float, bool]] = {
     'skid_crab_speed': (0.0, 10.0, False),
     'skid_lever_leak': (0.0, 100.0, True),
     'skid_lever_cross_gain': (0.0, 100.0, True),
+    'feedforward_time_constant': (0.0, 10.0, True),
+    'command_observer_bandwidth': (0.0, 1000.0, True),
 }
 
 # ω_o·Ts above this puts both observer poles below exp(−2) ≈ 0.14 per step: the observer
@@ -73,6 +75,12 @@ class ControllerSettings:
             not turning).
         skid_lever_cross_gain: k_l (1/s), cross-track feedback through the lever at v_r ≈ 0:
             the lever aims at e1* = (k_l e2 − μ̂)/ω_r so that ė2 ≈ −k_l e2.
+        feedforward_time_constant: T_f (s) of the first-order low-pass on the reference
+            acceleration in the law's feed-forward (the plan's acceleration steps at every
+            stage); 0 = unfiltered (the paper's law). The command observer keeps the exact
+            derivative.
+        command_observer_bandwidth: bandwidth (rad/s) of the command observer ŵ on û_c;
+            0 = the ESO's ``eso_bandwidth``.
 
     """
 
@@ -93,6 +101,8 @@ class ControllerSettings:
     skid_crab_speed: float = 0.1
     skid_lever_leak: float = 1.0
     skid_lever_cross_gain: float = 0.5
+    feedforward_time_constant: float = 0.0
+    command_observer_bandwidth: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.use_eso, bool):
@@ -114,6 +124,12 @@ class ControllerSettings:
                 f'ControllerSettings.eso_bandwidth: {self.eso_bandwidth!r} rad/s times '
                 f'control_period {self.control_period!r} s = {wts:.3g} exceeds '
                 f'{MAX_ESO_BANDWIDTH_TIMES_PERIOD}')
+        cts = self.command_observer_bandwidth * self.control_period
+        if cts > MAX_ESO_BANDWIDTH_TIMES_PERIOD:
+            raise ConfigError(
+                f'ControllerSettings.command_observer_bandwidth: '
+                f'{self.command_observer_bandwidth!r} rad/s times control_period '
+                f'{self.control_period!r} s = {cts:.3g} exceeds {MAX_ESO_BANDWIDTH_TIMES_PERIOD}')
         for name in ('k_v', 'k_omega'):
             kts = getattr(self, name) * self.control_period
             if kts >= MAX_VELOCITY_GAIN_TIMES_PERIOD:

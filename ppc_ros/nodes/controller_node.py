@@ -34,7 +34,8 @@ docs/system.md); a state older than
 step when the last good odometry or joint state is that much older than the step's stamp
 (malformed messages), and in ``realtime`` also from a timer on the node clock when the state
 stops arriving (published stamped now). A NaN or malformed message is logged (throttled)
-and the last good value kept. In ``lockstep`` the node reads no clock at all (every time is
+and the last good value kept; a state stamped before the newest one seen is ignored and
+logged (time never goes back). In ``lockstep`` the node reads no clock at all (every time is
 a message stamp), so it runs the same with or without ``use_sim_time``; without it, it does
 not subscribe to /clock (one delivered message less per plant step). The logic lives in
 :class:`ppc_ros.tracking_supervisor.TrackingSupervisor` (no ROS), shared with the in-process
@@ -133,6 +134,7 @@ NODE_SPECS = [
 _UNITS = {
     'k_x': '1/s', 'k_y': 'rad/m^2', 'k_theta': 'rad/m', 'k_theta_rest': '1/s', 'k_v': '1/s',
     'k_omega': '1/s', 'eso_bandwidth': 'rad/s', 'control_period': 's', 'tau_max': 'N*m',
+    'feedforward_time_constant': 's', 'command_observer_bandwidth': 'rad/s',
 }
 CONTROLLER_SPECS = settings_param_specs(
     ControllerSettings,
@@ -257,11 +259,25 @@ class ControllerNode(Node):
             self._warned[key] = now
             self.get_logger().warning(text)
 
+    def _went_back(self, topic: str, t: int, newest: int) -> bool:
+        """True (and a throttled warning) when ``t`` is older than ``newest``.
+
+        Time never goes back: an older stamp (a replayed stream, a restarted clock) is ignored.
+        """
+        if t >= newest:
+            return False
+        self._warn(f'{topic}_back', f'{topic} stamped {t} ns is older than the newest '
+                   f'({newest} ns): ignored (time never goes back; restart the node after a '
+                   'simulator reset)')
+        return True
+
     def _on_odom(self, data: bytes) -> None:
         try:
             t = cdr_stamp_ns(data)
         except InputError as exc:
             self._warn('odom', f'odom ignored (last good pose kept): {exc}')
+            return
+        if self._went_back('odom', t, self._odom_seen):
             return
         try:
             t_ns, pose, _ = odometry_cdr_to_arrays(data)
@@ -278,6 +294,8 @@ class ControllerNode(Node):
             self._warn('joint_states',
                        f'joint_states ignored (last good wheel speeds kept): {exc}')
             return
+        if self._went_back('joint_states', t, self._js_seen):
+            return
         try:
             t_ns, omega = joint_state_cdr_to_wheel_velocity(data, self._nominal)
             self._omega, self._omega_t = np.asarray(omega, dtype=np.float64), t_ns
@@ -292,6 +310,8 @@ class ControllerNode(Node):
             t = cdr_stamp_ns(data)
         except InputError as exc:
             self._warn('plant_state', f'plant_state ignored (last good state kept): {exc}')
+            return
+        if self._went_back('plant_state', t, self._odom_seen):
             return
         try:
             t_ns, pose, omega = plant_state_cdr_to_arrays(data, self._nominal)

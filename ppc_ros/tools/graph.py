@@ -585,6 +585,7 @@ def _plant_parameters(c, mode: str, rate: float,
         # the t_0 state again every 0.1 s until the controller, resumed after the settle
         # time, answers (it may have to match the plant first)
         'startup_republish_period': 0.1,
+        'wait_for_command': mode == 'realtime',
     }
     if budget.watch == 'diagnostics':
         out['diagnostics_period'] = c.options.obstacle_every * TS_NS * 1e-9
@@ -608,7 +609,7 @@ def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None
     sup = SupervisorSettings()  # what ppc_ros.sim's TrackingSupervisor uses
     return {
         'mode': mode,
-        'hold': mode == 'lockstep',
+        'hold': True,  # released by ppc-graph once every node matched the plant
         'state_input': 'plant_state',
         'planner_period': 1.0 / c.options.planner_rate_hz,
         'reference_wait_timeout': LOCKSTEP_WAIT_S,
@@ -893,7 +894,13 @@ def run_graph(
     write_params_file(params_file, node_parameters(c, mode, rate, bag, budget))
     group = ProcessGroup()
     launches: dict[str, Launch] = {}
-    supervisor = Supervisor(group, launches, policy, _log)
+
+    def respawn_argv(node: str) -> list[str]:
+        # a respawned controller must not wait for the start gate that opened long ago
+        argv = list(launches[node].argv)
+        return argv + ['-p', 'hold:=false'] if node == 'controller' else argv
+
+    supervisor = Supervisor(group, launches, policy, _log, before_respawn=respawn_argv)
     shm = ShmTracker(lock.domain_id)
     probe: Probe | None = None
     stopped = False
@@ -938,33 +945,32 @@ def run_graph(
     wall0 = time.monotonic()
     try:
         _log(f'run {run_id}: ROS_DOMAIN_ID={lock.domain_id}, mode {mode}, logs in {log_dir}')
-        # Start-up order (docs/system.md): everything but the plant, the lockstep controller
-        # holding its commands (parameter hold); the goal (acknowledged); the plant, which
-        # publishes its t_0 state again every startup_republish_period until a command
-        # arrives; a settle time for every node to match the plant (the recorder above all:
-        # once the loop runs, a busy host delays discovery and the first seconds would go
-        # unrecorded); then hold := false and the controller's answer to t_0 starts the loop.
-        # The planner has the goal before its first plan, and the controller (running all
-        # along, so matched with planner and plant) holds that t_0 plan, exactly as the
-        # in-process loop's step 0. (The controller used to be SIGSTOPped instead: after
-        # SIGCONT it first had to catch up with the discovery it missed, 0.2-3 s here.)
+        # Start-up order (docs/system.md): everything but the plant, the controller holding its
+        # commands (parameter hold); the goal (acknowledged); the plant, which publishes its t_0
+        # state again every startup_republish_period until a command arrives (in real time too:
+        # wait_for_command, so no step runs before the controller answers); a settle time for every
+        # node to match the plant (the recorder above all: once the loop runs, a busy host delays
+        # discovery and the first seconds would go unrecorded); then hold := false and the
+        # controller's answer to t_0 starts the loop. The planner has the goal before its first
+        # plan, and the controller (running all along, so matched with planner and plant) holds that
+        # t_0 plan, exactly as the in-process loop's step 0. (The controller used to be SIGSTOPped
+        # instead: after SIGCONT it first had to catch up with the discovery it missed, 0.2-3 s
+        # here.)
         others = [n for n in NODES if n != 'plant']
         for node in others:
             start(node)
         probe = Probe(lock.domain_id, budget.watch)
         wait_ready(probe, group, others, BEFORE_PLANT, startup_timeout_s)
         probe.send_goal(sc.goal, timeout_s=10.0)
-        # (Real time: the plant's timer starts stepping at once, so holding gates nothing.)
         start('plant')
         wait_ready(probe, group, list(NODES), WITH_PLANT, startup_timeout_s)
-        if mode == 'lockstep':
-            time.sleep(settle_s)
-            wait_recording(probe, group, PLANT_TOPICS, startup_timeout_s)
-            probe.set_parameter('controller', 'hold', False, timeout_s=20.0)
-        shm.scan(ch.pid for ch in group.children)
-        info.subscribers = probe.subscriber_counts()
         if mode == 'realtime':
             probe.monitor_deadlines(TS_NS * 1e-9 / rate)
+        time.sleep(settle_s)
+        wait_recording(probe, group, PLANT_TOPICS, startup_timeout_s)
+        probe.set_parameter('controller', 'hold', False, timeout_s=20.0)
+        shm.scan(ch.pid for ch in group.children)
+        info.subscribers = probe.subscriber_counts()
         _log(f'graph up after {time.monotonic() - wall0:.1f} s; goal sent')
         cpu0 = {ch.name: cpu_seconds(ch.pid) or 0.0 for ch in group.children}
         cpu0['ppc-graph'] = time.process_time()

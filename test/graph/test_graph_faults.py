@@ -38,14 +38,20 @@ class GraphRun:
              '--realtime', '--json', '--bag-dir', str(tmp_path), *args],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.err_lines: list[str] = []
-        self._reader = threading.Thread(target=self._read_err, daemon=True)
-        self._reader.start()
+        self.out_lines: list[str] = []
+        # one reader per pipe, so neither fills up and nothing else reads them
+        self._readers = [threading.Thread(target=self._read, args=(pipe, lines), daemon=True)
+                         for pipe, lines in ((self.proc.stderr, self.err_lines),
+                                             (self.proc.stdout, self.out_lines))]
+        for reader in self._readers:
+            reader.start()
         self.sim_ns = -1
         self._probe = None
 
-    def _read_err(self) -> None:
-        for line in self.proc.stderr:
-            self.err_lines.append(line)
+    @staticmethod
+    def _read(pipe, lines: list[str]) -> None:
+        for line in pipe:
+            lines.append(line)
 
     @property
     def stderr(self) -> str:
@@ -109,10 +115,12 @@ class GraphRun:
     def finish(self) -> tuple[int, dict | None]:
         """Wait for the exit; return (exit code, summary JSON or None)."""
         try:
-            out, _ = self.proc.communicate(timeout=RUN_S)
+            self.proc.wait(timeout=RUN_S)
         finally:
             self.close()
-        self._reader.join(timeout=10)
+        for reader in self._readers:
+            reader.join(timeout=10)
+        out = ''.join(self.out_lines)
         summary = json.loads(out) if out.strip() else None
         return self.proc.returncode, summary
 

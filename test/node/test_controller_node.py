@@ -213,6 +213,26 @@ def test_malformed_input_is_logged_and_last_good_state_kept(realtime):
     assert 'reference_trajectory ignored' in log
 
 
+def test_a_state_older_than_the_newest_is_ignored_and_logged(realtime):
+    """Time never goes back: a replayed (older) odometry and joint state change nothing."""
+    proc, tn, loop = realtime
+    loop.step(2)
+    t_old = (loop.k - 20) * TS
+    pose = np.array([5.0, -3.0, 1.0])  # far from the loop's pose: would change the command
+    tn.publish('/odom', odometry_msg(t_old, pose, np.zeros(3)))
+    tn.publish('/joint_states', joint_state_msg(t_old, np.array([3.0, -3.0]), np.zeros(2),
+                                                PARAMS))
+    tn.wait_until(lambda: 'older than the newest' in proc.log(), 10.0, 'the log line')
+    k0 = loop.k
+    loop.step(5)
+    tn.spin_for(0.3)
+    assert proc.alive()
+    assert_commands_match(tn, loop, [k * TS for k in range(k0, loop.k)])
+    log = proc.log()
+    assert f'odom stamped {t_old} ns is older than the newest' in log
+    assert f'joint_states stamped {t_old} ns is older than the newest' in log
+
+
 def test_stale_odometry_gives_zero_torque_then_recovers(realtime):
     proc, tn, loop = realtime
     k0 = loop.k
