@@ -26,6 +26,7 @@ EXECUTABLES = {
     'graph': 'ppc_ros.tools.graph:main',
     'sim': 'ppc_ros.tools.sim_cli:main',
     'tune': 'ppc_ros.tools.tune:main',
+    'stress': 'ppc_ros.tools.stress:main',
     'bag': 'ppc_ros.bags.cli:main',
 }
 
@@ -52,6 +53,8 @@ setup(
             'ros-jazzy-ament-index-python',
         ],
         'bags': ['rosbags', 'mcap', 'matplotlib', 'tqdm'],
+        # benchmark baselines only (bench/ppq_bench.py), never needed by the package
+        'bench': ['scikit-image'],
         'test': [
             'pytest', 'pytest-timeout', 'ruff', 'casadi', 'colcon-common-extensions',
         ],
