@@ -550,6 +550,9 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     tracking = TrackingSupervisor(recorder)
     goal = np.asarray(sc.goal, dtype=np.float64)
     wire = opts.wire
+    mission = _mission(sc)  # global route when the scenario has a map and destinations
+    if mission is not None:
+        goal = mission.destination_pose
     planning.set_goal((goal[0], goal[1], wire_yaw(goal[2])) if wire else goal)
 
     n_max = int(math.ceil(float(sc.time_limit_s) * 1e9 / TS_NS)) + 1
@@ -607,6 +610,10 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
             planning.set_obstacles(t_ns, obs_now)  # the supervisor copies it
         if k % plan_every == 0:
             planning.set_odometry(t_ns, pose_in, (float(tw[0]), float(tw[2])))
+            if mission is not None:  # the route's moving goal; the stop test's destination
+                g = mission.goal(t_ns, pose_in, planning.obstacles_at(t_ns))
+                planning.set_goal((g[0], g[1], wire_yaw(g[2])) if wire else g)
+                gx, gy, gth = (float(v) for v in mission.destination_pose)
             decision = planning.plan(t_ns)
             plans.append(decision)
             if decision.plan is not None:
@@ -626,10 +633,30 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     n = k + 1
     arrays = {name: arr[:n] for name, arr in s.items()}
     wall = time.perf_counter() - wall0
+    if mission is not None:  # judged against the destination the route went to
+        sc = replace(sc, goal=mission.destination_pose)
     run_series = to_run_series(sc, arrays, plans, p_true.tau_max, wall)
     summary = summarise(sc, run_series)
+    if mission is not None:
+        summary['route'] = mission.report(arrays['pose'])
+        summary['collision'] = bool(summary['collision']
+                                    or summary['route']['map_clearance_m'] < 0.0)
     return SimResult(summary=summary, series=run_series, arrays=arrays, steps=k, plans=plans,
                      stop_reason=stop_reason)
+
+
+def _mission(sc):
+    """The scenario's global mission (``ppc_ros.global_planning.mission``), or None.
+
+    Route and cost-layer settings come from the scenario's ``route`` / ``cost_layer``
+    sections when its schema has them, else their defaults.
+    """
+    if sc.map is None or not sc.destinations:
+        return None
+    from ppc_ros.global_planning.mission import Mission
+
+    return Mission.from_scenario(sc, getattr(sc, 'route', None),
+                                 getattr(sc, 'cost_layer', None))
 
 
 def run_scenario(scenario, return_series: bool = False, **overrides: Any):
