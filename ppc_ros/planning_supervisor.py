@@ -224,6 +224,11 @@ class PlanningSupervisor:
         self._odom = (int(t_ns), pose, velocity)
 
     @property
+    def odometry_pose(self) -> NDArray[np.float64] | None:
+        """Pose [x, y, θ] of the latest odometry, None before the first."""
+        return None if self._odom is None else self._odom[1]
+
+    @property
     def odometry_stamp_ns(self) -> int | None:
         """Stamp of the latest odometry (ns), None before the first."""
         return None if self._odom is None else self._odom[0]

@@ -46,7 +46,7 @@ from ppc_ros.global_planning.path import descend, nearest_reachable, world_path
 from ppc_ros.global_planning.ppq import ppq_dijkstra
 
 # field -> (low, high): closed ranges
-_RANGES = {
+RANGES = {  # RouteSettings field: (low, high), inclusive
     'lookahead': (0.1, 100.0),
     'corridor': (0.1, 100.0),
     'switch_margin': (0.0, 1.0e6),
@@ -92,7 +92,7 @@ class RouteSettings:
     block_speed: float = 0.05
 
     def __post_init__(self) -> None:
-        for name, (low, high) in _RANGES.items():
+        for name, (low, high) in RANGES.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or not math.isfinite(value) or not low <= value <= high:

@@ -22,8 +22,8 @@ Modes (``docs/lockstep.md``):
 
 In ``lockstep`` the node reads no clock (plan times are message stamps, the waits are
 bounded in wall time), so it runs the same with or without ``use_sim_time``. Time never goes
-back: a ``/clock``, node-clock time or ``/odom`` stamp earlier than the latest one seen is
-ignored and logged (throttled).
+back: a ``/clock``, node-clock time, ``/odom`` or ``/obstacles`` stamp earlier than the latest
+one seen is ignored and logged (throttled).
 
 Each plan starts from the last published plan sampled at the plan time while the odometry
 pose is within ``reanchor_distance`` / ``reanchor_heading`` of it, else from the odometry
@@ -47,12 +47,13 @@ from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import PointCloud2
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
+from ppc_ros.conversions.global_plan import path_to_arrays
 from ppc_ros.conversions.obstacles import pointcloud_to_obstacles
 from ppc_ros.conversions.state import odometry_cdr_to_arrays
 from ppc_ros.conversions.trajectory import (
@@ -62,6 +63,8 @@ from ppc_ros.conversions.trajectory import (
     plan_to_trajectory_cdr,
 )
 from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.global_planning.route import RANGES as ROUTE_RANGES
+from ppc_ros.global_planning.route import RouteFollower, RouteSettings, RouteStep
 from ppc_ros.nodes.common import ParameterError, ParamSpec, TapNode, parse_help, run_node
 from ppc_ros.nodes.settings_params import (
     declare_all,
@@ -115,7 +118,24 @@ NODE_SPECS = [
     ParamSpec('goal', [], 'goal [x, y, theta] in frame_id held from start-up (a restarted '
               'planner resumes it; /goal_pose replaces it; empty: wait for /goal_pose)',
               'm, m, rad', read_only=True),
+    ParamSpec('route_topic', 'global_plan', 'nav_msgs/Path followed as a moving goal: a point '
+              'route.lookahead ahead along it, its last pose on the last stretch (empty: no '
+              'route)', read_only=True),
+    ParamSpec('route_durability', 'transient_local', 'QoS durability of the route '
+              'subscription: transient_local (a latched route, e.g. global_planner) or '
+              "volatile (e.g. a Nav2 planner server's plan)",
+              choices=('transient_local', 'volatile'), read_only=True),
+    ParamSpec('route.lookahead', RouteSettings.lookahead, 'arc length from the robot\'s '
+              'progress point on the route to the moving goal', 'm', *ROUTE_RANGES['lookahead'],
+              read_only=True),
+    ParamSpec('route.corridor', RouteSettings.corridor, 'half-width of the corridor round the '
+              'route; farther: reported (route_replan in /diagnostics)', 'm',
+              *ROUTE_RANGES['corridor'], read_only=True),
+    ParamSpec('route.heading_window', RouteSettings.heading_window, 'half-length of the chord '
+              "giving the route's heading at the goal (0: the segment's)", 'm',
+              *ROUTE_RANGES['heading_window'], read_only=True),
 ]
+_ROUTE_KEYS = ('lookahead', 'corridor', 'heading_window')
 
 _PLANNER_RANGES = {
     'horizon': (1, 500), 'dt': (1e-3, 2.0), 'v_max': (1e-3, 20.0),
@@ -180,6 +200,12 @@ class PlannerNode(Node):
         planner = NmpcPlanner(settings)
         self._warm_up(planner, settings)
         self._sup = PlanningSupervisor(planner, settings, policy)
+        try:
+            self._route_settings = RouteSettings(**{k: v[f'route.{k}'] for k in _ROUTE_KEYS})
+        except ConfigError as exc:
+            raise ParameterError(str(exc)) from None
+        self._route: RouteFollower | None = None
+        self._route_step: RouteStep | None = None
         if v['goal'] is not None:
             reason = self._sup.set_goal(v['goal'])
             if reason:
@@ -206,6 +232,14 @@ class PlannerNode(Node):
         self._odom_tap = self._taps.tap(
             Odometry, 'odom', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, reliable)
+        if v['route_topic']:
+            durability = (DurabilityPolicy.TRANSIENT_LOCAL
+                          if v['route_durability'] == 'transient_local'
+                          else DurabilityPolicy.VOLATILE)
+            self.create_subscription(
+                Path, v['route_topic'], self._on_route,
+                QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=durability))
         self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles, reliable)
         self._wait_timer = self.create_timer(
             max(v['obstacle_wait_timeout'], 1e-3), self._on_wait_timeout,
@@ -320,11 +354,51 @@ class PlannerNode(Node):
         except InputError as exc:
             self.get_logger().warning(f'goal ignored: {exc}')  # user input: never throttled
             return
+        if self._route is not None:
+            self._route = self._route_step = None
+            self.get_logger().info('/goal_pose replaces the route being followed')
         reason = self._sup.set_goal(goal)
         if reason:
             self.get_logger().warning(reason)
         else:
             self.get_logger().info(f'goal set: {goal.tolist()}')
+
+    def _on_route(self, msg: Path) -> None:
+        """A new route replaces the old one; an empty one ends it (the goal reached is kept)."""
+        topic = self._values['route_topic']
+        if msg.header.frame_id != self._frame:
+            self._warn('route', f'{topic} ignored: frame {msg.header.frame_id!r}, expected '
+                       f'{self._frame!r} (no tf lookup; publish the route in frame_id)')
+            return
+        try:
+            _, xy, headings = path_to_arrays(msg)
+        except InputError as exc:
+            self._warn('route', f'{topic} ignored (route kept): {exc}')
+            return
+        if len(xy) == 0:
+            if self._route is not None:
+                self.get_logger().info(f'{topic}: empty route; the last goal is kept')
+            self._route = self._route_step = None
+            return
+        destination = np.array([xy[-1, 0], xy[-1, 1], headings[-1]])
+        self._route = RouteFollower(xy, destination, self._route_settings)
+        self._route_step = None
+        self.get_logger().info(f'{topic}: route of {len(xy)} poses, {self._route.length:.1f} m '
+                               f'to {np.round(destination, 3).tolist()}')
+
+    def _follow_route(self) -> None:
+        """Move the goal along the route to the robot's latest odometry (RouteFollower)."""
+        pose = self._sup.odometry_pose
+        if self._route is None or pose is None:
+            return
+        step = self._route.step(pose)
+        self._route_step = step
+        reason = self._sup.set_goal(step.goal)
+        if reason:
+            self._warn('route_goal', f'route goal: {reason}')
+        if step.replan:
+            self._warn('route_corridor', f'robot {step.cross_track:.2f} m from the route '
+                       f'(corridor {self._route_settings.corridor} m): it needs a new route')
 
     _obstacle_count = 0  # obstacles in the last accepted /obstacles cloud
 
@@ -332,6 +406,11 @@ class PlannerNode(Node):
         """Store the cloud; an empty one is legal ("no obstacles") but logged after non-empty."""
         try:
             t_ns, arr, _ = pointcloud_to_obstacles(msg, self._frame)
+            latest = self._sup.latest_obstacle_stamp_ns
+            if latest is not None and t_ns < latest:
+                self._warn('obstacles_back', f'/obstacles stamped {t_ns} ns is older than the '
+                           f'newest ({latest} ns): ignored (time never goes back)')
+                return
             self._sup.set_obstacles(t_ns, arr)
         except InputError as exc:
             self._warn('obstacles', f'obstacles ignored (last good kept): {exc}')
@@ -404,6 +483,7 @@ class PlannerNode(Node):
 
     def _plan_and_publish(self, t_ns: int) -> None:
         self._apply_pending_settings()
+        self._follow_route()
         d = self._sup.plan(t_ns)
         if d.plan is None:
             self._warn('no_plan', f'no plan at t={t_ns * 1e-9:.3f} s: {d.fallback_reason}')
@@ -433,6 +513,7 @@ class PlannerNode(Node):
         """The key/values of every planner diagnostic: the same keys with or without a plan."""
         solved = d.solved
         nan = math.nan
+        step = self._route_step if self._route is not None else None
         return {
             'status': str(d.plan.status) if d.plan is not None else 'not run',
             'solver_status': str(solved.status) if solved is not None else 'not run',
@@ -447,6 +528,11 @@ class PlannerNode(Node):
             'start': d.start,
             'obstacles': int(d.obstacles.shape[0]),
             'goal': '' if self._sup.goal is None else repr(self._sup.goal.tolist()),
+            'route': ('' if self._route is None else
+                      'final' if self._route.final else 'following'),
+            'route_progress_m': nan if step is None else float(step.progress),
+            'route_cross_track_m': nan if step is None else float(step.cross_track),
+            'route_replan': '' if step is None else step.replan,
         }
 
 

@@ -14,11 +14,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from harness import NodeProcess, RosTestNode
 from nav_msgs.msg import Odometry, Path
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from ppc_ros.conversions.diagnostics import parse_diagnostics
+from ppc_ros.conversions.global_plan import path_msg
 from ppc_ros.conversions.obstacles import obstacles_to_pointcloud
 from ppc_ros.conversions.state import odometry_msg
 from ppc_ros.conversions.time import stamp_to_ns
@@ -37,6 +39,10 @@ def make_test_node(name):
     for topic, typ in (('/clock', Clock), ('/odom', Odometry), ('/goal_pose', PoseStamped),
                        ('/obstacles', PointCloud2)):
         tn.publisher(topic, typ)
+    # the planner's route subscription is transient local (a latched route)
+    tn.pubs['/global_plan'] = tn.node.create_publisher(Path, '/global_plan', QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
     tn.collect('/reference_trajectory', MultiDOFJointTrajectory)
     tn.collect('/plan', Path)
     tn.collect('/diagnostics', DiagnosticArray)
@@ -88,7 +94,7 @@ def realtime(ros_env):
     proc = NodeProcess('ppc_ros.nodes.planner_node', {'workspace': WORKSPACE}, ros_env)
     tn = make_test_node('planner_rt_test')
     try:
-        tn.wait_for_node(proc, ['/odom', '/goal_pose', '/obstacles'],
+        tn.wait_for_node(proc, ['/odom', '/goal_pose', '/obstacles', '/global_plan'],
                          ['/reference_trajectory', '/plan', '/diagnostics'])
         yield proc, tn, Driver(tn)
     finally:
@@ -209,18 +215,77 @@ def test_a_clock_that_goes_back_is_ignored_and_logged(realtime):
     drv.step(20)
     traj = tn.received['/reference_trajectory']
     n0 = len(traj)
+    k_now = drv.k
     t_back = drv.k * TS - 10 * TICK
-    tn.clock(t_back)
-    tn.publish('/odom', odom(t_back, drv.pose, drv.v))
-    for _ in range(50):  # bounded: until the node said so
-        drv.step(10)
+    drv.k -= 10 * TICK // TS  # the clock and the odometry run again from 1 s ago ...
+    for _ in range(9):  # ... bounded: until the node said so
+        drv.step(10, wall_per_step=0.01)
         if 'never goes back' in proc.log():
             break
+    drv.k = max(drv.k, k_now)
     assert proc.alive()
     assert 'never goes back' in proc.log()
+    assert '/obstacles stamped' in proc.log()  # the clouds of the past were not taken
+    drv.step(30)
+    tn.spin_for(0.3)
     stamps = [stamp_to_ns(m.header.stamp) for m in traj[max(n0 - 1, 0):]]
-    assert len(stamps) > 1 and all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
-    assert t_back not in stamps
+    assert stamps and all(b > a for a, b in zip(stamps, stamps[1:], strict=False)), stamps
+    assert min(stamps) >= t_back + 10 * TICK - TICK, stamps  # nothing planned in the past
+
+
+def test_a_route_moves_the_goal_along_it_until_goal_pose_replaces_it(realtime):
+    """/global_plan: the goal is the point route.lookahead (4 m) ahead along the route."""
+    proc, tn, drv = realtime
+    drv.pose, drv.v = (0.0, 0.0, 0.0), 0.0
+    xy = np.column_stack([np.linspace(0.0, 5.0, 11), np.linspace(0.0, 5.0, 11)])
+    headings = np.full(11, math.pi / 4)
+    headings[-1] = math.pi / 2  # the destination's heading: the route's last pose
+    wrong = path_msg(drv.k * TS, xy, headings, 'map')
+    tn.publish('/global_plan', wrong)
+    for _ in range(50):  # bounded: until the node said so
+        drv.step(5)
+        if "frame 'map', expected 'odom'" in proc.log():
+            break
+    assert "frame 'map', expected 'odom'" in proc.log()
+    tn.publish('/global_plan', path_msg(drv.k * TS, xy, headings, 'odom'))
+
+    def following():
+        vals = diag_values(tn)
+        return bool(vals) and vals[-1]['route'] == 'following'
+
+    for _ in range(50):
+        drv.step(5)
+        if following():
+            break
+    vals = diag_values(tn)[-1]
+    assert vals['route'] == 'following', vals
+    goal = np.array(eval(vals['goal']))  # repr of a list of floats
+    s = 4.0 / math.sqrt(2.0)  # 4 m along the diagonal from the robot at the origin
+    assert np.allclose(goal, [s, s, math.pi / 4], atol=1e-6), goal
+    assert float(vals['route_progress_m']) == pytest.approx(0.0, abs=1e-9)
+    assert float(vals['route_cross_track_m']) == pytest.approx(0.0, abs=1e-9)
+    assert vals['route_replan'] == ''
+    # the robot near the end: the goal is the route's last pose, heading included
+    drv.pose = (3.0, 3.0, math.pi / 4)
+    for _ in range(50):
+        drv.step(5)
+        vals = diag_values(tn)[-1]
+        if vals['route'] == 'final':
+            break
+    assert vals['route'] == 'final', vals
+    assert np.allclose(eval(vals['goal']), [5.0, 5.0, math.pi / 2], atol=1e-9)
+    # a goal from RViz's or Foxglove's goal tool replaces the route
+    tn.publish('/goal_pose', goal_msg(0, (1.0, 2.0, 0.0)))
+    for _ in range(50):
+        drv.step(5)
+        vals = diag_values(tn)[-1]
+        if vals['route'] == '':
+            break
+    assert vals['route'] == '' and np.allclose(eval(vals['goal']), [1.0, 2.0, 0.0])
+    assert '/goal_pose replaces the route' in proc.log()
+    drv.pose = (0.0, 0.0, 0.0)
+    # the route is latched: an empty one ends it for planners that start later
+    tn.publish('/global_plan', path_msg(drv.k * TS, np.zeros((0, 2)), np.zeros(0), 'odom'))
 
 
 def test_goal_outside_workspace_brakes_and_says_so(realtime):
