@@ -9,6 +9,14 @@ class ConfigError(PpcError, ValueError):
     """A setting, parameter or scenario value is missing, unknown or out of range."""
 
 
+def check_known_keys(label: str, values, known) -> None:
+    """Raise ConfigError naming ``label`` when ``values`` has keys outside ``known``."""
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ConfigError(f'{label}: unknown key(s) {", ".join(unknown)}; known: '
+                          f'{", ".join(sorted(known))}')
+
+
 class InputError(PpcError, ValueError):
     """A runtime input (command, message, array) is malformed: wrong shape, NaN, wrong frame."""
 

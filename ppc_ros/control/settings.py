@@ -118,18 +118,13 @@ class ControllerSettings:
                 raise ConfigError(
                     f'ControllerSettings.{name}: {value!r} outside {bracket}{low}, {high}]')
             object.__setattr__(self, name, float(value))
-        wts = self.eso_bandwidth * self.control_period
-        if wts > MAX_ESO_BANDWIDTH_TIMES_PERIOD:
-            raise ConfigError(
-                f'ControllerSettings.eso_bandwidth: {self.eso_bandwidth!r} rad/s times '
-                f'control_period {self.control_period!r} s = {wts:.3g} exceeds '
-                f'{MAX_ESO_BANDWIDTH_TIMES_PERIOD}')
-        cts = self.command_observer_bandwidth * self.control_period
-        if cts > MAX_ESO_BANDWIDTH_TIMES_PERIOD:
-            raise ConfigError(
-                f'ControllerSettings.command_observer_bandwidth: '
-                f'{self.command_observer_bandwidth!r} rad/s times control_period '
-                f'{self.control_period!r} s = {cts:.3g} exceeds {MAX_ESO_BANDWIDTH_TIMES_PERIOD}')
+        for name in ('eso_bandwidth', 'command_observer_bandwidth'):
+            wts = getattr(self, name) * self.control_period
+            if wts > MAX_ESO_BANDWIDTH_TIMES_PERIOD:
+                raise ConfigError(
+                    f'ControllerSettings.{name}: {getattr(self, name)!r} rad/s times '
+                    f'control_period {self.control_period!r} s = {wts:.3g} exceeds '
+                    f'{MAX_ESO_BANDWIDTH_TIMES_PERIOD}')
         for name in ('k_v', 'k_omega'):
             kts = getattr(self, name) * self.control_period
             if kts >= MAX_VELOCITY_GAIN_TIMES_PERIOD:

@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import distance_transform_edt
 
-from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.errors import ConfigError, InputError, check_known_keys
 from ppc_ros.global_planning.grid import OCCUPIED, UNKNOWN, OccupancyMap
 
 # field -> (low, high, low is open): the closed range [low, high] unless low is open
@@ -82,11 +82,7 @@ class CostLayer:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> CostLayer:
         """Build from a mapping; unknown keys raise ConfigError naming them."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ConfigError(f'cost layer: unknown key(s) {", ".join(unknown)}; known: '
-                              f'{", ".join(sorted(known))}')
+        check_known_keys('cost layer', values, {f.name for f in fields(cls)})
         return cls(**dict(values))
 
 

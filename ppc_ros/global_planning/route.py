@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.errors import ConfigError, InputError, check_known_keys
 from ppc_ros.global_planning.costmap import CostLayer
 from ppc_ros.global_planning.grid import OccupancyMap
 from ppc_ros.global_planning.path import descend, nearest_reachable, world_path
@@ -103,11 +103,7 @@ class RouteSettings:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> RouteSettings:
         """Build from a mapping; unknown keys raise ConfigError naming them."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ConfigError(f'route: unknown key(s) {", ".join(unknown)}; known: '
-                              f'{", ".join(sorted(known))}')
+        check_known_keys('route', values, {f.name for f in fields(cls)})
         return cls(**dict(values))
 
 
