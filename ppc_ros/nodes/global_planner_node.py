@@ -173,6 +173,7 @@ class GlobalPlannerNode(Node):
         self._stale = True
         self._plans = 0
         self._bad_odom = 0
+        self._newest_odom_ns = -1
         self._last_warn_diag = -math.inf
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._publish_map()
@@ -225,6 +226,12 @@ class GlobalPlannerNode(Node):
             self._bad_odom += 1
             self.get_logger().warning(f'/odom ignored: {exc}', throttle_duration_sec=1.0)
             return
+        if t_ns < self._newest_odom_ns:  # time never goes back (docs/robustness.md)
+            self.get_logger().warning(
+                f'/odom stamped {t_ns} ns is older than the newest ({self._newest_odom_ns} '
+                'ns): ignored (time never goes back)', throttle_duration_sec=1.0)
+            return
+        self._newest_odom_ns = t_ns
         xy = pose[:2]
         if (not self._stale and self._last_start is not None
                 and math.hypot(*(xy - self._last_start)) < self._replan_distance):

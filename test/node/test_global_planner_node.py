@@ -118,6 +118,13 @@ def test_map_plan_replan_params_and_sigint(ros_env):
         np.testing.assert_allclose(xy[[0, -1]], [(3.8, 0.0), (-2.0, -8.0)], atol=1e-12)
         cells = np.array([grid.world_to_cell(x, y) for x, y in xy[1:]])
         assert np.isfinite(cost[cells[:, 0], cells[:, 1]]).all()
+
+        # time never goes back: an older odometry far away plans nothing, a newer one does
+        tn.publish('/odom', _odom(31.0, -8.0, 3_500_000_000))
+        tn.publish('/odom', _odom(0.0, 0.0, 5_000_000_000))
+        tn.wait_until(lambda: len(plans) >= 5, 20, 'plan from the newer odometry')
+        assert plans[4].header.stamp.sec == 5 and len(plans) == 5
+        assert 'older than the newest (4000000000 ns): ignored' in proc.log()
     finally:
         tn.close()
         code = proc.stop(signal.SIGINT)
