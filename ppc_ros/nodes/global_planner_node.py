@@ -1,30 +1,32 @@
-"""``global_planner`` node: PPQ-Dijkstra on an occupancy map to the cheapest of several goals.
+"""``global_planner`` node: the global route to the cheapest destination, re-planned on triggers.
 
-Loads a ``map_server`` map (YAML + PGM, :mod:`ppc_ros.global_planning.grid`), inflates its
-obstacles by ``inflation_radius``, and computes once the cost-to-go D to the nearest of the
-``destinations`` (:func:`ppc_ros.global_planning.ppq_dijkstra`, every destination a goal at
-once). Each ``/odom`` pose is then planned by descending D from the robot's cell
-(:mod:`ppc_ros.global_planning.path`), which ends at the cheapest destination.
+A thin adapter round :class:`ppc_ros.global_planning.route.GlobalRoute`, the object the
+in-process loop runs (``ppc_ros.global_planning.mission``): the map (``map_server`` YAML +
+PGM) with the cost layer of :mod:`ppc_ros.global_planning.costmap` (inflation by
+``robot_radius`` + ``cost_layer.margin``, a wall-distance term), one PPQ-Dijkstra cost-to-go
+field per destination, and the route's re-plan triggers (docs/global_planner.md): the robot
+left the corridor round the path, another destination became cheaper, or a static obstacle
+the map does not know blocks the path ahead (it is drawn into the cost grid).
 
 Topics:
 
 * ``/map`` (nav_msgs/OccupancyGrid, reliable, transient local): the map as loaded (not
-  inflated), published at start-up and whenever ``map`` changes.
-* ``/global_plan`` (nav_msgs/Path, reliable, transient local): robot position → cell centres
-  → the chosen destination, stamped with the odometry stamp, in ``frame_id``. Published on
-  the first odometry, after the robot has moved ``replan_distance`` from the last plan's
-  start, and after ``map``, ``inflation_radius`` or ``destinations`` change.
-* ``/odom`` (nav_msgs/Odometry, best effort, so it hears reliable publishers too): the pose.
-  No tf is used: the ``odom_frame_id`` frame is taken to coincide with ``frame_id``
-  (the simulator's world frame). A malformed message (NaN, wrong frame) is logged
-  (throttled) and ignored. A robot inside the inflation band starts its plan from the
-  nearest cell (within inflation_radius + 1.5 cells) from which a destination is reachable.
-* ``/diagnostics``: solve time of the PPQ-Dijkstra, descent time, destination chosen, path
-  length and cost; WARN when the robot is off the map or no destination is reachable.
+  inflated), at start-up and whenever ``map`` changes.
+* ``/global_plan`` (nav_msgs/Path, reliable, transient local): robot position → the chosen
+  destination, stamped with the odometry stamp, in ``frame_id``; the last pose carries the
+  destination's heading. Published on the first odometry, at every re-plan and after
+  ``map``, ``destinations`` or ``destination_headings`` change.
+* ``/odom`` (nav_msgs/Odometry, best effort, so it hears reliable publishers too): the pose;
+  the route is stepped on stamps that are multiples of ``route_period`` (every one at 0).
+  No tf: ``odom_frame_id`` is taken to coincide with ``frame_id``.
+* ``/obstacles`` (sensor_msgs/PointCloud2, the planner's input): the latest cloud, moved to
+  the odometry stamp at constant velocity, for the blocking test.
+* ``/diagnostics``: destination, path length, cost-to-go, re-plans and their trigger,
+  cross-track distance, solve times; WARN when off the map or nothing is reachable.
 
-A bad ``map``, an odd-length ``destinations`` list or a destination off the map or inside an
-(inflated) obstacle stops the node at start-up with exit code 2 naming the parameter; the
-same at run time is rejected by the parameter callback and the old plan stays.
+Bad input: a malformed or older (time never goes back) message is logged (throttled) and
+ignored; a bad ``map``, ``destinations`` or cost/route setting at start-up exits 2 naming
+the parameter, at run time it is rejected with the reason and the last route stays.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -44,50 +46,70 @@ from numpy.typing import NDArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
 
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
 from ppc_ros.conversions.global_plan import occupancy_grid_msg, path_msg
+from ppc_ros.conversions.obstacles import pointcloud_to_obstacles
 from ppc_ros.conversions.state import odometry_to_arrays
 from ppc_ros.errors import ConfigError, InputError
-from ppc_ros.global_planning import ppq_dijkstra
-from ppc_ros.global_planning.grid import OccupancyMap, cost_grid, load_map
-from ppc_ros.global_planning.path import (
-    descend,
-    nearest_reachable,
-    path_headings,
-    path_length,
-    world_path,
-)
-from ppc_ros.nodes.common import (
-    ParameterError,
-    ParamSpec,
-    declare_parameters,
-    parse_help,
-    run_node,
-)
-from ppc_ros.nodes.settings_params import with_default_params_file
+from ppc_ros.global_planning.costmap import CostLayer, layered_cost
+from ppc_ros.global_planning.grid import load_map
+from ppc_ros.global_planning.path import path_headings, path_length
+from ppc_ros.global_planning.route import RANGES as ROUTE_RANGES
+from ppc_ros.global_planning.route import GlobalRoute, RouteSettings
+from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
 
 NAME = 'global_planner'
 SUMMARY = (
     'Global planner: PPQ-Dijkstra cost-to-go on an occupancy map (/map) to the cheapest of '
-    'several destinations; /global_plan (nav_msgs/Path) from the /odom pose.'
+    'several destinations; /global_plan (nav_msgs/Path) from /odom, re-planned when the robot '
+    'leaves its corridor, a destination becomes cheaper or an obstacle blocks it.'
 )
+_ROUTE_HELP = {
+    'lookahead': ('arc length from the progress point to the moving goal (the route is on its '
+                  'last stretch within this of the end: no destination switch)', 'm'),
+    'corridor': ('half-width of the corridor round the path; farther: re-plan', 'm'),
+    'switch_margin': ('a destination cheaper by more than this (cost-to-go) is switched to',
+                      'm*cost'),
+    'heading_window': ("half-length of the chord giving the path's heading", 'm'),
+    'block_range': ('look-ahead along the path of the blocking test (0: off)', 'm'),
+    'block_clearance': ('an obstacle within its radius + this of the path blocks it', 'm'),
+    'block_speed': ('obstacles at most this fast count as static', 'm/s'),
+}
+_LAYER_RANGES = {'margin': (0.0, 100.0), 'wall_weight': (0.0, 1.0e3),
+                 'wall_decay': (1e-6, 1.0e3)}
 SPECS = [
     ParamSpec('map', 'demo', 'shipped map name (config/maps/<name>.yaml) or path to a '
               'map_server YAML (image, resolution, origin, occupied_thresh, free_thresh, '
               'negate)'),
     ParamSpec('destinations', [34.0, 8.0, 34.0, -8.0, 22.0, 8.0], 'destinations as a flat '
-              'list x1, y1, x2, y2, ... in frame_id; the plan goes to the cheapest', 'm'),
-    ParamSpec('inflation_radius', 0.5, 'cells whose centre is within this distance of an '
-              'occupied cell centre are impassable', 'm', 0.0, 1000.0),
-    ParamSpec('replan_distance', 0.5, 'replan when the robot is this far from the last '
-              "plan's start (0: on every /odom)", 'm', 0.0, 1.0e6),
+              'list x1, y1, x2, y2, ... in frame_id; the route goes to the cheapest', 'm'),
+    ParamSpec('destination_headings', [], 'heading of each destination (the last pose of '
+              '/global_plan, where the planner parks); empty: 0 for every one', 'rad'),
+    ParamSpec('robot_radius', 0.3, 'robot disc radius of the cost layer\'s inflation', 'm',
+              0.0, 100.0, read_only=True),
+    ParamSpec('cost_layer.margin', CostLayer.margin, 'cells whose centre is within '
+              'robot_radius + this of an occupied cell centre are impassable', 'm',
+              *_LAYER_RANGES['margin'], read_only=True),
+    ParamSpec('cost_layer.wall_weight', CostLayer.wall_weight, 'extra cost next to a wall '
+              '(cost = 1 + w*exp(-d/decay)); 0: a binary grid', '',
+              *_LAYER_RANGES['wall_weight'], read_only=True),
+    ParamSpec('cost_layer.wall_decay', CostLayer.wall_decay, 'decay length of the wall term',
+              'm', *_LAYER_RANGES['wall_decay'], read_only=True),
+    *[ParamSpec(f'route.{name}', getattr(RouteSettings, name), _ROUTE_HELP[name][0],
+                _ROUTE_HELP[name][1], *ROUTE_RANGES[name], read_only=True)
+      for name in (f.name for f in fields(RouteSettings))],
+    ParamSpec('route_period', 0.0, 'step the route on /odom stamps that are multiples of this '
+              '(sim time; the planner\'s period keeps both on the same poses); 0: every /odom',
+              's', 0.0, 10.0, read_only=True),
     ParamSpec('frame_id', 'map', 'frame of the map, the destinations and /global_plan',
               read_only=True),
-    ParamSpec('odom_frame_id', 'odom', 'header.frame_id expected on /odom; taken to coincide '
-              'with frame_id (no tf lookup)', read_only=True),
+    ParamSpec('odom_frame_id', 'odom', 'header.frame_id expected on /odom and /obstacles; '
+              'taken to coincide with frame_id (no tf lookup)', read_only=True),
 ]
-_DYNAMIC = ('map', 'destinations', 'inflation_radius')
+_DYNAMIC = ('map', 'destinations', 'destination_headings')
 
 
 def resolve_map(name: str) -> Path:
@@ -99,51 +121,47 @@ def resolve_map(name: str) -> Path:
     return Path(name)
 
 
-@dataclass(frozen=True)
-class Solution:
-    """A loaded map, its cost grid and the cost-to-go to the destinations."""
-
-    grid: OccupancyMap
-    cost: NDArray[np.float64]
-    dist: NDArray[np.float64]
-    destinations: NDArray[np.float64]  # (G, 2) m
-    goal_cells: tuple[tuple[int, int], ...]
-    solve_time_s: float
-
-
-def solve(map_name: str, destinations: Sequence[float], inflation_radius: float,
-          grid: OccupancyMap | None = None) -> Solution:
-    """Load (unless ``grid`` is given), inflate and run PPQ-Dijkstra from every destination.
+def destination_poses(destinations: Sequence[float],
+                      headings: Sequence[float] | None) -> NDArray[np.float64]:
+    """(G, 3) poses from the flat x, y list and the headings (None or empty: 0 each).
 
     Raises:
-        ConfigError: naming ``map``, ``destinations`` or ``inflation_radius``.
+        ConfigError: naming ``destinations`` or ``destination_headings``.
 
     """
-    if grid is None:
-        try:
-            grid = load_map(resolve_map(map_name))
-        except (ConfigError, OSError) as exc:
-            raise ConfigError(f"parameter 'map': {exc}") from None
     flat = [float(v) for v in destinations]
     if len(flat) < 2 or len(flat) % 2:
         raise ConfigError(f"parameter 'destinations': expected x1, y1, x2, y2, ... (an even, "
                           f'non-zero count), got {len(flat)} values')
-    dest = np.array(flat).reshape(-1, 2)
-    cost = cost_grid(grid, inflation_radius)
-    cells = []
-    for i, (x, y) in enumerate(dest):
-        rc = grid.world_to_cell(x, y)
-        if not (math.isfinite(x) and math.isfinite(y)) or not grid.contains(*rc):
-            raise ConfigError(f"parameter 'destinations': destination {i} ({x}, {y}) m is off "
-                              f'the map {grid.source}')
-        if not math.isfinite(cost[rc]):
-            raise ConfigError(f"parameter 'destinations': destination {i} ({x}, {y}) m is in "
-                              f'an obstacle or within inflation_radius={inflation_radius} m '
-                              'of one')
-        cells.append(rc)
-    t0 = time.perf_counter()
-    dist = ppq_dijkstra(cost, cells)
-    return Solution(grid, cost, dist, dest, tuple(cells), time.perf_counter() - t0)
+    xy = np.array(flat).reshape(-1, 2)
+    th = np.zeros(len(xy)) if not headings else np.array([float(v) for v in headings])
+    if th.shape != (len(xy),) or not np.all(np.isfinite(th)):
+        raise ConfigError(f"parameter 'destination_headings': expected {len(xy)} finite "
+                          f'values (one per destination) or none, got {len(th)}')
+    return np.column_stack([xy, th])
+
+
+def build_route(map_name: str, destinations: Sequence[float],
+                headings: Sequence[float] | None, layer: CostLayer,
+                settings: RouteSettings) -> GlobalRoute:
+    """Load the map, build the cost layer and solve every destination's field.
+
+    Raises:
+        ConfigError: naming ``map`` or ``destinations`` (off the map, in a wall or its
+            inflation band).
+
+    """
+    try:
+        grid = load_map(resolve_map(map_name))
+    except (ConfigError, OSError) as exc:
+        raise ConfigError(f"parameter 'map': {exc}") from None
+    poses = destination_poses(destinations, headings)
+    try:
+        return GlobalRoute(grid, layered_cost(grid, layer), poses, settings,
+                           snap_cells=layer.inflation_radius / grid.resolution + 1.5,
+                           layer=layer)
+    except ConfigError as exc:
+        raise ConfigError(f"parameter 'destinations': {exc}") from None
 
 
 class GlobalPlannerNode(Node):
@@ -151,13 +169,19 @@ class GlobalPlannerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
-        v = declare_parameters(self, SPECS)
+        self._warned: dict[str, float] = {}
+        v = declare_all(self, SPECS)
         self._frame = v['frame_id']
         self._odom_frame = v['odom_frame_id']
-        self._replan_distance = float(v['replan_distance'])
+        self._period_ns = int(round(v['route_period'] * 1e9))
         self._values = {k: v[k] for k in _DYNAMIC}
         try:
-            self._sol = solve(v['map'], v['destinations'], v['inflation_radius'])
+            self._layer = CostLayer(robot_radius=v['robot_radius'],
+                                    **{k: v[f'cost_layer.{k}'] for k in _LAYER_RANGES})
+            self._settings = RouteSettings(
+                **{f.name: v[f'route.{f.name}'] for f in fields(RouteSettings)})
+            self._route = build_route(v['map'], v['destinations'], v['destination_headings'],
+                                      self._layer, self._settings)
         except ConfigError as exc:
             raise ParameterError(str(exc)) from None
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -169,123 +193,140 @@ class GlobalPlannerNode(Node):
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(Odometry, 'odom', self._on_odom,
                                  QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self._last_start: NDArray[np.float64] | None = None
-        self._stale = True
+        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles,
+                                 QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE))
+        self._obstacles: tuple[int, NDArray[np.float64]] | None = None
+        self._published = None  # the RoutePlan last published
         self._plans = 0
-        self._bad_odom = 0
+        self._bad_input = 0
         self._newest_odom_ns = -1
         self._last_warn_diag = -math.inf
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._publish_map()
-        h, w = self._sol.grid.shape
+        h, w = self._route.grid.shape
         self.get_logger().info(
-            f'global_planner ready: map {self._sol.grid.source} ({w}x{h} cells at '
-            f'{self._sol.grid.resolution} m), {len(self._sol.goal_cells)} destinations, '
-            f'PPQ-Dijkstra {self._sol.solve_time_s * 1e3:.1f} ms'
-        )
+            f'global_planner ready: map {self._route.grid.source} ({w}x{h} cells at '
+            f'{self._route.grid.resolution} m), {len(self._route.goal_cells)} destinations, '
+            f'PPQ-Dijkstra {self._route.solve_time_s * 1e3:.1f} ms')
 
     def _publish_map(self) -> None:
-        g = self._sol.grid
+        g = self._route.grid
         self._map_pub.publish(occupancy_grid_msg(self.get_clock().now().nanoseconds,
                                                  g.occupancy, g.resolution, g.origin,
                                                  self._frame))
 
+    def _warn(self, key: str, text: str) -> None:
+        """Log a warning at most once per second per ``key`` (wall time)."""
+        now = time.monotonic()
+        if now - self._warned.get(key, -math.inf) >= 1.0:
+            self._warned[key] = now
+            self.get_logger().warning(text)
+
     def _on_set_parameters(self, params) -> SetParametersResult:
-        """Re-solve when the map, inflation or destinations change; reject what fails."""
+        """Rebuild the route when the map or destinations change; reject what fails."""
         new = dict(self._values)
-        replan_distance = self._replan_distance
         for p in params:
             if p.name in _DYNAMIC:
                 new[p.name] = p.value
-            elif p.name == 'replan_distance':
-                replan_distance = float(p.value)
         if new == self._values:
-            self._replan_distance = replan_distance
             return SetParametersResult(successful=True)
-        map_changed = new['map'] != self._values['map']
         try:
-            sol = solve(new['map'], new['destinations'], new['inflation_radius'],
-                        grid=None if map_changed else self._sol.grid)
+            route = build_route(new['map'], new['destinations'], new['destination_headings'],
+                                self._layer, self._settings)
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        self._sol = sol
-        self._values = new
-        self._replan_distance = replan_distance
-        self._stale = True
+        map_changed = new['map'] != self._values['map']
+        self._route, self._values, self._published = route, new, None
         if map_changed:
             self._publish_map()
         self.get_logger().info(f'destinations/map changed: re-solved in '
-                               f'{sol.solve_time_s * 1e3:.1f} ms')
+                               f'{route.solve_time_s * 1e3:.1f} ms')
         return SetParametersResult(successful=True)
+
+    def _on_obstacles(self, msg: PointCloud2) -> None:
+        try:
+            t_ns, arr, _ = pointcloud_to_obstacles(msg, self._odom_frame)
+        except InputError as exc:
+            self._bad_input += 1
+            self._warn('obstacles', f'/obstacles ignored: {exc}')
+            return
+        if self._obstacles is not None and t_ns < self._obstacles[0]:
+            self._warn('obstacles_back', f'/obstacles stamped {t_ns} ns is older than the newest '
+                       f'({self._obstacles[0]} ns): ignored (time never goes back)')
+            return
+        self._obstacles = (t_ns, arr)
+
+    def _obstacles_at(self, t_ns: int) -> NDArray[np.float64] | None:
+        """The latest cloud moved to ``t_ns`` at constant velocity (None: none yet)."""
+        if self._obstacles is None:
+            return None
+        stamp, arr = self._obstacles
+        out = arr.copy()
+        dt = max(0, t_ns - stamp) * 1e-9
+        out[:, 0:2] += dt * arr[:, 2:4]
+        return out
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
             t_ns, pose, _ = odometry_to_arrays(msg, frame_id=self._odom_frame,
                                                child_frame_id=msg.child_frame_id)
         except InputError as exc:
-            self._bad_odom += 1
-            self.get_logger().warning(f'/odom ignored: {exc}', throttle_duration_sec=1.0)
+            self._bad_input += 1
+            self._warn('odom', f'/odom ignored: {exc}')
             return
-        if t_ns < self._newest_odom_ns:  # time never goes back (docs/robustness.md)
-            self.get_logger().warning(
-                f'/odom stamped {t_ns} ns is older than the newest ({self._newest_odom_ns} '
-                'ns): ignored (time never goes back)', throttle_duration_sec=1.0)
+        if t_ns < self._newest_odom_ns:
+            self._warn('odom_back', f'/odom stamped {t_ns} ns is older than the newest '
+                       f'({self._newest_odom_ns} ns): ignored (time never goes back)')
             return
         self._newest_odom_ns = t_ns
-        xy = pose[:2]
-        if (not self._stale and self._last_start is not None
-                and math.hypot(*(xy - self._last_start)) < self._replan_distance):
+        if self._period_ns and t_ns % self._period_ns and self._published is not None:
             return
-        self._plan(t_ns, xy)
+        self._step(t_ns, pose)
 
-    def _plan(self, t_ns: int, xy: NDArray[np.float64]) -> None:
-        sol = self._sol
-        cell = sol.grid.world_to_cell(float(xy[0]), float(xy[1]))
+    def _step(self, t_ns: int, pose: NDArray[np.float64]) -> None:
+        route = self._route
         t0 = time.perf_counter()
         try:
-            if not sol.grid.contains(*cell):
-                raise InputError(f'robot at ({xy[0]:.3f}, {xy[1]:.3f}) m is off the map')
-            # inside the inflation band D = inf: start from the nearest cell that has a way out
-            snap = nearest_reachable(sol.dist, cell,
-                                     self._values['inflation_radius'] / sol.grid.resolution + 1.5)
-            if snap is None:
-                raise InputError(f'no destination is reachable from ({xy[0]:.3f}, '
-                                 f'{xy[1]:.3f}) m')
-            cell = snap
-            cells = descend(sol.dist, sol.cost, cell)
+            step = route.step(pose, self._obstacles_at(t_ns))
         except InputError as exc:
-            self.get_logger().warning(f'no global plan: {exc}', throttle_duration_sec=1.0)
+            self._warn('no_plan', f'no global plan: {exc}')
             now = time.monotonic()
             if now - self._last_warn_diag >= 1.0:
                 self._last_warn_diag = now
                 self._diag_pub.publish(diagnostic_array(
                     t_ns, NAME, WARN, f'no plan: {exc}',
-                    {'solve_time_s': sol.solve_time_s, 'plans': self._plans,
-                     'bad_odom': self._bad_odom}))
+                    {'plans': self._plans, 'replans': route.replans,
+                     'bad_input': self._bad_input}))
             return
-        goal = sol.goal_cells.index(tuple(int(v) for v in cells[-1]))
-        path_xy = world_path(sol.grid, cells, start_xy=tuple(xy),
-                             goal_xy=tuple(sol.destinations[goal]))
-        extract_s = time.perf_counter() - t0
-        self._plan_pub.publish(path_msg(t_ns, path_xy, path_headings(path_xy), self._frame))
-        self._last_start = np.array(xy, dtype=np.float64)
-        self._stale = False
+        plan = route.plan
+        if plan is self._published:
+            return
+        step_s = time.perf_counter() - t0
+        headings = path_headings(plan.path)
+        headings[-1] = route.destinations[plan.destination, 2]
+        self._plan_pub.publish(path_msg(t_ns, plan.path, headings, self._frame))
+        self._published = plan
         self._plans += 1
-        length = path_length(path_xy)
+        length = path_length(plan.path)
+        self.get_logger().info(f'route to destination {plan.destination} ({length:.1f} m; '
+                               f'{plan.reason})')
         self._diag_pub.publish(diagnostic_array(
-            t_ns, NAME, OK, f'plan to destination {goal} ({length:.2f} m)',
+            t_ns, NAME, OK, f'plan to destination {plan.destination} ({length:.2f} m)',
             {
-                'solve_time_s': sol.solve_time_s,
-                'extract_time_s': extract_s,
-                'destination': goal,
-                'destination_x': float(sol.destinations[goal, 0]),
-                'destination_y': float(sol.destinations[goal, 1]),
+                'reason': plan.reason,
+                'solve_time_s': route.solve_time_s,
+                'step_time_s': step_s,
+                'destination': plan.destination,
+                'destination_x': float(route.destinations[plan.destination, 0]),
+                'destination_y': float(route.destinations[plan.destination, 1]),
                 'path_length_m': length,
-                'cost_to_go': float(sol.dist[cell]) * sol.grid.resolution,
-                'path_cells': len(cells),
-                'grid': f'{sol.grid.shape[1]}x{sol.grid.shape[0]}',
+                'cost_to_go': plan.cost_to_go,
+                'cross_track_m': step.cross_track,
+                'obstacles_drawn': len(route.drawn),
+                'grid': f'{route.grid.shape[1]}x{route.grid.shape[0]}',
                 'plans': self._plans,
-                'bad_odom': self._bad_odom,
+                'replans': route.replans,
+                'bad_input': self._bad_input,
             }))
 
 
