@@ -62,6 +62,7 @@ __all__ = ['main', 'DeliveryBudget', 'GraphRun', 'NODES', 'TOPIC_EXPECTATIONS', 
 NODES: dict[str, str] = {
     'recorder': 'ppc_ros.nodes.recorder_node',
     'obstacles': 'sim_node.obstacle_node',
+    'global_planner': 'ppc_ros.nodes.global_planner_node',  # only for a mission (map + dests)
     'planner': 'ppc_ros.nodes.planner_node',
     'controller': 'ppc_ros.nodes.controller_node',
     'plant': 'sim_node.plant_node',
@@ -89,6 +90,22 @@ WITH_PLANT: dict[str, tuple[int, int]] = {
     '/wheel_torque': (1, 2),  # controller -> plant, recorder
 }
 TOPIC_EXPECTATIONS = {**BEFORE_PLANT, **WITH_PLANT}
+# A mission's global planner: its route reaches the planner and the recorder before the plant.
+MISSION_BEFORE_PLANT: dict[str, tuple[int, int]] = {
+    '/global_plan': (1, 2),  # global_planner -> planner, recorder
+    '/map': (1, 1),  # global_planner -> recorder
+    '/obstacles': (1, 3),  # obstacles -> planner, global_planner, recorder
+}
+
+
+def has_mission(scenario) -> bool:
+    """A scenario with a map and destinations runs the global planner (docs/global_planner.md)."""
+    return scenario.map is not None and len(scenario.destinations) > 0
+
+
+def graph_nodes(scenario) -> list[str]:
+    """The nodes of ``scenario``'s graph, in start order."""
+    return [n for n in NODES if n != 'global_planner' or has_mission(scenario)]
 # The plant's per-step topics the bag must hold before the lockstep loop starts.
 PLANT_TOPICS = ('/plant_state', '/odom', '/joint_states', '/clock')
 STATUS_TOPIC = '/recorder/status'  # the recorder's DiagnosticArray: messages per topic
@@ -640,8 +657,9 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
         'control_period': TS_NS * 1e-9,
         'obstacle_period': period if mode == 'lockstep' else 0.0,
         'obstacle_wait_timeout': LOCKSTEP_WAIT_S,
-        # the mission's goal: a respawned planner resumes it without a new /goal_pose
-        'goal': [float(v) for v in sc.goal],
+        # the mission's goal: a respawned planner resumes it without a new /goal_pose (a
+        # route mission's goal comes from the latched /global_plan instead)
+        'goal': [] if has_mission(sc) else [float(v) for v in sc.goal],
         **settings_values(c.planner_settings),
     }
     recorder = {
@@ -658,12 +676,50 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
         # queries the graph for all 16 topics, ≈5 ms of CPU)
         'discovery_period': 1.0,
     }
-    return {
+    out = {
         'planner': planner,
         'recorder': recorder,
         'obstacles': _obstacle_parameters(c),
         'plant': _plant_parameters(c, mode, rate, budget),
         'controller': _controller_parameters(c, mode, budget),
+    }
+    if has_mission(sc):
+        out['global_planner'] = _global_planner_parameters(c)
+        planner.update({f'route.{k}': v for k, v in _route_settings(c).items()
+                        if k in ('lookahead', 'corridor', 'heading_window')})
+    if not planner['goal']:
+        del planner['goal']  # an empty list is not a typed parameter value
+    return out
+
+
+def _route_settings(c) -> dict[str, float]:
+    """The route settings the in-process mission uses (``ppc_ros.sim._mission``)."""
+    from dataclasses import asdict
+
+    from ppc_ros.global_planning.route import RouteSettings
+
+    return asdict(RouteSettings.from_dict(dict(getattr(c.scenario, 'route', None) or {})))
+
+
+def _global_planner_parameters(c) -> dict[str, Any]:
+    """The global planner of a mission: the in-process loop's map, cost layer and route."""
+    from dataclasses import asdict
+
+    from ppc_ros.global_planning.costmap import CostLayer
+
+    sc = c.scenario
+    layer = asdict(CostLayer.from_dict({'robot_radius': float(sc.robot_radius),
+                                        **dict(getattr(sc, 'cost_layer', None) or {})}))
+    dest = np.array([np.asarray(d, dtype=float) for d in sc.destinations])
+    return {
+        'map': str(sc.map),
+        'destinations': [float(v) for v in dest[:, :2].reshape(-1)],
+        'destination_headings': [float(v) for v in dest[:, 2]],
+        'robot_radius': layer['robot_radius'],
+        **{f'cost_layer.{k}': layer[k] for k in ('margin', 'wall_weight', 'wall_decay')},
+        **{f'route.{k}': v for k, v in _route_settings(c).items()},
+        'route_period': 1.0 / c.options.planner_rate_hz,
+        'frame_id': 'odom',
     }
 
 
@@ -744,7 +800,9 @@ class Watcher:
         sc = c.scenario
         self.obstacles = c.obstacles
         self.radii = [ob.radius + float(sc.robot_radius) for ob in c.obstacles]
-        self.goal = tuple(float(v) for v in sc.goal)
+        # a mission ends parked at whichever destination its route led to
+        self.goals = ([tuple(float(v) for v in d) for d in sc.destinations]
+                      if has_mission(sc) else [tuple(float(v) for v in sc.goal)])
         self.tol = (float(sc.goal_tolerance['position_m']),
                     float(sc.goal_tolerance['heading_rad']))
         self.parked = (_PARKED_SPEED, _PARKED_YAW_RATE)
@@ -752,18 +810,24 @@ class Watcher:
         self.stop_at_goal = c.options.stop_at_goal
         self.stop_on_collision = c.options.stop_on_collision
 
-    def verdict(self, t_ns: int, pose, twist) -> str:
-        """'' while running, else 'goal', 'collision' or 'time_limit'."""
+    def parked_at(self, pose, twist) -> tuple[float, float, float] | None:
+        """The goal the robot is parked at within tolerance, or None."""
         from ppc_ros.sim import _at_goal_parked
 
+        for goal in self.goals:
+            if _at_goal_parked(pose, twist, *goal, *self.tol, *self.parked):
+                return goal
+        return None
+
+    def verdict(self, t_ns: int, pose, twist) -> str:
+        """'' while running, else 'goal', 'collision' or 'time_limit'."""
         t = t_ns * 1e-9
         if self.stop_on_collision:
             for ob, rr in zip(self.obstacles, self.radii, strict=True):
                 x, y = ob.state(t)[:2]
                 if (x - pose[0]) ** 2 + (y - pose[1]) ** 2 < rr * rr:
                     return 'collision'
-        if self.stop_at_goal and _at_goal_parked(pose, twist, *self.goal, *self.tol,
-                                                 *self.parked):
+        if self.stop_at_goal and self.parked_at(pose, twist) is not None:
             return 'goal'
         if t_ns >= self.limit_ns:
             return 'time_limit'
@@ -788,9 +852,36 @@ def _summary_from_bag(c, bag: Path, wall_time_s: float, stop_t_ns: int | None) -
     series.wall_time_s = wall_time_s
     series.scenario = sc.name
     series.bag = str(bag)
+    mission = has_mission(sc) and series.t.shape[0] > 0
+    if mission:  # judged against the destination the robot ended at (nearest to it)
+        from dataclasses import replace
+
+        end = series.pose[-1]
+        dest = min(Watcher(c).goals, key=lambda g: math.hypot(g[0] - end[0], g[1] - end[1]))
+        sc = replace(sc, goal=np.asarray(dest, dtype=float))
+        series.goal = np.asarray(dest, dtype=float)
     if series.goal is None:
         series.goal = np.asarray(sc.goal, dtype=float)
-    return summarise(sc, series)
+    summary = summarise(sc, series)
+    if mission:
+        summary['route'] = _route_summary(sc, series)
+        summary['collision'] = bool(summary['collision']
+                                    or summary['route']['map_clearance_m'] < 0.0)
+    return summary
+
+
+def _route_summary(sc, series) -> dict[str, Any]:
+    """Destination reached and the robot disc's clearance to the map's walls over the run."""
+    from ppc_ros.global_planning.costmap import disc_clearance
+    from ppc_ros.global_planning.grid import load_map
+
+    grid = load_map(sc.map)
+    clearance = disc_clearance(grid, series.pose[:, :2], float(sc.robot_radius), reach=10.0)
+    index = min(range(len(sc.destinations)), key=lambda i: float(np.hypot(
+        *(np.asarray(sc.destinations[i])[:2] - series.goal[:2]))))
+    return {'destination': index,
+            'destination_pose': [float(v) for v in series.goal],
+            'map_clearance_m': float(clearance.min()) if len(clearance) else math.inf}
 
 
 def cut_at_end(series, c):
@@ -808,11 +899,9 @@ def cut_at_end(series, c):
     if clr.size and w.stop_on_collision:
         hit |= np.nan_to_num(clr, nan=np.inf).min(axis=1) < 0.0
     limit = np.flatnonzero(np.rint(t * 1e9) >= w.limit_ns)
-    from ppc_ros.sim import _at_goal_parked
-
     for k in range(t.shape[0]):
-        if hit[k] or (w.stop_at_goal and _at_goal_parked(
-                series.pose[k], series.twist[k], *w.goal, *w.tol, *w.parked)):
+        if hit[k] or (w.stop_at_goal
+                      and w.parked_at(series.pose[k], series.twist[k]) is not None):
             end = k
             break
     if limit.size:
@@ -927,7 +1016,8 @@ def run_graph(
         by_name = {ch.name: ch for ch in group.children}
         # The plant first (no new steps), then the loop's nodes, the recorder last so it
         # has every message in flight when it closes the bag.
-        for names in (('plant',), ('controller', 'planner', 'obstacles'), ('recorder',)):
+        for names in (('plant',), ('controller', 'planner', 'global_planner', 'obstacles'),
+                      ('recorder',)):
             chosen = [by_name[n] for n in names if n in by_name]
             if chosen:
                 if names == ('recorder',):
@@ -956,22 +1046,29 @@ def run_graph(
         # t_0 plan, exactly as the in-process loop's step 0. (The controller used to be SIGSTOPped
         # instead: after SIGCONT it first had to catch up with the discovery it missed, 0.2-3 s
         # here.)
-        others = [n for n in NODES if n != 'plant']
+        nodes = graph_nodes(sc)
+        mission = has_mission(sc)
+        others = [n for n in nodes if n != 'plant']
         for node in others:
             start(node)
         probe = Probe(lock.domain_id, budget.watch)
-        wait_ready(probe, group, others, BEFORE_PLANT, startup_timeout_s)
-        probe.send_goal(sc.goal, timeout_s=10.0)
+        wait_ready(probe, group, others,
+                   {**BEFORE_PLANT, **(MISSION_BEFORE_PLANT if mission else {})},
+                   startup_timeout_s)
+        if not mission:  # a mission's goal is the route's (the global planner's first plan)
+            probe.send_goal(sc.goal, timeout_s=10.0)
         start('plant')
-        wait_ready(probe, group, list(NODES), WITH_PLANT, startup_timeout_s)
+        wait_ready(probe, group, nodes, WITH_PLANT, startup_timeout_s)
         if mode == 'realtime':
             probe.monitor_deadlines(TS_NS * 1e-9 / rate)
         time.sleep(settle_s)
-        wait_recording(probe, group, PLANT_TOPICS, startup_timeout_s)
+        wait_recording(probe, group, PLANT_TOPICS + (('/global_plan',) if mission else ()),
+                       startup_timeout_s)
         probe.set_parameter('controller', 'hold', False, timeout_s=20.0)
         shm.scan(ch.pid for ch in group.children)
         info.subscribers = probe.subscriber_counts()
-        _log(f'graph up after {time.monotonic() - wall0:.1f} s; goal sent')
+        _log(f'graph up after {time.monotonic() - wall0:.1f} s; '
+             f'{"route received" if mission else "goal sent"}')
         cpu0 = {ch.name: cpu_seconds(ch.pid) or 0.0 for ch in group.children}
         cpu0['ppc-graph'] = time.process_time()
         run_wall0 = time.monotonic()
