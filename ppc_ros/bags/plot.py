@@ -12,6 +12,8 @@ One file per figure plus ``report.png`` (all of them and the metrics on one page
 * ``tracking_error.png`` — box plots of the x, y, θ tracking errors (Fig. 4d).
 * ``disturbance.png`` — ESO estimate vs true lumped disturbance (force, torque).
 * ``solve_time.png`` — planner solve time over time and its histogram.
+* with a recorded ``/map`` (a large-map mission, Fig. 6): ``map_route.png`` and
+  ``avoidance.png`` (:mod:`ppc_ros.bags.mission_plot`).
 
 Figures are built on ``matplotlib.figure.Figure`` (no pyplot state, no display needed).
 """
@@ -27,6 +29,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from ppc_ros.bags.mission_plot import draw_avoidance, draw_map_route, load_mission
 from ppc_ros.bags.series import BagData, load_bag_data
 from ppc_ros.metrics import compute_summary, goal_time, tracking_errors
 
@@ -348,21 +351,29 @@ def plot_bag(bag: str | Path, out: str | Path | None = None, instants: int = 4) 
 
     """
     data = load_bag_data(bag)
+    mission = load_mission(data.path)
+    if mission is not None and data.goal is None:
+        data.goal = mission.destination  # a route mission has no /goal_pose
+    figures = dict(FIGURES)
+    if mission is not None:
+        figures['map_route'] = functools.partial(draw_map_route, mission=mission)
+        figures['avoidance'] = functools.partial(draw_avoidance, mission=mission)
     out = Path(out) if out is not None else (
         data.path / 'plots' if data.path.is_dir() else data.path.with_suffix('') / 'plots'
     )
     out.mkdir(parents=True, exist_ok=True)
     files = []
-    for name, draw in FIGURES.items():
+    for name, draw in figures.items():
         fig = Figure(figsize=FIGSIZE, layout='constrained')
         if name == 'trajectory':
             draw(fig, data, instants)
         else:
             draw(fig, data)
         files.append(_save(fig, out / f'{name}.png'))
-    report = Figure(figsize=REPORT_SIZE, layout='constrained')
-    subs = report.subfigures(2, 4).ravel()
-    for sub, (name, draw) in zip(subs, FIGURES.items(), strict=False):
+    cols = (len(figures) + 2) // 2  # every figure and the metrics panel
+    report = Figure(figsize=(REPORT_SIZE[0] * cols / 4, REPORT_SIZE[1]), layout='constrained')
+    subs = report.subfigures(2, cols).ravel()
+    for sub, (name, draw) in zip(subs, figures.items(), strict=False):
         if name == 'trajectory':
             draw(sub, data, instants)
         else:
