@@ -65,6 +65,8 @@ _TOP_OPTIONAL = (
     'plant',
     'workspace',
     'goal_tolerance',
+    'route',
+    'cost_layer',
 )
 
 # motion type -> (required keys, optional keys); angles are written as base name + unit suffix.
@@ -483,6 +485,8 @@ class Scenario:
         destinations: candidate goal poses for the global planner (empty for the small
             scenarios); ``goal`` defaults to the first one.
         map: occupancy map file for the global planner, or None.
+        route: RouteSettings field overrides of the mission's route (lookahead, corridor, ...).
+        cost_layer: CostLayer field overrides of the mission's cost layer (margin, ...).
 
     """
 
@@ -503,6 +507,8 @@ class Scenario:
     goal_tolerance: dict = field(default_factory=lambda: dict(DEFAULT_GOAL_TOLERANCE))
     destinations: tuple[NDArray[np.float64], ...] = ()
     map: Path | None = None
+    route: dict = field(default_factory=dict)
+    cost_layer: dict = field(default_factory=dict)
 
 
 def validate_scenario_dict(data: Any, name: str, path: Path | str = '<dict>') -> Scenario:
@@ -565,6 +571,10 @@ def _build(data: Any, default_name: str, path: Path) -> Scenario:
         goal_tolerance=_goal_tolerance(d.get('goal_tolerance'), 'goal_tolerance'),
         destinations=destinations,
         map=_map(d.get('map'), 'map', path),
+        route=_overrides(d.get('route'), 'route', 'ppc_ros.global_planning.route',
+                         'RouteSettings'),
+        cost_layer=_overrides(d.get('cost_layer'), 'cost_layer',
+                              'ppc_ros.global_planning.costmap', 'CostLayer'),
     )
 
 

@@ -648,15 +648,14 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
 def _mission(sc):
     """The scenario's global mission (``ppc_ros.global_planning.mission``), or None.
 
-    Route and cost-layer settings come from the scenario's ``route`` / ``cost_layer``
-    sections when its schema has them, else their defaults.
+    Route and cost-layer settings: the scenario's ``route`` / ``cost_layer`` sections over
+    their defaults.
     """
     if sc.map is None or not sc.destinations:
         return None
     from ppc_ros.global_planning.mission import Mission
 
-    return Mission.from_scenario(sc, getattr(sc, 'route', None),
-                                 getattr(sc, 'cost_layer', None))
+    return Mission.from_scenario(sc, sc.route, sc.cost_layer)
 
 
 def run_scenario(scenario, return_series: bool = False, **overrides: Any):

@@ -698,7 +698,7 @@ def _route_settings(c) -> dict[str, float]:
 
     from ppc_ros.global_planning.route import RouteSettings
 
-    return asdict(RouteSettings.from_dict(dict(getattr(c.scenario, 'route', None) or {})))
+    return asdict(RouteSettings.from_dict(dict(c.scenario.route or {})))
 
 
 def _global_planner_parameters(c) -> dict[str, Any]:
@@ -709,7 +709,7 @@ def _global_planner_parameters(c) -> dict[str, Any]:
 
     sc = c.scenario
     layer = asdict(CostLayer.from_dict({'robot_radius': float(sc.robot_radius),
-                                        **dict(getattr(sc, 'cost_layer', None) or {})}))
+                                        **dict(sc.cost_layer or {})}))
     dest = np.array([np.asarray(d, dtype=float) for d in sc.destinations])
     return {
         'map': str(sc.map),

@@ -240,6 +240,25 @@ def test_destinations_and_map(tmp_path):
         load_scenario(f)
 
 
+def test_route_and_cost_layer_sections(tmp_path):
+    data = _base()
+    data['route'] = {'lookahead': 6.0, 'corridor': 3.0}
+    data['cost_layer'] = {'margin': 0.4}
+    f = tmp_path / 'mission.yaml'
+    f.write_text(yaml.safe_dump(data))
+    sc = load_scenario(f)
+    assert sc.route == {'lookahead': 6.0, 'corridor': 3.0} and sc.cost_layer == {'margin': 0.4}
+    assert load_scenario('large_map').route == {}
+    data['route'] = {'lookahead': 0.0}
+    f.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r'route.lookahead: expected a number in \[0.1, 100\]'):
+        load_scenario(f)
+    data['route'] = {'look_ahead': 4.0}
+    f.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match='route: unknown key.*look_ahead'):
+        load_scenario(f)
+
+
 # --- feasibility at t = 0: start clear of every obstacle, goal clear of static ones --------
 
 # one spec per motion type whose disc centre at t = 0 is (1.0, 1.0)
