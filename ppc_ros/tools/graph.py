@@ -106,6 +106,8 @@ def has_mission(scenario) -> bool:
 def graph_nodes(scenario) -> list[str]:
     """The nodes of ``scenario``'s graph, in start order."""
     return [n for n in NODES if n != 'global_planner' or has_mission(scenario)]
+
+
 # The plant's per-step topics the bag must hold before the lockstep loop starts.
 PLANT_TOPICS = ('/plant_state', '/odom', '/joint_states', '/clock')
 STATUS_TOPIC = '/recorder/status'  # the recorder's DiagnosticArray: messages per topic
