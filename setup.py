@@ -8,27 +8,26 @@ One list of entry points serves both installs:
   ``ppc-`` prefix so that generic names such as ``planner`` do not shadow other tools.
 """
 
+import ast
 import sys
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = 'ppc_ros'
 
-# executable name -> module:function (SPEC §5 nodes and §6 tools)
-EXECUTABLES = {
-    'plant': 'sim_node.plant_node:main',
-    'obstacles': 'sim_node.obstacle_node:main',
-    'planner': 'ppc_ros.nodes.planner_node:main',
-    'controller': 'ppc_ros.nodes.controller_node:main',
-    'recorder': 'ppc_ros.nodes.recorder_node:main',
-    'global_planner': 'ppc_ros.nodes.global_planner_node:main',
-    'graph': 'ppc_ros.tools.graph:main',
-    'sim': 'ppc_ros.tools.sim_cli:main',
-    'tune': 'ppc_ros.tools.tune:main',
-    'stress': 'ppc_ros.tools.stress:main',
-    'bag': 'ppc_ros.bags.cli:main',
-}
+def _executables() -> dict:
+    """``EXECUTABLES`` of ppc_ros/entry.py (name -> module:function), read, not imported."""
+    tree = ast.parse((Path(__file__).parent / 'ppc_ros' / 'entry.py').read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], 'id', '') == 'EXECUTABLES':
+            return ast.literal_eval(node.value)
+    raise RuntimeError('ppc_ros/entry.py has no EXECUTABLES table')
+
+
+# SPEC §5 nodes and §6 tools; each runs through ppc_ros.entry (one line for a missing dep)
+EXECUTABLES = _executables()
 
 _COLCON = any(arg in ('install', 'develop') for arg in sys.argv[1:])
 _PREFIX = '' if _COLCON else 'ppc-'
@@ -45,14 +44,16 @@ setup(
         ('share/' + PACKAGE + '/config/maps', glob('config/maps/*')),
     ],
     python_requires='>=3.10',
-    install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'pyyaml'],
+    # the bag libraries are pure Python and every tool records or reads bags; rclpy and the
+    # message packages come from the ros extra or a Jazzy install
+    install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'pyyaml', 'rosbags', 'mcap'],
     extras_require={
         'ros': [
             'ros-jazzy-rclpy[fastrtps]',
             'ros-jazzy-common-interfaces',
             'ros-jazzy-ament-index-python',
         ],
-        'bags': ['rosbags', 'mcap', 'matplotlib', 'tqdm'],
+        'bags': ['matplotlib', 'tqdm'],  # ppc-bag plot, progress bars
         # benchmark baselines only (bench/ppq_bench.py), never needed by the package
         'bench': ['scikit-image'],
         'test': [
@@ -66,8 +67,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            f'{_PREFIX}{name.replace("_", "-") if _PREFIX else name} = {target}'
-            for name, target in EXECUTABLES.items()
+            f'{_PREFIX}{name.replace("_", "-") if _PREFIX else name} = ppc_ros.entry:{name}'
+            for name in EXECUTABLES
         ],
     },
 )

@@ -958,6 +958,8 @@ def run_graph(
             its ``summary`` is the bag's summary up to then when the loop had started.
 
     """
+    import rclpy  # noqa: F401  (before any node starts: a missing ROS install is one line)
+
     overrides = dict(overrides or {})
     budget = budget or DeliveryBudget()
     realtime = mode == 'realtime'

@@ -6,7 +6,6 @@
 * The pip install (this venv) has the same entry points with the ``ppc-`` prefix.
 """
 
-import ast
 import os
 import shutil
 import subprocess
@@ -19,16 +18,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _executables() -> dict:
-    """The EXECUTABLES table of setup.py, read without running setup()."""
-    tree = ast.parse((ROOT / 'setup.py').read_text())
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and getattr(node.targets[0], 'id', '') == 'EXECUTABLES':
-            return ast.literal_eval(node.value)
-    raise AssertionError('setup.py has no EXECUTABLES table')
-
-
-EXECUTABLES = _executables()
+from ppc_ros.entry import EXECUTABLES  # noqa: E402  (after ROOT)
 
 
 def _copy_tree(dst: Path) -> None:
