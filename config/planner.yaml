@@ -51,4 +51,8 @@ planner:
     # (docs/planner.md, parking: the closed loop is that sensitive).
     clearance_margin: 0.05
     clearance_closing_time: 1.0
+    # m; a plan stalled far from the goal in front of static obstacles (a gap narrower than
+    # the robot) aims at the point this far along a grid route around them: 3 of the 4
+    # ppc-stress timeouts (seeds 17, 31, 50) reach their goal (docs/planner.md, detour)
+    detour_lookahead: 1.0
     # workspace: [x_min, x_max, y_min, y_max]   # m; unset = no workspace constraint

@@ -16,7 +16,10 @@ The planner node and the in-process loop both run this each planning tick t_k:
 * the goal — rejected (with the reason) when the robot disc there leaves the workspace Ψ;
   no goal: brake and hold;
 * the latest obstacles with stamp t_o ≤ t_k, moved to t_k at constant velocity
-  (x + vx·(t_k − t_o), y + vy·(t_k − t_o)), an (M, 5) array [x, y, vx, vy, radius];
+  (x + vx·(t_k − t_o), y + vy·(t_k − t_o)), an (M, 5) array [x, y, vx, vy, radius]; with
+  the planner's ``obstacle_model: constant_turn_rate`` the planner gets a sixth column,
+  each obstacle's turn rate estimated from the change of its velocity direction between
+  the last two messages (:meth:`PlanningSupervisor.turn_rates`);
 * ``NmpcPlanner.plan`` — after ``solver_reset_after`` consecutive plans that did not
   converge, its warm start and ALM state are dropped first (a cold start): starting every
   tick from the same stationary reference, a solver stuck at a stiff penalty otherwise
@@ -54,6 +57,11 @@ NO_GOAL = 'no goal'
 # odometry's cross-track offset over (PlanningSupervisor._brake).
 _REST_SPEED = 1e-3
 _REST_YAW_RATE = 1e-3
+# Obstacle turn-rate estimate (PlanningSupervisor.turn_rates): slower obstacles (m/s) and
+# message gaps longer than this (s) give 0; the estimate is bounded (rad/s).
+_TURN_RATE_MIN_SPEED = 0.02
+_TURN_RATE_MAX_GAP_S = 0.5
+_TURN_RATE_MAX = 2.0
 
 
 def _is_number(value: Any) -> bool:
@@ -263,6 +271,36 @@ class PlanningSupervisor:
                 return out
         return np.zeros((0, 5))
 
+    def turn_rates(self, t_ns: int) -> NDArray[np.float64]:
+        """Turn rate ω_h (rad/s) of each obstacle row of :meth:`obstacles_at` at t_ns.
+
+        ω = wrap(φ_a − φ_b)/(t_a − t_b), φ = atan2(vy, vx), from the latest message a with
+        stamp ≤ t_ns and the one before it, b, when both have the same rows (count and
+        radii), t_a − t_b ≤ ``_TURN_RATE_MAX_GAP_S`` and both speeds exceed
+        ``_TURN_RATE_MIN_SPEED``; else 0. Clipped to ±``_TURN_RATE_MAX``.
+        """
+        newer = None
+        for stamp, arr in reversed(self._obstacles):
+            if stamp > t_ns:
+                continue
+            if newer is None:
+                newer = (stamp, arr)
+                continue
+            t_a, a = newer
+            out = np.zeros(a.shape[0])
+            gap = ns_to_seconds(t_a - stamp)
+            if (arr.shape != a.shape or a.shape[0] == 0 or not 0.0 < gap <= _TURN_RATE_MAX_GAP_S
+                    or not np.array_equal(arr[:, 4], a[:, 4])):
+                return out
+            speed_a = np.hypot(a[:, 2], a[:, 3])
+            speed_b = np.hypot(arr[:, 2], arr[:, 3])
+            turn = np.arctan2(arr[:, 2] * a[:, 3] - arr[:, 3] * a[:, 2],
+                              arr[:, 2] * a[:, 2] + arr[:, 3] * a[:, 3]) / gap
+            moving = (speed_a > _TURN_RATE_MIN_SPEED) & (speed_b > _TURN_RATE_MIN_SPEED)
+            out[moving] = np.clip(turn[moving], -_TURN_RATE_MAX, _TURN_RATE_MAX)
+            return out
+        return np.zeros(0 if newer is None else newer[1].shape[0])
+
     # --- one tick ------------------------------------------------------------------------
     def _brake(self, t_ns: int, pose, velocity, reason: str, solved, obs) -> PlanDecision:
         """Braking plan from :meth:`start_state` (stitched to the last plan when close).
@@ -335,8 +373,11 @@ class PlanningSupervisor:
         if reset_after and self._unconverged >= reset_after:
             self.planner.reset()
             self._unconverged = 0
+        obs_in = obs
+        if getattr(self.settings, 'obstacle_model', '') == 'constant_turn_rate' and obs.shape[0]:
+            obs_in = np.column_stack([obs, self.turn_rates(t_ns)])
         try:
-            plan = self.planner.plan(t, start_pose, start_velocity, self.goal, obs)
+            plan = self.planner.plan(t, start_pose, start_velocity, self.goal, obs_in)
         except InputError as exc:
             return self._brake(t_ns, pose, velocity, f'planner input rejected: {exc}', None,
                                obs)

@@ -20,6 +20,7 @@ from ppc_ros.errors import InputError
 from ppc_ros.planning import ocp_kernels as ok
 from ppc_ros.planning import panoc_kernels as pk
 from ppc_ros.planning.braking import braking_plan
+from ppc_ros.planning.detour import detour_waypoint, segment_clear, static_discs
 from ppc_ros.planning.ocp_solve import solve_ocp
 from ppc_ros.planning.plan import Plan
 from ppc_ros.planning.settings import PlannerSettings
@@ -37,6 +38,13 @@ _PROGRESS = 0.8
 _CHEAPER = 0.01
 _STAGING_REACH = 0.1
 _STAGING_TIMEOUT_S = 10.0
+# detour (NmpcPlanner._detour_plan): a plan from rest stalls far from the goal when its last
+# stage stays this close (m, rad) to its start; a waypoint counts as reached within this
+# share of detour_lookahead and is dropped after this long (s)
+_DETOUR_STALL_DISTANCE = 0.02
+_DETOUR_STALL_HEADING = 0.05
+_DETOUR_REACH = 0.3
+_DETOUR_TIMEOUT_S = 10.0
 
 
 def _shift_rows(a: NDArray[np.float64], shift: int) -> None:
@@ -99,7 +107,10 @@ class NmpcPlanner:
         self._restart_penalty = s.penalty_restart or s.penalty_initial
         # the fallback candidate the last plan published (None: it published the solve)
         self._fallback_u: NDArray[np.float64] | None = None
-        self._aux: NmpcPlanner | None = None  # solves the parking escape's candidates
+        # solves the parking escape's candidates; built here, not inside a plan's deadline
+        self._aux: NmpcPlanner | None = (
+            NmpcPlanner(replace(s, park_staging_distance=0.0, detour_lookahead=0.0))
+            if s.park_staging_distance > 0.0 else None)
         # the kernel's deadline keeps 2 ms (at most a fifth of the budget) for the fallback
         # candidates and packing the Plan, counted from the start of plan()
         budget_ns = int(s.time_budget_s * 1e9)
@@ -123,6 +134,9 @@ class NmpcPlanner:
         ok.rollout(self._u, self._data, states)
         ok.shift_multipliers(self._data, 0)
         ok.pursuit_guess(self._data, self._u)
+        if self.settings.detour_lookahead > 0.0:
+            # the grid route's PPQ-Dijkstra kernel, whose first call is slow
+            detour_waypoint((0.0, 0.0), (0.5, 0.0), np.zeros((0, 3)), 0.1, 0.2)
 
     def _allocate_obstacles(self, capacity: int) -> None:
         s = self.settings
@@ -165,6 +179,10 @@ class NmpcPlanner:
         self._staging: NDArray[np.float64] | None = None
         self._staging_goal = np.zeros(3)
         self._staging_t0 = 0.0
+        # detour around static obstacles (detour_lookahead): the waypoint aimed at, or None
+        self._detour: NDArray[np.float64] | None = None
+        self._detour_goal = np.zeros(3)
+        self._detour_t0 = 0.0
 
     def _initial_guess(self, t: float, goal: NDArray[np.float64]) -> None:
         s = self.settings
@@ -249,9 +267,81 @@ class NmpcPlanner:
         t = float(t)
         if not math.isfinite(t):
             raise InputError(f't: expected a finite time, got {t!r}')
+        if self.settings.detour_lookahead > 0.0:
+            return self._detour_plan(t, pose, velocity, goal, obstacles, start, deadline_ns)
+        return self._goal_plan(t, pose, velocity, goal, obstacles, start, deadline_ns)
+
+    def _goal_plan(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
+                   goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
+                   deadline_ns: int) -> Plan:
+        """The plan towards the goal, with the parking escape unless it is off."""
         if self.settings.park_staging_distance == 0.0:
             return self._solve(t, pose, velocity, goal, obstacles, start, deadline_ns)
         return self._park(t, pose, velocity, goal, obstacles, start, deadline_ns)
+
+    def _detour_plan(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
+                     goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
+                     deadline_ns: int) -> Plan:
+        """Plan towards the goal, or towards a detour waypoint around static obstacles.
+
+        A plan from rest (|v|, |ω| ≤ park_rest_speed) farther than park_radius from the
+        goal stalls when its last stage stays within ``_DETOUR_STALL_DISTANCE`` and
+        ``_DETOUR_STALL_HEADING`` of its start. If then the straight segment to the goal
+        passes a static obstacle closer than robot_radius + clearance_margin (a wait for a
+        moving obstacle is no stall), the planner aims at the point detour_lookahead along
+        a grid route around the static obstacles (:func:`detour.detour_waypoint`). A reached
+        waypoint (within ``_DETOUR_REACH``·detour_lookahead) is followed by the next one
+        until the segment to the goal is clear; the detour ends when the goal moves, after
+        ``_DETOUR_TIMEOUT_S`` on one waypoint, or when the plan towards it stalls too.
+        """
+        s = self.settings
+        discs = static_discs(obstacles)
+        clearance = s.robot_radius + s.clearance_margin
+        see = s.robot_radius + 0.5 * s.clearance_margin
+        target = self._detour
+        if target is not None:
+            real = self._detour_goal
+            if (math.hypot(goal[0] - real[0], goal[1] - real[1]) > s.goal_reset_distance
+                    or abs(math.remainder(goal[2] - real[2], 2 * math.pi))
+                    > s.goal_reset_distance
+                    or not 0.0 <= t - self._detour_t0 <= _DETOUR_TIMEOUT_S):
+                target = None
+            elif math.hypot(pose[0] - target[0], pose[1] - target[1]) \
+                    <= _DETOUR_REACH * s.detour_lookahead:
+                target = None if segment_clear(pose[:2], goal[:2], discs, see) \
+                    else detour_waypoint(pose, goal, discs, clearance, s.detour_lookahead,
+                                         s.workspace, s.robot_radius, see)
+                self._detour_t0 = t
+            self._detour = target
+        if target is not None:
+            plan = self._solve(t, pose, velocity, target, obstacles, start, deadline_ns)
+            if not self._stalled_far(pose, velocity, target, plan, 0.0):
+                return plan
+            self._detour = None
+        plan = self._goal_plan(t, pose, velocity, goal, obstacles, start, deadline_ns)
+        if not self._stalled_far(pose, velocity, goal, plan, s.park_radius) \
+                or segment_clear(pose[:2], goal[:2], discs, see):
+            return plan
+        target = detour_waypoint(pose, goal, discs, clearance, s.detour_lookahead,
+                                 s.workspace, s.robot_radius, see)
+        if target is None:
+            return plan
+        self._detour, self._detour_goal, self._detour_t0 = target, goal.copy(), t
+        plan = self._solve(t, pose, velocity, target, obstacles, start, deadline_ns)
+        return replace(plan, solve_time_s=time.perf_counter() - start)
+
+    def _stalled_far(self, pose: NDArray[np.float64], velocity: NDArray[np.float64],
+                     goal: NDArray[np.float64], plan: Plan, radius: float) -> bool:
+        """True when a plan from rest farther than ``radius`` from ``goal`` does not move."""
+        s = self.settings
+        if plan.status == 'fallback' or abs(velocity[0]) > s.park_rest_speed \
+                or abs(velocity[1]) > s.park_rest_speed \
+                or math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= radius:
+            return False
+        end = plan.states[-1]
+        return (math.hypot(end[0] - pose[0], end[1] - pose[1]) <= _DETOUR_STALL_DISTANCE
+                and abs(math.remainder(end[2] - pose[2], 2 * math.pi))
+                <= _DETOUR_STALL_HEADING)
 
     def _solve(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
                goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
@@ -398,12 +488,6 @@ class NmpcPlanner:
             return 'heading' if e_n > _PROGRESS * e0 else ''
         return ''
 
-    def _auxiliary(self) -> NmpcPlanner:
-        """A second planner (same settings, no escape) that solves the escape's candidates."""
-        if self._aux is None:
-            self._aux = NmpcPlanner(replace(self.settings, park_staging_distance=0.0))
-        return self._aux
-
     def _escape(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
                 goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
                 deadline_ns: int, plan: Plan, detour: bool) -> Plan:
@@ -418,7 +502,7 @@ class NmpcPlanner:
         pose, which the following plans aim at until :meth:`_park` drops it.
         """
         s = self.settings
-        aux = self._auxiliary()
+        aux = self._aux
         n = self._n
         half = n // 2
         best, best_u = plan, None

@@ -108,6 +108,11 @@ class PlannerSettings:
             is used. Default = constraint_tolerance's default (safest; measured: 0.01 let
             N = 150 plans out of the time-limited start but gave 2 grazing collisions in
             ppc-sim with a_v_max = 1).
+        detour_lookahead: (m, ≥ 0; 0 = no detour): a robot at rest farther than
+            park_radius from the goal whose plan does not move, with a static obstacle
+            within robot_radius + clearance_margin of the straight segment to the goal,
+            aims at the point this far along a grid route around the static obstacles
+            (docs/planner.md, detour).
         park_staging_distance: L (m, ≥ 0; 0 = no parking escape): a robot at rest within
             park_radius of the goal whose plan does not park it (docs/planner.md, parking
             escape) tries a turn in place and, for a position error, a detour over the
@@ -154,6 +159,7 @@ class PlannerSettings:
     cold_start: str = 'pursuit'
     fallback_violation: float = 1e-3
     fallback_speed_violation: float = 0.05
+    detour_lookahead: float = 0.0
     park_staging_distance: float = 0.3
     park_radius: float = 0.5
     park_tolerance: float = 0.015
@@ -183,7 +189,7 @@ class PlannerSettings:
             raise ConfigError(f'robot_radius: expected a finite number >= 0, got {value!r}')
         setf('robot_radius', float(value))
         for name in ('clearance_margin', 'clearance_closing_time', 'heading_weight_radius',
-                     'park_staging_distance'):
+                     'park_staging_distance', 'detour_lookahead'):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) \
                     or not math.isfinite(value) or value < 0.0:

@@ -279,3 +279,40 @@ def test_converged_plans_never_restart_the_solver():
         sup.set_odometry(k * 100_000_000, [1.0, 2.0, 0.0], [0.0, 0.0])
         sup.plan(k * 100_000_000)
     assert planner.resets == 0
+
+
+def _circle_row(t, omega=0.4, speed=0.3, radius=0.2):
+    """An obstacle on a circle at turn rate omega (rad/s): [x, y, vx, vy, r] at t (s)."""
+    phi = 0.7 + omega * t
+    rc = speed / omega
+    return [rc * math.sin(phi), -rc * math.cos(phi), speed * math.cos(phi),
+            speed * math.sin(phi), radius]
+
+
+def test_turn_rates_from_the_last_two_messages():
+    sup, _ = make()
+    sup.set_obstacles(0, [_circle_row(0.0), _circle_row(0.0, omega=-0.9), [1, 1, 0, 0, 0.3]])
+    sup.set_obstacles(100_000_000, [_circle_row(0.1), _circle_row(0.1, omega=-0.9),
+                                    [1, 1, 0, 0, 0.3]])
+    np.testing.assert_allclose(sup.turn_rates(150_000_000), [0.4, -0.9, 0.0], atol=1e-12)
+    # only one message at or before t, a changed row set or a slow obstacle: no turn rate
+    np.testing.assert_array_equal(sup.turn_rates(50_000_000), [0.0, 0.0, 0.0])
+    sup.set_obstacles(200_000_000, [_circle_row(0.2, radius=0.25), _circle_row(0.2, omega=-0.9),
+                                    [1, 1, 0, 0, 0.3]])
+    np.testing.assert_array_equal(sup.turn_rates(200_000_000), [0.0, 0.0, 0.0])
+
+
+def test_turn_rate_column_reaches_the_planner_only_for_constant_turn_rate():
+    for model, columns in (('constant_velocity', 5), ('constant_turn_rate', 6)):
+        planner = StubPlanner()
+        settings = PlannerSettings(horizon=10, obstacle_model=model)
+        sup = PlanningSupervisor(planner, settings, PlanningPolicy())
+        sup.set_goal([3.0, 4.0, 0.0])
+        sup.set_obstacles(0, [_circle_row(0.0)])
+        sup.set_obstacles(100_000_000, [_circle_row(0.1)])
+        sup.set_odometry(100_000_000, [0.0, 0.0, 0.0], [0.0, 0.0])
+        d = sup.plan(100_000_000)
+        obs = planner.calls[-1][4]
+        assert obs.shape == (1, columns) and d.obstacles.shape == (1, 5)
+        if columns == 6:
+            assert obs[0, 5] == pytest.approx(0.4, abs=1e-12)
