@@ -47,6 +47,12 @@ _DETOUR_REACH = 0.3
 _DETOUR_TIMEOUT_S = 10.0
 
 
+def _goal_moved(goal: NDArray[np.float64], ref: NDArray[np.float64], limit: float) -> bool:
+    """True when ``goal`` is more than ``limit`` (m, and rad for the heading) from ``ref``."""
+    return (math.hypot(goal[0] - ref[0], goal[1] - ref[1]) > limit
+            or abs(math.remainder(goal[2] - ref[2], 2 * math.pi)) > limit)
+
+
 def _shift_rows(a: NDArray[np.float64], shift: int) -> None:
     """Shift rows up by ``shift`` in place, repeating the last row into the freed tail."""
     n = a.shape[0]
@@ -301,9 +307,7 @@ class NmpcPlanner:
         target = self._detour
         if target is not None:
             real = self._detour_goal
-            if (math.hypot(goal[0] - real[0], goal[1] - real[1]) > s.goal_reset_distance
-                    or abs(math.remainder(goal[2] - real[2], 2 * math.pi))
-                    > s.goal_reset_distance
+            if (_goal_moved(goal, real, s.goal_reset_distance)
                     or not 0.0 <= t - self._detour_t0 <= _DETOUR_TIMEOUT_S):
                 target = None
             elif math.hypot(pose[0] - target[0], pose[1] - target[1]) \
@@ -441,9 +445,7 @@ class NmpcPlanner:
         staging = self._staging
         if staging is not None:
             real = self._staging_goal
-            if (math.hypot(goal[0] - real[0], goal[1] - real[1]) > s.goal_reset_distance
-                    or abs(math.remainder(goal[2] - real[2], 2 * math.pi))
-                    > s.goal_reset_distance
+            if (_goal_moved(goal, real, s.goal_reset_distance)
                     or not 0.0 <= t - self._staging_t0 <= _STAGING_TIMEOUT_S
                     or math.hypot(pose[0] - staging[0], pose[1] - staging[1])
                     <= _STAGING_REACH * s.park_staging_distance):
