@@ -14,6 +14,8 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from ppc_ros.errors import ConfigError
+
 DDS_RANGE_VAR = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 
 
@@ -162,7 +164,7 @@ def _ignore(_msg) -> None:
     """Callback of a :class:`Tap` subscription (never called: nothing spins it)."""
 
 
-class ParameterError(ValueError):
+class ParameterError(ConfigError):
     """A parameter value given at start-up was rejected; the message names it."""
 
 
