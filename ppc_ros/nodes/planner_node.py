@@ -234,6 +234,12 @@ class PlannerNode(Node):
             Odometry, 'odom', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, reliable)
         if v['route_topic']:
+            own = self.resolve_topic_name('plan')
+            if self.resolve_topic_name(v['route_topic']) == own:
+                raise ParameterError(
+                    f"parameter 'route_topic': {v['route_topic']!r} is the planner's own "
+                    f'output {own} (its NMPC plan); point it at the global path, e.g. remap '
+                    "a Nav2 planner server's plan to /global_plan")
             durability = (DurabilityPolicy.TRANSIENT_LOCAL
                           if v['route_durability'] == 'transient_local'
                           else DurabilityPolicy.VOLATILE)

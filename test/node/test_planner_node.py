@@ -353,6 +353,16 @@ def test_bad_start_parameter_exits_2_naming_it(ros_env):
     assert code == 2 and 'q_pose' in proc.log()
 
 
+def test_route_topic_on_its_own_plan_output_exits_2(ros_env):
+    proc = NodeProcess('ppc_ros.nodes.planner_node', {'route_topic': '/plan'}, ros_env)
+    try:
+        proc.proc.wait(timeout=120)
+    finally:
+        code = proc.stop(signal.SIGKILL)
+    assert code == 2 and "parameter 'route_topic': '/plan' is the planner's own output" \
+        in proc.log()
+
+
 def test_goal_parameter_is_planned_to_without_a_goal_message(ros_env):
     """A (re)started planner resumes the goal of its ``goal`` parameter (ppc-graph sets it)."""
     proc = NodeProcess('ppc_ros.nodes.planner_node',
