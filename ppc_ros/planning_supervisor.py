@@ -164,6 +164,13 @@ class PlanDecision:
     start: str = ''
 
 
+def moved_obstacles(obstacles: NDArray[np.float64], dt_s: float) -> NDArray[np.float64]:
+    """(M, ≥ 5) obstacles [x, y, vx, vy, radius, ...] moved ``dt_s`` (s) at constant velocity."""
+    out = obstacles.copy()
+    out[:, 0:2] += dt_s * obstacles[:, 2:4]
+    return out
+
+
 def goal_in_workspace(goal: ArrayLike, workspace: Any, margin: float = 0.0) -> bool:
     """True when the robot disc at goal (x, y) lies in Ψ (or Ψ is None).
 
@@ -264,11 +271,7 @@ class PlanningSupervisor:
             if stamp <= t_ns:
                 if stamp == t_ns or arr.shape[0] == 0:
                     return arr
-                dt = ns_to_seconds(int(t_ns) - stamp)
-                out = arr.copy()
-                out[:, 0] += dt * arr[:, 2]
-                out[:, 1] += dt * arr[:, 3]
-                return out
+                return moved_obstacles(arr, ns_to_seconds(int(t_ns) - stamp))
         return np.zeros((0, 5))
 
     def turn_rates(self, t_ns: int) -> NDArray[np.float64]:

@@ -67,7 +67,7 @@ from ppc_ros.conversions.time import clock_cdr
 from ppc_ros.conversions.wrench import body_wrench_cdr, wheel_torques_from_cdr
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
-from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.common import KeyedWarnings, ParameterError, ParamSpec, parse_help, run_node
 from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
 from sim_node.deadman import DEADMAN_POLICIES, deadman_torque
 from sim_node.disturbance import (
@@ -257,7 +257,7 @@ class PlantNode(Node):
         self._rejected = 0
         self._stale = 0
         self._clipped = 0
-        self._warned: dict[str, float] = {}
+        self._warnings = KeyedWarnings(self.get_logger())
         self._timeouts = 0
         self._timeouts_reported = 0
         self._last_diag_ns: int | None = None
@@ -306,11 +306,7 @@ class PlantNode(Node):
     # --- input ----------------------------------------------------------------------------
     def _warn(self, text: str, kind: str = 'input') -> None:
         """Warn at most once a second (wall) per kind, so one kind never hides another."""
-        now = time.monotonic()
-        last = self._warned.get(kind)
-        if last is None or now - last >= 1.0:
-            self._warned[kind] = now
-            self.get_logger().warning(text)
+        self._warnings(kind, text)
 
     @property
     def _t_ns(self) -> int:

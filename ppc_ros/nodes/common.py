@@ -164,6 +164,27 @@ def _ignore(_msg) -> None:
     """Callback of a :class:`Tap` subscription (never called: nothing spins it)."""
 
 
+class KeyedWarnings:
+    """Warnings throttled per key (at most one per ``period_s`` of wall time per key).
+
+    A flood of one kind never hides another.
+    """
+
+    def __init__(self, logger, period_s: float = 1.0) -> None:
+        self._logger = logger
+        self._period_s = float(period_s)
+        self._last: dict[str, float] = {}
+
+    def __call__(self, key: str, text: str) -> None:
+        """Log ``text`` unless ``key`` logged less than ``period_s`` ago."""
+        import time
+
+        now = time.monotonic()
+        if now - self._last.get(key, -float('inf')) >= self._period_s:
+            self._last[key] = now
+            self._logger.warning(text)
+
+
 class ParameterError(ConfigError):
     """A parameter value given at start-up was rejected; the message names it."""
 

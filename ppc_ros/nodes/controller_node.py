@@ -73,7 +73,7 @@ from ppc_ros.conversions.wrench import body_wrench_cdr, twist_cdr, wheel_torque_
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.geometry import ns_to_seconds
 from ppc_ros.model import VehicleParams
-from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.common import KeyedWarnings, ParameterError, ParamSpec, parse_help, run_node
 from ppc_ros.nodes.settings_params import (
     declare_all,
     settings_from_values,
@@ -159,7 +159,7 @@ class ControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
-        self._warned: dict[str, float] = {}
+        self._warn = KeyedWarnings(self.get_logger())
         self._values = declare_all(self, SPECS)
         v = self._values
         try:
@@ -252,13 +252,6 @@ class ControllerNode(Node):
         return SetParametersResult(successful=True)
 
     # --- inputs ---------------------------------------------------------------------------
-    def _warn(self, key: str, text: str) -> None:
-        """Log a warning at most once per second per ``key`` (wall time)."""
-        now = time.monotonic()
-        if now - self._warned.get(key, -math.inf) >= 1.0:
-            self._warned[key] = now
-            self.get_logger().warning(text)
-
     def _went_back(self, topic: str, t: int, newest: int) -> bool:
         """True (and a throttled warning) when ``t`` is older than ``newest``.
 

@@ -58,8 +58,9 @@ from ppc_ros.global_planning.grid import load_map
 from ppc_ros.global_planning.path import path_headings, path_length
 from ppc_ros.global_planning.route import RANGES as ROUTE_RANGES
 from ppc_ros.global_planning.route import GlobalRoute, RouteSettings
-from ppc_ros.nodes.common import ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.common import KeyedWarnings, ParameterError, ParamSpec, parse_help, run_node
 from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
+from ppc_ros.planning_supervisor import moved_obstacles
 
 NAME = 'global_planner'
 SUMMARY = (
@@ -169,7 +170,7 @@ class GlobalPlannerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
-        self._warned: dict[str, float] = {}
+        self._warn = KeyedWarnings(self.get_logger())
         v = declare_all(self, SPECS)
         self._frame = v['frame_id']
         self._odom_frame = v['odom_frame_id']
@@ -215,13 +216,6 @@ class GlobalPlannerNode(Node):
                                                  g.occupancy, g.resolution, g.origin,
                                                  self._frame))
 
-    def _warn(self, key: str, text: str) -> None:
-        """Log a warning at most once per second per ``key`` (wall time)."""
-        now = time.monotonic()
-        if now - self._warned.get(key, -math.inf) >= 1.0:
-            self._warned[key] = now
-            self.get_logger().warning(text)
-
     def _on_set_parameters(self, params) -> SetParametersResult:
         """Rebuild the route when the map or destinations change; reject what fails."""
         new = dict(self._values)
@@ -261,10 +255,7 @@ class GlobalPlannerNode(Node):
         if self._obstacles is None:
             return None
         stamp, arr = self._obstacles
-        out = arr.copy()
-        dt = max(0, t_ns - stamp) * 1e-9
-        out[:, 0:2] += dt * arr[:, 2:4]
-        return out
+        return moved_obstacles(arr, max(0, t_ns - stamp) * 1e-9)
 
     def _on_odom(self, msg: Odometry) -> None:
         try:

@@ -65,7 +65,14 @@ from ppc_ros.conversions.trajectory import (
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.global_planning.route import RANGES as ROUTE_RANGES
 from ppc_ros.global_planning.route import RouteFollower, RouteSettings, RouteStep
-from ppc_ros.nodes.common import ParameterError, ParamSpec, TapNode, parse_help, run_node
+from ppc_ros.nodes.common import (
+    KeyedWarnings,
+    ParameterError,
+    ParamSpec,
+    TapNode,
+    parse_help,
+    run_node,
+)
 from ppc_ros.nodes.settings_params import (
     declare_all,
     settings_from_values,
@@ -179,7 +186,7 @@ class PlannerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
-        self._warned: dict[str, float] = {}
+        self._warn = KeyedWarnings(self.get_logger())
         self._values = declare_all(self, SPECS)
         v = self._values
         try:
@@ -299,13 +306,6 @@ class PlannerNode(Node):
         self.get_logger().info('planner settings changed: planner rebuilt (warm start dropped)')
 
     # --- inputs ---------------------------------------------------------------------------
-    def _warn(self, key: str, text: str) -> None:
-        """Log a warning at most once per second per ``key`` (wall time)."""
-        now = time.monotonic()
-        if now - self._warned.get(key, -math.inf) >= 1.0:
-            self._warned[key] = now
-            self.get_logger().warning(text)
-
     def _on_clock(self, data: bytes) -> None:
         try:
             t = cdr_stamp_ns(data)
