@@ -200,8 +200,10 @@ def test_controller_killed_the_plant_brakes_to_rest_then_the_run_resumes(graph):
     """kill -9 of the controller at t = 12 s (no obstacle near): the deadman brakes the robot.
 
     Bound: without commands the plant is at rest (|v| ≤ 0.01 m/s, |ω| ≤ 0.01 rad/s) from
-    ``command_timeout`` (0.1 s) + 0.5 s after the last command until the respawned
-    controller's first one; then the goal is still reached.
+    0.5 s after its deadman fired (``command_timeout``, 0.1 s, after the last command) for as
+    long as it stays on, i.e. until the respawned controller's first command; then the goal
+    is still reached. The deadman's span is read from the plant's own ``/diagnostics``: the
+    bag may miss the respawned controller's first commands while the recorder discovers it.
     """
     from ppc_ros.bags.reader import read_messages
     from ppc_ros.conversions.time import stamp_to_ns
@@ -217,11 +219,22 @@ def test_controller_killed_the_plant_brakes_to_rest_then_the_run_resumes(graph):
                             read_messages(bag, ['/wheel_torque']))) * 1e-9
     gaps = np.flatnonzero(np.diff(cmd_t) > 0.5)
     assert gaps.size == 1, f'expected one gap in /wheel_torque, got {cmd_t[gaps]}'
-    t_last, t_back = cmd_t[gaps[0]], cmd_t[gaps[0] + 1]
+    flags = []  # (stamp s, deadman on) of the plant's diagnostics
+    for _, m, _ in read_messages(bag, ['/diagnostics']):
+        for st in m.status:
+            if st.name == 'plant':
+                values = {kv.key: kv.value for kv in st.values}
+                flags.append((stamp_to_ns(m.header.stamp) * 1e-9, values['deadman'] == 'True'))
+    flags.sort()
+    on = [t for t, flag in flags if flag and t >= cmd_t[gaps[0]]]
+    assert on, 'the plant never reported its deadman'
+    t_fired = on[0]
+    t_off = next((t for t, flag in flags if t > t_fired and not flag), np.inf)
+    t_still_on = max(t for t in on if t < t_off)  # the last report with the deadman on
     twist = [(stamp_to_ns(m.header.stamp) * 1e-9, m.twist.twist.linear.x,
               m.twist.twist.angular.z) for _, m, _ in read_messages(bag, ['/odom'])]
-    rest = np.array([(v, w) for t, v, w in twist if t_last + 0.6 <= t < t_back])
-    assert rest.size, (t_last, t_back)
+    rest = np.array([(v, w) for t, v, w in twist if t_fired + 0.5 <= t <= t_still_on])
+    assert rest.size, (t_fired, t_still_on)
     assert np.abs(rest[:, 0]).max() <= 0.01 and np.abs(rest[:, 1]).max() <= 0.01, rest
     assert summary['collision'] is False, summary
     assert summary['reached_goal'] is True and code == 0, (summary, run.stderr)
