@@ -55,4 +55,5 @@ planner:
     # the robot) aims at the point this far along a grid route around them: 3 of the 4
     # ppc-stress timeouts (seeds 17, 31, 50) reach their goal (docs/planner.md, detour)
     detour_lookahead: 1.0
+    prediction_spread: 1.0
     # workspace: [x_min, x_max, y_min, y_max]   # m; unset = no workspace constraint

@@ -377,7 +377,8 @@ class PlanningSupervisor:
             self.planner.reset()
             self._unconverged = 0
         obs_in = obs
-        if getattr(self.settings, 'obstacle_model', '') == 'constant_turn_rate' and obs.shape[0]:
+        if obs.shape[0] and (getattr(self.settings, 'obstacle_model', '') == 'constant_turn_rate'
+                             or getattr(self.settings, 'prediction_spread', 0.0) > 0.0):
             obs_in = np.column_stack([obs, self.turn_rates(t_ns)])
         try:
             plan = self.planner.plan(t, start_pose, start_velocity, self.goal, obs_in)

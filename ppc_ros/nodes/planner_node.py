@@ -160,6 +160,7 @@ _PLANNER_RANGES = {
     'park_staging_distance': (0.0, 10.0), 'park_radius': (1e-6, 100.0),
     'park_tolerance': (1e-6, 1.0), 'park_heading_tolerance': (1e-6, 3.2),
     'park_rest_speed': (1e-6, 10.0), 'detour_lookahead': (0.0, 10.0),
+    'prediction_spread': (0.0, 10.0), 'prediction_spread_max': (0.0, 2.0),
 }
 _PLANNER_UNITS = {
     'dt': 's', 'v_max': 'm/s', 'omega_max': 'rad/s', 'a_v_max': 'm/s^2',
@@ -167,7 +168,7 @@ _PLANNER_UNITS = {
     'clearance_margin': 'm', 'clearance_closing_time': 's', 'heading_weight_radius': 'm',
     'park_staging_distance': 'm', 'park_radius': 'm', 'park_tolerance': 'm',
     'park_heading_tolerance': 'rad', 'park_rest_speed': 'm/s, rad/s',
-    'detour_lookahead': 'm',
+    'detour_lookahead': 'm', 'prediction_spread_max': 'm',
 }
 PLANNER_SPECS = settings_param_specs(
     PlannerSettings, _PLANNER_RANGES, read_only=('horizon', 'lbfgs_memory'), units=_PLANNER_UNITS

@@ -60,8 +60,11 @@ D_GCS = 34  # cos θ_g, sin θ_g (2), see set_goal
 D_MARGIN = 36  # clearance margin (m) added to every obstacle's radius
 D_CLOSING = 37  # closing-speed time τ (s): margin τ·max(0, closing speed)
 D_HEADING_RADIUS = 38  # σ (m): heading weight × σ²/(σ² + d²), d the distance to the goal
-D_HEADER = 39
-# then M·(N+1)·2 predicted obstacle centres [(h·(N+1) + k)·2 + {0, 1}], then M radii.
+D_SPREAD = 39  # κ: prediction spread factor (see _obstacle_radius)
+D_SPREAD_MAX = 40  # cap of the prediction spread (m)
+D_HEADER = 41
+# then M·(N+1)·2 predicted obstacle centres [(h·(N+1) + k)·2 + {0, 1}], then M radii,
+# then M spread coefficients c_h (m/s²).
 
 # ``out`` entries of solve_ocp.
 O_STATUS, O_ITERATIONS, O_RESIDUAL, O_COST, O_VIOLATION, O_PENALTY, O_OUTER = range(7)
@@ -89,7 +92,7 @@ def work_size(horizon: int) -> int:
 
 def data_size(horizon: int, max_obstacles: int) -> int:
     """Length of the ``data`` vector for N stages and up to M obstacles."""
-    return D_HEADER + max_obstacles * (horizon + 1) * 2 + max_obstacles \
+    return D_HEADER + max_obstacles * (horizon + 1) * 2 + 2 * max_obstacles \
         + 6 * horizon + max_obstacles * horizon + 4 * (horizon + 1) + max_obstacles \
         + 2 * horizon
 
@@ -97,13 +100,25 @@ def data_size(horizon: int, max_obstacles: int) -> int:
 @njit(cache=True)
 def _multiplier_base(n, m):
     """Index of the first ALM multiplier in ``data`` (layout in the module docstring)."""
-    return D_HEADER + m * (n + 1) * 2 + m
+    return D_HEADER + m * (n + 1) * 2 + 2 * m
 
 
 @njit(cache=True)
 def _relax_base(n, m):
     """Index of the first relaxation in ``data``: 4 per stage (walls), then 1 per obstacle."""
-    return D_HEADER + m * (n + 1) * 2 + m + 6 * n + m * n
+    return _multiplier_base(n, m) + 6 * n + m * n
+
+
+@njit(cache=True)
+def _obstacle_radius(k, h, m, data):
+    """Radius of obstacle h at stage k (m): r_h + min(c_h·t_k², spread cap), t_k = k·dt.
+
+    c_h = κ·|ω_h|·|v_h|/2 bounds how far an obstacle turning at ω_h drifts from its
+    constant-velocity prediction, |o(t) − (p + v t)| ≤ |ω||v| t²/2 (see predict_obstacles).
+    """
+    rad = D_HEADER + m * (int(data[D_N]) + 1) * 2
+    t = k * data[D_DT]
+    return data[rad + h] + min(data[rad + m + h] * t * t, data[D_SPREAD_MAX])
 
 
 @njit(cache=True)
@@ -271,7 +286,6 @@ def set_relaxation(data):
     base = _relax_base(n, m)
     x, y, th, v, om = _initial_state(data)
     stride = (n + 1) * 2
-    rad = D_HEADER + m * stride
     for k in range(n + 1):
         if data[D_HAS_WS] > 0.0:
             data[base + 4 * k] = max(0.0, data[D_WS] + rr - x)
@@ -285,8 +299,9 @@ def set_relaxation(data):
             for h in range(m):
                 j = D_HEADER + h * stride + min(k, n) * 2
                 dist = math.sqrt((x - data[j]) ** 2 + (y - data[j + 1]) ** 2 + _DIST_EPS)
-                data[base + 4 * (n + 1) + h] = max(0.0, rr + data[rad + h] + data[D_MARGIN]
-                                                   - dist)
+                data[base + 4 * (n + 1) + h] = max(0.0, rr + _obstacle_radius(min(k, n), h, m,
+                                                                              data)
+                                                   + data[D_MARGIN] - dist)
         x, y, th = x + dt * v * math.cos(th), y + dt * v * math.sin(th), th + dt * om
         sv = 1.0 if v > 0.0 else -1.0
         v = sv * max(abs(v) - dt * data[D_AMAX], 0.0)
@@ -327,6 +342,8 @@ def predict_obstacles(obstacles, count, data, use_turn_rate):
             data[j] = ox
             data[j + 1] = oy
         data[rad + h] = obstacles[h, 4]
+        data[rad + count + h] = 0.5 * data[D_SPREAD] * abs(obstacles[h, 5]) \
+            * math.sqrt(vx * vx + vy * vy)
 
 
 @njit(cache=True)
@@ -427,7 +444,6 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty, hess):
             hess[4, 4] += penalty
         rr = data[D_RADIUS]
         stride = (n + 1) * 2
-        rad = D_HEADER + m * stride
         yo = yb + 6 * n + k - 1
         eb = _relax_base(n, m)
         eo = eb + 4 * (n + 1)
@@ -441,7 +457,8 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty, hess):
             # quick exit for a far obstacle: the term is inactive when the clearance plus the
             # largest possible closing margin, τ·s (+ s²/(2a) at stage N) with s = |v| + |ȯ|
             # ≥ ċ, plus y/c stays below the distance (the relaxation only lowers g)
-            reach = rr + data[rad + h] + data[D_MARGIN] + data[yo + h * n] * inv_c
+            r_h = _obstacle_radius(k, h, m, data)
+            reach = rr + r_h + data[D_MARGIN] + data[yo + h * n] * inv_c
             if tau > 0.0:
                 sp = abs(v) + (abs(data[j + jo] - data[j]) + abs(data[j + jo + 1] - data[j + 1])) \
                     / data[D_DT]
@@ -452,7 +469,7 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty, hess):
                 continue
             dist = math.sqrt(dist2)
             mc, mx, my, mt, mv = _closing_margin(k, n, j, dx, dy, dist, cth, sth, v, data)
-            p, dp = _alm_term(rr + data[rad + h] + data[D_MARGIN] + mc
+            p, dp = _alm_term(rr + r_h + data[D_MARGIN] + mc
                               - _obstacle_relaxation(data[eo + h], k, data) - dist,
                               data[yo + h * n], penalty, inv_c)
             if dp > 0.0:
@@ -625,7 +642,7 @@ def _constraint(k, n, m, j, x, y, th, v, om, data):
     dy = y - data[i + 1]
     dist = math.sqrt(dx * dx + dy * dy + _DIST_EPS)
     mc, _, _, _, _ = _closing_margin(k, n, i, dx, dy, dist, math.cos(th), math.sin(th), v, data)
-    return (rr + data[D_HEADER + m * stride + h] + data[D_MARGIN] + mc
+    return (rr + _obstacle_radius(k, h, m, data) + data[D_MARGIN] + mc
             - _obstacle_relaxation(data[eb + 4 * (n + 1) + h], k, data) - dist,
             yb + 6 * n + h * n + k - 1)
 

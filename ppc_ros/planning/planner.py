@@ -104,6 +104,7 @@ class NmpcPlanner:
         self._mem_rho = np.zeros(s.lbfgs_memory)
         self._mem_alpha = np.zeros(s.lbfgs_memory)
         self._states = np.zeros((n + 1, 5))
+        self._scratch_states = np.zeros((n + 1, 5))
         self._out = np.zeros(ok.N_OUT)
         self._u = np.zeros(nu)
         self._warm_u = np.zeros(nu)
@@ -165,6 +166,8 @@ class NmpcPlanner:
         d[ok.D_MARGIN] = s.clearance_margin
         d[ok.D_CLOSING] = s.clearance_closing_time
         d[ok.D_HEADING_RADIUS] = s.heading_weight_radius
+        d[ok.D_SPREAD] = s.prediction_spread
+        d[ok.D_SPREAD_MAX] = s.prediction_spread_max
         if s.workspace is not None:
             d[ok.D_HAS_WS] = 1.0
             d[ok.D_WS:ok.D_WS + 4] = s.workspace
@@ -233,7 +236,7 @@ class NmpcPlanner:
     def _load_multipliers(self, count: int) -> None:
         """Keep the warm multipliers in ``data`` if they belong to ``count`` obstacles, else 0."""
         if self._multiplier_count != count:
-            base = ok.D_HEADER + count * (self._n + 1) * 2 + count
+            base = ok.D_HEADER + count * (self._n + 1) * 2 + 2 * count
             self._data[base:base + 6 * self._n + count * self._n] = 0.0
 
     def _save_multipliers(self, count: int) -> None:
@@ -605,8 +608,10 @@ class NmpcPlanner:
         """
         best = None
         best_violation = violation - self.settings.constraint_tolerance
+        # roll out into scratch space: ``_states`` holds the solve's rollout, published when
+        # no candidate wins
         for u in self._candidates(velocity):
-            g = float(ok.max_violation(u, self._data, self._states))
+            g = float(ok.max_violation(u, self._data, self._scratch_states))
             if g < best_violation:
                 best, best_violation = u, g
         return None if best is None else (best, best_violation)

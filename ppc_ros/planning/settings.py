@@ -95,6 +95,9 @@ class PlannerSettings:
             a violation left reports ``infeasible``.
         obstacle_model: 'constant_velocity', or 'constant_turn_rate' (uses a sixth obstacle
             column, the turn rate in rad/s, when given).
+        prediction_spread: κ (≥ 0): obstacle h's radius grows by min(κ·|ω_h||v_h|·t²/2,
+            prediction_spread_max) over the horizon, ω_h its estimated turn rate (0: off).
+        prediction_spread_max: cap of that growth (m, ≥ 0).
         goal_reset_distance: a goal that moves more than this (m, or its heading by more
             than this in rad) drops the warm start (> 0).
         cold_start: initial guess without a warm start: 'pursuit' (drive to the goal at the
@@ -155,6 +158,8 @@ class PlannerSettings:
     multiplier_max: float = 1e8
     max_outer_iterations: int = 10
     obstacle_model: str = 'constant_velocity'
+    prediction_spread: float = 0.0
+    prediction_spread_max: float = 0.3
     goal_reset_distance: float = 1e-3
     cold_start: str = 'pursuit'
     fallback_violation: float = 1e-3
@@ -189,7 +194,8 @@ class PlannerSettings:
             raise ConfigError(f'robot_radius: expected a finite number >= 0, got {value!r}')
         setf('robot_radius', float(value))
         for name in ('clearance_margin', 'clearance_closing_time', 'heading_weight_radius',
-                     'park_staging_distance', 'detour_lookahead'):
+                     'park_staging_distance', 'detour_lookahead', 'prediction_spread',
+                     'prediction_spread_max'):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) \
                     or not math.isfinite(value) or value < 0.0:

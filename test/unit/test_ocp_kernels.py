@@ -75,7 +75,7 @@ def reference_cost_grad(u, prob):
     for h in range(obs_pred.shape[0]):
         dx, dy = x - obs_pred[h, :, 0], y - obs_pred[h, :, 1]
         dist = np.sqrt(dx**2 + dy**2 + 1e-12)
-        e = max(0.0, s.robot_radius + obs_r[h] + margin
+        e = max(0.0, s.robot_radius + obs_r[h, 2] + margin
                 - math.hypot(xb[2] - obs_pred[h, 2, 0], yb[2] - obs_pred[h, 2, 1]))
         e = np.maximum(0.0, e - (k - 2) * dt * 0.5 * s.v_max)  # shrinks from stage 2 on
         # closing-speed margin τ·max(0, ċ), ċ = −u·(v(cos θ, sin θ) − ȯ), ȯ by differences
@@ -128,13 +128,15 @@ def reference_cost_grad(u, prob):
     return J, grad.ravel()
 
 
-def make_problem(n=15, seed=0, penalty=50.0):
+def make_problem(n=15, seed=0, penalty=50.0, spread=0.0):
     rng = np.random.default_rng(seed)
-    s = PlannerSettings(horizon=n, workspace=(-0.5, 2.0, -0.5, 3.0))
+    s = PlannerSettings(horizon=n, workspace=(-0.5, 2.0, -0.5, 3.0), prediction_spread=spread,
+                        prediction_spread_max=0.12)
     planner = NmpcPlanner(s)
     x0 = np.array([0.3, 0.2, 0.4, 0.44, 0.75])
     goal = np.array([3.0, 4.0, 2.5])
-    obstacles = np.array([[0.7, 0.5, -0.1, 0.05, 0.2, 0.0], [1.0, 0.1, 0.0, 0.2, 0.3, 0.0]])
+    # turn rates (sixth column) only widen the obstacles through the prediction spread
+    obstacles = np.array([[0.7, 0.5, -0.1, 0.05, 0.2, 0.9], [1.0, 0.1, 0.0, 0.2, 0.3, -1.6]])
     data = planner._data.copy()
     data[ok.D_X0:ok.D_X0 + 5] = x0
     ok.set_goal(data, goal)
@@ -144,7 +146,7 @@ def make_problem(n=15, seed=0, penalty=50.0):
     ok.set_relaxation(data)
     data[ok.D_PENALTY] = penalty
     m = 2
-    base = ok.D_HEADER + m * (n + 1) * 2 + m
+    base = ok._multiplier_base(n, m)
     yv = rng.uniform(0, 2, n)
     yw = rng.uniform(0, 2, n)
     yo = rng.uniform(0, 2, (m, n))
@@ -154,16 +156,23 @@ def make_problem(n=15, seed=0, penalty=50.0):
     t = s.dt * np.arange(n + 1)
     pred = obstacles[:, None, 0:2] + obstacles[:, None, 2:4] * t[None, :, None]
     z = np.zeros((1,))
-    prob = {'s': s, 'x0': x0, 'goal': goal, 'pred': pred, 'r': obstacles[:, 4], 'c': penalty,
+    # radius at stage k: r + min(κ|ω||v| t²/2, cap)
+    growth = 0.5 * spread * np.abs(obstacles[:, 5]) * np.hypot(obstacles[:, 2], obstacles[:, 3])
+    radius = obstacles[:, 4, None] + np.minimum(growth[:, None] * t[None, :] ** 2,
+                                                s.prediction_spread_max)
+    prob = {'s': s, 'x0': x0, 'goal': goal, 'pred': pred, 'r': radius, 'c': penalty,
             'y': {'v': np.r_[z, yv], 'w': np.r_[z, yw],
                   'obs': np.hstack([np.zeros((m, 1)), yo])}}
     u = rng.uniform(-1, 1, 2 * n) * np.tile([s.a_v_max, s.a_omega_max], n)
     return data, prob, u
 
 
-@pytest.mark.parametrize('seed, fast', [(0, False), (1, False), (2, True)])
-def test_kernel_matches_numpy_reference(seed, fast):
-    data, prob, u = make_problem(seed=seed)
+@pytest.mark.parametrize('seed, fast, spread', [(0, False, 0.0), (1, False, 0.0),
+                                               (2, True, 0.0), (4, False, 3.0)])
+def test_kernel_matches_numpy_reference(seed, fast, spread):
+    data, prob, u = make_problem(seed=seed, spread=spread)
+    if spread:  # the spread is on and reaches its cap within the horizon
+        assert np.ptp(prob['r'], axis=1).max() == pytest.approx(0.12)
     if fast:  # starting above the velocity limits: the braking envelope is active
         prob['x0'][3:5] = [0.9, -1.2]
         data[ok.D_X0 + 3:ok.D_X0 + 5] = [0.9, -1.2]
@@ -202,7 +211,7 @@ def test_gradient_matches_central_differences(seed):
     x, y, _, v, w = reference_rollout(prob['x0'], u, 0.1)
     assert np.any(np.abs(v[1:]) > 0.45) and np.any(np.abs(w[1:]) > math.radians(45))
     clear = np.hypot(x[1:, None] - prob['pred'][:, 1:, 0].T, y[1:, None] - prob['pred'][:, 1:, 1].T)
-    assert np.any(clear < 0.3 + prob['r'][None, :])
+    assert np.any(clear < 0.3 + prob['r'][:, 1:].T)
     h = 1e-6
     fd = np.empty_like(u)
     for i in range(u.size):

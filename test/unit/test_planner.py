@@ -262,7 +262,7 @@ def test_plan_after_a_published_fallback_restarts_from_it(monkeypatch):
 
     def spy(u, lo, hi, data, *args):
         count = args[7]
-        base = ok.D_HEADER + count * (s.horizon + 1) * 2 + count
+        base = ok._multiplier_base(s.horizon, count)
         calls.append((u.copy(), args[12], data[base:base + 6 * s.horizon
                                               + count * s.horizon].copy()))
         return solve(u, lo, hi, data, *args)
@@ -290,6 +290,36 @@ def test_plan_after_a_published_fallback_restarts_from_it(monkeypatch):
             assert penalty == c_prev
     # 0 = penalty_initial
     assert NmpcPlanner(PlannerSettings(penalty_restart=0.0))._restart_penalty == 1e5
+
+
+def test_unfinished_plan_that_no_candidate_beats_is_published_as_solved(monkeypatch):
+    """Evaluating the fallback candidates must not overwrite the solve's own rollout.
+
+    The published plan's states are the rollout of its accelerations even when every
+    candidate was worse (the candidates' rollouts once leaked into the published states).
+    """
+    s = PlannerSettings(horizon=19, max_iterations=1)
+    planner = NmpcPlanner(s)
+    block = np.array([[1.0, 0.0, 0.0, 0.0, 0.3]])
+    n = s.horizon
+    # the only candidate drives into the obstacle at full speed: worse than the solve
+    ram = np.tile([s.a_v_max, 0.0], n)
+    evaluated = []
+
+    def candidates(velocity):
+        evaluated.append(True)
+        return [ram.copy()]
+
+    monkeypatch.setattr(planner, '_candidates', candidates)
+    plan = planner.plan(0.0, [0, 0, 0], [0.3, 0.0], [3, 0, 0], block)
+    assert evaluated, 'the unfinished solve must have looked at the candidates'
+    assert plan.status != 'fallback'
+    data = planner._data.copy()
+    data[ok.D_X0:ok.D_X0 + 5] = [0.0, 0.0, 0.0, 0.3, 0.0]
+    states = np.empty((n + 1, 5))
+    ok.rollout(plan.accelerations.reshape(-1).copy(), data, states)
+    np.testing.assert_allclose(plan.states, states[:, :3], atol=1e-12)
+    np.testing.assert_allclose(plan.velocities, states[:, 3:], atol=1e-12)
 
 
 def test_direction_setting_is_validated_and_both_directions_find_the_same_plan():

@@ -302,10 +302,11 @@ def test_turn_rates_from_the_last_two_messages():
     np.testing.assert_array_equal(sup.turn_rates(200_000_000), [0.0, 0.0, 0.0])
 
 
-def test_turn_rate_column_reaches_the_planner_only_for_constant_turn_rate():
-    for model, columns in (('constant_velocity', 5), ('constant_turn_rate', 6)):
+def test_turn_rate_column_reaches_the_planner_only_when_a_setting_uses_it():
+    for model, spread, columns in (('constant_velocity', 0.0, 5), ('constant_turn_rate', 0.0, 6),
+                                   ('constant_velocity', 1.0, 6)):
         planner = StubPlanner()
-        settings = PlannerSettings(horizon=10, obstacle_model=model)
+        settings = PlannerSettings(horizon=10, obstacle_model=model, prediction_spread=spread)
         sup = PlanningSupervisor(planner, settings, PlanningPolicy())
         sup.set_goal([3.0, 4.0, 0.0])
         sup.set_obstacles(0, [_circle_row(0.0)])
