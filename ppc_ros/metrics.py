@@ -4,26 +4,7 @@ Both sides call :func:`compute_summary`: the in-process simulation with the arra
 already holds, and the bag tools with a :class:`RunSeries` built from a recording
 (``ppc_ros.bags.series``). No ROS import.
 
-Definitions (SI units; world frame ``odom``; times in s):
-
-* clearance at odom sample k and obstacle h:
-  c_kh = ‖p_k − o_h(t_k)‖ − (r_robot + r_h), with p_k the TRUE plant position (from /odom)
-  and o_h(t_k) = o_h(t_j) + (t_k − t_j)·v_h(t_j) the obstacle state of the latest snapshot
-  j with t_j ≤ t_k propagated at its velocity (exact for linear motion, and zero
-  propagation when a caller gives a snapshot at every sample). ``min_clearance_m`` =
-  min over k, h; ``collision`` = min_clearance_m < 0.
-* tracking error e_k = ‖(x_k, y_k) − (x_r(t_k), y_r(t_k))‖ against the reference being
-  tracked at t_k (NaN where there is none); ``tracking_error_m`` = {rms, p95, max}.
-* goal reached at the first t_k with ‖p_k − p_g‖ ≤ tol_p, |wrap(θ_k − θ_g)| ≤ tol_θ and
-  parked: |v_x,k| ≤ parked_speed and |ω_z,k| ≤ parked_yaw_rate (body twist; the lateral
-  skid velocity is a disturbance the wheels cannot cancel, so it is not part of "parked";
-  the default 0.05 m/s lies above the longitudinal slip η1 of the shipped profiles, up to
-  0.03 m/s, which moves a robot whose wheels are at rest: with 0.02 a robot 4.6 cm from the
-  goal, aligned to 0.005 rad and at rest on its wheels did not count as parked).
-  ``time_to_goal_s`` = t_goal − t_0.
-* ``torque_saturation_fraction`` = share of torque samples with max(|τR|, |τL|) ≥
-  τ_max·(1 − 1e-9) (the applied torques are clipped exactly to ±τ_max).
-* ``planner_solve_ms`` = {median, p90, max} of the planner's solve times (ms).
+Details: docs/system.md, "Code notes".
 """
 
 from __future__ import annotations

@@ -3,15 +3,6 @@
 Frames and signs (REP-103/105): world frame ``odom`` with x forward, y left, θ counter-
 clockwise; body frame ``base_link`` at the midpoint of the driven axle, x forward.
 
-* Pose X = [x, y, θ] (m, m, rad) in ``odom``.
-* Wheel-derived velocity Ω = [v, ω] (m/s, rad/s): what encoders measure,
-  v = r(φ̇R + φ̇L)/2, ω = r(φ̇R − φ̇L)/(2b). ``b`` is the *half* track width.
-* Slip η = [η1, η2] (m/s, rad/s): the body moves with ν = Ω − η (eq. 1).
-* Lateral skid μ (m/s): body-frame lateral velocity of the axle midpoint,
-  ρ(X, μ) = μ·[−sin θ, cos θ, 0]ᵀ in ``odom``.
-* Wheel torques τ = [τR, τL] (N·m); body force/torque [F, T] = B τ with
-  B = (1/r)·[[1, 1], [b, −b]].
-
 Kinematics (eq. 1):  Ẋ = S(X)(Ω − η) + ρ(X, μ), S(X) = [[cos θ, 0], [sin θ, 0], [0, 1]].
 
 Dynamics (eq. 2) in body-frame form, derived in ``docs/model.md`` (eqs. M1–M4 there, with
@@ -21,13 +12,7 @@ the reduction of the paper's H2 ρ̇ + H3 ρ to h_skid and every assumption):
     M = diag(m_e, I_e),  H1 = [[0, −m d θ̇], [m d θ̇, 0]],
     h_skid = [−m_s μ θ̇,  m d μ̇]ᵀ   (the body-frame form of H2 ρ̇ + H3 ρ).
 
-Effective mass and inertia (wheel spin and wheel mass included, COM of the body a distance
-``d`` ahead of the axle):
-
-    m_s = m + 2 m_w                                  (translating mass)
-    m_e = m_s + 2 J / r²                             (+ spin inertia of the two wheels)
-    I_a = J_c + m d² + 2 m_w b² + 2 J_m              (yaw inertia about the axle midpoint)
-    I_e = I_a + 2 J b² / r²                          (+ spin inertia of the two wheels)
+Details: docs/model.md, "Code notes".
 """
 
 from __future__ import annotations

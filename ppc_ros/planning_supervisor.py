@@ -1,36 +1,13 @@
 """What the planner plans from, and what it publishes when no good plan exists (no ROS).
 
-The planner node and the in-process loop both run this each planning tick t_k:
-
-* the latest odometry state (pose, body velocity [vx, ωz]) — older than
-  ``odom_timeout_s`` means stale: brake from it;
-* the start state of the plan (trajectory stitching, the paper's "proximal" reference
-  robot: X_r(0) = X(0), then the reference evolves by its own plan): the last published
-  plan sampled at t_k (pose and velocity, :class:`ReferenceTrajectory`'s Euler model) while
-  the odometry pose stays within ``reanchor_distance`` (m) and ``reanchor_heading`` (rad) of
-  it; otherwise — no plan yet, or the robot drifted farther — the odometry state
-  (re-anchoring). Planning from the reference keeps the published references continuous
-  (the controller absorbs slip and skid), so the reference robot can park at the goal; a
-  plan from the skidding robot's own pose re-anchored 10 times a second on a pose the
-  lateral skid had moved, and the short-horizon plan parked 0.1–0.25 m beside the goal;
-* the goal — rejected (with the reason) when the robot disc there leaves the workspace Ψ;
-  no goal: brake and hold;
-* the latest obstacles with stamp t_o ≤ t_k, moved to t_k at constant velocity
-  (x + vx·(t_k − t_o), y + vy·(t_k − t_o)), an (M, 5) array [x, y, vx, vy, radius]; with
-  the planner's ``obstacle_model: constant_turn_rate`` the planner gets a sixth column,
-  each obstacle's turn rate estimated from the change of its velocity direction between
-  the last two messages (:meth:`PlanningSupervisor.turn_rates`);
-* ``NmpcPlanner.plan`` — after ``solver_reset_after`` consecutive plans that did not
-  converge, its warm start and ALM state are dropped first (a cold start): starting every
-  tick from the same stationary reference, a solver stuck at a stiff penalty otherwise
-  published braking fallbacks for 30 s (paper_nonlinear started 5 cm to the right);
-  a plan with non-finite values is replaced by ``braking_plan``
-  (decelerate to rest within the acceleration limits) and the planner's warm start dropped.
-  An ``infeasible`` plan, or one violating constraints by more than ``max_violation``, is
-  published with a ``warning``: the planner returns the least-violating of its solve, its
-  shifted previous plan and its brake/flee manoeuvres, so braking blindly cannot be safer.
+The planner node and the in-process loop both run this each planning tick t_k: staleness of
+the odometry, the start state (the last plan sampled at t_k while the robot stays near it,
+else the odometry), the goal check, the obstacles moved to t_k, then the solve with a cold
+start after ``solver_reset_after`` unconverged plans and a braking plan for a non-finite one.
 
 Every outcome is a :class:`PlanDecision` with the reason, never an exception.
+
+Details: docs/planner.md, "Code notes".
 """
 
 from __future__ import annotations

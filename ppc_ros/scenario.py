@@ -474,16 +474,13 @@ class Scenario:
         obstacles: validated obstacle specs for ``sim_node.obstacles.load_obstacles``.
         disturbance: spec for ``sim_node.disturbance.disturbance_from_spec``.
         planner: PlannerSettings field overrides.
-        planning: PlanningPolicy overrides by planner node parameter name (``odom_timeout``,
-            ``max_violation``, ``reanchor_distance``, ``reanchor_heading``,
-            ``solver_reset_after``).
+        planning: PlanningPolicy overrides by planner node parameter name (``odom_timeout``, ...).
         controller: ControllerSettings field overrides.
         plant: ``initial_velocity`` (v m/s, ω rad/s) and/or ``params`` (VehicleParams fields).
         time_limit_s: sim-time budget to reach the goal (s).
         workspace: (x_min, x_max, y_min, y_max) in m, or None for unbounded.
         goal_tolerance: ``{'position_m': m, 'heading_rad': rad}``.
-        destinations: candidate goal poses for the global planner (empty for the small
-            scenarios); ``goal`` defaults to the first one.
+        destinations: global planner's candidate goal poses (or empty); ``goal`` = the first.
         map: occupancy map file for the global planner, or None.
         route: RouteSettings field overrides of the mission's route (lookahead, corridor, ...).
         cost_layer: CostLayer field overrides of the mission's cost layer (margin, ...).
@@ -585,8 +582,8 @@ SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 class _UniqueKeyLoader(SAFE_LOADER):
     """Safe loader (libyaml's when PyYAML has it) that rejects a key repeated in one mapping.
 
-    PyYAML keeps the last of repeated keys; libyaml parses ≈ 10× faster than the pure-Python
-    scanner (a scenario load was ≈ 2 ms of every ``simulate`` call).
+    PyYAML keeps the last of repeated keys; libyaml's scanner is much faster than the
+    pure-Python one (docs/scenarios.md, "Code notes").
     """
 
     def construct_mapping(self, node, deep=False):

@@ -1,31 +1,18 @@
 """In-process closed loop: plant + obstacles + planner + controller in one process, no DDS.
 
-The loop reproduces the DDS graph's ordering of events (``docs/lockstep.md``) on integer-
-nanosecond sim time, ``t_k = k·Ts`` with ``Ts = 0.01 s``. At each step k:
+Same event order as the DDS graph (docs/lockstep.md), t_k = k·Ts in integer ns. Step k:
 
 1. obstacle tick (``t_k`` a multiple of the obstacle period): the obstacle states at ``t_k``
    become the planner's obstacle input (what ``/obstacles`` stamped ``t_k`` carries);
 2. planning tick (``k % plan_every == 0``): the planning supervisor (the same class the
    planner node runs) plans from the plant state at ``t_k`` as ``/odom`` delivers it;
 3. the tracking supervisor (the same class the controller node runs) computes the wheel
-   torques from ``/plant_state`` at ``t_k`` (what ``ppc-graph`` feeds the controller:
-   ``/odom``'s pose and ``/joint_states``' wheel rates in one message) and the latest
-   reference;
+   torques from ``/plant_state`` at ``t_k`` and the latest reference;
 4. the plant integrates the torques (as ``/wheel_torque`` delivers them) over
    ``[t_k, t_{k+1})``.
 
-With ``wire=True`` (the default) every value that a message would change on its way through
-DDS is passed through the same pure round trip the conversions use: the planner's heading
-through ``geometry.yaw_to_quaternion``/``quaternion_to_yaw`` (``/odom``; the controller's
-arrives as a float64 joint position of ``/plant_state``, unchanged), wheel speeds through
-``model.velocity_to_wheel_rates``/``wheel_rates_to_velocity``, torques through
-``model.wheel_torques_to_wrench``/``wrench_to_wheel_torques``, times through integer
-nanoseconds. That makes this loop and ``ppc-graph --lockstep`` follow identical floating-
-point paths.
-
-The run stops when the goal is reached and the vehicle is parked (``ppc_ros.metrics``'
-definition), on a collision, or at the scenario's time limit. The summary is SPEC §6's dict,
-computed by ``ppc_ros.metrics.compute_summary`` from the recorded time series.
+With ``wire=True`` (default) values take the messages' round trips, so this loop and
+``ppc-graph --lockstep`` give identical numbers (docs/system.md, "Code notes").
 """
 
 from __future__ import annotations
@@ -438,7 +425,7 @@ def _node_parameters_file(path) -> dict[str, dict[str, Any]]:
     """``{node: ros__parameters}`` of a parameter file, parsed once per file version.
 
     Keyed by (path, mtime, size), so an edited file is read again; libyaml's loader when
-    PyYAML has it (the pure-Python one took ≈ 8 ms per build for the three loads).
+    PyYAML has it (docs/scenarios.md, "Code notes").
     """
     import yaml
 

@@ -7,14 +7,7 @@ one of the ``paper`` / ``pwl`` / ``constant`` / ``none`` disturbance profiles an
 horizon (N = 14 static-only, 19 with moving obstacles). The same seed and settings give the
 same mapping (and YAML text, :func:`scenario_yaml`).
 
-Feasibility is by construction (:func:`check_feasibility`, run on the rounded values that
-are written): every obstacle moves at most ``obstacle_speed_max`` < v_max = 0.45 m/s; no
-obstacle comes within ``margin`` of the robot disc at the start during the first
-``start_clear_s`` seconds, nor at the goal during the whole run; and a *witness* exists —
-turn in place at the start, follow the straight line or one of a few curved paths to the goal
-with |v| ≤ ``witness_speed``, |a| ≤ ``witness_accel``, |ω| ≤ ``witness_yaw_rate`` (the robot
-may wait and reverse along the path), keeping ``margin`` clear of every obstacle, arriving
-with time left to turn to the goal heading and park. Draws that fail are redrawn.
+Details: docs/stress.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -62,20 +55,15 @@ class StressSettings:
     Attributes:
         area: (x_min, x_max, y_min, y_max) the start and goal positions lie in.
         min_obstacles, max_obstacles: obstacle count range (1 ≤ min ≤ max ≤ 20).
-        horizons: planner horizons to draw from; empty = the paper's (14 static-only,
-            19 dynamic).
+        horizons: planner horizons to draw from; empty = the paper's (14 static-only, 19 dynamic).
         min_distance: least start–goal distance (> 0).
         static_only_probability: share of scenarios with static obstacles only.
-        workspace_probability: share of scenarios with a ``workspace`` (the area grown by
-            ``workspace_pad``).
+        workspace_probability: share of scenarios with a ``workspace`` (area + workspace_pad).
         workspace_pad: workspace margin around the area (≥ robot radius).
         obstacle_speed_max: fastest obstacle, in (0, 0.45) (below the robot's v_max).
-        margin: clearance margin beyond r_robot + r_obstacle for the start/goal checks and
-            the witness (> 0).
+        margin: clearance beyond r_robot + r_obstacle for start/goal checks and witness (> 0).
         start_clear_s: seconds the start disc stays clear of every obstacle (≥ 0).
-        witness_speed, witness_accel, witness_yaw_rate: the witness's |v| (≤ 0.45), |a|
-            (m/s²) and |ω| (rad/s) limits; ``witness_speed`` must be a multiple of
-            ``witness_accel`` · 0.1 s.
+        witness_speed, witness_accel, witness_yaw_rate: the witness's |v| ≤ 0.45, |a|, |ω| limits.
 
     """
 

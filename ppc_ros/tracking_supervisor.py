@@ -12,10 +12,7 @@ control step, so the DDS graph and the in-process loop compute the same numbers:
 3. when the state (odometry/joint states) is older than the node's timeout the node calls
    :meth:`TrackingSupervisor.hold` instead: zero torque, and the controller is reset before
    it runs again (its observer state no longer describes the vehicle).
-
-Plans reach the controller through ``/reference_trajectory``; :func:`reference_through_wire`
-applies the message's round trip (heading → quaternion → heading, stage times → integer ns
-offsets → seconds) without ROS, so the in-process loop gets the reference the node gets.
+Details: docs/controller.md, "Code notes".
 """
 
 from __future__ import annotations

@@ -1,11 +1,5 @@
 """Slip, skid and torque-disturbance profiles of the plant (SPEC §2; no ROS imports).
 
-A profile gives, at time t (s), the longitudinal slip velocity η1p (m/s), the yaw-rate slip
-η2p (rad/s), the lateral skid velocity μp (m/s) and the wheel torque disturbance
-τd = (τdR, τdL) (N·m), plus the rates η̇1p, η̇2p, μ̇p. Every profile is evaluated by the
-compiled :func:`sim_node.plant_kernels.disturbance_at` (the plant's kernel uses the same
-function), so ``eval`` here and the plant agree bit for bit.
-
 The plant applies the profile scaled by the body motion ν = (ν1, ν2) (docs/model.md, M5):
 
     scaling: motion (default)   η1 = g(ν1)·η1p,  μ = g(ν1)·μp,  η2 = s(ν)·η2p,
@@ -17,37 +11,7 @@ The plant applies the profile scaled by the body motion ν = (ν1, ν2) (docs/mo
 
 τd is never scaled. ``scaling`` and ``reference_speed`` are accepted by every profile.
 
-Spec schema (a dict, e.g. a scenario's ``disturbance:`` block) for
-:func:`disturbance_from_spec`; unknown keys are rejected:
-
-``profile: paper`` (default when ``profile`` is missing) — paper §IV::
-
-    slip_amplitude    a = 0.03   [η1, η2, μ] = a·[sin(w t), 1, 1]   (m/s, rad/s, m/s)
-    slip_frequency    w = 0.2    rad/s
-    torque_amplitude  c = 0.02   τd = c·[cos(q t), sin(q t)]        (N·m)
-    torque_frequency  q = 0.4    rad/s
-
-``profile: pwl`` — low-frequency piecewise-linear slip/skid (paper §IV, dynamic
-scenarios); τd as for ``paper``::
-
-    times             knot times (s), strictly increasing, ≥ 0, at least 2
-    eta1, eta2, mu    values at the knots (m/s, rad/s, m/s), same length as times
-    period            repeat the table with this period (s); 0 = hold the last value.
-                      When > 0, times[-1] ≤ period (the table wraps at t mod period).
-    torque_amplitude, torque_frequency   as for paper
-
-  Defaults (a 40 s cycle of ±0.03): ``times [0, 10, 20, 30, 40]``,
-  ``eta1 [0, 0.03, 0, -0.03, 0]``, ``eta2 [0.03, 0, -0.03, 0, 0.03]``,
-  ``mu [0, 0.03, 0.03, 0, 0]``, ``period 40``.
-
-``profile: constant`` — ``eta1, eta2, mu, tau_d_r, tau_d_l`` (defaults 0).
-
-``profile: none`` — no keys; slip, skid and τd are zero.
-
-ROS parameters (the plant node) flatten a spec as ``disturbance.profile``,
-``disturbance.scaling``, ``disturbance.reference_speed`` and
-``disturbance.<profile>.<key>``: see :func:`spec_to_parameters` and
-:func:`parameters_to_spec`.
+Details: docs/model.md, "Code notes".
 """
 
 from __future__ import annotations

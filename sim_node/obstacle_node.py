@@ -4,23 +4,11 @@ Publishes ``/obstacles`` (sensor_msgs/PointCloud2; fields x, y, vx, vy, radius F
 UINT32, layout in :mod:`ppc_ros.conversions.obstacles`), ``/obstacle_markers``
 (visualization_msgs/MarkerArray) and ``/diagnostics`` (once per second of node time).
 
-Timing (``docs/lockstep.md``), with P = 1/``rate`` as integer nanoseconds:
-
-* ``use_sim_time: true``: the node reads ``/clock`` itself. Whenever a clock reading t
-  enters a new multiple k·P (k = ⌊t/P⌋ greater than the last one published), it publishes the
-  obstacle states *at* k·P, stamped k·P, with the motion models evaluated at
-  ``ns_to_seconds(k·P)`` — the same float time the in-process loop uses, so every run sees
-  the same numbers. Time never goes back (docs/robustness.md): a reading in an earlier
-  multiple than the last one published is ignored and logged (throttled); restart the node
-  to start the sequence over.
-  Without ``/clock`` nothing is published. The ``/clock`` subscription is reliable by
-  default (``clock_qos``), so the lockstep graph never misses a crossing.
-* ``use_sim_time: false``: a wall-clock timer at ``rate``; scenario time starts at 0 when the
-  node starts (t0) and messages are stamped t0 + k·P.
-
 Nothing here can be malformed at run time except the clock; a negative clock reading is
 logged (throttled) and ignored. A bad ``scenario`` (unknown name, invalid file) stops the node
 at start-up with exit code 2 and the loader's message (file, key path, value).
+
+Details: docs/lockstep.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -64,9 +52,9 @@ SPECS = [
     ParamSpec('rate', 20.0, 'publications per second of (sim) time; period 1/rate rounded to '
               'whole ns', 'Hz', 0.1, 1000.0, read_only=True),
     ParamSpec('frame_id', 'odom', 'frame of the obstacle states (world frame)', read_only=True),
-    ParamSpec('clock_qos', 'reliable', 'reliability of the /clock subscription (sim time): '
-              'reliable never misses a crossing (lockstep); best_effort also hears best-effort '
-              '/clock publishers', choices=('reliable', 'best_effort'), read_only=True),
+    ParamSpec('clock_qos', 'reliable', 'reliability of the /clock subscription: reliable '
+              '(lockstep: no crossing missed) or best_effort',
+              choices=('reliable', 'best_effort'), read_only=True),
     ParamSpec('publish_markers', True, 'also publish /obstacle_markers'),
     ParamSpec('marker_horizon', 1.0, 'velocity arrow length = speed x this', 's', 0.0, 60.0),
 ]

@@ -1,11 +1,7 @@
 """Obstacle motion models (SPEC §7): positions and exact velocities at any sim time t.
 
-Every model gives ``state(t) -> (x, y, vx, vy, r)``: position (m) and velocity (m/s) in the
-world frame ``odom`` and the disc radius r (m), with ``t`` in seconds since the scenario
-started (``ppc_ros.geometry.ns_to_seconds`` of the stamp, so the DDS graph and the
-in-process loop evaluate at bit-identical times). Velocities are the exact time derivatives
-of the positions (tested against finite differences). Models, with p0 the start point,
-u = (cos ψ, sin ψ) the heading ψ and n = (−sin ψ, cos ψ) its left normal:
+``state(t) -> (x, y, vx, vy, r)`` in ``odom`` (m, m/s, m), t in s since the scenario start;
+velocities are the exact derivatives. p0 start, u = (cos ψ, sin ψ), n = (−sin ψ, cos ψ):
 
 * ``static``:  p(t) = p0,  v = 0.
 * ``linear``:  p(t) = p0 + s·t·u,  v = s·u  (also for t < 0).
@@ -13,15 +9,9 @@ u = (cos ψ, sin ψ) the heading ψ and n = (−sin ψ, cos ψ) its left normal:
   v = σ·s·(−sin φ, cos φ); constant speed s on a circle of radius R about c.
 * ``weave``:   a = s·t (distance along the heading),  p = p0 + a·u + A·sin(k a)·n,
   v = s·u + A·k·s·cos(k a)·n with k = 2π/λ; ``s`` is the along-heading speed.
-* ``spline``:  a C² cubic spline through the waypoints (periodic when ``loop``),
-  re-parameterised by arc length a so that p(t) = P(s·t) moves at constant speed s
-  (|P′(a)| = 1 within ~1e-6 for 1 cm sampling); v = s·P′(s·t). Without ``loop`` the
-  obstacle stops at the last waypoint (and waits at the first for t < 0); with ``loop`` a is
-  taken modulo the length.
+* ``spline``:  a C² cubic spline P(a) through the waypoints by arc length a, p = P(s·t).
 
-Specs are the dicts validated by :func:`ppc_ros.scenario.validate_obstacles` (schema in
-``docs/scenarios.md``). :func:`obstacle_array` is on the planner's hot path: one Python loop
-over a handful of obstacles doing scalar arithmetic, ≈1 µs per obstacle.
+Specs: :func:`ppc_ros.scenario.validate_obstacles` (docs/scenarios.md, "Code notes").
 """
 
 from __future__ import annotations

@@ -10,10 +10,7 @@ Equations (body-frame form of paper eqs. 1–2, derived in docs/model.md)::
 
 g and s are 1 under ``scaling: constant`` (the paper's model); μ̇ = g'(ν1) ν̇1 μp + g μ̇p.
 
-The commanded torque is held over a step (zero-order hold) and saturated per wheel at
-``params.tau_max``; the step is integrated with classical RK4 over
-``ceil(dt / max_substep)`` equal sub-steps by the compiled kernel
-:func:`sim_node.plant_kernels.plant_step`, which works on a preallocated state array.
+Details: docs/model.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -44,15 +41,11 @@ class PlantState:
         t: sim time (s).
         pose: (3,) x, y (m), θ (rad, wrapped to [−π, π)) in ``odom``.
         wheel_velocity: (2,) Ω = (v, ω) (m/s, rad/s) as the wheel encoders report it.
-        body_twist: (3,) (vx, vy, ωz) (m/s, m/s, rad/s) in ``base_link``: the true body
-            motion, vx = v − η1, vy = μ, ωz = ω − η2.
-        applied_torque: (2,) saturated wheel torques (τR, τL) (N·m) applied over the step
-            that ended at ``t`` (zeros after ``reset``).
+        body_twist: (3,) true body motion (v − η1, μ, ω − η2) (m/s, m/s, rad/s) in base_link.
+        applied_torque: (2,) saturated (τR, τL) (N·m) of the step that ended at ``t``.
         disturbance_torque: (2,) τd = (τdR, τdL) (N·m) at ``t``.
-        lumped_disturbance: (2,) M·Ω̇ − B·sat(τ) as a body wrench (N, N·m) at ``t``, with the
-            plant's true M: everything that accelerates Ω besides the commanded torque.
-        slip: (3,) applied (η1, η2, μ) (m/s, rad/s, m/s) at ``t``: the profile scaled by
-            the body motion (``scaling: motion``) or the profile itself (``constant``).
+        lumped_disturbance: (2,) M·Ω̇ − B·sat(τ) (N, N·m) at ``t``, the plant's true M.
+        slip: (3,) applied (η1, η2, μ) (m/s, rad/s, m/s) at ``t``, scaled per ``scaling``.
         saturated: a commanded wheel torque of the step exceeded ``tau_max``.
 
     """

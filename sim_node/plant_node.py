@@ -1,36 +1,5 @@
 """``plant`` node: the skid-slip vehicle simulator and the graph's clock (SPEC §5, lockstep.md).
 
-Publishes, for every step k at t_k = k·Ts (integer ns; each topic every ``*_divider`` steps):
-``/clock`` (rosgraph_msgs/Clock = t_k), ``/odom`` (nav_msgs/Odometry: ground-truth pose in
-``odom``, body twist in ``base_link`` incl. the lateral skid vy = μ), ``/joint_states``
-(sensor_msgs/JointState: wheel rates from the encoder-derived Ω, efforts = applied
-saturated torques), ``/disturbance`` (geometry_msgs/WrenchStamped: the true lumped
-disturbance M·Ω̇ − B·sat(τ) as a body wrench F (N), T (N·m), comparable to the
-controller's ``/disturbance_estimate``) and ``/diagnostics`` every ``diagnostics_period``
-(with the true η1, η2, μ, τdR, τdL and the true state: pose x, y (m), θ (rad) in ``odom``,
-body twist vx, vy (m/s), ωz (rad/s) — a low-rate progress feed; ``ppc-graph`` watches it
-instead of taking every ``/odom``). First at every step it publishes ``/plant_state``
-(sensor_msgs/JointState: the pose, twist and wheel values of /odom and /joint_states in one
-message, ``ppc_ros.conversions.state``), the controller's single per-step input in
-``ppc-graph`` (≈10 µs per step when nobody subscribes). Subscribes ``/wheel_torque``
-(geometry_msgs/WrenchStamped, frame ``base_link``: F = force.x, T = torque.z, converted back
-to wheel torques τ = B⁻¹[F, T] and saturated by the plant).
-
-Modes:
-
-* ``realtime``: a steady wall-clock timer steps every ``control_period / rate`` s with the
-  latest valid command (with ``wait_for_command`` only once the first valid command came:
-  until then the t_0 state is re-published, as in lockstep, so no step runs uncommanded);
-  a command stamped more than ``command_timeout`` before the plant's sim time (stale, e.g.
-  a replayed stream) or after it is dropped and does not reset the deadman; a fresh one
-  counts from its stamp.
-* ``lockstep``: after publishing the state stamped t_k the plant steps only when the
-  command stamped t_k arrives (the step runs in the subscription callback). If it has not
-  arrived ``lockstep_timeout`` wall seconds later the plant warns and steps with its
-  deadman policy. Until the first valid command arrives the wait is unbounded and the t_0
-  state is re-published every ``startup_republish_period`` s (same stamp), so nodes that
-  start later still see it; consumers ignore repeated stamps.
-
 Deadman (both modes): without a valid command stamped within ``command_timeout`` of the
 plant's sim time, the ``deadman`` policy acts: ``brake`` (default) drives the wheel speeds
 to rest within the torque limit (``sim_node.deadman``), ``coast`` applies zero torque.
@@ -41,6 +10,8 @@ valid command is kept; a wheel torque beyond ``tau_max`` is clipped to it and lo
 The per-wheel torque disturbance τd itself is a closed-form function of the
 ``disturbance.*`` parameters (``sim_node.disturbance``); it is also reported in
 ``/diagnostics`` and in ``PlantState.disturbance_torque`` of the in-process plant.
+
+Details: docs/reference.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -122,9 +93,8 @@ def _disturbance_specs() -> list[ParamSpec]:
             continue
         if name == 'disturbance.scaling':
             specs.append(ParamSpec(name, default, 'slip/skid scaling: motion = zero at rest, '
-                                   'the full profile at or above reference_speed; constant = '
-                                   "the paper's model at any speed", choices=tuple(SCALINGS),
-                                   read_only=True))
+                                   "full at reference_speed; constant = the paper's model",
+                                   choices=tuple(SCALINGS), read_only=True))
             continue
         if name == 'disturbance.reference_speed':
             specs.append(ParamSpec(name, default, 'motion scaling: body speed at and above '
@@ -151,8 +121,8 @@ def _vehicle_specs() -> list[ParamSpec]:
 
 
 SPECS = [
-    ParamSpec('mode', 'realtime', 'realtime: step on a wall-clock timer scaled by rate; '
-              'lockstep: step k only once the /wheel_torque stamped t_k has arrived',
+    ParamSpec('mode', 'realtime', 'realtime: step on a wall-clock timer scaled by rate; lockstep: '
+              'step k once /wheel_torque t_k arrived',
               choices=('realtime', 'lockstep'), read_only=True),
     ParamSpec('rate', 1.0, 'realtime mode: sim seconds per wall second (1.0 = wall clock, '
               '5.0 = five times faster)', '', 0.01, 1000.0),
@@ -169,9 +139,8 @@ SPECS = [
               'decay below the torque limit', 's', 1e-3, 10.0),
     ParamSpec('lockstep_timeout', 1.0, 'lockstep: wall-time bound of the wait for the '
               'command stamped t_k, then step with the deadman policy', 's', 1e-3, 3600.0),
-    ParamSpec('startup_republish_period', 0.25, 'until the first valid command (lockstep, or '
-              'realtime with wait_for_command), re-publish the t_0 state this often (wall '
-              'time)', 's', 1e-3, 60.0),
+    ParamSpec('startup_republish_period', 0.25, 'until the first valid command, re-publish the '
+              't_0 state this often (wall time)', 's', 1e-3, 60.0),
     ParamSpec('wait_for_command', False, 'realtime: hold the t_0 state (re-published) until '
               'the first valid command, then start the clock', read_only=True),
     ParamSpec('initial_x', 0.0, 'initial x in odom', 'm', -1e7, 1e7, read_only=True),
@@ -264,7 +233,7 @@ class PlantNode(Node):
         self._diag_wall = (time.monotonic(), 0)
 
         # The per-step topics go out as bytes built by the struct CDR codecs and the command
-        # comes in raw (no message objects: ≈0.1 ms less per step than rclpy's conversions).
+        # comes in raw (no message objects, docs/reference.md "Code notes").
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._clock_pub = self.create_publisher(ClockMsg, 'clock', reliable)
         self._odom_pub = self.create_publisher(Odometry, 'odom', reliable)

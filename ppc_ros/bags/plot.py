@@ -6,16 +6,13 @@ One file per figure plus ``report.png`` (all of them and the metrics on one page
   prediction at a few instants, start and goal (paper Fig. 3/5/6).
 * ``torques.png`` — commanded wheel torques τR, τL with the ±τ_max limits (Fig. 4a).
 * ``velocities.png`` — reference vs actual (wheel-derived) v and ω, plus û_c (Fig. 4b).
-* ``accelerations.png`` — the planner's first-stage accelerations a_v, a_ω with the
-  box limits the run used (:func:`acceleration_limits`; no line when they are unknown)
-  (Fig. 4c).
+* ``accelerations.png`` — first-stage a_v, a_ω and the run's box limits, if known (Fig. 4c).
 * ``tracking_error.png`` — box plots of the x, y, θ tracking errors (Fig. 4d).
 * ``disturbance.png`` — ESO estimate vs true lumped disturbance (force, torque).
 * ``solve_time.png`` — planner solve time over time and its histogram.
-* with a recorded ``/map`` (a large-map mission, Fig. 6): ``map_route.png`` and
-  ``avoidance.png`` (:mod:`ppc_ros.bags.mission_plot`).
+* with a recorded ``/map`` (Fig. 6): ``map_route.png``, ``avoidance.png`` (``mission_plot``).
 
-Figures are built on ``matplotlib.figure.Figure`` (no pyplot state, no display needed).
+Figures are ``matplotlib.figure.Figure`` objects (no pyplot state, no display needed).
 """
 
 from __future__ import annotations

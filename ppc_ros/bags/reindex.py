@@ -10,17 +10,7 @@ kept whole, a damaged one is skipped whole. After a damaged record whose length 
 trusted, the walk resynchronises on the next offset where an intact chunk starts, so the
 intact chunks after a corrupt one are recovered too.
 
-Each skipped byte range is reported as a :class:`LostRange` with the log times it held:
-from the summary's chunk index when the footer survived, else from the damaged chunk's own
-header when it is readable, else bounded by the neighbouring intact chunks. A file without
-its data-end record and footer also lost whatever its writer had not flushed (reported as
-an open range after the last intact chunk).
-
-Schemas and channels come from the summary (when readable) and from the chunks read. The
-messages are written to a fresh bag (``ppc_ros.bags.writer``) with the channels' recorded
-QoS and type hashes and the old ``custom_data`` when a ``metadata.yaml`` survived. In place
-(default), the original directory is kept as ``<bag>.orig`` and the rebuilt bag takes its
-name; with ``out`` the original is left untouched.
+Details: docs/bags.md, "Code notes".
 """
 
 from __future__ import annotations

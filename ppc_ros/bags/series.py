@@ -5,38 +5,12 @@ rclpy side) with the same value conversions the graph uses: headings through
 ``geometry.quaternion_to_yaw``, wheel rates through ``model.wheel_rates_to_velocity``,
 wrenches through ``model.wrench_to_wheel_torques``, stamps as integer ns.
 
-Times are sim time in seconds from the header stamps. ``/cmd_vel`` (a Twist, no header)
-comes from the controller right after its ``/wheel_torque`` of the same step, on every n-th
-step (``/cmd_vel:n`` in the bag's ``ppc_ros.publish_dividers`` metadata, default 1: stamps
-t_k with k mod n = 0, k = t_k // Ts, Ts the median ``/wheel_torque`` stamp spacing): when
-the counts agree, the j-th ``/cmd_vel`` gets the stamp of the j-th such ``/wheel_torque``.
-Otherwise (other publishers, lost messages) it is placed at the stamp of the latest
-``/odom`` logged before it.
-
 The tracked reference at each odom stamp t is ``/reference_pose`` (PoseStamped) if the
 controller publishes its sampled reference; otherwise it is rebuilt exactly as the controller
 holds and samples it (``tracking_supervisor``, the class the controller node and the
-in-process loop both run):
+in-process loop both run).
 
-* each ``/reference_trajectory`` becomes the ``ReferenceTrajectory`` of
-  ``tracking_supervisor.reference_from_wire`` (stage times ``ns_to_seconds(stamp + offset)``,
-  headings through ``quaternion_to_yaw``); messages the controller would reject (fewer than
-  two points, a point without exactly one transform, velocity and acceleration, non-finite
-  values, non-unit quaternions, non-increasing offsets) are skipped;
-* the plan held at t is the newest-stamped one with stamp ≤ t (the controller keeps the
-  newest plan it received; in lockstep and in-process it has the plan stamped t_k before
-  its step at t_k);
-* it is sampled with ``ReferenceTrajectory.sample_many`` (the vectorised
-  ``ReferenceTrajectory.sample`` the controller calls, same floating-point operations);
-* no reference (NaN) where the controller tracked none of the plans: before the first
-  plan, where the held plan is older than ``reference_timeout_s`` (the controller then
-  tracks a stop; ``SupervisorSettings`` default), and, when the bag holds ``/wheel_torque``,
-  at odom stamps after the last ``/wheel_torque`` stamp (the controller did not run there,
-  e.g. the last sample of an in-process run, which stops before its controller step).
-
-``/odom`` and ``/joint_states`` samples that repeat a stamp (the plant re-publishes t_0
-until a lockstep graph starts) are kept once, the last received, so each plant step counts
-once in the metrics, as in the in-process loop.
+Details: docs/bags.md, "Code notes".
 """
 
 from __future__ import annotations

@@ -5,30 +5,7 @@ Everything here works on scalars and preallocated float64 arrays; the Python cla
 them over. Equations and frames are documented in ``docs/controller.md``; the paper's equation
 numbers are given at each function.
 
-Layouts (indices into the float64 arrays):
-
-``params`` (``PARAM_SIZE``):
-    0 k_x (1/s), 1 k_y (rad/m²), 2 k_theta (rad/m), 3 k_theta_rest (1/s),
-    4 K_v (1/s), 5 K_omega (1/s), 6 use_eso (0/1), 7 Ts (s), 8 tau_max (N·m),
-    9 m0 (kg), 10 I0 (kg·m²), 11 b0 half track (m), 12 r0 wheel radius (m),
-    13 l1 (–), 14 l2 (1/s)  — the discrete ESO gains of :func:`eso_gains`;
-    15 a_μ = 1 − exp(−ω_μ Ts) (–), the skid observer's smoothing (0: skid compensation off),
-    16 γ lever gain (s), 17 ε_v crab regularisation speed (m/s), 18 β lever leak (1/s),
-    19 k_l lever cross-track gain (1/s); 20 a_f = 1 − exp(−Ts/T_f) (–), the smoothing of
-    the feed-forward acceleration (1: unfiltered); 21 l1c (–), 22 l2c (1/s), the command
-    observer's gains (:func:`eso_gains` of its own bandwidth).
-``state`` (``STATE_SIZE``):
-    0, 1 Ω̂ = (v̂, ω̂); 2, 3 ẑ (m/s², rad/s²); 4, 5 M0⁻¹B0·sat(τ) applied in the last
-    period (m/s², rad/s²); 6 initialised flag; 7, 8 û_c estimate of the command observer;
-    9, 10 ŵ, the part of dû_c/dt the analytic formula misses; 11, 12 the analytic dû_c/dt
-    of the previous step; 13, 14, 15 the previous pose (x, y, θ) of the skid observer;
-    16 μ̂ (m/s); 17 e1* the along-track lever offset (m); 18, 19 ā, the low-passed reference
-    acceleration of the feed-forward (m/s², rad/s²).
-``out`` (``OUT_SIZE``):
-    0, 1 τ = (τR, τL) saturated (N·m); 2, 3 û_c = (v_c, ω_c); 4, 5 M0·ẑ = (F, T) (N, N·m);
-    6, 7 δ = Ω − û_c; 8 saturated flag; 9, 10 the feed-forward dû_c/dt used (analytic with
-    ā, + ŵ with the ESO on); 11, 12, 13 body-frame error e;
-    14 μ̂ (m/s); 15, 16 the skid offsets (e1* (m), e3* (rad)) the EPKC regulates e to.
+Details: docs/controller.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -247,18 +224,11 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
     :func:`lever_update`. With a_μ = 0 (``skid_observer_bandwidth`` 0) μ̂ = e1* = e3* = 0
     and the EPKC sees e itself: bit for bit the plain EPKC.
 
-    Two observers of the same design (:func:`eso_update`; gains l1, l2 and l1c, l2c) split
-    the paper's z_D of eq. 27: the ESO on Ω estimates the physical lumped disturbance ẑ; the
-    command observer on û_c, driven by the analytic dû_c/dt, estimates ŵ, what that
-    derivative misses (slip and skid move the true pose, the formula uses the wheel
-    velocity). The law's feed-forward is the same derivative with the reference
-    acceleration low-passed (ā += a_f (a_r − ā)): the plan's acceleration is piecewise
-    constant per stage and steps at every stage. With the ESO on, the law uses
-    dû_c/dt(ā) + ŵ − ẑ; with it off, dû_c/dt(ā) only.
-
     Inputs are float64 arrays: pose (3,) in ``odom``, Ω (2,) wheel-derived, reference pose
     (3,), velocity (2,), acceleration (2,). Returns STATUS_OK, or STATUS_NON_FINITE (and
     touches neither ``state`` nor ``out``) when an input is NaN/inf.
+
+    Details: docs/controller.md, "Code notes".
     """
     if not (_all_finite(pose) and _all_finite(omega) and _all_finite(ref_pose)
             and _all_finite(ref_vel) and _all_finite(ref_acc)):

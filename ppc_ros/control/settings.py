@@ -45,42 +45,28 @@ MAX_VELOCITY_GAIN_TIMES_PERIOD = 1.0
 
 @dataclass(frozen=True)
 class ControllerSettings:
-    """Gains and limits of :class:`~ppc_ros.control.TrackingController`.
+    """Gains and limits of :class:`~ppc_ros.control.TrackingController` (docs/controller.md).
 
     Attributes:
         k_x: EPKC along-track gain k̂x (1/s), eq. 21.
         k_y: EPKC cross-track gain k̂y (rad/m²; multiplies v_r e2), eq. 21.
         k_theta: EPKC heading gain k̂θ (rad/m; multiplies |v_r| sin e3), eq. 21.
-        k_theta_rest: heading gain kθ0 (1/s) that stays active at v_r = 0 (not in the
-            paper; keeps the heading error bounded under yaw slip when turning in place).
+        k_theta_rest: heading gain kθ0 (1/s) still active at v_r = 0 (not in the paper).
         k_v: velocity-loop gain K for v (1/s), eq. 33.
         k_omega: velocity-loop gain K for ω (1/s), eq. 33.
         eso_bandwidth: observer bandwidth ω_o (rad/s); discrete poles at exp(−ω_o Ts).
-        use_eso: cancel the ESO's disturbance estimate (False: the estimate is still
-            computed and reported, but not fed back).
+        use_eso: cancel the ESO's disturbance estimate (False: estimated and reported only).
         control_period: Ts (s), the period ``step`` is called with.
         tau_max: per-wheel torque saturation (N·m).
         nominal_mass_scale: M0[0] = scale · m_e(nominal) (model error on purpose, if ≠ 1).
         nominal_inertia_scale: M0[1] = scale · I_e(nominal).
-        skid_observer_bandwidth: ω_μ (rad/s) of the lateral-skid estimate μ̂ from the pose
-            (first-order smoothing 1 − exp(−ω_μ Ts) per step); 0 (default) turns the skid
-            compensation off (plain EPKC). Off for a planner that re-plans from the measured
-            heading: the crab offset is then demanded anew after every re-plan.
-        skid_lever_gain: γ (s) of the along-track lever
-            ė1* = −γ g ω_r (r − k_l e2) − β (1 − g q) e1*, which holds the skid while the
-            reference turns at v_r ≈ 0 (rate γ ω_r²; docs/controller.md §2b); 0 = no lever.
-        skid_crab_speed: ε_v (m/s), regularisation of the crab feed-forward
-            sin e3* = (μ̂ + ω_r e1*) v_r / (v_r² + ε_v²) at v_r → 0.
-        skid_lever_leak: β (1/s), decay of the lever where it is not needed (moving, or
-            not turning).
-        skid_lever_cross_gain: k_l (1/s), cross-track feedback through the lever at v_r ≈ 0:
-            the lever aims at e1* = (k_l e2 − μ̂)/ω_r so that ė2 ≈ −k_l e2.
-        feedforward_time_constant: T_f (s) of the first-order low-pass on the reference
-            acceleration in the law's feed-forward (the plan's acceleration steps at every
-            stage); 0 = unfiltered (the paper's law). The command observer keeps the exact
-            derivative.
-        command_observer_bandwidth: bandwidth (rad/s) of the command observer ŵ on û_c;
-            0 = the ESO's ``eso_bandwidth``.
+        skid_observer_bandwidth: ω_μ (rad/s) of the lateral-skid estimate μ̂; 0 = compensation off.
+        skid_lever_gain: γ (s) of the along-track lever that holds the skid at v_r ≈ 0; 0 = off.
+        skid_crab_speed: ε_v (m/s), regularisation of the crab feed-forward at v_r → 0.
+        skid_lever_leak: β (1/s), decay of the lever where it is not needed.
+        skid_lever_cross_gain: k_l (1/s), cross-track feedback through the lever at v_r ≈ 0.
+        feedforward_time_constant: T_f (s), low-pass on the feed-forward acceleration; 0 = off.
+        command_observer_bandwidth: bandwidth (rad/s) of the command observer ŵ; 0 = eso_bandwidth.
 
     """
 

@@ -9,18 +9,7 @@ first order about E = 0 (the μ·e3 products dropped),
     Ė2 = −ω_r E1 + v_r E3 − μ
     Ė3 = −u2,                      u2 = ω_b − ω_r
 
-Slip η enters only through u (v_b = v − η1, ω_b = ω − η2), so it can be cancelled exactly;
-the skid μ cannot: it is the only exogenous term. Treating u(t) as free (any torque, any
-dynamics, the whole future known) and the error at the window start as free, the
-minimum over trajectories of
-
-    J = Σ_i var_i / σ_i²      (var_i: the window variance of E_i about its mean m_i)
-
-bounds what every controller achieves on that window: if J > 3, at least one axis misses
-σ_i. Means can be left free (the std metric) or pinned (e.g. along-track mean 0: no lag).
-The problem is an equality-constrained least-squares problem in (E, u, m), solved exactly
-through its sparse KKT system (explicit-Euler steps of ``dt``; a tiny ``input_weight`` on u
-and the means keeps the system regular and raises J by a negligible amount).
+Details: docs/controller.md, "Code notes".
 """
 
 from __future__ import annotations

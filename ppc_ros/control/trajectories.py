@@ -1,12 +1,5 @@
 """Test/tuning references from the pure-rolling reference robot Ẋr = S(Xr)Ωr (SPEC §3).
 
-Each profile gives Ω_r(t) and its derivative a_r(t) in closed form; the pose is integrated
-with classical RK4 at ``substeps`` sub-steps per stage (global error ~1e-12 m at the default
-0.01 s / 10), and the stages (every ``dt``) become a :class:`ReferenceTrajectory`. Sampling
-at the stage times therefore returns the exact pure-rolling trajectory. All profiles start
-at rest at the origin, heading 0, and respect the planner limits |v| ≤ 0.45 m/s,
-|ω| ≤ 45°/s, |a_v| ≤ 3 m/s², |a_ω| ≤ 45°/s².
-
 Profiles (``PROFILES``):
     straight       v ramps to 0.4 m/s in 3 s, holds, ramps down; 20 s.
     turn_in_place  v = 0, ω ramps to 0.5 rad/s in 2 s, holds, ramps down; 16 s.
@@ -16,6 +9,8 @@ Profiles (``PROFILES``):
                    lobes into an ∞), 3 s speed ramp; 30 s.
     reversing      v = 0.3 sin(2πt/20) m/s (forward, then backwards through v = 0),
                    ω = 0.2 sin(πt/20) rad/s; 20 s.
+
+Details: docs/controller.md, "Code notes".
 """
 
 from __future__ import annotations

@@ -1,24 +1,10 @@
 """Evolutionary programming (paper Algorithm 2) and its use to tune the EPKC gains.
 
-:func:`evolve` is generic over the fitness (minimised) on a box [lower, upper]:
-
-* Population of μ parents, each a vector x and its own step sizes σ (self-adaptation),
-  in coordinates normalised to the box, u = (x − lower)/(upper − lower) ∈ [0, 1]ⁿ.
-* Each parent makes one offspring by log-normal step-size mutation then Gaussian mutation
-  (Schwefel/Bäck): σ'_j = max(σ_min, σ_j·exp(τ' N(0,1) + τ N_j(0,1))), u'_j = u_j + σ'_j N_j(0,1),
-  τ' = 1/√(2n), τ = 1/√(2√n); a coordinate leaving [0, 1] is reflected back.
-* (μ+μ) selection by q-tournaments: every one of the 2μ parents ∪ offspring meets q opponents
-  drawn at random from the others and scores a win for each opponent it is not worse than;
-  the μ with most wins survive (ties by fitness). The best always wins all its tournaments,
-  so the best fitness never gets worse (elitism).
-* Stops after ``generations`` generations or when the best fitness has not improved by more
-  than ``stagnation_tolerance`` (relative) for ``stagnation_generations`` generations.
-* Seeded with ``numpy.random.default_rng(seed)`` and evaluated in a fixed order, so the same
-  seed gives the same result.
-
 :func:`tune_gains` applies it to (k̂x, k̂y, k̂θ), searching log10 of the gains, with
 fitness = Σ over references of the weighted ISE of a closed-loop run (plant + controller,
 :mod:`ppc_ros.control.closed_loop`).
+
+Details: docs/controller.md, "Code notes".
 """
 
 from __future__ import annotations

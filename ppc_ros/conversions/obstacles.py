@@ -1,9 +1,7 @@
 """Obstacle arrays ↔ ``sensor_msgs/PointCloud2`` and ``visualization_msgs/MarkerArray``.
 
-Wire layout written by :func:`obstacles_to_pointcloud` (little-endian, height 1, dense):
+Wire layout of :func:`obstacles_to_pointcloud` (little-endian, height 1, dense):
 
-======  =======  ======  =====================================
-field   type     offset  meaning
 ======  =======  ======  =====================================
 x       FLOAT64  0       position x in ``frame_id`` (m)
 y       FLOAT64  8       position y (m)
@@ -13,12 +11,8 @@ radius  FLOAT64  32      disc radius (m)
 id      UINT32   40      obstacle id
 ======  =======  ======  =====================================
 
-``point_step`` = 44 (no padding), ``row_step`` = 44·M. Float64 carries the values exactly,
-so the planner sees the same numbers as the in-process loop.
-
-:func:`pointcloud_to_obstacles` reads any cloud with these fields: any order and offsets,
-extra fields, padding in ``point_step``/``row_step``, either endianness, x…radius as FLOAT64
-or FLOAT32 (any perception source), id as UINT32.
+``point_step`` = 44, ``row_step`` = 44·M; float64 keeps the in-process loop's values exactly.
+:func:`pointcloud_to_obstacles` also reads other layouts (docs/system.md, "Code notes").
 """
 
 from __future__ import annotations

@@ -1,35 +1,10 @@
 """Plant state ↔ ``nav_msgs/Odometry`` (/odom) and ``sensor_msgs/JointState`` (/joint_states).
 
-Wire format:
-
-* ``/odom``: ``header.stamp`` = t_k (integer ns), ``header.frame_id`` = ``odom``,
-  ``child_frame_id`` = ``base_link``; pose position (x, y, 0) m, orientation
-  ``geometry.yaw_to_quaternion(θ)``; twist in ``base_link``: linear.x = vx = v − η1,
-  linear.y = vy = μ (lateral skid), angular.z = ωz = ω − η2 (the true body motion). Ground
-  truth: covariances are zero.
-* ``/joint_states``: names ``right_wheel_joint``, ``left_wheel_joint``; velocity = wheel
-  rates (φ̇R, φ̇L) rad/s from ``model.velocity_to_wheel_rates(Ω)``; effort = applied
-  (saturated) wheel torques (τR, τL) N·m; position empty (the plant does not track wheel
-  angles).
-* ``/plant_state`` (sensor_msgs/JointState; the controller's one input per step in
-  ``ppc-graph``, so the per-step critical path carries one message instead of two): the
-  ``/odom`` pose and twist and the ``/joint_states`` wheel values in one message. Joints
-  ``base_x``, ``base_y`` (m), ``base_yaw`` (rad) — the planar pose in ``odom`` as joint
-  positions (the heading θ itself, a float64: no quaternion) with the body twist vx, vy
-  (m/s), ωz (rad/s) in ``base_link`` as their velocities — then ``right_wheel_joint``,
-  ``left_wheel_joint`` with the wheel rates as velocity and the applied torques as effort.
-  Values a joint does not have (wheel angles, efforts of the base joints) are NaN.
-
 Readers give back arrays (heading through ``geometry.quaternion_to_yaw``, Ω through
 ``model.wheel_rates_to_velocity``) and raise ``InputError`` on NaN, a wrong frame or missing
 joints.
 
-Two codecs give the same bytes and values: message objects (:func:`odometry_msg`,
-:func:`odometry_to_arrays`, :func:`joint_state_msg`, :func:`joint_state_to_arrays`) and a
-struct CDR codec for the per-step hot path (publish bytes, raw subscriptions):
-:func:`odometry_cdr`, :func:`odometry_cdr_to_arrays`, :func:`joint_state_cdr`,
-:func:`joint_state_cdr_to_arrays`. rclpy's deserialisation of an Odometry costs ≈40 µs, the
-CDR reader ≈5 µs.
+Details: docs/system.md, "Code notes".
 """
 
 from __future__ import annotations

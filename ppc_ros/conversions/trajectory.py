@@ -9,15 +9,7 @@ Wire format of ``/reference_trajectory`` (one joint, ``base_link``, frame ``odom
   acceleration applied over stage i → i+1 (zero on the last point, which is held);
   ``time_from_start`` = ``geometry.seconds_to_ns(times[i] − times[0])`` ns.
 
-Reading it back gives θ_i = ``geometry.quaternion_to_yaw`` of the quaternion and absolute
-stage times ``ns_to_seconds(t_k + time_from_start_i)``; the pure function
-``ppc_ros.tracking_supervisor.reference_through_wire`` applies the same round trip without
-ROS, so the in-process loop sees the same bits as the controller node.
-
-Two codecs give the same bytes: message objects (:func:`plan_to_trajectory_msg`,
-:func:`trajectory_msg_to_arrays`) and a NumPy CDR codec (:func:`plan_to_trajectory_cdr`,
-:func:`trajectory_cdr_to_arrays`) for the hot path (raw publish / raw subscription): building
-and deserialising a 20-point message object costs ≈0.6 ms in Python, the CDR codec ≈0.03 ms.
+Details: docs/system.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -282,7 +274,7 @@ def plan_to_path(t_ns: int, plan: Any, frame_id: str = 'odom') -> Path:
 
 
 def plan_to_path_cdr(t_ns: int, plan: Any, frame_id: str = 'odom') -> bytes:
-    """Plan → serialised nav_msgs/Path, the message of :func:`plan_to_path` (≈0.45 ms less).
+    """Plan → serialised nav_msgs/Path, the message of :func:`plan_to_path`, without objects.
 
     Layout: stamp, frame_id, uint32 n, then per pose: stamp, frame_id, [pad to 8],
     position xyz, orientation xyzw (7 float64).

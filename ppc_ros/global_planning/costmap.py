@@ -12,8 +12,7 @@ to 1 + wall_weight, one ``wall_decay`` away 1 + wall_weight/e) while the robot d
 r keeps ``margin`` from every obstacle cell centre. ``wall_weight = 0`` gives the binary
 grid of :func:`~ppc_ros.global_planning.grid.cost_grid`.
 
-:func:`disc_clearance` measures, after a run, how far the robot disc stayed from the map's
-occupied cells (squares of the cell size): the in-process loop reports its minimum.
+Details: docs/global_planner.md, "Code notes".
 """
 
 from __future__ import annotations

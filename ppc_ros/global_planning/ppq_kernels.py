@@ -8,13 +8,7 @@ improves) are O(1). Every queued label lies in
 [kΔ, (k + 1)Δ + w_max) while bucket k is processed, so ``n_buckets = ⌊w_max / Δ⌋ + 2`` slots
 never alias.
 
-Exactness: a bucket is processed until it is empty, and a node whose label improves is
-(re)inserted, possibly into the current bucket; the loop ends when no node is queued, so
-every edge satisfies d(v) ≤ d(u) + w(u, v) and every label is the length of a real path:
-the labels are the shortest distances for any Δ > 0. With Δ ≤ the smallest edge weight no
-node is ever re-inserted (Dinitz's bound); larger Δ trades re-insertions for fewer
-buckets (FIFO inside a bucket keeps those few; a stack would re-label long chains over and
-over).
+Details: docs/global_planner.md, "Code notes".
 """
 
 from __future__ import annotations

@@ -1,31 +1,16 @@
 """Route coupling: the global path turned into the NMPC planner's moving goal (issue 19).
 
 The global path P (K, 2) m is a polyline with arc length s ∈ [0, S]. At every planning
-tick, with the robot at p:
-
-1. progress: s* = the arc length of the point of P nearest to p, searched over
-   [s_prev, s_prev + lookahead + corridor] (monotone: the goal never runs backwards, and a
-   path that passes near itself does not make the robot skip ahead); the cross-track
-   distance e = |p − P(s*)|;
-2. goal: while s* + lookahead < S, the pose (P(s* + lookahead), ψ) with ψ the path's heading
-   there, the direction of the chord P(s + h) − P(s − h) (h = ``heading_window``; the cell
-   path is a staircase of 0°/45° steps); once s* + lookahead ≥ S (the last stretch), the
-   destination pose itself, and the NMPC parks there as in the small scenarios;
-3. re-plan when e > ``corridor`` (the robot left the corridor around the path, e.g. after
-   avoiding an obstacle the map does not know), when another destination's cost-to-go at
-   the robot's cell is lower than the current one's by more than ``switch_margin``, or when
-   a static obstacle the map does not know (speed ≤ ``block_speed``) comes within its radius
-   + ``block_clearance`` of the path in [s*, s* + ``block_range``]: that obstacle is then
-   drawn into the cost grid (impassable out to radius + ``block_clearance`` + the cost
-   layer's inflation) and the new path goes round it. Without this the goal can lie
-   straight behind the obstacle, a symmetric local minimum where the NMPC stops in front
-   of it.
+tick the robot's progress s* along P (monotone) gives the goal P(s* + lookahead), or the
+destination itself on the last stretch; leaving the corridor, a cheaper destination or a
+static obstacle on the path triggers a re-plan.
 
 The lookahead should exceed the distance the horizon reaches, N·dt·v_max (1.9 s · 1.5 m/s
 ≈ 2.9 m with N = 19, dt = 0.1 s): a goal within reach makes the NMPC slow down to stop on
-it, a goal much farther lets it cut corners (docs/global_planner.md).
-:class:`GlobalRoute` holds the cost-to-go fields (one PPQ-Dijkstra per destination) and
-re-plans by descending them; :class:`RouteFollower` is the per-tick part and needs no map.
+it, a goal much farther lets it cut corners. :class:`GlobalRoute` holds the cost-to-go
+fields (one PPQ-Dijkstra per destination) and re-plans by descending them;
+:class:`RouteFollower` is the per-tick part and needs no map.
+The steps in detail: docs/global_planner.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -67,19 +52,13 @@ class RouteSettings:
     """Settings of the route coupling (module docstring).
 
     Attributes:
-        lookahead: L, arc length (m) in [0.1, 100] from the robot's progress point to the
-            moving goal.
-        corridor: half-width (m) in [0.1, 100] of the corridor around the path; a robot
-            farther from the path re-plans.
-        switch_margin: a destination must be cheaper than the current one by more than this
-            (cost-to-go, m·cost, in [0, 1e6]) to trigger a re-plan (hysteresis).
-        heading_window: h (m) in [0, 50], half-length of the chord giving the path heading
-            at the goal; 0 = the heading of the segment the goal lies on.
-        block_range: arc length (m) in [0, 1000] ahead of the progress point in which a
-            static obstacle near the path triggers a re-plan round it; 0 = never.
-        block_clearance: an obstacle blocks the path when its centre is within its radius
-            + this (m, in [0, 100]) of the path.
-        block_speed: obstacles at most this fast (m/s, in [0, 10]) count as static.
+        lookahead: L, arc length (m, [0.1, 100]) from the progress point to the moving goal.
+        corridor: half-width (m, [0.1, 100]) of the corridor round the path; farther: re-plan.
+        switch_margin: re-plan to a destination cheaper by more than this (m·cost, [0, 1e6]).
+        heading_window: h (m, [0, 50]), half-chord of the goal heading; 0 = segment heading.
+        block_range: arc length (m, [0, 1000]) ahead checked for blocking obstacles; 0 = never.
+        block_clearance: an obstacle within its radius + this (m, [0, 100]) blocks the path.
+        block_speed: obstacles at most this fast (m/s, [0, 10]) count as static.
 
     """
 

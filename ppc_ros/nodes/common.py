@@ -100,8 +100,8 @@ class TapNode:
 
     For a node that needs a per-step topic only now and then (the planner's ``/odom`` at its
     planning ticks) or can take messages in batches (the recorder): taking them when needed
-    costs no executor event, thread wake-up or Python callback per message (≈0.1 ms of CPU
-    per message and process with the EventsExecutor). The subscriptions belong to a helper
+    costs no executor event, thread wake-up or Python callback per message (docs/system.md,
+    "Code notes"). The subscriptions belong to a helper
     node ``<node>_tap`` in the same context (same namespace and remappings) that is never
     added to an executor.
     """
@@ -242,8 +242,8 @@ def run_node(
     Args:
         make_node: builds the node (after ``rclpy.init``); may raise ParameterError.
         argv: command line including ``--ros-args``; ``sys.argv`` when None.
-        executor: ``'events'`` (rclpy.experimental.EventsExecutor, ≈4× cheaper per message)
-            or ``'single'`` (SingleThreadedExecutor).
+        executor: ``'events'`` (rclpy.experimental.EventsExecutor, cheaper per message) or
+            ``'single'`` (SingleThreadedExecutor).
 
     """
     ensure_local_dds()

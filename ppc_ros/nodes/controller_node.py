@@ -10,36 +10,7 @@ F and T of the saturated wheel torques), ``/cmd_vel`` (geometry_msgs/Twist, û_c
 ``cmd_vel_divider`` / ``disturbance_estimate_divider`` = n they go out only for stamps t_k
 with k mod n = 0 (default 1: every step); ``/wheel_torque`` always goes out every step.
 
-With ``state_input`` = ``plant_state`` (what ``ppc-graph`` runs) it takes the pose and the
-wheel rates from the plant's ``/plant_state`` instead (sensor_msgs/JointState, both in one
-message: one delivery per step instead of two; the heading arrives as a float64 joint
-position, not through a quaternion) and does not subscribe to /odom and /joint_states.
-
-With ``hold`` true it takes its inputs but computes nothing until ``hold`` is set false at
-run time; then it answers the state it holds (``ppc-graph``'s lockstep start gate).
-
-When it computes (both modes): once per state stamp t_k, as soon as ``/odom`` and
-``/joint_states`` stamped t_k have both arrived (or ``/plant_state`` stamped t_k); the
-command is stamped t_k. This needs no
-timer, adds no sampling delay and gives the same sequence of steps on every run. In
-``lockstep`` mode a planning tick (t_k a multiple of ``planner_period``) also waits for the
-``/reference_trajectory`` stamped t_k — if a planner publishes — at most
-``reference_wait_timeout`` s of wall time (then it computes with the plan it has and warns).
-
-Watchdogs: a plan older than ``reference_timeout`` (sim time) is stale: with
-``follow_stale_plan`` it is followed to its last stage and a stop from there takes over,
-else a stop at the current pose (both within ``brake_accel_v``/``brake_accel_omega``;
-docs/system.md); a state older than
-``odom_timeout`` gives zero torque and the controller is reset before it runs again — at a
-step when the last good odometry or joint state is that much older than the step's stamp
-(malformed messages), and in ``realtime`` also from a timer on the node clock when the state
-stops arriving (published stamped now). A NaN or malformed message is logged (throttled)
-and the last good value kept; a state stamped before the newest one seen is ignored and
-logged (time never goes back). In ``lockstep`` the node reads no clock at all (every time is
-a message stamp), so it runs the same with or without ``use_sim_time``; without it, it does
-not subscribe to /clock (one delivered message less per plant step). The logic lives in
-:class:`ppc_ros.tracking_supervisor.TrackingSupervisor` (no ROS), shared with the in-process
-loop.
+Details: docs/reference.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -99,13 +70,11 @@ NODE_SPECS = [
     ParamSpec('mode', 'realtime', 'realtime: compute on each /odom + /joint_states pair; '
               'lockstep: also wait for the plan stamped t_k on planning ticks',
               choices=('realtime', 'lockstep'), read_only=True),
-    ParamSpec('state_input', 'odom_joint_states', 'where the state comes from: '
-              'odom_joint_states (/odom pose + /joint_states wheel rates) or plant_state '
-              '(both in the one /plant_state message)',
+    ParamSpec('state_input', 'odom_joint_states', 'state source: odom_joint_states (/odom pose + '
+              '/joint_states wheel rates) or plant_state',
               choices=('odom_joint_states', 'plant_state'), read_only=True),
-    ParamSpec('hold', False, 'start gate: take the inputs but compute no command until set '
-              "false at run time (ppc-graph's lockstep start: every node matches the plant "
-              'first)'),
+    ParamSpec('hold', False, 'start gate: take inputs but compute no command until set false at '
+              'run time (ppc-graph lockstep)'),
     ParamSpec('planner_period', 0.1, 'planner period; planning ticks are stamps that are '
               'multiples of it (plan_every = planner_period / control_period)', 's', 1e-3,
               10.0, read_only=True),

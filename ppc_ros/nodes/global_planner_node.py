@@ -8,25 +8,7 @@ field per destination, and the route's re-plan triggers (docs/global_planner.md)
 left the corridor round the path, another destination became cheaper, or a static obstacle
 the map does not know blocks the path ahead (it is drawn into the cost grid).
 
-Topics:
-
-* ``/map`` (nav_msgs/OccupancyGrid, reliable, transient local): the map as loaded (not
-  inflated), at start-up and whenever ``map`` changes.
-* ``/global_plan`` (nav_msgs/Path, reliable, transient local): robot position → the chosen
-  destination, stamped with the odometry stamp, in ``frame_id``; the last pose carries the
-  destination's heading. Published on the first odometry, at every re-plan and after
-  ``map``, ``destinations`` or ``destination_headings`` change.
-* ``/odom`` (nav_msgs/Odometry, best effort, so it hears reliable publishers too): the pose;
-  the route is stepped on stamps that are multiples of ``route_period`` (every one at 0).
-  No tf: ``odom_frame_id`` is taken to coincide with ``frame_id``.
-* ``/obstacles`` (sensor_msgs/PointCloud2, the planner's input): the latest cloud, moved to
-  the odometry stamp at constant velocity, for the blocking test.
-* ``/diagnostics``: destination, path length, cost-to-go, re-plans and their trigger,
-  cross-track distance, solve times; WARN when off the map or nothing is reachable.
-
-Bad input: a malformed or older (time never goes back) message is logged (throttled) and
-ignored; a bad ``map``, ``destinations`` or cost/route setting at start-up exits 2 naming
-the parameter, at run time it is rejected with the reason and the last route stays.
+Details: docs/reference.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -69,8 +51,8 @@ SUMMARY = (
     'leaves its corridor, a destination becomes cheaper or an obstacle blocks it.'
 )
 _ROUTE_HELP = {
-    'lookahead': ('arc length from the progress point to the moving goal (the route is on its '
-                  'last stretch within this of the end: no destination switch)', 'm'),
+    'lookahead': ('arc length from the progress point to the moving goal (within this of the '
+                  'end: no destination switch)', 'm'),
     'corridor': ('half-width of the corridor round the path; farther: re-plan', 'm'),
     'switch_margin': ('a destination cheaper by more than this (cost-to-go) is switched to',
                       'm*cost'),
@@ -82,9 +64,8 @@ _ROUTE_HELP = {
 _LAYER_RANGES = {'margin': (0.0, 100.0), 'wall_weight': (0.0, 1.0e3),
                  'wall_decay': (1e-6, 1.0e3)}
 SPECS = [
-    ParamSpec('map', 'demo', 'shipped map name (config/maps/<name>.yaml) or path to a '
-              'map_server YAML (image, resolution, origin, occupied_thresh, free_thresh, '
-              'negate)'),
+    ParamSpec('map', 'demo', 'shipped map name (config/maps/<name>.yaml) or path to a map_server '
+              'YAML'),
     ParamSpec('destinations', [34.0, 8.0, 34.0, -8.0, 22.0, 8.0], 'destinations as a flat '
               'list x1, y1, x2, y2, ... in frame_id; the route goes to the cheapest', 'm'),
     ParamSpec('destination_headings', [], 'heading of each destination (the last pose of '
@@ -103,8 +84,7 @@ SPECS = [
                 _ROUTE_HELP[name][1], *ROUTE_RANGES[name], read_only=True)
       for name in (f.name for f in fields(RouteSettings))],
     ParamSpec('route_period', 0.0, 'step the route on /odom stamps that are multiples of this '
-              '(sim time; the planner\'s period keeps both on the same poses); 0: every /odom',
-              's', 0.0, 10.0, read_only=True),
+              '(sim time); 0: every /odom', 's', 0.0, 10.0, read_only=True),
     ParamSpec('frame_id', 'map', 'frame of the map, the destinations and /global_plan',
               read_only=True),
     ParamSpec('odom_frame_id', 'odom', 'header.frame_id expected on /odom and /obstacles; '

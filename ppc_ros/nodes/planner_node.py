@@ -8,29 +8,7 @@ radius, id) and, in ``lockstep``, ``/clock`` (raw). Publishes ``/reference_traje
 (trajectory_msgs/MultiDOFJointTrajectory, stamped with the plan time), ``/plan``
 (nav_msgs/Path) and ``/diagnostics``.
 
-Modes (``docs/lockstep.md``):
-
-* ``realtime``: a timer at ``rate`` on the node clock (sim time with ``use_sim_time``) plans
-  from the latest odometry; the plan time is that odometry's stamp, or now when it is stale.
-* ``lockstep``: plans at every ``/clock`` whose time t_k is a planning tick
-  (t_k mod (1/rate) = 0, i.e. k mod plan_every = 0; the plant publishes ``/clock`` at every
-  planning tick, ``docs/lockstep.md``), from the ``/odom`` stamped t_k (waited for, polling
-  the tap every ``odom_poll_period``) and the latest obstacles with stamp ≤ t_k; when
-  ``/obstacles`` has a publisher and the message stamped at the latest multiple of
-  ``obstacle_period`` ≤ t_k has not arrived, it waits for it. Both waits are bounded by
-  ``obstacle_wait_timeout`` s of wall time (then it plans with what it has and warns).
-
-In ``lockstep`` the node reads no clock (plan times are message stamps, the waits are
-bounded in wall time), so it runs the same with or without ``use_sim_time``. Time never goes
-back: a ``/clock``, node-clock time, ``/odom`` or ``/obstacles`` stamp earlier than the latest
-one seen is ignored and logged (throttled).
-
-Each plan starts from the last published plan sampled at the plan time while the odometry
-pose is within ``reanchor_distance`` / ``reanchor_heading`` of it, else from the odometry
-(diagnostics key ``start``: reference | odometry). The inputs, start state, staleness rules
-and the braking fallback live in
-:class:`ppc_ros.planning_supervisor.PlanningSupervisor` (no ROS), shared with the in-process
-loop.
+Details: docs/reference.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -105,11 +83,9 @@ NODE_SPECS = [
     ParamSpec('odom_timeout', 0.2, 'odometry older than this at plan time is stale: brake',
               's', 1e-3, 10.0),
     ParamSpec('max_violation', 0.05, 'a published plan violating constraints by more gets a '
-              'warning in /diagnostics (it is already the least-violating candidate)', 'm', 0.0,
-              10.0),
-    ParamSpec('reanchor_distance', 0.1, 'plan from the last published plan at the tick while '
-              'the odometry position is within this of it, else from odometry (0: always '
-              'odometry)', 'm', 0.0, 10.0),
+              'warning in /diagnostics', 'm', 0.0, 10.0),
+    ParamSpec('reanchor_distance', 0.1, 'plan from the last plan while odometry is within this of '
+              'it, else from odometry (0: always odometry)', 'm', 0.0, 10.0),
     ParamSpec('reanchor_heading', 0.3, 'the same for the heading', 'rad', 0.0, 3.2),
     ParamSpec('solver_reset_after', 5, 'consecutive unconverged plans after which the next '
               'plan starts cold (0: never)', '', 0, 1000),
@@ -122,15 +98,12 @@ NODE_SPECS = [
     ParamSpec('frame_id', 'odom', 'world frame of odometry, goal, obstacles and plans',
               read_only=True),
     ParamSpec('publish_path', True, 'also publish /plan (nav_msgs/Path)'),
-    ParamSpec('goal', [], 'goal [x, y, theta] in frame_id held from start-up (a restarted '
-              'planner resumes it; /goal_pose replaces it; empty: wait for /goal_pose)',
-              'm, m, rad', read_only=True),
-    ParamSpec('route_topic', 'global_plan', 'nav_msgs/Path followed as a moving goal: a point '
-              'route.lookahead ahead along it, its last pose on the last stretch (empty: no '
-              'route)', read_only=True),
-    ParamSpec('route_durability', 'transient_local', 'QoS durability of the route '
-              'subscription: transient_local (a latched route, e.g. global_planner) or '
-              "volatile (e.g. a Nav2 planner server's plan)",
+    ParamSpec('goal', [], 'goal [x, y, theta] in frame_id held from start-up; /goal_pose '
+              'replaces it (empty: wait for one)', 'm, m, rad', read_only=True),
+    ParamSpec('route_topic', 'global_plan', 'nav_msgs/Path followed as a moving goal '
+              'route.lookahead ahead along it (empty: no route)', read_only=True),
+    ParamSpec('route_durability', 'transient_local', 'QoS durability of the route subscription: '
+              'transient_local (latched) or volatile (Nav2)',
               choices=('transient_local', 'volatile'), read_only=True),
     ParamSpec('route.lookahead', RouteSettings.lookahead, 'arc length from the robot\'s '
               'progress point on the route to the moving goal', 'm', *ROUTE_RANGES['lookahead'],

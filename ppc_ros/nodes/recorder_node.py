@@ -7,18 +7,12 @@ discovery timer, to every other listed topic (or every discovered topic with
 rosbag2's: best effort if any publisher is best effort, transient local if all are. A topic's
 connection is added to the bag at its first message with the offered QoS profiles and the
 RIHS01 type hash its publishers advertise. Log time = the node clock when the batch is
-taken (ns; sim time with ``use_sim_time``; never decreasing: a clock that went back is
-logged and the log time held; ``ppc-graph`` publishes /clock at 10 Hz of sim
-time, so log times step in 0.1 s anyway). Writing: ``ppc_ros.bags.writer.BagWriter``
-(chunks flushed at least every ``flush_period`` s). SIGINT/SIGTERM close the bag cleanly
-(summary, footer, metadata.yaml); after a SIGKILL, ``ppc-bag reindex`` recovers all but the
-last flush period.
+taken (never decreasing). SIGINT/SIGTERM close the bag cleanly; after a SIGKILL,
+``ppc-bag reindex`` recovers all but the last ``flush_period``.
 
-The subscriptions belong to a :class:`~ppc_ros.nodes.common.TapNode`: messages wait in the
-middleware (``queue_depth`` per topic) and a steady timer takes them in batches every
-``DRAIN_PERIOD_S`` (10 ms: at 1000 steps/s a few tens of messages per topic wait), so a
-message costs no executor event or thread wake-up of its own (with several per-step topics
-of a lockstep graph that is most of the recorder's CPU).
+Subscriptions live on a :class:`~ppc_ros.nodes.common.TapNode` (``queue_depth`` per topic),
+drained in batches every ``DRAIN_PERIOD_S``: no executor event per message. Details:
+docs/reference.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -98,9 +92,8 @@ PARAMS = [
     ParamSpec('planner_a_omega_max', 0.0, "the run's planner a_omega_max, stored in "
               'custom_data (ppc_ros.planner.a_omega_max); 0 = not stored', unit='rad/s^2',
               low=0.0, high=100.0, read_only=True),
-    ParamSpec('publish_dividers', '', "the run's publish dividers ('/topic:n,...': topic "
-              'published on every n-th step), stored in metadata custom_data '
-              '(ppc_ros.publish_dividers); empty = every topic at its full rate',
+    ParamSpec('publish_dividers', '', "the run's publish dividers '/topic:n,...' for the bag"
+              ' metadata (ppc_ros.publish_dividers); empty: every topic every step',
               read_only=True),
 ]
 

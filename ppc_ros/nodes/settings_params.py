@@ -1,9 +1,9 @@
 """Declare a frozen settings dataclass as ROS parameters and rebuild it from their values.
 
 The settings class stays the single source of truth: its fields give the parameter names,
-its defaults the defaults, its ``Attributes:`` docstring section the descriptions, and its
-constructor the validation (a :class:`~ppc_ros.errors.ConfigError` names the field, value
-and range). Vectors become double-array parameters; an ``Optional`` vector field (such as
+its defaults the defaults, its one-line ``Attributes:`` docstring entries the descriptions,
+and its constructor the validation (a :class:`~ppc_ros.errors.ConfigError` names the field,
+value and range). Vectors become double-array parameters; an ``Optional`` vector field (such as
 the planner's workspace) is an empty array when None.
 """
 
@@ -21,7 +21,12 @@ _ATTR_LINE = re.compile(r'^\s*(\w+):\s*(.*)$')
 
 
 def docstring_attributes(cls: type) -> dict[str, str]:
-    """``name: description`` entries of the class docstring's ``Attributes:`` section."""
+    """``name: description`` of the class docstring's ``Attributes:`` entries, one line each.
+
+    Only an entry's first line is taken: a parameter description is one line (unit and
+    range in it), never prose; test/unit/test_docstrings.py keeps the entries of the node
+    settings classes to one line, so nothing is cut.
+    """
     lines = (cls.__doc__ or '').splitlines()
     out: dict[str, str] = {}
     try:
@@ -29,7 +34,6 @@ def docstring_attributes(cls: type) -> dict[str, str]:
     except StopIteration:
         return out
     indent = None
-    current = None
     for line in lines[i:]:
         if not line.strip():
             continue
@@ -40,13 +44,8 @@ def docstring_attributes(cls: type) -> dict[str, str]:
             break
         m = _ATTR_LINE.match(line)
         if ind == indent and m:
-            current = m.group(1)
-            out[current] = m.group(2)
-        elif ind == indent:
-            current = None
-        elif current is not None:
-            out[current] += ' ' + line.strip()
-    return {k: ' '.join(v.split()) for k, v in out.items()}
+            out[m.group(1)] = ' '.join(m.group(2).split())
+    return out
 
 
 def _param_default(value: Any) -> Any:

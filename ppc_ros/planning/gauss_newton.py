@@ -5,13 +5,11 @@ L-BFGS. For the single-shooting OCP of :mod:`ppc_ros.planning.ocp_kernels` the G
 Hessian of J + ALM penalty has the structure of a linear-quadratic control problem along
 the current rollout (stage Hessians W_k w.r.t. the state, 2R on the inputs, the Euler
 dynamics linearised), so the damped Newton step is one backward Riccati sweep and one
-forward rollout of the resulting linear policy: O(N), 25 µs at N = 150 with four obstacles
-against 10 µs for one cost and gradient.
+forward rollout of the resulting linear policy: O(N), about two cost-and-gradient calls.
 
-Why (measured, paper_linear N = 50, closed loop, 50 ms budget): L-BFGS needed 1 000–5 800
-PANOC iterations on the ticks where clearance constraints are active at c = 10⁵–10⁶; the
-penalty's curvature c·∇g∇gᵀ spans decades that ten L-BFGS pairs do not capture. The
-Levenberg–Marquardt Gauss–Newton direction solved the same ALM sequences in 20–250.
+Why: at the stiff penalties of active clearance constraints the curvature c·∇g∇gᵀ spans
+decades that ten L-BFGS pairs do not capture; the Levenberg–Marquardt Gauss–Newton
+direction needs far fewer PANOC iterations (docs/planner.md, "Code notes").
 """
 
 from __future__ import annotations

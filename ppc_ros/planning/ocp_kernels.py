@@ -9,28 +9,7 @@ Cost over the decision u = (a_0, …, a_{N−1}) ∈ R^{2N} (a_k interleaved as 
     J(u) = Σ_{k=0}^{N−1} [ℓ(s_k; Q, Q̄) + a_kᵀ R a_k] + ℓ(s_N; Q_N, Q̄_N) + P_c(u),
     ℓ(s; Q, Q̄) = q_x (x − x_g)² + q_y (y − y_g)² + q_θ·2(1 − cos(θ − θ_g)) + q_v v² + q_ω ω²,
 
-the heading term being the smooth, 2π-periodic form of q_θ(θ − θ_g)² (equal to it to 4th
-order), so a goal heading of π and −π is the same goal. The penalty (outer loop of the
-penalty method) is P_c = (c/2)·Σ_{k=1}^{N} Σ_j max(0, g_j(s_k))² over the constraints
-
-    |v| − v̄_k ≤ 0,  |ω| − ω̄_k ≤ 0,  v̄_k = max(v_max, |v_0| − k·dt·a_v,max) (ω alike:
-    the limit itself unless the robot starts above it and must brake first),
-    (r_robot + r_h + m_c) − ‖(x, y) − o_h(t_k)‖ ≤ 0 for every obstacle h (o_h predicted,
-    m_c the clearance margin covering the motion between stages and the tracking error),
-    x_min + r_robot − x ≤ 0, x − x_max + r_robot ≤ 0, and the same in y (workspace Ψ);
-    the position constraints from k = 2 (the stage-1 position is fixed by the current
-    state: no input can change it).
-
-The gradient is the adjoint (Algorithm 1): λ_N = ∇ℓ_N + ∇P_N, then for k = N−1 … 0
-
-    ∂J/∂a_k = 2 R a_k + dt·(λ_v, λ_ω)_{k+1},
-    λ_k = ∇ℓ_k + ∇P_k + (∂f/∂s_k)ᵀ λ_{k+1},
-
-which is a reverse cumulative sum; the test suite holds this against a vectorised NumPy
-transcription (cumsum rollout, reverse-cumsum adjoint) and central finite differences.
-
-All problem data travel in one float64 vector ``data`` (layout below) so the generic PANOC
-kernel (:mod:`ppc_ros.planning.panoc_kernels`) can call ``ocp_cost``/``ocp_cost_grad``.
+Details: docs/planner.md, "Code notes".
 """
 
 from __future__ import annotations

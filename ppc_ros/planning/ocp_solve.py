@@ -65,10 +65,7 @@ def next_penalty(c, criterion, previous, violation_tol, growth, penalty_max):
     fell below a quarter of its previous value nor below ``violation_tol``, else c.
 
     Not growing once the criterion is within the tolerance: only the inner solve is left to
-    finish then, and a stiffer c slows it (measured: a warm start at c = 10⁵ whose first
-    outer iteration was already feasible went to 10⁶, and its last inner solve took 895
-    PANOC iterations instead of finishing at 10⁵; iteration-capped closed loops, 6 cells of
-    planner_bench: 0.52 → 0.48 M iterations in all, paper_static N = 50 47 k → 12 k).
+    finish then, and a stiffer c slows it (docs/planner.md, "Code notes").
     """
     if criterion > 0.25 * previous and criterion > violation_tol:
         return min(c * growth, penalty_max)
@@ -82,21 +79,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
               out, gauss_newton):
     """The whole planner solve: obstacle prediction, ALM outer loop around PANOC, rollout.
 
-    Outer loop (augmented Lagrangian, OpEn's ALM for g(u) ≤ 0): PANOC minimises
-    f(u) + Σ (c/2)·max(0, g_j + y_j/c)² over the acceleration box (warm-started from the
-    previous outer iterate) to an inner tolerance that starts at 10·tol and shrinks ×0.1 per
-    outer iteration down to tol; then y ← min(y_max, max(0, y + c·g)). Converged when the
-    last inner solve met ``tol`` and max_j |max(g_j, −y_j/c)| ≤ ``violation_tol``
-    (feasibility and complementarity). c grows as :func:`next_penalty` says; the
-    multipliers never exceed ``multiplier_max``. Running out of outer iterations with a
-    violation left is INFEASIBLE. Iterations are summed over inner solves and capped by
-    ``max_iterations``; ``deadline`` (absolute ``monotonic_ns``, ≤ 0: none) bounds the
-    call's wall time: no outer iteration starts when the average one would overrun it.
-    ``out`` receives status, iterations, residual, J without penalty, max violation, final
-    penalty, outer iterations; ``states`` (N+1, 5) the rollout of the returned ``u``.
-    ``gauss_newton``: PANOC's direction is the Gauss–Newton one (its Levenberg–Marquardt
-    damping carries over from one outer iteration to the next), else L-BFGS (memory
-    ``mem_s``/``mem_y``).
+    Details: docs/planner.md, "Code notes".
     """
     t0 = monotonic_ns()
     predict_obstacles(obstacles, obstacle_count, data, use_turn_rate)

@@ -12,24 +12,7 @@ One iteration at the iterate u with step γ:
   φ_γ(u) = f(u) − ∇f(u)ᵀr + ‖r‖²/(2γ): u⁺ = (1 − τ)ū + τ(u + d), τ = 1, ½, … accepted when
   φ_γ(u⁺) ≤ φ_γ(u) − σ‖r‖², σ = (1 − γL)/(4γ); if no τ ≥ 2⁻¹⁰ is accepted, u⁺ = ū (τ = 0,
   always a descent step when L is a valid local Lipschitz constant).
-
-Wall time: with a deadline, the solver stops (TIME_LIMIT) as soon as one more iteration as
-long as the longest one so far would overrun it, so a solve ends before its deadline; the
-γ backtracking also stops at the deadline (the iterate ū stays in the box either way).
-
-The initial L is a finite-difference estimate ‖∇f(u + δ) − ∇f(u)‖/‖δ‖ with
-δᵢ = max(1e-6·|uᵢ|, 1e-6) (OpEn's rule), γ = 0.95/L. The returned point is the last ū,
-so it always lies in the box.
-
-The problem is given as two numba functions with the signatures
-
-    cost(u, data, work) -> float
-    cost_grad(u, data, work, grad_out) -> float        (writes ∇f into grad_out)
-
-where ``data`` (float64 1-D) carries the problem's parameters and ``work`` (float64 1-D) is
-scratch the functions may use. :func:`make_panoc` compiles a PANOC specialised on them (numba
-cannot cache a function that receives another compiled function as an argument, so the
-solver is generated per problem; cache at most one instance per cost function).
+Details: docs/planner.md, "Code notes".
 """
 
 from __future__ import annotations

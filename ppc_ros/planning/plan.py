@@ -18,16 +18,12 @@ class Plan:
         times: stage times t + k·dt, k = 0..N (s).
         states: poses (x, y, θ) at the stage times (m, m, rad), (N+1, 3).
         velocities: (v, ω) at the stage times (m/s, rad/s), (N+1, 2).
-        accelerations: (a_v, a_ω) held over each stage (m/s², rad/s²), (N, 2); always inside
-            the acceleration box.
-        status: 'converged' (‖R_γ‖∞ ≤ tolerance and violation ≤ constraint_tolerance),
-            'max_iterations', 'time_limit', 'infeasible' (penalty at its bound with a
-            violation left), or 'fallback' (a braking plan; the solve was not usable).
+        accelerations: (a_v, a_ω) held over each stage (m/s², rad/s²), (N, 2), inside the box.
+        status: 'converged', 'max_iterations', 'time_limit', 'infeasible' or 'fallback'.
         iterations: PANOC iterations over all outer iterations.
         residual: last ‖R_γ‖∞ (NaN for a fallback).
         cost: J of eq. 9 without the penalty (NaN for a fallback).
-        max_violation: largest constraint violation over stages 1..N (m or m/s, rad/s; NaN
-            when not evaluated).
+        max_violation: largest violation over stages 1..N (m or m/s, rad/s; NaN: not evaluated).
         solve_time_s: wall time of the plan call (s).
         penalty: final penalty weight c (0 for a fallback).
         outer_iterations: penalty-method outer iterations (0 for a fallback).

@@ -70,23 +70,7 @@ def _as_vector(name: str, value: ArrayLike, length: int) -> NDArray[np.float64]:
 class NmpcPlanner:
     """Plans (a_v, a_ω) over N stages for the reference robot; warm-started between calls.
 
-    Warm start: the previous solution shifted by round((t − t_prev)/dt) stages, its last
-    stage repeated; dropped (cold start: ``cold_start`` guess, penalty
-    ``penalty_cold_start``, by default 1e6, no multipliers) when the goal moves by more than
-    ``goal_reset_distance``, time goes backwards, the shift is ≥ N, or after a non-finite
-    solve. After a plan that published a fallback candidate the next solve restarts from
-    that candidate, shifted like a warm start (the robot follows it), at ``penalty_restart``
-    without multipliers: the unfinished iterate it replaced is typically stuck in an
-    infeasible local minimum of the augmented Lagrangian. It does so after the 1st, 2nd,
-    4th, 8th, ... fallback in a row; after the others the solve continues the unfinished
-    iterate (unshifted, same penalty and multipliers), so a solve that needs many budgets
-    still gets them. The ALM multipliers are otherwise warm-started like the inputs
-    (shifted per stage; kept while the obstacle count is unchanged). The penalty restarts,
-    bounded to [penalty_initial, penalty_max], at c_prev/growth after a plan that ended
-    feasible (violation ≤ constraint_tolerance, converged or not) and at c_prev after one
-    that ended within 100·constraint_tolerance of feasibility; after an ``infeasible`` plan
-    or a larger violation penalty and multipliers restart from ``penalty_initial`` and 0, so
-    neither can compound across failed solves.
+    Details: docs/planner.md, "Code notes".
     """
 
     def __init__(self, settings: PlannerSettings | None = None) -> None:
@@ -127,11 +111,11 @@ class NmpcPlanner:
     def _load_kernels(self) -> None:
         """Compile (or load from the numba cache) the kernels that only some plans call.
 
-        numba compiles a kernel at its first call. Without this the first plan that needed a
-        fallback candidate compiled ``violations`` and ``max_violation`` inside plan():
-        337 ms for one N = 15 plan of planner_bench, 287 ms over the 50 ms budget, with the
-        cache cleared. The kernels run on the zeroed workspace (no obstacles, u = 0); the
-        guess they leave in ``_u`` is cleared by :meth:`reset`, which the constructor calls next.
+        numba compiles a kernel at its first call: without this the first plan that needed a
+        fallback candidate compiled ``violations`` and ``max_violation`` inside its budget
+        (docs/planner.md, start-up). The kernels run on the zeroed workspace (no obstacles,
+        u = 0); the guess they leave in ``_u`` is cleared by :meth:`reset`, which the
+        constructor calls next.
         """
         states = np.empty_like(self._states)
         ok.violations(self._u, self._data, states)
@@ -251,9 +235,7 @@ class NmpcPlanner:
         'fallback'), is returned as data.
 
         Python's cyclic garbage collector is paused for the call (and restored after): a full
-        collection in a process with many objects takes 10–30 ms (33 ms measured with
-        CasADi loaded), and one falling inside a plan ran it 11.6 ms past its 50 ms budget
-        in planner_bench; it now runs after the plan instead.
+        collection inside a plan can overrun its budget (docs/planner.md, "Code notes").
         """
         collecting = gc.isenabled()
         gc.disable()

@@ -28,13 +28,12 @@ def _vector(name: str, value: Any, length: int) -> tuple[float, ...]:
 
 @dataclass(frozen=True)
 class PlannerSettings:
-    """NMPC planner settings (paper §III-A/B, SPEC §3).
+    """NMPC planner settings (paper §III-A/B, SPEC §3; the reasoning per field: docs/planner.md).
 
     Attributes:
         horizon: N, number of stages (≥ 1; paper 14 static, 19 dynamic).
         dt: planner Euler step (s, > 0); the horizon spans N·dt seconds.
-        q_pose: Q = (q_x, q_y, q_θ) on the pose error (1/m², 1/m², 1/rad²); the heading
-            term is q_θ·2(1 − cos(θ − θ_g)).
+        q_pose: Q = (q_x, q_y, q_θ) on the pose error; heading term q_θ·2(1 − cos(θ − θ_g)).
         q_velocity: Q̄ = (q_v, q_ω) on the velocity (s²/m², s²/rad²).
         r_accel: R = (r_v, r_ω) on the acceleration (s⁴/m², s⁴/rad²).
         q_terminal_pose: Q_N on the terminal pose error (same units as q_pose).
@@ -44,85 +43,34 @@ class PlannerSettings:
         a_v_max: |a_v| limit (m/s², > 0), enforced exactly by projection.
         a_omega_max: |a_ω| limit (rad/s², > 0), enforced exactly by projection.
         robot_radius: robot disc radius for clearance and workspace (m, ≥ 0).
-        clearance_margin: extra distance (m, ≥ 0) the planned stage positions keep from
-            every obstacle disc: clearance is only enforced at the stage points, and between
-            them the relative chord of length L = (v_max + v_obs)·dt cuts into the disc by up
-            to r − √(r² − L²/4) (≈ 2 mm at 0.85 m/s, dt 0.1, r = 0.5 m); the tracking error
-            of the controller (≤ 6 mm measured in ppc-sim) and constraint_tolerance add to it.
-        clearance_closing_time: τ (s, ≥ 0): the clearance also grows by τ·max(0, ċ), ċ the
-            speed at which the planned robot closes on the predicted obstacle (m/s): a robot
-            that brakes later or slower than planned (torque limits, tracking lag) keeps
-            distance in proportion to the approach speed; 0 turns it off. It enters
-            smoothed (Huber, width 0.05 m/s) so the penalised cost stays C¹.
-        heading_weight_radius: σ (m, ≥ 0): every heading weight is scaled by σ²/(σ² + d²),
-            d the stage position's distance to the goal, so the heading counts where the
-            robot is at the goal (it turns in place there) and hardly on the way (a
-            short-horizon unicycle MPC that weighs the goal heading en route parks beside
-            the goal); 0 = the paper's constant weight.
+        clearance_margin: extra distance the stage positions keep from every obstacle (m, ≥ 0).
+        clearance_closing_time: τ: clearance grows by τ·max(0, closing speed) (s, ≥ 0; 0 = off).
+        heading_weight_radius: σ: heading weights × σ²/(σ² + d²), d to the goal (m, ≥ 0; 0 = off).
         workspace: (x_min, x_max, y_min, y_max) the robot disc must stay in (m), or None.
         tolerance: PANOC stop on ‖R_γ‖∞ = ‖u − T_γ(u)‖∞/γ (gradient units, > 0).
         max_iterations: cap on PANOC iterations per plan, summed over outer iterations (≥ 1).
         time_budget_s: wall-time budget of one plan (s, > 0).
         lbfgs_memory: L-BFGS memory length (≥ 1; used with direction 'lbfgs').
-        direction: PANOC's direction: 'gauss_newton' (Levenberg–Marquardt Gauss–Newton
-            step by a Riccati recursion, O(N): 20–250 iterations where L-BFGS took
-            1 000–5 800 in obstacle encounters; default) or 'lbfgs' (PANOC's quasi-Newton
-            direction on the fixed-point residual, memory lbfgs_memory; use it with
-            penalty_initial 100, penalty_cold_start 0 and penalty_restart 0, the values it
-            was tuned with).
-            The defaults meet every solve-time target of bench/planner_bench.py; L-BFGS
-            does not (docs/planner.md).
-        constraint_tolerance: accepted maximum violation of the penalised constraints
-            (m for clearance/workspace, m/s and rad/s for velocities; > 0).
-        penalty_initial: augmented-Lagrangian penalty c after a warm start relaxes (its
-            floor) and after an infeasible plan (> 0; 1e5: Gauss–Newton handles the stiff
-            penalty, and a soft one costs the long horizons outer iterations).
-        penalty_cold_start: c of a plan without warm start (0 = penalty_initial, else in
-            [penalty_initial, penalty_max]; 1e6: without warm multipliers a long horizon
-            then needs fewer outer iterations — paper_linear N = 150 p90 29 → 0.9 ms; 1e6
-            as the floor too deadlocked paper_static N = 15 in front of an obstacle).
-        penalty_restart: c of a plan that restarts from the fallback candidate the previous
-            plan published (after the 1st, 2nd, 4th, ... fallback in a row; no multipliers;
-            0 = penalty_initial, else in (0, penalty_max]). 1e4: from that feasible guess a
-            soft start keeps the plan out of the infeasible local minimum the replaced
-            iterate sat in; paper_linear N = 100 / 150, 14 closed loops each: at most 8
-            ticks over 12 ms per loop, against up to 37 when the iterate was continued.
-        penalty_growth: factor on c after an outer iteration that did not cut the ALM
-            criterion to a quarter (> 1).
+        direction: PANOC direction: 'gauss_newton' (Riccati, default) or 'lbfgs'.
+        constraint_tolerance: accepted violation of the penalised constraints (m, m/s, rad/s; > 0).
+        penalty_initial: ALM penalty c a warm start relaxes to, and after an infeasible plan (> 0).
+        penalty_cold_start: c of a plan without warm start (0 = penalty_initial; ≤ penalty_max).
+        penalty_restart: c of a plan restarted from the published fallback (0 = penalty_initial).
+        penalty_growth: factor on c after an outer iteration that did not quarter the ALM criterion.
         penalty_max: bound on c (≥ penalty_initial).
         multiplier_max: bound on every ALM multiplier (> 0).
-        max_outer_iterations: cap on ALM outer iterations per plan (≥ 1); running out with
-            a violation left reports ``infeasible``.
-        obstacle_model: 'constant_velocity', or 'constant_turn_rate' (uses a sixth obstacle
-            column, the turn rate in rad/s, when given).
-        goal_reset_distance: a goal that moves more than this (m, or its heading by more
-            than this in rad) drops the warm start (> 0).
-        cold_start: initial guess without a warm start: 'pursuit' (drive to the goal at the
-            limits, then turn: ``ocp_kernels.pursuit_guess``) or 'zero' (u = 0).
-        fallback_speed_violation: an unfinished plan over a speed limit by more than this
-            (m/s, rad/s; > 0) is replaced too; below it (and within fallback_violation on
-            clearance and workspace) the unfinished plan is used.
-        fallback_violation: a plan that did not converge and violates a constraint by more
-            than this (m, m/s or rad/s; > 0) is replaced by the least-violating fallback
-            candidate (shifted previous plan, braking, fleeing); below it the unfinished plan
-            is used. Default = constraint_tolerance's default (safest; measured: 0.01 let
-            N = 150 plans out of the time-limited start but gave 2 grazing collisions in
-            ppc-sim with a_v_max = 1).
-        detour_lookahead: (m, ≥ 0; 0 = no detour): a robot at rest farther than
-            park_radius from the goal whose plan does not move, with a static obstacle
-            within robot_radius + clearance_margin of the straight segment to the goal,
-            aims at the point this far along a grid route around the static obstacles
-            (docs/planner.md, detour).
-        park_staging_distance: L (m, ≥ 0; 0 = no parking escape): a robot at rest within
-            park_radius of the goal whose plan does not park it (docs/planner.md, parking
-            escape) tries a turn in place and, for a position error, a detour over the
-            staging pose goal ∓ L·(cos θ_g, sin θ_g), whichever is cheaper, then the goal.
-        park_radius: the escape acts within this distance of the goal (m, > 0).
-        park_tolerance: position error (m, > 0) of the plan's start up to which a stalled
-            plan is accepted; keep it below the goal tolerance by the tracking error.
-        park_heading_tolerance: the same for the heading error (rad, > 0; turn only).
-        park_rest_speed: |v| (m/s) and |ω| (rad/s) at or below which the start state is at
-            rest for the escape (> 0).
+        max_outer_iterations: cap on ALM outer iterations per plan (≥ 1; then ``infeasible``).
+        obstacle_model: 'constant_velocity' or 'constant_turn_rate' (sixth obstacle column, rad/s).
+        goal_reset_distance: a goal move beyond this (m, or rad of heading) drops the warm start.
+        cold_start: guess without warm start: 'pursuit' (drive to the goal, then turn) or 'zero'.
+        fallback_speed_violation: an unfinished plan this far over a speed limit is replaced (> 0).
+        fallback_violation: an unfinished plan violating by more is replaced by a fallback (> 0).
+        detour_lookahead: grid-route detour round static obstacles for a stalled plan (m; 0 = off).
+        park_staging_distance: L of the parking escape's staging poses goal ∓ L (m, ≥ 0; 0 = off).
+        park_radius: the parking escape acts within this distance of the goal (m, > 0).
+        park_tolerance: start position error up to which a stalled plan is accepted (m, > 0).
+        park_heading_tolerance: the same for the heading error (rad, > 0; turn in place only).
+        park_rest_speed: |v| (m/s) and |ω| (rad/s) at or below which the start is at rest (> 0).
     """
 
     horizon: int = 19

@@ -2,26 +2,14 @@
 
 Starts plant, obstacles, planner, controller and recorder, each its own process
 (``python -m <module> --ros-args --params-file <run>/params.yaml``) on a ROS_DOMAIN_ID no
-other run on this host uses, with localhost-only discovery (SPEC §10). Then:
-
-1. waits (bounded) until every node is up and every topic of the loop has its publishers and
-   subscribers (a probe node counts them);
-2. sends the goal on ``/goal_pose`` (transient local, repeated until the planner reports it);
-3. watches the true state the plant reports in its ``/diagnostics`` at the obstacle period
-   (:class:`DeliveryBudget`; not ``/odom``, which would cost a delivery every step) until the
-   goal is reached and the vehicle is parked, the time limit passes, a child dies, or a
-   collision is seen;
-4. stops every child: plant first, then the others, recorder last; each with SIGINT →
-   ≤ 5 s → SIGTERM → ≤ 3 s → SIGKILL, also when this script gets Ctrl-C/SIGTERM or raises
-   (children also carry PR_SET_PDEATHSIG, so they die with it even on SIGKILL); removes the
-   Fast DDS shared-memory files its children left;
-5. computes the summary from the recorded bag (``ppc_ros.metrics``) and prints it
-   (``--json`` for SPEC §6 JSON). Exit code 0 only when the goal was reached without collision.
+other run on this host uses, with localhost-only discovery (SPEC §10). Then.
 
 Modes: ``--lockstep`` (default; deterministic, the plant waits for each step's command and,
 on planning ticks, the trajectory; the run equals ``ppc-sim``) or ``--realtime [--rate R]``
 (the plant steps on a wall-clock timer scaled by R; the controller's deadline misses are
 reported).
+
+Details: docs/system.md, "Code notes".
 """
 
 from __future__ import annotations
@@ -149,20 +137,10 @@ class DeliveryBudget:
     """Which messages a run delivers per 10 ms step (docs/system.md, "delivery budget").
 
     Attributes:
-        viewer_divider: ``/cmd_vel``, ``/disturbance`` and ``/disturbance_estimate`` go out
-            on every n-th step only (stamps t_k with k mod n = 0): 5 → 20 Hz, which still
-            resolves the paper's slowest-changing signals (disturbance frequencies ≤ 0.4
-            rad/s) and the command's transients (ESO bandwidth 40 rad/s ≈ 6 Hz) in the
-            figures. 1 = every step. The choice is stored in the bag's metadata
-            (``ppc_ros.publish_dividers``).
-        watch: where the watcher reads the run's progress: ``'diagnostics'`` (the plant's
-            ``/diagnostics`` with the true state, published at the obstacle period: ≈0.3
-            deliveries per step to ppc-graph, counting the other nodes' diagnostics) or
-            ``'odom'`` (every ``/odom``: one delivery per step).
-        recorder_nice: nice increment of the recorder process (0 = none; > 0 lets the
-            loop's nodes go first on a busy host, the recorder's queue absorbs the delay).
-        pin_loop: put plant and controller (the per-step critical path) on the last CPU
-            and every other node on the remaining ones (needs ≥ 2 CPUs; else ignored).
+        viewer_divider: n: viewer-only topics go out on steps k with k mod n = 0 (1 = all).
+        watch: the watcher's progress source: ``'diagnostics'`` (the plant's) or ``'odom'``.
+        recorder_nice: nice increment of the recorder process (0 = none).
+        pin_loop: plant and controller on the last CPU, every other node on the rest.
 
     """
 
@@ -675,7 +653,7 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
         'publish_dividers': ','.join(f'{t}:{n}' for t, n in budget.dividers().items()),
         # every graph topic is subscribed at start-up (types known) and every publisher
         # here is reliable and volatile: discovery only watches for others (each pass
-        # queries the graph for all 16 topics, ≈5 ms of CPU)
+        # queries the graph for all 16 topics)
         'discovery_period': 1.0,
     }
     out = {

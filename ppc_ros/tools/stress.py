@@ -4,16 +4,10 @@ Usage::
 
     ppc-stress --count 200 --seed 0 [--jobs 2] [--out DIR] [--horizon paper|14,19,...]
 
-Scenario i of a run has seed S + i and is drawn by :func:`ppc_ros.stress.generate_scenario`
-(``ppc-stress --count 1 --seed S+i`` with the same generator options writes the identical
-YAML). Each is written to ``DIR/stress-<seed>.yaml`` and run with
-``ppc_ros.sim.run_scenario`` in a worker process (spawn); the report (stdout table,
-``DIR/report.json``, ``DIR/report.png``) gives the goal rate, collisions, the distributions
-of minimum clearance, time to goal, final errors and planner solve times, and every
-failure with its seed, YAML and replay command.
-
 Exit code 0 when the goal rate is at least ``--goal-rate`` and no run collided; 1
 otherwise; 2 on bad arguments.
+
+Details: docs/stress.md, "Code notes".
 """
 
 from __future__ import annotations

@@ -3,15 +3,19 @@
 Every key of ``config/planner.yaml`` / ``config/controller.yaml`` must be a declared
 parameter with the declared type (rclpy refuses an int for a double parameter), inside its
 declared range, and the files must build valid settings; structural values are read-only.
+Every node's parameter descriptors carry a one-line description (no prose, no measurement
+log): ``ros2 param describe`` prints a line, the reasoning lives in docs/.
 """
 
 from pathlib import Path
 
 import pytest
 import yaml
+from test_docstrings import log_reason
 
 from ppc_ros.control import ControllerSettings
-from ppc_ros.nodes import controller_node, planner_node
+from ppc_ros.nodes import controller_node, global_planner_node, planner_node, recorder_node
+from ppc_ros.nodes.common import descriptor_for
 from ppc_ros.nodes.settings_params import (
     docstring_attributes,
     settings_from_values,
@@ -19,8 +23,15 @@ from ppc_ros.nodes.settings_params import (
 )
 from ppc_ros.planning import PlannerSettings
 from ppc_ros.resources import config_path
+from sim_node import obstacle_node, plant_node
 
 ROOT = Path(__file__).resolve().parents[2]
+MAX_DESCRIPTION = 120
+ALL_SPECS = {
+    'planner': planner_node.SPECS, 'controller': controller_node.SPECS,
+    'global_planner': global_planner_node.SPECS, 'plant': plant_node.SPECS,
+    'obstacles': obstacle_node.SPECS, 'recorder': recorder_node.PARAMS,
+}
 NODES = [
     ('planner', planner_node, PlannerSettings, planner_node._PLANNER_KEYS),
     ('controller', controller_node, ControllerSettings, controller_node._CONTROLLER_KEYS),
@@ -98,3 +109,37 @@ def test_shipped_params_file_goes_first():
     assert out == ['planner', '--ros-args', '--params-file', path, '-p', 'x:=1']
     assert with_default_params_file(['planner'], 'planner') == \
         ['planner', '--ros-args', '--params-file', path]
+
+
+@pytest.mark.parametrize('node', sorted(ALL_SPECS))
+def test_every_descriptor_description_is_one_short_line(node):
+    assert ALL_SPECS[node]
+    for spec in ALL_SPECS[node]:
+        text = descriptor_for(spec).description
+        assert text.strip() and '\n' not in text, f'{node}.{spec.name}: {text!r}'
+        assert len(text) <= MAX_DESCRIPTION, f'{node}.{spec.name}: {len(text)} chars: {text!r}'
+        assert not log_reason(text), f'{node}.{spec.name}: {log_reason(text)}'
+
+
+@pytest.mark.parametrize('cls', [PlannerSettings, ControllerSettings])
+def test_settings_attribute_entries_are_one_line(cls):
+    """A continuation line would be dropped from the descriptor: there must be none."""
+    lines = cls.__doc__.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.strip() == 'Attributes:') + 1
+    entries = [line for line in lines[start:] if line.strip()]
+    indent = len(entries[0]) - len(entries[0].lstrip())
+    assert all(len(line) - len(line.lstrip()) == indent for line in entries), cls.__name__
+    assert len(entries) == len(docstring_attributes(cls)) == len(cls.__dataclass_fields__)
+
+
+def test_description_is_the_entry_first_line_only():
+    class Demo:
+        """Demo.
+
+        Attributes:
+            a: first line (m, > 0).
+                a continuation that is not part of the description.
+            b: other.
+        """
+
+    assert docstring_attributes(Demo) == {'a': 'first line (m, > 0).', 'b': 'other.'}
