@@ -22,7 +22,8 @@ Definitions (SI units; world frame ``odom``; times in s):
   goal, aligned to 0.005 rad and at rest on its wheels did not count as parked).
   ``time_to_goal_s`` = t_goal − t_0.
 * ``torque_saturation_fraction`` = share of torque samples with max(|τR|, |τL|) ≥
-  τ_max·(1 − 1e-9) (the applied torques are clipped exactly to ±τ_max).
+  τ_max·(1 − 1e-9) (the applied torques are clipped exactly to ±τ_max), over the samples
+  with known torques; None without any (a velocity base reports no wheel torques).
 * ``planner_solve_ms`` = {median, p90, max} of the planner's solve times (ms).
 """
 
@@ -251,8 +252,9 @@ def compute_summary(
         {'median': np.median, 'p90': lambda v: np.percentile(v, 90), 'max': np.max},
     )
     sat = None
-    if series.torque.shape[0]:
-        peak = np.max(np.abs(series.torque), axis=1)
+    known = series.torque[np.isfinite(series.torque).all(axis=1)]  # NaN: no wheel torques
+    if known.shape[0]:
+        peak = np.max(np.abs(known), axis=1)
         sat = float(np.mean(peak >= series.tau_max * (1.0 - 1e-9)))
     return {
         'scenario': series.scenario,

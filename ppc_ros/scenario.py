@@ -351,11 +351,15 @@ def _overrides(value: Any, path: str, module: str, cls: str) -> dict:
 
 
 def _plant(value: Any, path: str) -> dict:
-    """``{initial_velocity: [v m/s, ω rad/s], params: {VehicleParams field: value}}``."""
+    """The plant section: initial velocity, vehicle parameters, velocity-base limits.
+
+    ``{initial_velocity: [v m/s, ω rad/s], params: {VehicleParams field: value},
+    velocity_base: {VelocityBaseSettings field: value}}`` (the last for ``sim.base: velocity``).
+    """
     if value is None:
         return {}
     d = _mapping(value, path)
-    _check_keys(d, path, (), ('initial_velocity', 'params'))
+    _check_keys(d, path, (), ('initial_velocity', 'params', 'velocity_base'))
     out: dict[str, Any] = {}
     if 'initial_velocity' in d:
         out['initial_velocity'] = _vector(d['initial_velocity'], f'{path}.initial_velocity', 2)
@@ -368,6 +372,15 @@ def _plant(value: Any, path: str) -> dict:
         except (TypeError, ValueError) as exc:
             raise ConfigError(f'{path}.params: {exc}') from None
         out['params'] = params
+    if 'velocity_base' in d:
+        from sim_node.velocity_plant import VelocityBaseSettings
+
+        base = dict(_mapping(d['velocity_base'], f'{path}.velocity_base'))
+        try:
+            VelocityBaseSettings.from_dict(base)
+        except ValueError as exc:
+            raise ConfigError(f'{path}.velocity_base: {exc}') from None
+        out['velocity_base'] = base
     return out
 
 

@@ -64,6 +64,9 @@ __all__ = [
 TS_NS = 10_000_000
 """Control period Ts = 0.01 s in integer nanoseconds (the plant's step)."""
 
+BASES = ('torque', 'velocity')
+"""What the plant takes: wheel torques, or a velocity command (``sim.base``)."""
+
 DETERMINISTIC_BUDGET_S = 10.0
 """Planner wall-time budget (s) of deterministic runs: far above any solve's duration."""
 
@@ -89,6 +92,9 @@ class SimOptions:
             inputs (the same for ``ppc-graph --lockstep``, which therefore equals this loop
             even on a loaded host). False keeps the configured budget (what a real-time
             graph has).
+        base: ``torque`` (the skid-slip plant driven by wheel torques) or ``velocity`` (the
+            unicycle-with-slip plant of ``sim_node.velocity_plant`` driven by the
+            controller's ``cmd_vel`` output, fed back the ``/odom`` pose and twist).
 
     """
 
@@ -98,8 +104,12 @@ class SimOptions:
     stop_at_goal: bool = True
     stop_on_collision: bool = True
     deterministic: bool = True
+    base: str = 'torque'
 
     def __post_init__(self) -> None:
+        if self.base not in BASES:
+            raise ConfigError(f'sim.base: expected one of {", ".join(BASES)}, got '
+                              f'{self.base!r}')
         for name in ('planner_rate_hz', 'obstacle_rate_hz'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -387,6 +397,8 @@ class Components:
         controller_settings: ``ControllerSettings``.
         disturbance: the plant's slip/skid/τd profile.
         obstacles: obstacle models.
+        velocity_base: the velocity-base plant's limits (scenario ``plant.velocity_base``;
+            used with ``options.base == 'velocity'``).
 
     """
 
@@ -399,24 +411,27 @@ class Components:
     controller_settings: Any
     disturbance: Any
     obstacles: list
+    velocity_base: Any = None
 
 
-def shipped_settings(node: str, cls: type) -> dict[str, Any]:
-    """Fields of ``cls`` set in the shipped ``config/<node>.yaml`` (the nodes' base layer).
+def shipped_settings(file: str, cls: type, node: str | None = None) -> dict[str, Any]:
+    """Fields of ``cls`` set in the shipped ``config/<file>.yaml`` (the nodes' base layer).
 
     The nodes load that file before any user file or ``-p`` override (``ppc-tune`` writes
     its gains there), so the in-process loop starts from the same values. Lists become
-    tuples; an empty list is None (how a node declares an unset optional vector).
+    tuples; an empty list is None (how a node declares an unset optional vector). ``node``
+    is the file's node key (default: ``file``).
     """
-    return shipped_parameters(node, {f.name for f in fields(cls)})
+    return shipped_parameters(file, {f.name for f in fields(cls)}, node)
 
 
-def shipped_parameters(node: str, names) -> dict[str, Any]:
-    """The parameters ``names`` set in the shipped ``config/<node>.yaml`` (see above)."""
+def shipped_parameters(file: str, names, node: str | None = None) -> dict[str, Any]:
+    """The parameters ``names`` set in the shipped ``config/<file>.yaml`` (see above)."""
     from ppc_ros.resources import config_path
 
+    node = file if node is None else node
     try:
-        path = config_path(f'{node}.yaml')
+        path = config_path(f'{file}.yaml')
     except (FileNotFoundError, OSError):
         return {}
     if not path.is_file():
@@ -467,6 +482,7 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
     from ppc_ros.planning_supervisor import PlanningPolicy
     from sim_node.disturbance import disturbance_from_spec
     from sim_node.obstacles import load_obstacles
+    from sim_node.velocity_plant import VelocityBaseSettings
 
     sc, opts = apply_overrides(_load(scenario), overrides or {})
     try:
@@ -479,6 +495,8 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
     if opts.deterministic:
         planner_dict['time_budget_s'] = DETERMINISTIC_BUDGET_S
     controller_dict = shipped_settings('controller', ControllerSettings)
+    if opts.base == 'velocity':
+        controller_dict.update(velocity_base_controller_settings())
     controller_dict.update(sc.controller)
     try:
         planner_settings = PlannerSettings.from_dict(planner_dict)
@@ -494,15 +512,23 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
         controller_settings = ControllerSettings.from_dict(controller_dict)
     except ValueError as exc:
         raise ConfigError(f'controller: {exc}') from None
+    want = 'cmd_vel' if opts.base == 'velocity' else 'torque'
+    if controller_settings.output != want:
+        raise ConfigError(f'controller.output: {controller_settings.output!r} does not fit '
+                          f'sim.base {opts.base!r} (needs {want!r})')
     tol = dict(sc.goal_tolerance)
     unknown = sorted(set(tol) - {'position_m', 'heading_rad'})
     if unknown:
         raise ConfigError(f'unknown goal_tolerance key(s) {", ".join(unknown)}; '
                           'known: heading_rad, position_m')
-    plant_keys = sorted(set(sc.plant) - {'initial_velocity', 'params'})
+    plant_keys = sorted(set(sc.plant) - {'initial_velocity', 'params', 'velocity_base'})
     if plant_keys:
         raise ConfigError(f'unknown plant key(s) {", ".join(plant_keys)}; '
-                          'known: initial_velocity, params')
+                          'known: initial_velocity, params, velocity_base')
+    try:
+        velocity_base = VelocityBaseSettings.from_dict(sc.plant.get('velocity_base'))
+    except ValueError as exc:
+        raise ConfigError(f'plant.velocity_base: {exc}') from None
     try:
         disturbance = disturbance_from_spec(dict(sc.disturbance))
     except ValueError as exc:
@@ -517,7 +543,19 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
         controller_settings=controller_settings,
         disturbance=disturbance,
         obstacles=load_obstacles(sc.obstacles),
+        velocity_base=velocity_base,
     )
+
+
+def velocity_base_controller_settings() -> dict[str, Any]:
+    """The controller settings a velocity base layers over ``config/controller.yaml``.
+
+    ``output: cmd_vel``, then the fields set in the shipped ``config/controller_velocity.yaml``.
+    """
+    from ppc_ros.control import ControllerSettings
+
+    return {'output': 'cmd_vel', **shipped_settings('controller_velocity', ControllerSettings,
+                                                    node='controller')}
 
 
 def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
@@ -536,12 +574,15 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     from ppc_ros.tracking_supervisor import TrackingSupervisor, reference_through_wire
     from sim_node.obstacles import obstacle_array
     from sim_node.plant import Plant
+    from sim_node.velocity_plant import VelocityPlant
 
     c = build(scenario, overrides)
     sc, opts = c.scenario, c.options
     wall0 = time.perf_counter()
 
-    plant = Plant(c.plant_params, c.disturbance)
+    velocity_base = opts.base == 'velocity'
+    plant = (VelocityPlant(c.velocity_base, c.disturbance, c.plant_params) if velocity_base
+             else Plant(c.plant_params, c.disturbance))
     v0, w0 = sc.plant.get('initial_velocity', (0.0, 0.0))
     state = plant.reset(pose=tuple(float(v) for v in sc.start), velocity=(v0, w0), t=0.0)
     planning = PlanningSupervisor(NmpcPlanner(c.planner_settings), c.planner_settings,
@@ -618,7 +659,10 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
             plans.append(decision)
             if decision.plan is not None:
                 tracking.set_reference(reference_through_wire(decision.plan, t_ns))
-        out = tracking.step(t, pose, wv_in)  # /plant_state: pose as is
+        if velocity_base:  # /odom: pose (heading through the quaternion) and (vx, ωz)
+            out = tracking.step(t, pose_in, (float(tw[0]), float(tw[2])))
+        else:
+            out = tracking.step(t, pose, wv_in)  # /plant_state: pose as is
         if out.watchdog == 'tracking':
             rp_a[k] = recorder.ref_pose
             rv_a[k] = recorder.ref_velocity
@@ -626,9 +670,12 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
         tc_a[k] = tau
         cv_a[k] = out.cmd_velocity
         de_a[k] = out.disturbance_estimate
-        if wire:
-            tau = wire_torque(p_nom, p_true, float(tau[0]), float(tau[1]))
-        state = plant.step(tau, TS_NS * 1e-9)
+        if velocity_base:  # /cmd_vel carries (v_c, ω_c) as float64: exact
+            state = plant.step(out.cmd_velocity, TS_NS * 1e-9)
+        else:
+            if wire:
+                tau = wire_torque(p_nom, p_true, float(tau[0]), float(tau[1]))
+            state = plant.step(tau, TS_NS * 1e-9)
         k += 1
     n = k + 1
     arrays = {name: arr[:n] for name, arr in s.items()}
@@ -658,16 +705,20 @@ def _mission(sc):
     return Mission.from_scenario(sc, sc.route, sc.cost_layer)
 
 
-def run_scenario(scenario, return_series: bool = False, **overrides: Any):
+def run_scenario(scenario, return_series: bool = False, base: str | None = None,
+                 **overrides: Any):
     """Run ``scenario`` (shipped name, YAML path or Scenario) in-process; SPEC §9.
 
     Overrides are ``section={field: value}`` (``planner={'horizon': 30}``), dotted keys
-    (``**{'planner.horizon': 30}``) or scalars (``time_limit_s=60``).
+    (``**{'planner.horizon': 30}``) or scalars (``time_limit_s=60``). ``base`` is
+    ``sim.base`` (``'torque'``, the default, or ``'velocity'``).
 
     Returns:
         the SPEC §6 summary dict, or ``(summary, series)`` with ``return_series=True``.
 
     """
+    if base is not None:
+        overrides = {**overrides, 'sim.base': base}
     result = simulate(scenario, overrides)
     if return_series:
         return result.summary, result.series

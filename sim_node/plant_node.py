@@ -41,6 +41,17 @@ valid command is kept; a wheel torque beyond ``tau_max`` is clipped to it and lo
 The per-wheel torque disturbance τd itself is a closed-form function of the
 ``disturbance.*`` parameters (``sim_node.disturbance``); it is also reported in
 ``/diagnostics`` and in ``PlantState.disturbance_torque`` of the in-process plant.
+
+``base: velocity``: the plant is the unicycle with slip of ``sim_node.velocity_plant`` (a
+base with its own velocity loop, limits ``velocity_base.*``) and takes
+``geometry_msgs/Twist`` on ``cmd_vel_topic`` (linear.x = v, angular.z = ω) instead of
+``/wheel_torque``. A Twist has no stamp: in lockstep the first Twist that arrives while the
+plant waits at t_k is the command of step k (the controller answers each state once, in
+order); in real time a Twist counts as stamped at the plant time it arrives. Its deadman
+commands zero velocity (the base decelerates within its acceleration limits; ``deadman``
+and ``deadman_brake_time`` are the torque base's). ``/odom``, ``/plant_state`` and
+``/clock`` are as above; ``/joint_states`` has no efforts, ``/disturbance`` is not published
+(no wheel torques, so no lumped disturbance).
 """
 
 from __future__ import annotations
@@ -52,7 +63,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -64,7 +75,11 @@ from sensor_msgs.msg import JointState
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
 from ppc_ros.conversions.state import joint_state_cdr, odometry_cdr, plant_state_cdr
 from ppc_ros.conversions.time import clock_cdr
-from ppc_ros.conversions.wrench import body_wrench_cdr, wheel_torques_from_cdr
+from ppc_ros.conversions.wrench import (
+    body_wrench_cdr,
+    velocity_command_from_cdr,
+    wheel_torques_from_cdr,
+)
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
 from ppc_ros.nodes.common import KeyedWarnings, ParameterError, ParamSpec, parse_help, run_node
@@ -78,6 +93,7 @@ from sim_node.disturbance import (
     parameters_to_spec,
 )
 from sim_node.plant import Plant, PlantState
+from sim_node.velocity_plant import VelocityBaseSettings, VelocityPlant
 
 NAME = 'plant'
 SUMMARY = (
@@ -141,6 +157,23 @@ def _disturbance_specs() -> list[ParamSpec]:
     return specs
 
 
+_VELOCITY_BASE = {  # VelocityBaseSettings field: (description, unit)
+    'accel_v_max': ('velocity base: |dv/dt| limit (default: the torque-limited 2 tau_max / '
+                    '(r m_e))', 'm/s^2'),
+    'accel_omega_max': ('velocity base: |domega/dt| limit (default: the torque-limited '
+                        '2 b tau_max / (r I_e))', 'rad/s^2'),
+    'v_max': ('velocity base: |v| command limit', 'm/s'),
+    'omega_max': ('velocity base: |omega| command limit', 'rad/s'),
+    'bandwidth': ('velocity base: rate of its velocity loop for small errors', '1/s'),
+}
+
+
+def _velocity_base_specs() -> list[ParamSpec]:
+    defaults = VelocityBaseSettings()
+    return [ParamSpec(f'velocity_base.{k}', getattr(defaults, k), desc, unit, 1e-9, 1e6,
+                      read_only=True) for k, (desc, unit) in _VELOCITY_BASE.items()]
+
+
 def _vehicle_specs() -> list[ParamSpec]:
     defaults = VehicleParams()
     return [
@@ -154,6 +187,11 @@ SPECS = [
     ParamSpec('mode', 'realtime', 'realtime: step on a wall-clock timer scaled by rate; '
               'lockstep: step k only once the /wheel_torque stamped t_k has arrived',
               choices=('realtime', 'lockstep'), read_only=True),
+    ParamSpec('base', 'torque', 'torque: the skid-slip plant driven by /wheel_torque; '
+              'velocity: a unicycle with slip tracking the Twist on cmd_vel_topic within '
+              'velocity_base.*', choices=('torque', 'velocity'), read_only=True),
+    ParamSpec('cmd_vel_topic', 'cmd_vel', 'base velocity: the Twist command topic',
+              read_only=True),
     ParamSpec('rate', 1.0, 'realtime mode: sim seconds per wall second (1.0 = wall clock, '
               '5.0 = five times faster)', '', 0.01, 1000.0),
     ParamSpec('control_period', 0.01, 'plant step Ts; step k is at t_k = k*Ts', 's', 1e-4,
@@ -184,6 +222,7 @@ SPECS = [
     ParamSpec('tau_max', 10.0, 'per-wheel torque saturation |tau| <= tau_max', 'N*m', 1e-6,
               1e6, read_only=True),
     *_vehicle_specs(),
+    *_velocity_base_specs(),
     *_disturbance_specs(),
     ParamSpec('odom_frame', 'odom', 'world frame of /odom', read_only=True),
     ParamSpec('base_frame', 'base_link', 'body frame: /odom child, /wheel_torque and '
@@ -207,6 +246,15 @@ def _check_cross(values: dict[str, Any]) -> str:
                 return (f"parameter '{name}': must be 1 in lockstep mode (the controller "
                         f'answers every state), got {values[name]}')
     return ''
+
+
+def velocity_base_from_values(values: dict[str, Any]) -> VelocityBaseSettings:
+    """VelocityBaseSettings from the ``velocity_base.*`` parameters (ParameterError)."""
+    try:
+        return VelocityBaseSettings(**{k: values[f'velocity_base.{k}'] for k in _VELOCITY_BASE})
+    except ConfigError as exc:
+        field = str(exc).split(':')[0].replace('VelocityBaseSettings.', '')
+        raise ParameterError(f'parameter {"velocity_base." + field!r}: {exc}') from None
 
 
 def vehicle_from_values(values: dict[str, Any]) -> VehicleParams:
@@ -237,7 +285,12 @@ class PlantNode(Node):
         self._params = params
         self._ts = float(v['control_period'])
         self._ts_ns = int(round(self._ts * _NS))
-        self._plant = Plant(params, disturbance, max_substep=self._ts / v['substeps'])
+        self._velocity_base = v['base'] == 'velocity'
+        substep = self._ts / v['substeps']
+        self._plant = (VelocityPlant(velocity_base_from_values(v), disturbance, params, substep)
+                       if self._velocity_base else Plant(params, disturbance, substep))
+        self._command_topic = (v['cmd_vel_topic'] if self._velocity_base
+                               else 'wheel_torque')
         pose = (v['initial_x'], v['initial_y'], v['initial_theta'])
         velocity = (v['initial_v'], v['initial_omega'])
         self._plant.step((0.0, 0.0), self._ts)  # compile (or load the numba cache) now
@@ -272,8 +325,12 @@ class PlantNode(Node):
         self._state_pub = self.create_publisher(JointState, 'plant_state', reliable)
         self._dist_pub = self.create_publisher(WrenchStamped, 'disturbance', reliable)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
-        self.create_subscription(WrenchStamped, 'wheel_torque', self._on_command, reliable,
-                                 raw=True)
+        if self._velocity_base:
+            self.create_subscription(Twist, self._command_topic, self._on_twist, reliable,
+                                     raw=True)
+        else:
+            self.create_subscription(WrenchStamped, 'wheel_torque', self._on_command,
+                                     reliable, raw=True)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self._lockstep:
             check = min(0.05, v['lockstep_timeout'] / 4, v['startup_republish_period'] / 2)
@@ -285,7 +342,7 @@ class PlantNode(Node):
         self._publish(self._state, force=True)
         self.get_logger().info(
             f'plant ready: mode={v["mode"]} Ts={self._ts} s substeps={v["substeps"]} '
-            f'disturbance={disturbance.profile}'
+            f'disturbance={disturbance.profile} base={v["base"]}'
             + ('' if self._lockstep else f' rate={v["rate"]}')
         )
 
@@ -351,6 +408,24 @@ class PlantNode(Node):
             if self.context.ok():
                 raise
 
+    def _on_twist(self, data: bytes) -> None:
+        """A velocity command: the command of the step the plant is at (a Twist has no stamp)."""
+        try:
+            cmd = velocity_command_from_cdr(data)
+        except InputError as exc:
+            self._rejected += 1
+            self._warn(f'/{self._command_topic} rejected (last valid command kept): {exc}')
+            return
+        self._accept(cmd, self._t_ns)
+        self._started = True
+        if not self._lockstep:
+            return
+        try:
+            self._advance()
+        except Exception:
+            if self.context.ok():  # see _on_command
+                raise
+
     def _clip(self, tau: np.ndarray, stamp: int) -> np.ndarray:
         """Log (throttled) and count wheel torques beyond ±tau_max (past wire rounding).
 
@@ -376,7 +451,7 @@ class PlantNode(Node):
         now = time.monotonic()
         if not self._started:
             if now - self._last_publish_wall >= self._values['startup_republish_period']:
-                self.get_logger().info('lockstep: waiting for the first /wheel_torque '
+                self.get_logger().info(f'lockstep: waiting for the first /{self._command_topic} '
                                        f'stamped {self._t_ns * 1e-9:.3f} s',
                                        throttle_duration_sec=5.0)
                 self._publish(self._state, force=True)
@@ -384,7 +459,8 @@ class PlantNode(Node):
         waited = now - self._wait_start
         if waited > self._values['lockstep_timeout']:
             self._timeouts += 1
-            self._warn(f'lockstep: no /wheel_torque stamped {self._t_ns * 1e-9:.3f} s after '
+            self._warn(f'lockstep: no /{self._command_topic} stamped '
+                       f'{self._t_ns * 1e-9:.3f} s after '
                        f'{waited:.2f} s: stepping with the deadman policy '
                        f'({self._timeouts} timeouts so far)')
             self._advance()
@@ -396,11 +472,13 @@ class PlantNode(Node):
         if fresh != (not self._deadman):
             self._deadman = not fresh
             if self._deadman and self._cmd_t_ns is not None:
-                self._warn(f'deadman: no valid /wheel_torque for more than '
-                           f'{self._values["command_timeout"]} s: {self._values["deadman"]}',
-                           'deadman')
+                policy = 'zero velocity' if self._velocity_base else self._values['deadman']
+                self._warn(f'deadman: no valid /{self._command_topic} for more than '
+                           f'{self._values["command_timeout"]} s: {policy}', 'deadman')
         if fresh:
             return self._cmd
+        if self._velocity_base:
+            return (0.0, 0.0)
         return deadman_torque(self._values['deadman'], self._params,
                               self._state.wheel_velocity, self._values['deadman_brake_time'])
 
@@ -410,8 +488,9 @@ class PlantNode(Node):
             return
         now = time.monotonic()
         if now - self._last_publish_wall >= self._values['startup_republish_period']:
-            self.get_logger().info('realtime: waiting for the first /wheel_torque stamped '
-                                   f'{self._t_ns * 1e-9:.3f} s', throttle_duration_sec=5.0)
+            self.get_logger().info(f'realtime: waiting for the first /{self._command_topic} '
+                                   f'stamped {self._t_ns * 1e-9:.3f} s',
+                                   throttle_duration_sec=5.0)
             self._publish(self._state, force=True)
 
     def _advance(self) -> None:
@@ -437,9 +516,10 @@ class PlantNode(Node):
         if force or k % v['clock_divider'] == 0:
             self._clock_pub.publish(clock_cdr(t_ns))
         if force or k % v['joint_states_divider'] == 0:
-            self._js_pub.publish(joint_state_cdr(t_ns, state.wheel_velocity,
-                                                 state.applied_torque, self._params))
-        if force or k % v['disturbance_divider'] == 0:
+            self._js_pub.publish(joint_state_cdr(
+                t_ns, state.wheel_velocity,
+                None if self._velocity_base else state.applied_torque, self._params))
+        if not self._velocity_base and (force or k % v['disturbance_divider'] == 0):
             self._dist_pub.publish(body_wrench_cdr(t_ns, state.lumped_disturbance,
                                                    self._base_frame))
         self._last_publish_wall = time.monotonic()

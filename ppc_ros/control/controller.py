@@ -2,7 +2,9 @@
 
 One call of :meth:`TrackingController.step` per control period Ts (SPEC §4, paper Fig. 2).
 The whole step runs in one compiled kernel (:func:`kernels.controller_step`) over a
-preallocated workspace; this class owns the settings and the workspace.
+preallocated workspace; this class owns the settings and the workspace. With
+``output = 'cmd_vel'`` the step is the EPKC alone (:func:`kernels.velocity_command_step`):
+the command û_c for a base with its own velocity loop, zero torque.
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ def _vector(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
 
 
 class TrackingController:
-    """EPKC + dynamic controller + ESO (paper §III-C, III-D).
+    """EPKC + dynamic controller + ESO (paper §III-C, III-D), or the EPKC alone (``cmd_vel``).
 
     Args:
         settings: gains and limits (defaults: :class:`ControllerSettings`).
@@ -91,6 +93,8 @@ class TrackingController:
             a_mu, s.skid_lever_gain, s.skid_crab_speed, s.skid_lever_leak, s.skid_lever_cross_gain,
             a_ff, l1c, l2c,
         )
+        self._kernel = (kernels.velocity_command_step if s.output == 'cmd_vel'
+                        else kernels.controller_step)
         self.reset()
 
     @property
@@ -114,7 +118,8 @@ class TrackingController:
 
         Args:
             pose: measured pose X = (x, y, θ) in ``odom`` (m, m, rad).
-            wheel_velocity: encoder-derived Ω = (v, ω) (m/s, rad/s).
+            wheel_velocity: encoder-derived Ω = (v, ω) (m/s, rad/s); with ``cmd_vel`` it
+                enters only dû_c/dt and δ (reported), not the command.
             ref_pose: reference pose Xr at this instant.
             ref_velocity: reference Ω_r = (v_r, ω_r).
             ref_accel: reference acceleration (a_v, a_ω) (m/s², rad/s²).
@@ -123,7 +128,7 @@ class TrackingController:
             InputError: wrong shape or a NaN/inf entry (the state is left unchanged).
 
         """
-        status = kernels.controller_step(
+        status = self._kernel(
             _vector('pose', pose, 3), _vector('wheel_velocity', wheel_velocity, 2),
             _vector('ref_pose', ref_pose, 3), _vector('ref_velocity', ref_velocity, 2),
             _vector('ref_accel', ref_accel, 2), self._params, self._state, self._out)

@@ -230,6 +230,36 @@ def lever_update(lever, residual, e2, vr, wr, gamma, beta, eps_v, k_l, ts):
 
 
 @njit(cache=True)
+def skid_update(pose, e2, e3, vr, wr, params, state):
+    """Skid observer and lever of one period; returns (e1*, e3*, e3 − e3* wrapped).
+
+    μ̂ += a_μ (μ_meas − μ̂) from the previous and this pose (:func:`skid_measurement`);
+    the offsets of :func:`skid_offsets` and the lever step of :func:`lever_update`. With
+    a_μ = 0 the offsets are zero and e3 is returned as is. Reads the initialised flag
+    state[6] (first step: μ̂ = e1* = 0) but does not set it.
+    """
+    ts = params[7]
+    if state[6] == 0.0:
+        state[16] = 0.0
+        state[17] = 0.0
+    else:
+        meas = skid_measurement(state[13], state[14], state[15], pose[0], pose[1], pose[2], ts)
+        state[16] += params[15] * (meas - state[16])
+    state[13] = pose[0]
+    state[14] = pose[1]
+    state[15] = pose[2]
+    lever = state[17]
+    e3s = 0.0
+    e3c = e3
+    if params[15] > 0.0:
+        e3s, residual = skid_offsets(state[16], lever, vr, wr, params[17])
+        state[17] = lever_update(lever, residual, e2, vr, wr, params[16], params[18],
+                                 params[17], params[19], ts)
+        e3c = wrap_angle(e3 - e3s)
+    return lever, e3s, e3c
+
+
+@njit(cache=True)
 def _all_finite(a) -> bool:
     for i in range(a.shape[0]):
         if not math.isfinite(a[i]):
@@ -271,23 +301,7 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
     l2 = params[14]
     vr = ref_vel[0]
     wr = ref_vel[1]
-    if state[6] == 0.0:
-        state[16] = 0.0
-        state[17] = 0.0
-    else:
-        meas = skid_measurement(state[13], state[14], state[15], pose[0], pose[1], pose[2], ts)
-        state[16] += params[15] * (meas - state[16])
-    state[13] = pose[0]
-    state[14] = pose[1]
-    state[15] = pose[2]
-    lever = state[17]
-    e3s = 0.0
-    e3c = e3
-    if params[15] > 0.0:
-        e3s, residual = skid_offsets(state[16], lever, vr, wr, params[17])
-        state[17] = lever_update(lever, residual, e2, vr, wr, params[16], params[18],
-                                 params[17], params[19], ts)
-        e3c = wrap_angle(e3 - e3s)
+    lever, e3s, e3c = skid_update(pose, e2, e3, vr, wr, params, state)
     av = ref_acc[0]
     aw = ref_acc[1]
     vc, wc, dvc, dwc = epkc(e1 - lever, e2, e3c, vr, wr, av, aw, v, w,
@@ -344,6 +358,46 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
     out[6] = dv
     out[7] = dw
     out[8] = 1.0 if sat else 0.0
+    out[9] = dvc
+    out[10] = dwc
+    out[11] = e1
+    out[12] = e2
+    out[13] = e3
+    out[14] = state[16]
+    out[15] = lever
+    out[16] = e3s
+    return STATUS_OK
+
+
+@njit(cache=True)
+def velocity_command_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out) -> int:
+    """One period of the kinematic controller alone (``output: cmd_vel``); fills ``out``.
+
+    The same skid offsets (:func:`skid_update`) and EPKC (:func:`epkc`) as
+    :func:`controller_step`, so û_c is the command that step computes from the same inputs;
+    no ESO, command observer or torque law runs. ``out`` as :func:`controller_step`'s with
+    τ = 0, M0·ẑ = 0, not saturated, and the analytic dû_c/dt in slots 9, 10. Returns
+    STATUS_OK, or STATUS_NON_FINITE (touching neither ``state`` nor ``out``).
+    """
+    if not (_all_finite(pose) and _all_finite(omega) and _all_finite(ref_pose)
+            and _all_finite(ref_vel) and _all_finite(ref_acc)):
+        return STATUS_NON_FINITE
+    e1, e2, e3 = body_error(pose[0], pose[1], pose[2], ref_pose[0], ref_pose[1], ref_pose[2])
+    vr = ref_vel[0]
+    wr = ref_vel[1]
+    lever, e3s, e3c = skid_update(pose, e2, e3, vr, wr, params, state)
+    state[6] = 1.0
+    vc, wc, dvc, dwc = epkc(e1 - lever, e2, e3c, vr, wr, ref_acc[0], ref_acc[1], omega[0],
+                            omega[1], params[0], params[1], params[2], params[3])
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = vc
+    out[3] = wc
+    out[4] = 0.0
+    out[5] = 0.0
+    out[6] = omega[0] - vc
+    out[7] = omega[1] - wc
+    out[8] = 0.0
     out[9] = dvc
     out[10] = dwc
     out[11] = e1

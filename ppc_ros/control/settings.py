@@ -42,6 +42,10 @@ MAX_ESO_BANDWIDTH_TIMES_PERIOD = 2.0
 # K·Ts ≥ 1 would overshoot a velocity error within one ZOH period (deadbeat or worse).
 MAX_VELOCITY_GAIN_TIMES_PERIOD = 1.0
 
+#: What the controller commands: ``torque`` (EPKC → torque law with ESO → wheel torques) or
+#: ``cmd_vel`` (the EPKC's û_c = (v_c, ω_c) for a base that runs its own velocity loop).
+OUTPUTS = ('torque', 'cmd_vel')
+
 
 @dataclass(frozen=True)
 class ControllerSettings:
@@ -81,6 +85,9 @@ class ControllerSettings:
             derivative.
         command_observer_bandwidth: bandwidth (rad/s) of the command observer ŵ on û_c;
             0 = the ESO's ``eso_bandwidth``.
+        output: ``torque`` (wheel torques from the torque law and ESO) or ``cmd_vel`` (the
+            EPKC's (v_c, ω_c) alone, for a velocity-controlled base; the torque loop, the
+            ESO and the command observer do not run and their gains are unused).
 
     """
 
@@ -103,10 +110,14 @@ class ControllerSettings:
     skid_lever_cross_gain: float = 0.5
     feedforward_time_constant: float = 0.0
     command_observer_bandwidth: float = 0.0
+    output: str = 'torque'
 
     def __post_init__(self) -> None:
         if not isinstance(self.use_eso, bool):
             raise ConfigError(f'ControllerSettings.use_eso: expected a bool, got {self.use_eso!r}')
+        if self.output not in OUTPUTS:
+            raise ConfigError(f'ControllerSettings.output: expected one of '
+                              f'{", ".join(OUTPUTS)}, got {self.output!r}')
         for name, (low, high, low_inclusive) in PARAMETER_RANGES.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):

@@ -9,8 +9,8 @@ Wire format:
   truth: covariances are zero.
 * ``/joint_states``: names ``right_wheel_joint``, ``left_wheel_joint``; velocity = wheel
   rates (φ̇R, φ̇L) rad/s from ``model.velocity_to_wheel_rates(Ω)``; effort = applied
-  (saturated) wheel torques (τR, τL) N·m; position empty (the plant does not track wheel
-  angles).
+  (saturated) wheel torques (τR, τL) N·m, empty from a velocity base (no torques known);
+  position empty (the plant does not track wheel angles).
 * ``/plant_state`` (sensor_msgs/JointState; the controller's one input per step in
   ``ppc-graph``, so the per-step critical path carries one message instead of two): the
   ``/odom`` pose and twist and the ``/joint_states`` wheel values in one message. Joints
@@ -159,20 +159,22 @@ def odometry_to_arrays(
 def joint_state_msg(
     t_ns: int,
     wheel_velocity: NDArray[np.float64],
-    applied_torque: NDArray[np.float64],
+    applied_torque: NDArray[np.float64] | None,
     params: VehicleParams,
     out: JointState | None = None,
 ) -> JointState:
     """JointState at ``t_ns``: wheel rates from Ω = (v, ω), efforts = (τR, τL).
 
-    ``out``: a message to fill and return instead of a new one.
+    ``applied_torque`` None: no efforts (a velocity base). ``out``: a message to fill and
+    return instead of a new one.
     """
     msg = JointState() if out is None else out
     _set_stamp(msg.header.stamp, t_ns)
     msg.name = list(WHEEL_JOINTS)
     msg.velocity = list(velocity_to_wheel_rates(params, float(wheel_velocity[0]),
                                                 float(wheel_velocity[1])))
-    msg.effort = [float(applied_torque[0]), float(applied_torque[1])]
+    msg.effort = ([] if applied_torque is None
+                  else [float(applied_torque[0]), float(applied_torque[1])])
     return msg
 
 
@@ -302,18 +304,24 @@ _JOINT_STATE_HEAD = _joint_names_cdr('', WHEEL_JOINTS, 0)  # position: empty
 def joint_state_cdr(
     t_ns: int,
     wheel_velocity: NDArray[np.float64],
-    applied_torque: NDArray[np.float64],
+    applied_torque: NDArray[np.float64] | None,
     params: VehicleParams,
 ) -> bytes:
-    """Serialised JointState, the bytes ``serialize_message(joint_state_msg(...))`` gives."""
+    """Serialised JointState, the bytes ``serialize_message(joint_state_msg(...))`` gives.
+
+    ``applied_torque`` None: no effort values (a velocity base knows no wheel torques).
+    """
     names = _JOINT_STATE_HEAD
     rate_r, rate_l = velocity_to_wheel_rates(params, float(wheel_velocity[0]),
                                              float(wheel_velocity[1]))
     pos = 8 + len(names)  # velocity count at pos (4-aligned), then 8-aligned values
     gap = bytes(pad(pos + 4, 8))
+    head = (ENCAP_LE, stamp_bytes(t_ns), names, b'\x02\x00\x00\x00', gap,
+            struct.pack('<2d', rate_r, rate_l))
+    if applied_torque is None:
+        return b''.join((*head, bytes(8)))  # empty effort: count 0, padding as rclpy
     # effort count after 16 bytes of velocity: same alignment as the velocity count
-    return b''.join((ENCAP_LE, stamp_bytes(t_ns), names, b'\x02\x00\x00\x00', gap,
-                     struct.pack('<2d', rate_r, rate_l), b'\x02\x00\x00\x00', gap,
+    return b''.join((*head, b'\x02\x00\x00\x00', gap,
                      struct.pack('<2d', float(applied_torque[0]), float(applied_torque[1]))))
 
 

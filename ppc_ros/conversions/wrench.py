@@ -8,6 +8,9 @@
   ignored when read (a differential drive cannot apply them), but must be finite.
 * ``/disturbance`` (plant truth) and ``/disturbance_estimate`` (ESO): a body wrench
   [F, T] (N, N·m) in ``base_link`` in the same two fields.
+* ``/cmd_vel`` (geometry_msgs/Twist, no header; REP-105 ``base_link`` semantics): linear.x =
+  v (m/s), angular.z = ω (rad/s); the other four components are zero when written and
+  ignored when read (a unicycle base cannot follow them), but must be finite.
 
 The struct CDR codec (:func:`body_wrench_cdr`, :func:`wheel_torque_cdr`,
 :func:`body_wrench_from_cdr`, :func:`wheel_torques_from_cdr`) gives the same bytes and values
@@ -40,6 +43,7 @@ __all__ = [
     'wheel_torque_cdr',
     'wheel_torques_from_cdr',
     'twist_cdr',
+    'velocity_command_from_cdr',
 ]
 
 
@@ -168,3 +172,15 @@ def wheel_torques_from_cdr(
 def twist_cdr(v: float, omega: float) -> bytes:
     """Serialised geometry_msgs/Twist with linear.x = v (m/s), angular.z = ω (rad/s)."""
     return ENCAP_LE + _WRENCH.pack(float(v), 0.0, 0.0, 0.0, 0.0, float(omega))
+
+
+def velocity_command_from_cdr(data: bytes) -> NDArray[np.float64]:
+    """Serialised geometry_msgs/Twist → the command (v, ω) = (linear.x, angular.z).
+
+    Raises:
+        InputError: truncated data or a non-finite component.
+
+    """
+    w = cdr.twist(data)
+    check_finite('cmd_vel', w)
+    return np.array([w[0], w[5]])

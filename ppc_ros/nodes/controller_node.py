@@ -15,6 +15,14 @@ wheel rates from the plant's ``/plant_state`` instead (sensor_msgs/JointState, b
 message: one delivery per step instead of two; the heading arrives as a float64 joint
 position, not through a quaternion) and does not subscribe to /odom and /joint_states.
 
+With ``output`` = ``cmd_vel`` (a base with its own velocity loop, README "Velocity-base
+mode") it runs the EPKC alone: the command û_c goes out on ``cmd_vel_topic``
+(geometry_msgs/Twist, linear.x = v_c, angular.z = ω_c, ``base_link`` semantics) at every
+step (``cmd_vel_divider`` does not apply), nothing on ``/wheel_torque`` and
+``/disturbance_estimate``; where torque mode gives zero torque (state stale) it sends a
+zero Twist. With ``state_input`` = ``odom`` (only with ``cmd_vel``) the pose and Ω = (vx, ωz)
+come from the robot's ``/odom`` alone.
+
 With ``hold`` true it takes its inputs but computes nothing until ``hold`` is set false at
 run time; then it answers the state it holds (``ppc-graph``'s lockstep start gate).
 
@@ -48,6 +56,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -61,6 +70,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from ppc_ros.control import ControllerSettings, TrackingController
+from ppc_ros.control.settings import OUTPUTS
 from ppc_ros.control.settings import PARAMETER_RANGES as _CONTROLLER_RANGES
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
 from ppc_ros.conversions.state import (
@@ -92,17 +102,23 @@ NAME = 'controller'
 SUMMARY = (
     'Tracking controller (EPKC + dynamic controller + ESO): /odom, /joint_states and '
     '/reference_trajectory in, /wheel_torque, /cmd_vel, /disturbance_estimate and '
-    '/diagnostics out, once per plant step.'
+    '/diagnostics out, once per plant step (output cmd_vel: the EPKC command on /cmd_vel '
+    'only, for a velocity-controlled base).'
 )
+
+STATE_INPUTS = ('odom_joint_states', 'plant_state', 'odom')
 
 NODE_SPECS = [
     ParamSpec('mode', 'realtime', 'realtime: compute on each /odom + /joint_states pair; '
               'lockstep: also wait for the plan stamped t_k on planning ticks',
               choices=('realtime', 'lockstep'), read_only=True),
     ParamSpec('state_input', 'odom_joint_states', 'where the state comes from: '
-              'odom_joint_states (/odom pose + /joint_states wheel rates) or plant_state '
-              '(both in the one /plant_state message)',
-              choices=('odom_joint_states', 'plant_state'), read_only=True),
+              'odom_joint_states (/odom pose + /joint_states wheel rates), plant_state '
+              '(both in the one /plant_state message) or odom (pose and (vx, omega_z) of '
+              '/odom alone; output cmd_vel only)',
+              choices=STATE_INPUTS, read_only=True),
+    ParamSpec('cmd_vel_topic', 'cmd_vel', 'topic of the Twist command û_c (output cmd_vel: '
+              'the command; output torque: a copy for viewers and bags)', read_only=True),
     ParamSpec('hold', False, 'start gate: take the inputs but compute no command until set '
               "false at run time (ppc-graph's lockstep start: every node matches the plant "
               'first)'),
@@ -113,8 +129,8 @@ NODE_SPECS = [
               'contingency (follow_stale_plan) takes over', 's', 1e-3, 60.0),
     ParamSpec('follow_stale_plan', True, 'a stale plan is followed to its last stage, then a '
               'stop from there; false: a stop at the current pose at once'),
-    ParamSpec('odom_timeout', 0.1, 'state (odom/joint_states) older than this: zero torque',
-              's', 1e-3, 60.0),
+    ParamSpec('odom_timeout', 0.1, 'state (odom/joint_states) older than this: zero torque '
+              '(output cmd_vel: a zero Twist)', 's', 1e-3, 60.0),
     ParamSpec('reference_wait_timeout', 2.0, 'lockstep: wall-time bound of the wait for the '
               'plan stamped t_k', 's', 0.0, 60.0),
     ParamSpec('brake_accel_v', 3.0, 'deceleration of the stop reference', 'm/s^2', 1e-3,
@@ -136,12 +152,15 @@ _UNITS = {
     'k_omega': '1/s', 'eso_bandwidth': 'rad/s', 'control_period': 's', 'tau_max': 'N*m',
     'feedforward_time_constant': 's', 'command_observer_bandwidth': 'rad/s',
 }
-CONTROLLER_SPECS = settings_param_specs(
-    ControllerSettings,
-    {k: (low, high) for k, (low, high, _) in _CONTROLLER_RANGES.items()},
-    read_only=('control_period',),
-    units=_UNITS,
-)
+CONTROLLER_SPECS = [
+    replace(spec, choices=OUTPUTS) if spec.name == 'output' else spec
+    for spec in settings_param_specs(
+        ControllerSettings,
+        {k: (low, high) for k, (low, high, _) in _CONTROLLER_RANGES.items()},
+        read_only=('control_period', 'output'),
+        units=_UNITS,
+    )
+]
 SPECS = NODE_SPECS + CONTROLLER_SPECS
 _CONTROLLER_KEYS = tuple(s.name for s in CONTROLLER_SPECS)
 _NS = 1_000_000_000
@@ -168,6 +187,10 @@ class ControllerNode(Node):
             sup_settings = _supervisor_settings(v)
         except ConfigError as exc:
             raise ParameterError(str(exc)) from None
+        self._cmd_vel_output = settings.output == 'cmd_vel'
+        if v['state_input'] == 'odom' and not self._cmd_vel_output:
+            raise ParameterError("parameter 'state_input': odom needs output cmd_vel (the "
+                                 'torque loop needs the wheel rates of /joint_states)')
         self._lockstep = v['mode'] == 'lockstep'
         self._plan_period_ns = int(round(v['planner_period'] * _NS))
         ts_ns = int(round(settings.control_period * _NS))
@@ -199,15 +222,20 @@ class ControllerNode(Node):
         self._last_diag = -(2**62)
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self._torque_pub = self.create_publisher(WrenchStamped, 'wheel_torque', reliable)
-        self._cmd_pub = self.create_publisher(Twist, 'cmd_vel', reliable)
-        self._dist_pub = self.create_publisher(WrenchStamped, 'disturbance_estimate', reliable)
+        self._cmd_pub = self.create_publisher(Twist, v['cmd_vel_topic'], reliable)
+        if not self._cmd_vel_output:
+            self._torque_pub = self.create_publisher(WrenchStamped, 'wheel_torque', reliable)
+            self._dist_pub = self.create_publisher(WrenchStamped, 'disturbance_estimate',
+                                                   reliable)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
         self._ref_topic = self.resolve_topic_name('reference_trajectory')
         # raw subscriptions + the struct CDR codecs: no message objects on the per-step path
         if v['state_input'] == 'plant_state':
             self.create_subscription(JointState, 'plant_state', self._on_plant_state,
                                      reliable, raw=True)
+        elif v['state_input'] == 'odom':
+            self.create_subscription(Odometry, 'odom', self._on_odom_twist, reliable,
+                                     raw=True)
         else:
             self.create_subscription(Odometry, 'odom', self._on_odom, reliable, raw=True)
             self.create_subscription(JointState, 'joint_states', self._on_joint_states,
@@ -222,8 +250,9 @@ class ControllerNode(Node):
             # so stale stamps are caught in _step): no timer, and no need for /clock.
             self.create_timer(0.5 * v['odom_timeout'], self._on_watchdog_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.get_logger().info(f'controller ready: mode={v["mode"]} Ts={settings.control_period}'
-                               f' s planner_period={v["planner_period"]} s')
+        self.get_logger().info(f'controller ready: mode={v["mode"]} output={settings.output} '
+                               f'Ts={settings.control_period} s '
+                               f'planner_period={v["planner_period"]} s')
 
     def _warm_up(self, controller: TrackingController) -> None:
         """One step so numba compiles (or loads its cache) before the first real step."""
@@ -316,6 +345,25 @@ class ControllerNode(Node):
         self._js_seen = max(self._js_seen, t)
         self._try_step()
 
+    def _on_odom_twist(self, data: bytes) -> None:
+        """``state_input: odom``: the pose and Ω = (vx, ωz) of one /odom."""
+        try:
+            t = cdr_stamp_ns(data)
+        except InputError as exc:
+            self._warn('odom', f'odom ignored (last good state kept): {exc}')
+            return
+        if self._went_back('odom', t, self._odom_seen):
+            return
+        try:
+            t_ns, pose, twist = odometry_cdr_to_arrays(data)
+            self._pose, self._pose_t = pose, t_ns
+            self._omega, self._omega_t = np.array([twist[0], twist[2]]), t_ns
+        except InputError as exc:
+            self._warn('odom', f'odom ignored (last good state kept): {exc}')
+        self._odom_seen = max(self._odom_seen, t)
+        self._js_seen = max(self._js_seen, t)
+        self._try_step()
+
     def _on_reference(self, data: bytes) -> None:
         try:
             t = cdr_stamp_ns(data)
@@ -393,18 +441,22 @@ class ControllerNode(Node):
         if self._state_stale(now):
             # not _last_step: a state pair stamped `now` arriving next still gets its command
             self._last_hold = now
-            self._warn('state_stale', f'state stale at t={now * 1e-9:.3f} s: zero torque')
+            self._warn('state_stale', f'state stale at t={now * 1e-9:.3f} s: zero '
+                       f'{"velocity" if self._cmd_vel_output else "torque"}')
             self._publish(now, self._sup.hold(ns_to_seconds(now)))
 
     def _publish(self, t_ns: int, out) -> None:
         tau = out.torque
-        self._torque_pub.publish(wheel_torque_cdr(t_ns, tau, self._nominal, self._frame))
-        k = t_ns // self._ts_ns  # step index of the stamp (watchdog holds: the step before)
-        if k % self._values['cmd_vel_divider'] == 0:
+        if self._cmd_vel_output:  # the command itself: every step
             self._cmd_pub.publish(twist_cdr(out.cmd_velocity[0], out.cmd_velocity[1]))
-        if k % self._values['disturbance_estimate_divider'] == 0:
-            self._dist_pub.publish(body_wrench_cdr(t_ns, out.disturbance_estimate,
-                                                   self._frame))
+        else:
+            self._torque_pub.publish(wheel_torque_cdr(t_ns, tau, self._nominal, self._frame))
+            k = t_ns // self._ts_ns  # step index of the stamp (watchdog holds: the step before)
+            if k % self._values['cmd_vel_divider'] == 0:
+                self._cmd_pub.publish(twist_cdr(out.cmd_velocity[0], out.cmd_velocity[1]))
+            if k % self._values['disturbance_estimate_divider'] == 0:
+                self._dist_pub.publish(body_wrench_cdr(t_ns, out.disturbance_estimate,
+                                                       self._frame))
         changed = out.watchdog != self._watchdog
         if not changed and (t_ns - self._last_diag) * 1e-9 < self._values['diagnostics_period']:
             return
@@ -417,6 +469,9 @@ class ControllerNode(Node):
         self._diag_pub.publish(diagnostic_array(t_ns, NAME, level, out.watchdog, {
             'watchdog': out.watchdog,
             'mode': self._values['mode'],
+            'output': self._sup.controller.settings.output,
+            'cmd_v': float(out.cmd_velocity[0]),
+            'cmd_omega': float(out.cmd_velocity[1]),
             'saturated': bool(out.saturated),
             'torque_r': float(tau[0]),
             'torque_l': float(tau[1]),

@@ -21,7 +21,12 @@ other run on this host uses, with localhost-only discovery (SPEC §10). Then:
 Modes: ``--lockstep`` (default; deterministic, the plant waits for each step's command and,
 on planning ticks, the trajectory; the run equals ``ppc-sim``) or ``--realtime [--rate R]``
 (the plant steps on a wall-clock timer scaled by R; the controller's deadline misses are
-reported).
+reported, for the torque base: a Twist has no stamp to pair).
+
+``--base velocity`` (``sim.base``): the plant runs as a velocity base (unicycle with slip,
+``base: velocity``) and the controller with ``output: cmd_vel`` and ``state_input: odom``,
+so the loop is /odom → controller → /cmd_vel → plant; the summary keeps its keys, with
+``torque_saturation_fraction`` null (no wheel torques).
 """
 
 from __future__ import annotations
@@ -50,7 +55,7 @@ from ppc_ros.sim import TS_NS, build
 from ppc_ros.tools.procs import ProcessGroup, ShmTracker, claim_domain_id, cpu_seconds
 from ppc_ros.tools.sim_cli import (
     add_common_arguments,
-    parse_set,
+    overrides_from_args,
     print_summary,
     summary_exit_code,
 )
@@ -90,6 +95,26 @@ WITH_PLANT: dict[str, tuple[int, int]] = {
     '/wheel_torque': (1, 2),  # controller -> plant, recorder
 }
 TOPIC_EXPECTATIONS = {**BEFORE_PLANT, **WITH_PLANT}
+# A velocity base (``--base velocity``): the controller takes /odom and sends /cmd_vel.
+VELOCITY_BEFORE_PLANT: dict[str, tuple[int, int]] = {
+    **{t: n for t, n in BEFORE_PLANT.items() if t != '/wheel_torque'},
+    '/plant_state': (0, 1),  # -> recorder
+    '/odom': (0, 3),  # -> controller, planner, recorder
+    '/cmd_vel': (1, 1),  # controller -> recorder (the plant comes next)
+}
+VELOCITY_WITH_PLANT: dict[str, tuple[int, int]] = {
+    **{t: n for t, n in WITH_PLANT.items() if t != '/wheel_torque'},
+    '/plant_state': (1, 1),
+    '/odom': (1, 3),
+    '/cmd_vel': (1, 2),  # controller -> plant, recorder
+}
+
+
+def topic_expectations(base: str) -> tuple[dict, dict]:
+    """(before the plant, with the plant) endpoint counts for ``sim.base`` = ``base``."""
+    if base == 'velocity':
+        return VELOCITY_BEFORE_PLANT, VELOCITY_WITH_PLANT
+    return BEFORE_PLANT, WITH_PLANT
 # A mission's global planner: its route reaches the planner and the recorder before the plant.
 MISSION_BEFORE_PLANT: dict[str, tuple[int, int]] = {
     '/global_plan': (1, 2),  # global_planner -> planner, recorder
@@ -189,8 +214,14 @@ class DeliveryBudget:
             raise ConfigError(f'DeliveryBudget.recorder_nice: must be an int in [0, 19], '
                               f'got {self.recorder_nice!r}')
 
-    def dividers(self) -> dict[str, int]:
-        """Topic → publish divider of the viewer-only topics."""
+    def dividers(self, base: str = 'torque') -> dict[str, int]:
+        """Topic → publish divider of the viewer-only topics.
+
+        A velocity base has none: ``/cmd_vel`` is its command (every step) and neither
+        ``/disturbance`` nor ``/disturbance_estimate`` is published.
+        """
+        if base == 'velocity':
+            return {'/cmd_vel': 1}
         return dict.fromkeys(VIEWER_TOPICS, self.viewer_divider)
 
 
@@ -589,6 +620,7 @@ def _plant_parameters(c, mode: str, rate: float,
     v0, w0 = sc.plant.get('initial_velocity', (0.0, 0.0))
     out: dict[str, Any] = {
         'mode': mode,
+        'base': c.options.base,
         'rate': float(rate),
         'control_period': TS_NS * 1e-9,
         'substeps': 4,  # Plant's default max_substep = Ts / 4, as ppc_ros.sim uses
@@ -610,6 +642,7 @@ def _plant_parameters(c, mode: str, rate: float,
         out['diagnostics_period'] = c.options.obstacle_every * TS_NS * 1e-9
     for name in ('b', 'r', 'd', 'm', 'm_w', 'J_c', 'J', 'J_m'):
         out[f'vehicle.{name}'] = getattr(p, name)
+    out.update({f'velocity_base.{k}': v for k, v in c.velocity_base.to_dict().items()})
     out.update(spec_to_parameters(dict(sc.disturbance)))
     return out
 
@@ -621,7 +654,11 @@ def _obstacle_parameters(c) -> dict[str, Any]:
 
 def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None
                            ) -> dict[str, Any]:
-    """The controller node's parameters: watchdogs, publish dividers, ControllerSettings."""
+    """The controller node's parameters: watchdogs, publish dividers, ControllerSettings.
+
+    A velocity base's controller (``output: cmd_vel``) takes the pose and twist of ``/odom``
+    (what a robot's base provides); the torque controller takes ``/plant_state``.
+    """
     from ppc_ros.tracking_supervisor import SupervisorSettings
 
     budget = budget or DeliveryBudget()
@@ -629,7 +666,7 @@ def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None
     return {
         'mode': mode,
         'hold': True,  # released by ppc-graph once every node matched the plant
-        'state_input': 'plant_state',
+        'state_input': 'odom' if c.options.base == 'velocity' else 'plant_state',
         'planner_period': 1.0 / c.options.planner_rate_hz,
         'reference_wait_timeout': LOCKSTEP_WAIT_S,
         'reference_timeout': sup.reference_timeout_s,
@@ -672,7 +709,8 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
         'goal_heading_tolerance': float(sc.goal_tolerance['heading_rad']),
         'planner_a_v_max': float(c.planner_settings.a_v_max),
         'planner_a_omega_max': float(c.planner_settings.a_omega_max),
-        'publish_dividers': ','.join(f'{t}:{n}' for t, n in budget.dividers().items()),
+        'publish_dividers': ','.join(f'{t}:{n}' for t, n in
+                                     budget.dividers(opts.base).items()),
         # every graph topic is subscribed at start-up (types known) and every publisher
         # here is reliable and volatile: discovery only watches for others (each pass
         # queries the graph for all 16 topics, ≈5 ms of CPU)
@@ -1056,14 +1094,15 @@ def run_graph(
         for node in others:
             start(node)
         probe = Probe(lock.domain_id, budget.watch)
+        before_plant, with_plant = topic_expectations(c.options.base)
         wait_ready(probe, group, others,
-                   {**BEFORE_PLANT, **(MISSION_BEFORE_PLANT if mission else {})},
+                   {**before_plant, **(MISSION_BEFORE_PLANT if mission else {})},
                    startup_timeout_s)
         if not mission:  # a mission's goal is the route's (the global planner's first plan)
             probe.send_goal(sc.goal, timeout_s=10.0)
         start('plant')
-        wait_ready(probe, group, nodes, WITH_PLANT, startup_timeout_s)
-        if mode == 'realtime':
+        wait_ready(probe, group, nodes, with_plant, startup_timeout_s)
+        if mode == 'realtime' and c.options.base == 'torque':  # a Twist has no stamp
             probe.monitor_deadlines(TS_NS * 1e-9 / rate)
         time.sleep(settle_s)
         wait_recording(probe, group, PLANT_TOPICS + (('/global_plan',) if mission else ()),
@@ -1223,7 +1262,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _main(args: argparse.Namespace, summary_out) -> int:
     try:
         summary, info = run_graph(
-            args.scenario, parse_set(args.overrides), mode=args.mode, rate=args.rate,
+            args.scenario, overrides_from_args(args), mode=args.mode, rate=args.rate,
             bag_root=args.bag_dir, domain_id=args.domain_id,
             startup_timeout_s=args.startup_timeout, executor=args.executor,
             budget=DeliveryBudget(viewer_divider=args.viewer_divider),

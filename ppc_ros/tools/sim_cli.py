@@ -2,7 +2,8 @@
 
 Usage::
 
-    ppc-sim --scenario paper_linear [--json] [--set planner.horizon=30 --set time_limit_s=60]
+    ppc-sim --scenario paper_linear [--json] [--base velocity]
+            [--set planner.horizon=30 --set time_limit_s=60]
 
 Exit code 0 only when the goal was reached without collision; 1 otherwise; 2 on a usage
 or configuration error (unknown scenario, unknown ``--set`` key, value out of range).
@@ -29,6 +30,7 @@ __all__ = [
     'jsonable',
     'summary_exit_code',
     'add_common_arguments',
+    'overrides_from_args',
 ]
 
 
@@ -78,6 +80,12 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument('--json', action='store_true', help='print the summary as JSON')
     parser.add_argument(
+        '--base', choices=('torque', 'velocity'), default=None,
+        help='what the robot base takes: torque (wheel torques from the torque loop, the '
+        'default) or velocity (a unicycle base with its own velocity loop, commanded on '
+        '/cmd_vel); the same as --set sim.base=...',
+    )
+    parser.add_argument(
         '--set',
         dest='overrides',
         action='append',
@@ -87,6 +95,14 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
         'disturbance.<key>, goal_tolerance.<key>, sim.<option>, time_limit_s, start, goal, '
         'robot_radius, workspace (repeatable)',
     )
+
+
+def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``--set`` overrides, with ``--base`` as ``sim.base``."""
+    overrides = parse_set(args.overrides)
+    if args.base is not None:
+        overrides['sim.base'] = args.base
+    return overrides
 
 
 def _fmt(value: Any) -> str:
@@ -145,8 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ppc_ros.sim import simulate
 
     try:
-        overrides = parse_set(args.overrides)
-        result = simulate(args.scenario, overrides)
+        result = simulate(args.scenario, overrides_from_args(args))
     except ConfigError as exc:
         print(f'ppc-sim: error: {exc}', file=sys.stderr)
         return 2

@@ -1,0 +1,207 @@
+"""The velocity-base plant: a unicycle with slip that tracks (v, ω) commands (no ROS imports).
+
+For robots whose base takes ``geometry_msgs/Twist`` and runs its own wheel-velocity loop
+(docs/model.md, "Velocity base"). State [x, y, θ, v, ω] with Ω = (v, ω) the wheel-derived
+velocity the base regulates::
+
+    u = clip(u_c, ±(v_max, ω_max))                    (speed limits, command held per step)
+    Ω̇ = a_max ∘ tanh(k (u − Ω) / a_max)               (rate k, |Ω̇| < (a_v, a_ω))
+    ν + η(t, ν) = Ω,   μ = g(ν1) μp(t)                 (the skid-slip plant's M3, M5)
+    Ẋ = S(θ) ν + ρ(θ, μ)                               (M1)
+
+integrated with classical RK4 over ``ceil(dt / max_substep)`` sub-steps by
+:func:`sim_node.velocity_plant_kernels.velocity_plant_step`. The output is the skid-slip
+plant's :class:`~sim_node.plant.PlantState` (applied torque and lumped disturbance NaN: a
+velocity base has none).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.model import VehicleParams
+from sim_node import plant_kernels as _pk
+from sim_node import velocity_plant_kernels as _k
+from sim_node.disturbance import Disturbance, PaperDisturbance
+from sim_node.plant import PlantState, _finite_pair, _state_from_buffer
+
+__all__ = ['VelocityBaseSettings', 'VelocityPlant', 'torque_limited_accelerations']
+
+
+def torque_limited_accelerations(params: VehicleParams) -> tuple[float, float]:
+    """(a_v, a_ω) the wheel-torque limit allows alone (m/s², rad/s²).
+
+    a_v = 2 τ_max / (r m_e) (both wheels forward), a_ω = 2 b τ_max / (r I_e) (opposed):
+    1.30 m/s² and 1.57 rad/s² for the paper's vehicle.
+    """
+    return (2.0 * params.tau_max / (params.r * params.effective_mass),
+            2.0 * params.b * params.tau_max / (params.r * params.effective_inertia))
+
+
+_A_V, _A_OMEGA = torque_limited_accelerations(VehicleParams())
+
+
+@dataclass(frozen=True)
+class VelocityBaseSettings:
+    """Limits and loop of a velocity-controlled base (the plant node's ``velocity_base.*``).
+
+    Attributes:
+        accel_v_max: |v̇| limit (m/s²); default the paper vehicle's torque-limited 1.30.
+        accel_omega_max: |ω̇| limit (rad/s²); default the torque-limited 1.57.
+        v_max: |v| command limit (m/s); default 1.0, above the planner's 0.45 so that the
+            controller's feedback has headroom (at 0.45 the tracking error grows ≈ 6×).
+        omega_max: |ω| command limit (rad/s); default π/2, twice the planner's 45°/s.
+        bandwidth: k (1/s), the base velocity loop's rate for small errors (default 10,
+            the torque controller's velocity-loop gain; time constant 0.1 s).
+
+    """
+
+    accel_v_max: float = _A_V
+    accel_omega_max: float = _A_OMEGA
+    v_max: float = 1.0
+    omega_max: float = 0.5 * math.pi
+    bandwidth: float = 10.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not (math.isfinite(value) and 0.0 < value <= 1e6)):
+                raise ConfigError(f'VelocityBaseSettings.{f.name}: must be a number in '
+                                  f'(0, 1e6], got {value!r}')
+            object.__setattr__(self, f.name, float(value))
+
+    def to_dict(self) -> dict[str, float]:
+        """Plain dict of every field."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any] | None) -> VelocityBaseSettings:
+        """Build from a mapping; unknown keys raise :class:`ConfigError` naming them."""
+        d = dict(d or {})
+        names = [f.name for f in fields(cls)]
+        unknown = sorted(set(d) - set(names))
+        if unknown:
+            raise ConfigError(f'VelocityBaseSettings: unknown key(s) {unknown}; '
+                              f'allowed: {names}')
+        return cls(**d)
+
+
+class VelocityPlant:
+    """Unicycle-with-slip plant of a velocity-controlled base (module docstring).
+
+    Args:
+        settings: limits and loop bandwidth (defaults: :class:`VelocityBaseSettings`).
+        disturbance: slip/skid profile (τd is not used); ``None`` = the paper's profile
+            with the default motion scaling, as :class:`~sim_node.plant.Plant`.
+        params: vehicle geometry; only the half track b enters (M5's yaw scale).
+        max_substep: longest RK4 sub-step (s); default 4 per 0.01 s.
+
+    """
+
+    def __init__(
+        self,
+        settings: VelocityBaseSettings | None = None,
+        disturbance: Disturbance | None = None,
+        params: VehicleParams | None = None,
+        max_substep: float = 0.0025,
+    ) -> None:
+        self.settings = VelocityBaseSettings() if settings is None else settings
+        if not isinstance(self.settings, VelocityBaseSettings):
+            raise ConfigError(f'VelocityPlant.settings: expected VelocityBaseSettings, got '
+                              f'{settings!r}')
+        self.params = VehicleParams() if params is None else params
+        self.disturbance = PaperDisturbance() if disturbance is None else disturbance
+        if not isinstance(self.disturbance, Disturbance):
+            raise ConfigError(f'VelocityPlant.disturbance: expected a Disturbance, got '
+                              f'{disturbance!r}')
+        if (isinstance(max_substep, bool) or not isinstance(max_substep, (int, float))
+                or not (0.0 < max_substep <= 1.0)):
+            raise ConfigError(f'VelocityPlant.max_substep: must be in (0, 1] s, got '
+                              f'{max_substep!r}')
+        self.max_substep = float(max_substep)
+        s = self.settings
+        self._limits = np.array([s.accel_v_max, s.accel_omega_max, s.v_max, s.omega_max,
+                                 s.bandwidth, self.params.b])
+        self._kind, self._coef, self._pwl_t, self._pwl_v = self.disturbance.kernel_arrays()
+        self._x = np.zeros(_k.STATE_SIZE)
+        self._last_dt = -1.0
+        self._n_sub = 1
+        self._seg_t0 = 0.0
+        self._seg_n = 0
+        self._state = self.reset()
+
+    @property
+    def state(self) -> PlantState:
+        """The latest output (after the last ``reset`` or ``step``)."""
+        return self._state
+
+    @property
+    def t(self) -> float:
+        """Sim time (s)."""
+        return float(self._x[0])
+
+    def state_vector(self) -> NDArray[np.float64]:
+        """Copy of the integrated state ``[t, x, y, θ (unwrapped), v, ω]``."""
+        return self._x.copy()
+
+    def reset(
+        self,
+        pose: Sequence[float] = (0.0, 0.0, 0.0),
+        velocity: Sequence[float] = (0.0, 0.0),
+        t: float = 0.0,
+    ) -> PlantState:
+        """Set pose (x, y, θ), wheel-derived velocity Ω = (v, ω) and time t; return the state.
+
+        Raises:
+            InputError: a value is not finite or has the wrong length.
+
+        """
+        if isinstance(pose, np.ndarray) and pose.shape != (3,):
+            raise InputError(f'reset pose: expected shape (3,), got {pose.shape}')
+        if len(pose) != 3:
+            raise InputError(f'reset pose: expected 3 numbers (x, y, θ), got {pose!r}')
+        x, y = _finite_pair('reset pose', (pose[0], pose[1]))
+        th, _ = _finite_pair('reset pose', (pose[2], 0.0))
+        v, w = _finite_pair('reset velocity', velocity)
+        t0, _ = _finite_pair('reset t', (t, 0.0))
+        self._x[:] = (t0, x, y, th, v, w)
+        self._last_dt = -1.0
+        out = np.empty(_pk.OUT_SIZE)
+        _k.velocity_plant_step(self._x, 0.0, 0.0, t0, 0, self._limits, self._kind, self._coef,
+                               self._pwl_t, self._pwl_v, out)
+        self._state = _state_from_buffer(out)
+        return self._state
+
+    def step(self, command: Sequence[float] | NDArray, dt: float) -> PlantState:
+        """Track the command (v, ω) (m/s, rad/s; clipped to the speed limits) for ``dt`` s.
+
+        Raises:
+            InputError: ``command`` is not 2 finite numbers or ``dt`` is not a positive
+                finite number; the plant state is left unchanged.
+
+        """
+        cmd_v, cmd_w = _finite_pair('velocity command', command)
+        if dt != self._last_dt:
+            if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (
+                0.0 < dt < math.inf
+            ):
+                raise InputError(f'step dt: must be a positive finite number of s, got {dt!r}')
+            self._n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
+            self._last_dt = dt
+            self._seg_t0 = float(self._x[0])
+            self._seg_n = 0
+        self._seg_n += 1  # time as t0 + n·dt over a run of equal steps (as Plant.step)
+        t_end = self._seg_t0 + self._seg_n * dt
+        out = np.empty(_pk.OUT_SIZE)
+        _k.velocity_plant_step(self._x, cmd_v, cmd_w, t_end, self._n_sub, self._limits,
+                               self._kind, self._coef, self._pwl_t, self._pwl_v, out)
+        self._state = _state_from_buffer(out)
+        return self._state
