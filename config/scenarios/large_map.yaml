@@ -47,3 +47,6 @@ disturbance: {profile: pwl}
 # docs/global_planner.md).
 planner: {horizon: 19, v_max: 1.5, omega_max: 1.0, a_v_max: 1.0, goal_reset_distance: 1.0,
           heading_weight_radius: 3.0}
+# A velocity base (--base velocity) for this mission's speeds: limits above the planner's
+# 1.5 m/s and 1 rad/s (the torque base has none of its own); unused on the torque base.
+plant: {velocity_base: {v_max: 2.0, omega_max: 2.0}}

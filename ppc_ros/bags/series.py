@@ -10,8 +10,10 @@ comes from the controller right after its ``/wheel_torque`` of the same step, on
 step (``/cmd_vel:n`` in the bag's ``ppc_ros.publish_dividers`` metadata, default 1: stamps
 t_k with k mod n = 0, k = t_k // Ts, Ts the median ``/wheel_torque`` stamp spacing): when
 the counts agree, the j-th ``/cmd_vel`` gets the stamp of the j-th such ``/wheel_torque``.
-Otherwise (other publishers, lost messages) it is placed at the stamp of the latest
-``/odom`` logged before it.
+A bag without ``/wheel_torque`` (a velocity base, where ``/cmd_vel`` is the command and
+answers each ``/odom``) pairs the j-th ``/cmd_vel`` with the j-th ``/odom`` stamp when the
+counts agree (as many, or one state more). Otherwise (other publishers, lost messages) it is
+placed at the stamp of the latest ``/odom`` logged before it.
 
 The tracked reference at each odom stamp t is ``/reference_pose`` (PoseStamped) if the
 controller publishes its sampled reference; otherwise it is rebuilt exactly as the controller
@@ -443,9 +445,20 @@ def publish_dividers(custom: dict[str, str]) -> dict[str, int]:
 def _cmd_vel_stamps(data: BagData, count: int) -> NDArray | None:
     """Stamps (s) of the ``count`` /cmd_vel messages from the /wheel_torque they follow.
 
-    None when they cannot be paired one to one (see the module docstring).
+    Without /wheel_torque (a velocity base: /cmd_vel is the command, one per /odom state),
+    the j-th /cmd_vel gets the j-th /odom stamp when there is one state more or as many as
+    commands (the plant stops before the controller answers its last state). None when
+    they cannot be paired one to one (see the module docstring).
     """
-    if count == 0 or data.torque_cmd_t.shape[0] < 2:
+    if count == 0:
+        return None
+    if data.torque_cmd_t.shape[0] == 0:
+        n_odom = data.odom_t.shape[0]
+        if publish_dividers(data.custom).get('/cmd_vel', 1) == 1 and count in (n_odom,
+                                                                              n_odom - 1):
+            return data.odom_t[:count].copy()
+        return None
+    if data.torque_cmd_t.shape[0] < 2:
         return None
     n = publish_dividers(data.custom).get('/cmd_vel', 1)
     t_ns = np.rint(data.torque_cmd_t * _NS).astype(np.int64)

@@ -39,9 +39,18 @@ def _type_ok(default, value):
     return isinstance(value, type(default))
 
 
-@pytest.mark.parametrize('name, module, cls, keys', NODES)
-def test_params_file_keys_are_declared_typed_and_in_range(name, module, cls, keys):
-    doc = yaml.safe_load((ROOT / 'config' / f'{name}.yaml').read_text())
+# (params file, its node, ...): the velocity-base layer is read over controller.yaml
+FILES = [
+    *NODES,
+    ('controller_velocity', controller_node, ControllerSettings,
+     controller_node._CONTROLLER_KEYS),
+]
+
+
+@pytest.mark.parametrize('file, module, cls, keys', FILES)
+def test_params_file_keys_are_declared_typed_and_in_range(file, module, cls, keys):
+    name = module.NAME
+    doc = yaml.safe_load((ROOT / 'config' / f'{file}.yaml').read_text())
     params = doc[name]['ros__parameters']
     specs = {s.name: s for s in module.SPECS}
     for key, value in params.items():

@@ -166,7 +166,7 @@ def test_integrator_agrees_with_solve_ivp_on_the_written_out_model():
 @pytest.mark.parametrize('disturbance', [PaperDisturbance(), PwlDisturbance(
     times=(0.0, 1.234, 2.5, 4.0), eta1=(0.0, 0.03, -0.02, 0.0), eta2=(0.02, 0.0, 0.03, 0.0),
     mu=(0.0, 0.03, 0.03, 0.0), period=5.0)])
-def test_halving_the_internal_step_changes_a_20s_trajectory_by_less_than_a_micrometre(
+def test_halving_the_internal_step_changes_a_20s_trajectory_by_less_than_a_nanometre(
         disturbance):
     rng = np.random.default_rng(7)
     cmds = np.repeat(rng.uniform([-0.8, -1.2], [0.8, 1.2], size=(20, 2)), 100, axis=0)
@@ -176,8 +176,8 @@ def test_halving_the_internal_step_changes_a_20s_trajectory_by_less_than_a_micro
         for cmd in cmds:
             s = plant.step(cmd, TS)
         ends.append(np.array(s.pose))
-    assert np.hypot(*(ends[0][:2] - ends[1][:2])) < 1e-6
-    assert abs(ends[0][2] - ends[1][2]) < 1e-6
+    assert np.hypot(*(ends[0][:2] - ends[1][:2])) < 1e-9
+    assert abs(ends[0][2] - ends[1][2]) < 1e-9
 
 
 @pytest.mark.parametrize('cmd', [(math.nan, 0.0), (0.0, math.inf), (1.0,), 'ab'])
