@@ -6,6 +6,10 @@ plant:
     # realtime: a wall-clock timer steps every control_period / rate seconds;
     # lockstep: step k runs only once the /wheel_torque stamped t_k has arrived.
     mode: realtime
+    # torque: the skid-slip plant on /wheel_torque; velocity: a unicycle with slip that
+    # tracks the Twist on cmd_vel_topic within velocity_base.* (docs/model.md)
+    base: torque
+    cmd_vel_topic: cmd_vel
     rate: 1.0                     # sim s per wall s (realtime mode); 5.0 = five times faster
     control_period: 0.01          # s, Ts; step k is at t_k = k * Ts
     substeps: 4                   # RK4 sub-steps per step (halving them moves 30 s < 1e-9 m)
@@ -30,6 +34,12 @@ plant:
       J_c: 14.0                   # kg*m^2, body yaw inertia about its centre of mass
       J: 0.008                    # kg*m^2, wheel spin inertia
       J_m: 0.0034                 # kg*m^2, wheel inertia about the vertical axis
+    velocity_base:                # base: velocity only
+      accel_v_max: 1.3014756040641944      # m/s^2, 2 tau_max / (r m_e): the torque-limited value
+      accel_omega_max: 1.5707581404349986  # rad/s^2, 2 b tau_max / (r I_e)
+      v_max: 1.0                  # m/s, command limit (above the planner's 0.45)
+      omega_max: 1.5707963267948966  # rad/s, command limit (pi/2)
+      bandwidth: 10.0             # 1/s, rate of the base's velocity loop
     disturbance:
       profile: paper              # paper | pwl | constant | none
       # motion: slip/skid zero at rest, the full profile at body speed >= reference_speed,

@@ -411,7 +411,7 @@ class Components:
     controller_settings: Any
     disturbance: Any
     obstacles: list
-    velocity_base: Any = None
+    velocity_base: Any
 
 
 def shipped_settings(file: str, cls: type, node: str | None = None) -> dict[str, Any]:
