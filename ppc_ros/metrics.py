@@ -232,8 +232,9 @@ def compute_summary(
         {'median': np.median, 'p90': lambda v: np.percentile(v, 90), 'max': np.max},
     )
     sat = None
-    if series.torque.shape[0]:
-        peak = np.max(np.abs(series.torque), axis=1)
+    known = series.torque[np.isfinite(series.torque).all(axis=1)]  # NaN: no wheel torques
+    if known.shape[0]:
+        peak = np.max(np.abs(known), axis=1)
         sat = float(np.mean(peak >= series.tau_max * (1.0 - 1e-9)))
     return {
         'scenario': series.scenario,

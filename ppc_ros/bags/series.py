@@ -417,9 +417,20 @@ def publish_dividers(custom: dict[str, str]) -> dict[str, int]:
 def _cmd_vel_stamps(data: BagData, count: int) -> NDArray | None:
     """Stamps (s) of the ``count`` /cmd_vel messages from the /wheel_torque they follow.
 
-    None when they cannot be paired one to one (see the module docstring).
+    Without /wheel_torque (a velocity base: /cmd_vel is the command, one per /odom state),
+    the j-th /cmd_vel gets the j-th /odom stamp when there is one state more or as many as
+    commands (the plant stops before the controller answers its last state). None when
+    they cannot be paired one to one (see the module docstring).
     """
-    if count == 0 or data.torque_cmd_t.shape[0] < 2:
+    if count == 0:
+        return None
+    if data.torque_cmd_t.shape[0] == 0:
+        n_odom = data.odom_t.shape[0]
+        if publish_dividers(data.custom).get('/cmd_vel', 1) == 1 and count in (n_odom,
+                                                                              n_odom - 1):
+            return data.odom_t[:count].copy()
+        return None
+    if data.torque_cmd_t.shape[0] < 2:
         return None
     n = publish_dividers(data.custom).get('/cmd_vel', 1)
     t_ns = np.rint(data.torque_cmd_t * _NS).astype(np.int64)
