@@ -110,14 +110,21 @@ class NmpcPlanner:
         self.reset()
 
     def _load_kernels(self) -> None:
-        """Compile (or load from the numba cache) the kernels that only some plans call.
+        """Compile (or load from the numba cache) every kernel a plan can call.
 
-        numba compiles a kernel at its first call: without this the first plan that needed a
-        fallback candidate compiled ``violations`` and ``max_violation`` inside its budget
-        (docs/planner.md, start-up). The kernels run on the zeroed workspace (no obstacles,
-        u = 0); the guess they leave in ``_u`` is cleared by :meth:`reset`, which the
-        constructor calls next.
+        numba compiles a kernel at its first call: without this the first plan compiled the
+        solver inside its deadline, so a cold cache ended it on wall time and the run
+        differed from one with a warm cache (docs/planner.md, start-up). The kernels run on
+        the zeroed workspace (no obstacles, u = 0, one iteration); what they leave in the
+        workspace is cleared by :meth:`reset`, which the constructor calls next.
         """
+        s = self.settings
+        solve_ocp(self._u, self._lo, self._hi, self._data, self._work, self._vec, self._mem_s,
+                  self._mem_y, self._mem_rho, self._mem_alpha, self._obstacles, 0,
+                  self._use_turn_rate, s.tolerance, 1, 0, self._cold_penalty,
+                  s.penalty_max, s.penalty_growth, s.multiplier_max, 1,
+                  s.constraint_tolerance, self._states, self._out,
+                  s.direction == 'gauss_newton')
         states = np.empty_like(self._states)
         ok.violations(self._u, self._data, states)
         ok.max_violation(self._u, self._data, states)

@@ -337,24 +337,33 @@ def test_direction_setting_is_validated_and_both_directions_find_the_same_plan()
 
 
 def test_constructor_loads_the_kernels_only_some_plans_call():
-    """A fresh process: after NmpcPlanner() the fallback-path kernels are compiled.
+    """A fresh process: after NmpcPlanner() every kernel a plan calls is compiled.
 
-    Else the first plan needing a fallback compiles them inside plan(), over the budget.
+    Else the first plan compiles them inside its deadline (on a cold cache: over it).
     """
     code = ('import json\n'
+            'import numpy as np\n'
             'from ppc_ros.planning import NmpcPlanner\n'
             'from ppc_ros.planning import ocp_kernels as ok\n'
+            'from ppc_ros.planning import ocp_solve\n'
             'names = ["violations", "max_violation", "ocp_cost_no_penalty", "rollout",\n'
             '         "shift_multipliers", "pursuit_guess"]\n'
-            'before = [len(getattr(ok, n).signatures) for n in names]\n'
-            'NmpcPlanner()\n'
-            'print(json.dumps([before, [len(getattr(ok, n).signatures) for n in names]]))\n')
+            'def count():\n'
+            '    return [len(getattr(ok, n).signatures) for n in names]'
+            ' + [len(ocp_solve.solve_ocp.signatures)]\n'
+            'before = count()\n'
+            'p = NmpcPlanner()\n'
+            'built = count()\n'
+            'p.plan(0.0, [0, 0, 0], [0.2, 0.1], [2, 1, 0], np.array([[1, 0.5, 0, 0, 0.2]]))\n'
+            'print(json.dumps([before, built, count()]))\n')
     root = Path(__file__).resolve().parents[2]
     run = subprocess.run([sys.executable, '-c', code], cwd=root, capture_output=True,
                          text=True, timeout=600, check=True)
-    before, after = json.loads(run.stdout.strip().splitlines()[-1])
-    assert before == [0] * 6
-    assert all(count >= 1 for count in after)
+    before, built, planned = json.loads(run.stdout.strip().splitlines()[-1])
+    assert before == [0] * 7
+    assert all(count >= 1 for count in built)
+    # the first plan compiles nothing: a cold numba cache cannot change its outcome
+    assert planned == built
 
 
 def test_plan_pauses_the_garbage_collector_and_restores_its_state(monkeypatch):
