@@ -379,6 +379,7 @@ def test_plan_pauses_the_garbage_collector_and_restores_its_state(monkeypatch):
 
     monkeypatch.setattr(planner_module, 'solve_ocp', spy)
     planner = NmpcPlanner(PlannerSettings(horizon=15))
+    seen.clear()  # the constructor's warm-up solves
     assert gc.isenabled()
     planner.plan(0.0, [0, 0, 0], [0, 0], [1, 1, 0], None)
     assert seen == [False] and gc.isenabled()
