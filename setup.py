@@ -42,6 +42,7 @@ setup(
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/config/scenarios', glob('config/scenarios/*.yaml')),
         ('share/' + PACKAGE + '/config/maps', glob('config/maps/*')),
+        ('share/' + PACKAGE + '/config/foxglove', glob('config/foxglove/*')),
     ],
     python_requires='>=3.10',
     # the bag libraries are pure Python and every tool records or reads bags; rclpy and the
@@ -54,10 +55,12 @@ setup(
             'ros-jazzy-ament-index-python',
         ],
         'bags': ['matplotlib', 'tqdm'],  # ppc-bag plot, progress bars
+        'live': ['foxglove-sdk'],  # ppc-graph --live, ppc-bag play --live (Foxglove WebSocket)
         # benchmark baselines only (bench/ppq_bench.py), never needed by the package
         'bench': ['scikit-image'],
         'test': [
             'pytest', 'pytest-timeout', 'ruff', 'casadi', 'colcon-common-extensions',
+            'websockets', 'protobuf',  # the live view's protocol test: a real WebSocket client
         ],
     },
     zip_safe=False,

@@ -3,8 +3,8 @@
 ``setup.py`` reads :data:`EXECUTABLES` (executable name → ``module:function``) and installs
 ``ppc-<name>`` (pip) or ``lib/ppc_ros/<name>`` (colcon) as ``ppc_ros.entry:<name>``. A
 missing optional dependency — ROS 2's Python packages (rclpy, the message packages), which a
-Jazzy install provides, or the plotting/progress libraries — ends the command with one line
-naming the package and how to install it, not a traceback.
+Jazzy install provides, the plotting/progress libraries or the live view's Foxglove SDK —
+ends the command with one line naming the package and how to install it, not a traceback.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ EXECUTABLES = {
     'controller': 'ppc_ros.nodes.controller_node:main',
     'recorder': 'ppc_ros.nodes.recorder_node:main',
     'global_planner': 'ppc_ros.nodes.global_planner_node:main',
+    'live': 'ppc_ros.nodes.live_node:main',
     'graph': 'ppc_ros.tools.graph:main',
     'sim': 'ppc_ros.tools.sim_cli:main',
     'tune': 'ppc_ros.tools.tune:main',
@@ -38,6 +39,7 @@ _OPTIONAL = {
         'visualization_msgs', 'lifecycle_msgs', 'ament_index_python', 'rosidl_runtime_py')},
     'matplotlib': 'pip install "ppc_ros[bags]"',
     'tqdm': 'pip install "ppc_ros[bags]"',
+    'foxglove': 'pip install "ppc_ros[live]"',
 }
 
 

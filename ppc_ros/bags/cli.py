@@ -37,6 +37,10 @@ def _parser() -> argparse.ArgumentParser:
                    help='publish /clock from the bag timeline at HZ (default 100)')
     p.add_argument('--wait-subscribers', type=float, default=0.0, metavar='S',
                    help='wait up to S seconds for a subscriber on each topic before playing')
+    p.add_argument('--live', action='store_true',
+                   help='also serve the playback to Foxglove over WebSocket (needs the live '
+                   'extra; layout config/foxglove/ppc.json)')
+    p.add_argument('--port', type=int, default=8765, help='TCP port of --live (default 8765)')
 
     p = sub.add_parser('plot', help='paper-style figures as PNG')
     p.add_argument('bag')
@@ -72,6 +76,7 @@ def _run(args: argparse.Namespace) -> int:
             rate=args.rate, loop=args.loop, topics=args.topics,
             start_offset_s=args.start_offset, clock_hz=args.clock,
             wait_subscribers_s=args.wait_subscribers,
+            live_port=args.port if args.live else None,
         )
         return play_main(args.bag, opts)
     if args.command == 'plot':

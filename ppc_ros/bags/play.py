@@ -9,6 +9,12 @@ recorded depth, at least 100 (DDS discovery does not carry the publisher's depth
 recordings often hold 0). ``--clock HZ`` publishes ``/clock`` = the bag time being played (as
 ``ros2 bag play --clock``) at HZ wall-clock ticks scaled by ``rate``, and then the recorded
 ``/clock`` topic is not replayed.
+
+``--live [--port P]`` also serves the playback to Foxglove (``ppc_ros.live``): every message
+of a live topic the player publishes is fed, in the same loop and at the same moment, to a
+:class:`~ppc_ros.live.view.LiveView` straight from the bag's bytes (no second DDS
+subscriber that could drop samples, no discovery wait; the recorded stamps are the view's
+time); ``/odom`` and ``/wheel_torque`` are shown every 5th step, as ``ppc-graph`` shows them.
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ class PlayOptions:
         clock_hz: publish /clock at this rate (Hz) or None.
         wait_subscribers_s: before playing, wait up to this long (s) until every publisher
             has a subscriber.
+        live_port: serve the playback to Foxglove on this TCP port (None = no live view).
 
     """
 
@@ -46,6 +53,7 @@ class PlayOptions:
     start_offset_s: float = 0.0
     clock_hz: float | None = None
     wait_subscribers_s: float = 0.0
+    live_port: int | None = None
 
     def __post_init__(self) -> None:
         if not self.rate > 0:
@@ -58,6 +66,8 @@ class PlayOptions:
             raise ConfigError(
                 f'play: --wait-subscribers must be >= 0 s, got {self.wait_subscribers_s!r}'
             )
+        if self.live_port is not None and not 0 <= self.live_port <= 65535:
+            raise ConfigError(f'play: --port must be in [0, 65535], got {self.live_port!r}')
 
 
 _REL = {'reliable': 1, 'best_effort': 2}
@@ -94,9 +104,12 @@ def qos_from_dict(d: dict | None):
 
 
 class Player:
-    """Publishers for a bag's topics on ``node`` and the timed playback loop."""
+    """Publishers for a bag's topics on ``node`` and the timed playback loop.
 
-    def __init__(self, node, path: str | Path, options: PlayOptions) -> None:
+    ``live``, a :class:`~ppc_ros.live.view.LiveView`, is fed every played live-topic message.
+    """
+
+    def __init__(self, node, path: str | Path, options: PlayOptions, live=None) -> None:
         from ppc_ros.bags.ros_types import import_message as get_message
 
         self.node = node
@@ -128,6 +141,25 @@ class Player:
 
             self.clock_pub = node.create_publisher(Clock, '/clock', QoSProfile(depth=100))
         self.published = 0
+        self.live = live
+        self._live_bad: set[str] = set()
+        self._live_flushed = 0.0
+
+    def _feed_live(self, topic: str, data) -> None:
+        from ppc_ros.conversions.live import feed
+        from ppc_ros.errors import InputError
+
+        try:
+            feed(self.live, topic, data)
+        except InputError as exc:
+            if topic not in self._live_bad:
+                self._live_bad.add(topic)
+                warnings.warn(f'{self.path}: live view skips malformed messages: {exc}',
+                              stacklevel=2)
+        now = time.monotonic()
+        if now - self._live_flushed >= 0.05:  # the server's time, latched channels
+            self.live.flush()
+            self._live_flushed = now
 
     def wait_for_subscribers(self) -> bool:
         """Wait (bounded) until every publisher is matched; True when all are."""
@@ -167,8 +199,12 @@ class Player:
                 next_clock += clock_period
             self._sleep_until(target)
             self.publishers[topic].publish(bytes(data))
+            if self.live is not None:
+                self._feed_live(topic, data)
             count += 1
         self.published += count
+        if self.live is not None:
+            self.live.flush()
         return count
 
     @staticmethod
@@ -199,7 +235,8 @@ class Player:
 
 def play_main(path: str, options: PlayOptions) -> int:
     """``ppc-bag play``: init rclpy, play, exit 0 (also on SIGINT/SIGTERM)."""
-    bag_summary(path)  # bad input fails before DDS starts
+    summary = bag_summary(path)  # bad input fails before DDS starts
+    live = _live_view(summary, options.live_port) if options.live_port is not None else None
     from ppc_ros.nodes.common import ensure_local_dds
 
     ensure_local_dds()
@@ -210,7 +247,7 @@ def play_main(path: str, options: PlayOptions) -> int:
     node = None
     try:
         node = rclpy.create_node('ppc_bag_player')
-        player = Player(node, path, options)
+        player = Player(node, path, options, live)
         if options.wait_subscribers_s > 0 and not player.wait_for_subscribers():
             node.get_logger().warning('not every topic has a subscriber; playing anyway')
         n = player.play(ok=rclpy.ok)
@@ -226,4 +263,18 @@ def play_main(path: str, options: PlayOptions) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        if live is not None:
+            live.close()
     return 0
+
+
+def _live_view(summary, port: int):
+    """The live view of a bag: its recorded robot radius, the default viewer settings."""
+    from ppc_ros.live.view import LiveSettings, LiveView
+
+    radius = summary.custom_data.get('ppc_ros.robot_radius')
+    settings = LiveSettings(port=port, robot_radius=float(radius) if radius else 0.3)
+    view = LiveView(settings)
+    print(f'ppc-bag play: live view on ws://{settings.host}:{view.port}', file=sys.stderr,
+          flush=True)
+    return view

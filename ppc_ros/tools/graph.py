@@ -61,6 +61,7 @@ __all__ = ['main', 'DeliveryBudget', 'GraphRun', 'NODES', 'TOPIC_EXPECTATIONS', 
 # node name -> module started with ``python -m``; order = start order.
 NODES: dict[str, str] = {
     'recorder': 'ppc_ros.nodes.recorder_node',
+    'live': 'ppc_ros.nodes.live_node',  # only with --live (Foxglove WebSocket server)
     'obstacles': 'sim_node.obstacle_node',
     'global_planner': 'ppc_ros.nodes.global_planner_node',  # only for a mission (map + dests)
     'planner': 'ppc_ros.nodes.planner_node',
@@ -103,9 +104,10 @@ def has_mission(scenario) -> bool:
     return scenario.map is not None and len(scenario.destinations) > 0
 
 
-def graph_nodes(scenario) -> list[str]:
-    """The nodes of ``scenario``'s graph, in start order."""
-    return [n for n in NODES if n != 'global_planner' or has_mission(scenario)]
+def graph_nodes(scenario, live: bool = False) -> list[str]:
+    """The nodes of ``scenario``'s graph, in start order (``live``: with the live view)."""
+    return [n for n in NODES if (n != 'global_planner' or has_mission(scenario))
+            and (n != 'live' or live)]
 
 
 # The plant's per-step topics the bag must hold before the lockstep loop starts.
@@ -284,8 +286,11 @@ _NO_SIM_TIME_IN_LOCKSTEP = ('controller', 'planner')
 
 
 def uses_sim_time(node: str, mode: str) -> bool:
-    """Whether ``node`` runs with ``use_sim_time`` in ``mode`` (the plant is the clock)."""
-    if node == 'plant':
+    """Whether ``node`` runs with ``use_sim_time`` in ``mode``.
+
+    The plant is the clock; the live view reads only message stamps.
+    """
+    if node in ('plant', 'live'):
         return False
     return not (mode == 'lockstep' and node in _NO_SIM_TIME_IN_LOCKSTEP)
 
@@ -643,11 +648,13 @@ def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None
 
 
 def node_parameters(c, mode: str, rate: float, bag: Path,
-                    budget: DeliveryBudget | None = None) -> dict[str, dict[str, Any]]:
+                    budget: DeliveryBudget | None = None,
+                    live_port: int | None = None) -> dict[str, dict[str, Any]]:
     """Every node's parameters for this run, from the same Components ``ppc-sim`` builds.
 
     All algorithm settings are written out in full (not only the scenario's overrides), so
     the nodes run with exactly the in-process loop's values whatever their shipped defaults.
+    ``live_port``: also the live view's, serving on that port.
     """
     sc, opts = c.scenario, c.options
     budget = budget or DeliveryBudget()
@@ -685,6 +692,8 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
         'plant': _plant_parameters(c, mode, rate, budget),
         'controller': _controller_parameters(c, mode, budget),
     }
+    if live_port is not None:
+        out['live'] = _live_parameters(c, live_port, budget)
     if has_mission(sc):
         out['global_planner'] = _global_planner_parameters(c)
         planner.update({f'route.{k}': v for k, v in _route_settings(c).items()
@@ -692,6 +701,25 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
     if not planner['goal']:
         del planner['goal']  # an empty list is not a typed parameter value
     return out
+
+
+def _live_parameters(c, port: int, budget: DeliveryBudget) -> dict[str, Any]:
+    """The live view of the run: its robot radius, the planner's horizon, the viewer rate.
+
+    Only topics at <= 20 Hz are taken (``per_step_topics`` false): the robot's state and
+    torques come from the plant's and controller's /diagnostics, so the live view adds no
+    delivery to the loop's per-step topics.
+    """
+    ps = c.planner_settings
+    return {
+        'port': int(port),
+        'robot_radius': float(c.scenario.robot_radius),
+        'prediction_horizon': float(ps.horizon * ps.dt),
+        'stage_period': float(ps.dt),
+        'divider': budget.viewer_divider,
+        'control_period': TS_NS * 1e-9,
+        'per_step_topics': False,
+    }
 
 
 def _route_settings(c) -> dict[str, float]:
@@ -942,6 +970,7 @@ def run_graph(
     respawn: bool | None = None,
     max_respawns: int = 3,
     heartbeat_timeout_s: float | None = None,
+    live_port: int | None = None,
 ) -> tuple[dict, GraphRun]:
     """Run ``scenario`` on the DDS graph; return (summary from the bag, run info).
 
@@ -951,6 +980,9 @@ def run_graph(
     starts a dead planner, controller or obstacle node again, at most ``max_respawns`` times
     each; ``heartbeat_timeout_s`` (wall s; default real time max(1, 1/rate) s, lockstep 0 =
     off) reports a node whose ``/diagnostics`` stopped (:mod:`ppc_ros.tools.supervise`).
+    ``live_port`` starts the live view (``ppc_ros.nodes.live_node``) serving Foxglove on that
+    port: one more subscriber of the <= 20 Hz topics, outside the loop, so a lockstep run's
+    numbers do not change.
 
     Raises:
         ConfigError: bad scenario or override (nothing was started).
@@ -959,6 +991,9 @@ def run_graph(
 
     """
     import rclpy  # noqa: F401  (before any node starts: a missing ROS install is one line)
+
+    if live_port is not None:
+        import foxglove  # noqa: F401  (likewise a missing live extra)
 
     overrides = dict(overrides or {})
     budget = budget or DeliveryBudget()
@@ -984,7 +1019,7 @@ def run_graph(
     os.environ.setdefault('ROS_LOG_DIR', str(log_dir / 'ros'))
     env = child_env(lock.domain_id, log_dir)
     params_file = log_dir / 'params.yaml'
-    write_params_file(params_file, node_parameters(c, mode, rate, bag, budget))
+    write_params_file(params_file, node_parameters(c, mode, rate, bag, budget, live_port))
     group = ProcessGroup()
     launches: dict[str, Launch] = {}
 
@@ -1020,7 +1055,8 @@ def run_graph(
         by_name = {ch.name: ch for ch in group.children}
         # The plant first (no new steps), then the loop's nodes, the recorder last so it
         # has every message in flight when it closes the bag.
-        for names in (('plant',), ('controller', 'planner', 'global_planner', 'obstacles'),
+        for names in (('plant',),
+                      ('controller', 'planner', 'global_planner', 'obstacles', 'live'),
                       ('recorder',)):
             chosen = [by_name[n] for n in names if n in by_name]
             if chosen:
@@ -1050,7 +1086,7 @@ def run_graph(
         # t_0 plan, exactly as the in-process loop's step 0. (The controller used to be SIGSTOPped
         # instead: after SIGCONT it first had to catch up with the discovery it missed, 0.2-3 s
         # here.)
-        nodes = graph_nodes(sc)
+        nodes = graph_nodes(sc, live=live_port is not None)
         mission = has_mission(sc)
         others = [n for n in nodes if n != 'plant']
         for node in others:
@@ -1202,11 +1238,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--heartbeat-timeout', type=float, default=None,
                         help='report a node whose /diagnostics stopped for this many wall '
                         'seconds (default: real time max(1, 1/rate) s; lockstep off)')
+    parser.add_argument('--live', action='store_true',
+                        help='serve the run to Foxglove over WebSocket (ws://127.0.0.1:PORT; '
+                        'layout config/foxglove/ppc.json); needs the live extra')
+    parser.add_argument('--port', type=int, default=8765,
+                        help='TCP port of --live (default 8765)')
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     if not (args.rate > 0.0):
         parser.error(f'--rate must be > 0, got {args.rate}')
     if args.max_respawns < 0:
         parser.error(f'--max-respawns must be >= 0, got {args.max_respawns}')
+    if not 0 < args.port <= 65535:
+        parser.error(f'--port must be in [1, 65535], got {args.port}')
     if args.heartbeat_timeout is not None and not (args.heartbeat_timeout >= 0.0):
         parser.error(f'--heartbeat-timeout must be >= 0 s, got {args.heartbeat_timeout}')
     # Fast DDS writes its own log lines to file descriptor 1; keep stdout for the summary
@@ -1229,6 +1272,7 @@ def _main(args: argparse.Namespace, summary_out) -> int:
             budget=DeliveryBudget(viewer_divider=args.viewer_divider),
             respawn=args.respawn, max_respawns=args.max_respawns,
             heartbeat_timeout_s=args.heartbeat_timeout,
+            live_port=args.port if args.live else None,
         )
     except ConfigError as exc:
         print(f'ppc-graph: error: {exc}', file=sys.stderr)

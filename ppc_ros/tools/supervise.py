@@ -5,6 +5,7 @@ A child that exits is started again with the same command (its log goes to
 below ``max_respawns``; otherwise the run ends with :class:`NodeDiedError`. The plant (the
 simulated robot and the graph's clock) and the recorder (the run's bag) are never respawned:
 a new plant would put the robot back at the start, a new recorder would start a second bag.
+The live view (``--live``) is respawned even with ``respawn`` off: the loop never waits for it.
 
 A child is *stalled* when its process is stopped (state ``T``, e.g. SIGSTOP) or, in real-time
 mode, when its ``/diagnostics`` heartbeat is older than ``stall_timeout_s`` (wall time).
@@ -23,7 +24,10 @@ from ppc_ros.tools.procs import Child, ProcessGroup
 
 __all__ = ['NodeDiedError', 'Launch', 'SupervisionPolicy', 'Supervisor', 'process_state']
 
-RESPAWNABLE = frozenset({'planner', 'controller', 'obstacles', 'global_planner'})
+RESPAWNABLE = frozenset({'planner', 'controller', 'obstacles', 'global_planner', 'live'})
+# The live view replays nothing and the loop does not wait for it: respawned even when
+# respawn is off (lockstep), so a viewer's crash never ends a run.
+ALWAYS_RESPAWNED = frozenset({'live'})
 
 
 class NodeDiedError(PpcError):
@@ -143,9 +147,10 @@ class Supervisor:
         code = child.popen.returncode
         count = self.respawns.get(child.name, 0)
         launch = self.launches.get(child.name)
-        if (not self.policy.respawn or child.name not in RESPAWNABLE or launch is None
+        respawn = self.policy.respawn or child.name in ALWAYS_RESPAWNED
+        if (not respawn or child.name not in RESPAWNABLE or launch is None
                 or count >= self.policy.max_respawns):
-            why = ('respawn is off' if not self.policy.respawn
+            why = ('respawn is off' if not respawn
                    else 'not respawnable' if child.name not in RESPAWNABLE
                    else f'respawn limit {self.policy.max_respawns} reached')
             raise NodeDiedError(f'node {child.name} exited with code {code} ({why}); last log '

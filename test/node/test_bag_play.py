@@ -12,6 +12,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -149,3 +150,39 @@ def test_loop_repeats_until_sigint(ros_env):
     assert len(got) >= 2 * once + 5  # played more than twice
     want = _recorded(topics=['/diagnostics'])['/diagnostics']
     assert got[: 2 * once] == want + want  # each pass replays the bag in order
+
+
+def test_live_serves_the_playback_to_a_foxglove_client(ros_env):
+    """``--live``: a WebSocket client decodes the bag's robot, obstacles, plans and plots."""
+    import socket
+
+    pytest.importorskip('foxglove')
+    from live_client import LiveClient
+
+    from ppc_ros.live.view import CHANNELS
+
+    sample = FIXTURE.parents[2] / 'bags' / 'sample'  # 8 s of a paper_linear ppc-graph run
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'ppc_ros.bags.cli', 'play', str(sample), '--live', '--port',
+         str(port)], env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        client = LiveClient(f'ws://127.0.0.1:{port}', timeout_s=60)
+        client.subscribe(CHANNELS)
+        got = client.receive(lambda o: False, timeout_s=120)  # until the player ends
+        client.close()
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert f'live view on ws://127.0.0.1:{port}' in err
+    # a bag without a map: every other channel had data; the footprint came on subscribing
+    assert set(got) == set(CHANNELS) - {'/live/map', '/live/global_plan'}, err
+    steps = np.array([round(t / 1e7) for t, _ in got['/live/tf']])
+    assert steps.shape[0] > 50 and np.all(steps % 5 == 0)  # /odom shown every 5th step
+    assert np.median(np.diff(steps)) == 5
+    radius = got['/live/robot'][0][1].entities[0].cylinders[0].size.x / 2
+    assert radius == pytest.approx(0.3)  # the bag's recorded robot radius

@@ -1,0 +1,1 @@
+"""Live view: the run as Foxglove messages (``scene``) on a Foxglove WebSocket server (``view``)."""

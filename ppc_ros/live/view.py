@@ -1,0 +1,288 @@
+"""The live view: Foxglove channels of one run, fed with arrays, served over WebSocket; no ROS.
+
+:class:`LiveView` owns a ``foxglove.Context`` with the channels of :data:`CHANNELS` and, when
+asked, a Foxglove WebSocket server on it (protocol ``foxglove.sdk.v1``, capability ``time``:
+the server's time is the run's sim time, so the app's plots and 3-D view follow sim time).
+Its methods take what ``ppc_ros.conversions.live`` decodes and log the messages
+``ppc_ros.live.scene`` builds, with log time = the message stamp (sim ns).
+
+Rules:
+
+* per-step samples (``/odom``, ``/wheel_torque``, ``/disturbance*``) are logged only at the
+  stamps t_k with k mod ``divider`` = 0 (the viewer rate of ``ppc-graph``); the ≤ 10 Hz
+  topics (diagnostics, obstacles, plans) all;
+* the robot's state and wheel torques come from ``/odom`` and ``/wheel_torque`` once the view
+  has seen one, else from the plant's and the controller's ``/diagnostics`` (``x, y, theta,
+  vx, vy, wz`` and ``torque_r, torque_l``; what ``ppc-graph``'s live node takes, so that it
+  adds no delivery per step);
+* the footprint, the map and the global path change seldom: they are logged again whenever a
+  client subscribes to their channel (a late client sees them; DDS latches, Foxglove does not).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ppc_ros.errors import ConfigError
+from ppc_ros.live import scene
+
+__all__ = ['CHANNELS', 'JSON_FIELDS', 'LiveSettings', 'LiveView']
+
+# Foxglove channel → (schema: a foxglove.messages class name, or 'json'; what it shows)
+CHANNELS: dict[str, tuple[str, str]] = {
+    '/live/tf': ('FrameTransform', 'odom → base_link (robot pose)'),
+    '/live/robot': ('SceneUpdate', 'robot footprint (collision disc, heading) in base_link'),
+    '/live/obstacles': ('SceneUpdate', 'obstacle discs and predicted tracks'),
+    '/live/plan': ('SceneUpdate', "the planner's path (/reference_trajectory)"),
+    '/live/global_plan': ('SceneUpdate', 'the global route (/global_plan)'),
+    '/live/map': ('Grid', 'occupancy map (/map)'),
+    '/live/velocity': ('json', 'body twist vx, vy (m/s), wz (rad/s)'),
+    '/live/torque': ('json', 'wheel torques right, left (N·m)'),
+    '/live/disturbance': ('json', 'true lumped disturbance force (N), torque (N·m)'),
+    '/live/disturbance_estimate': ('json', 'ESO estimate force (N), torque (N·m)'),
+    '/live/planner': ('json', 'solve_time_ms, iterations, residual, status, solver_status'),
+    '/live/diagnostics': ('json', 'every /diagnostics status: name, level, values'),
+}
+_NUMBER = {'type': ['number', 'null']}
+JSON_FIELDS: dict[str, dict[str, Any]] = {
+    '/live/velocity': {'t': _NUMBER, 'vx': _NUMBER, 'vy': _NUMBER, 'wz': _NUMBER},
+    '/live/torque': {'t': _NUMBER, 'right': _NUMBER, 'left': _NUMBER},
+    '/live/disturbance': {'t': _NUMBER, 'force': _NUMBER, 'torque': _NUMBER},
+    '/live/disturbance_estimate': {'t': _NUMBER, 'force': _NUMBER, 'torque': _NUMBER},
+    '/live/planner': {'t': _NUMBER, 'solve_time_ms': _NUMBER, 'iterations': _NUMBER,
+                      'residual': _NUMBER, 'status': {'type': 'string'},
+                      'solver_status': {'type': 'string'}},
+    '/live/diagnostics': {'t': _NUMBER, 'statuses': {'type': 'array', 'items': {
+        'type': 'object', 'properties': {'name': {'type': 'string'},
+                                         'level': {'type': 'integer'},
+                                         'values': {'type': 'object'}}}}},
+}
+_LATCHED = ('/live/robot', '/live/map', '/live/global_plan')
+
+
+@dataclass(frozen=True)
+class LiveSettings:
+    """What the live view draws and where it serves.
+
+    Attributes:
+        host: address the WebSocket server binds (``127.0.0.1``: this host only).
+        port: its TCP port (0 = any free port; :attr:`LiveView.port` tells which).
+        robot_radius: radius of the drawn footprint (m), the planner's collision disc.
+        prediction_horizon_s: length of the obstacles' predicted tracks (s), the plan's N·dt.
+        stage_s: spacing of the track's points (s), the planner's dt.
+        divider: per-step samples are logged at stamps t_k with k mod divider = 0.
+        control_period_s: the step Ts (s) that defines k.
+        odom_frame, base_frame: world and body frames of the robot's transform.
+
+    """
+
+    host: str = '127.0.0.1'
+    port: int = 8765
+    robot_radius: float = 0.3
+    prediction_horizon_s: float = 1.9
+    stage_s: float = 0.1
+    divider: int = 5
+    control_period_s: float = 0.01
+    odom_frame: str = 'odom'
+    base_frame: str = 'base_link'
+
+    def __post_init__(self) -> None:
+        checks = (
+            ('port', isinstance(self.port, int) and 0 <= self.port <= 65535,
+             'an int in [0, 65535]'),
+            ('robot_radius', _finite(self.robot_radius) and self.robot_radius > 0, '> 0 m'),
+            ('prediction_horizon_s', _finite(self.prediction_horizon_s)
+             and self.prediction_horizon_s >= 0, '>= 0 s'),
+            ('stage_s', _finite(self.stage_s) and self.stage_s > 0, '> 0 s'),
+            ('divider', isinstance(self.divider, int) and not isinstance(self.divider, bool)
+             and 1 <= self.divider <= 100000, 'an int in [1, 100000]'),
+            ('control_period_s', _finite(self.control_period_s) and self.control_period_s > 0,
+             '> 0 s'),
+            ('host', isinstance(self.host, str) and bool(self.host), 'a non-empty string'),
+            ('odom_frame', isinstance(self.odom_frame, str) and bool(self.odom_frame),
+             'a non-empty string'),
+            ('base_frame', isinstance(self.base_frame, str) and bool(self.base_frame),
+             'a non-empty string'),
+        )
+        for name, ok, rule in checks:
+            if not ok:
+                raise ConfigError(f'LiveSettings.{name}: must be {rule}, got '
+                                  f'{getattr(self, name)!r}')
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+class LiveView:
+    """The run's Foxglove channels; ``serve=True`` also starts the WebSocket server.
+
+    Raises:
+        ConfigError: the server could not start (e.g. the port is taken); names host and port.
+
+    """
+
+    def __init__(self, settings: LiveSettings | None = None, serve: bool = True) -> None:
+        import foxglove
+        from foxglove import channels
+
+        self.settings = settings or LiveSettings()
+        self.context = foxglove.Context()
+        typed = {'FrameTransform': channels.FrameTransformChannel,
+                 'SceneUpdate': channels.SceneUpdateChannel, 'Grid': channels.GridChannel}
+        self.channels: dict[str, Any] = {}
+        for topic, (kind, _) in CHANNELS.items():
+            if kind == 'json':
+                schema = {'type': 'object', 'properties': JSON_FIELDS[topic]}
+                self.channels[topic] = foxglove.Channel(topic, schema=schema,
+                                                        context=self.context)
+            else:
+                self.channels[topic] = typed[kind](topic, context=self.context)
+        self.now_ns = -1  # newest stamp logged (the server's time)
+        self._sent_ns = -1
+        self._ts_ns = int(round(self.settings.control_period_s * 1e9))
+        self._odom_seen = False
+        self._torque_seen = False
+        self._latched: dict[str, tuple[Any, int]] = {}
+        self._resend: set[str] = set()
+        self.server = None
+        if serve:
+            self.server = self._start_server(foxglove)
+
+    def _start_server(self, foxglove):
+        from foxglove.websocket import Capability
+
+        view = self
+
+        class Listener:
+            def on_subscribe(self, client, channel) -> None:  # server thread
+                if channel.topic in _LATCHED:
+                    view._resend.add(channel.topic)
+
+        s = self.settings
+        try:
+            return foxglove.start_server(name='ppc_ros', host=s.host, port=s.port,
+                                         capabilities=[Capability.Time],
+                                         server_listener=Listener(), context=self.context)
+        except RuntimeError as exc:
+            raise ConfigError(f'live view: cannot serve on {s.host}:{s.port}: {exc}') from None
+
+    @property
+    def port(self) -> int | None:
+        """The server's TCP port (None without a server)."""
+        return None if self.server is None else int(self.server.port)
+
+    def close(self) -> None:
+        """Stop the server (idempotent)."""
+        if self.server is not None:
+            self.server.stop()
+            self.server = None
+
+    # --- logging ---------------------------------------------------------------------------
+
+    def _log(self, topic: str, msg: Any, t_ns: int) -> None:
+        self.channels[topic].log(msg, log_time=int(t_ns))
+        self.now_ns = max(self.now_ns, int(t_ns))
+
+    def _latch(self, topic: str, msg: Any, t_ns: int) -> None:
+        self._latched[topic] = (msg, int(t_ns))
+        self._log(topic, msg, t_ns)
+
+    def _on_viewer_step(self, t_ns: int) -> bool:
+        return (int(t_ns) // self._ts_ns) % self.settings.divider == 0 \
+            and int(t_ns) % self._ts_ns == 0
+
+    def flush(self) -> None:
+        """Log the latched messages again for new subscribers; send the server time."""
+        while self._resend:
+            topic = self._resend.pop()
+            if topic in self._latched:
+                msg, t_ns = self._latched[topic]
+                self.channels[topic].log(msg, log_time=t_ns)
+        if self.server is not None and self.now_ns > self._sent_ns:
+            self.server.broadcast_time(self.now_ns)
+            self._sent_ns = self.now_ns
+
+    def _robot(self, t_ns: int, pose: ArrayLike, twist: ArrayLike) -> None:
+        s = self.settings
+        if '/live/robot' not in self._latched:
+            self._latch('/live/robot', scene.footprint_scene(t_ns, s.robot_radius, s.base_frame),
+                        t_ns)
+        self._log('/live/tf', scene.robot_transform(t_ns, pose, s.odom_frame, s.base_frame), t_ns)
+        self._log('/live/velocity', scene.velocity_sample(t_ns, twist), t_ns)
+
+    def odometry(self, t_ns: int, pose: ArrayLike, twist: ArrayLike) -> None:
+        """``/odom``: pose (x, y, θ) in odom, body twist (vx, vy, ωz)."""
+        self._odom_seen = True
+        if self._on_viewer_step(t_ns):
+            self._robot(t_ns, pose, twist)
+
+    def wheel_torque(self, t_ns: int, torques: ArrayLike) -> None:
+        """``/wheel_torque`` as wheel torques (τR, τL) (N·m)."""
+        self._torque_seen = True
+        if self._on_viewer_step(t_ns):
+            self._log('/live/torque', scene.torque_sample(t_ns, torques), t_ns)
+
+    def disturbance(self, t_ns: int, wrench: ArrayLike, estimate: bool = False) -> None:
+        """``/disturbance`` (true) or ``/disturbance_estimate`` (ESO): body (F, T)."""
+        if self._on_viewer_step(t_ns):
+            topic = '/live/disturbance_estimate' if estimate else '/live/disturbance'
+            self._log(topic, scene.wrench_sample(t_ns, wrench), t_ns)
+
+    def obstacles(self, t_ns: int, obstacles: ArrayLike, ids: ArrayLike,
+                  frame: str = 'odom') -> None:
+        """``/obstacles``: (M, 5) [x, y, vx, vy, radius] and their ids."""
+        s = self.settings
+        self._log('/live/obstacles', scene.obstacle_scene(
+            t_ns, obstacles, ids, s.prediction_horizon_s, s.stage_s, frame), t_ns)
+
+    def plan(self, t_ns: int, states: ArrayLike, frame: str = 'odom') -> None:
+        """``/reference_trajectory``: the plan's stage poses (n, 3)."""
+        self._log('/live/plan', scene.path_scene(t_ns, states, 'plan', scene.PLAN_COLOR, frame),
+                  t_ns)
+
+    def global_plan(self, t_ns: int, xy: ArrayLike, frame: str = 'odom') -> None:
+        """``/global_plan``: the route's vertices (n, 2)."""
+        self._latch('/live/global_plan', scene.path_scene(
+            t_ns, xy, 'global_plan', scene.GLOBAL_PATH_COLOR, frame), t_ns)
+
+    def occupancy_map(self, t_ns: int, occupancy: ArrayLike, resolution: float,
+                      origin: Sequence[float], frame: str = 'odom') -> None:
+        """``/map``: (H, W) int8 occupancy, cell size (m), origin (x, y) (m)."""
+        self._latch('/live/map', scene.map_grid(t_ns, occupancy, resolution, origin, frame),
+                    t_ns)
+
+    def diagnostics(self, t_ns: int,
+                    statuses: Sequence[tuple[int, str, Mapping[str, str]]]) -> None:
+        """``/diagnostics``: every status as JSON, and the planner's solve.
+
+        Also the plant's state and the controller's torques while no ``/odom`` /
+        ``/wheel_torque`` was seen.
+        """
+        self._log('/live/diagnostics', scene.diagnostics_sample(t_ns, statuses), t_ns)
+        for _, name, values in statuses:
+            if name == 'planner':
+                self._log('/live/planner', scene.solver_sample(t_ns, values), t_ns)
+            elif name == 'plant' and not self._odom_seen:
+                state = _floats(values, ('x', 'y', 'theta', 'vx', 'vy', 'wz'))
+                if state is not None:
+                    self._robot(t_ns, state[:3], state[3:])
+            elif name == 'controller' and not self._torque_seen:
+                tau = _floats(values, ('torque_r', 'torque_l'))
+                if tau is not None:
+                    self._log('/live/torque', scene.torque_sample(t_ns, tau), t_ns)
+
+
+def _floats(values: Mapping[str, str], keys: Sequence[str]) -> np.ndarray | None:
+    """The values of ``keys`` as finite floats, or None if one is missing or not a number."""
+    try:
+        out = np.array([float(values[k]) for k in keys])
+    except (KeyError, ValueError):
+        return None
+    return out if np.isfinite(out).all() else None
