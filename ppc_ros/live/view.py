@@ -16,13 +16,15 @@ Rules:
   vx, vy, wz`` and ``torque_r, torque_l``; what ``ppc-graph``'s live node takes, so that it
   adds no delivery per step);
 * the footprint, the map and the global path change seldom: they are logged again whenever a
-  client subscribes to their channel (a late client sees them; DDS latches, Foxglove does not).
+  client subscribes to their channel (a late client sees them; DDS latches, Foxglove does not);
+* a message is built only for a channel that has a sink (a subscribed client, an MCAP
+  writer): with no client the view costs the decoding only.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -156,11 +158,11 @@ class LiveView:
             self.server = self._start_server(foxglove)
 
     def _start_server(self, foxglove):
-        from foxglove.websocket import Capability
+        from foxglove.websocket import Capability, ServerListener
 
         view = self
 
-        class Listener:
+        class Listener(ServerListener):
             def on_subscribe(self, client, channel) -> None:  # server thread
                 if channel.topic in _LATCHED:
                     view._resend.add(channel.topic)
@@ -186,13 +188,18 @@ class LiveView:
 
     # --- logging ---------------------------------------------------------------------------
 
-    def _log(self, topic: str, msg: Any, t_ns: int) -> None:
-        self.channels[topic].log(msg, log_time=int(t_ns))
+    def _log(self, topic: str, t_ns: int, build: Callable[[], Any]) -> None:
+        """Log ``build()`` at ``t_ns`` if ``topic`` has a sink (else build nothing)."""
         self.now_ns = max(self.now_ns, int(t_ns))
+        channel = self.channels[topic]
+        if channel.has_sinks():
+            channel.log(build(), log_time=int(t_ns))
 
-    def _latch(self, topic: str, msg: Any, t_ns: int) -> None:
+    def _latch(self, topic: str, t_ns: int, build: Callable[[], Any]) -> None:
+        """Build, keep (for later subscribers) and log."""
+        msg = build()
         self._latched[topic] = (msg, int(t_ns))
-        self._log(topic, msg, t_ns)
+        self._log(topic, t_ns, lambda: msg)
 
     def _on_viewer_step(self, t_ns: int) -> bool:
         return (int(t_ns) // self._ts_ns) % self.settings.divider == 0 \
@@ -212,10 +219,11 @@ class LiveView:
     def _robot(self, t_ns: int, pose: ArrayLike, twist: ArrayLike) -> None:
         s = self.settings
         if '/live/robot' not in self._latched:
-            self._latch('/live/robot', scene.footprint_scene(t_ns, s.robot_radius, s.base_frame),
-                        t_ns)
-        self._log('/live/tf', scene.robot_transform(t_ns, pose, s.odom_frame, s.base_frame), t_ns)
-        self._log('/live/velocity', scene.velocity_sample(t_ns, twist), t_ns)
+            self._latch('/live/robot', t_ns,
+                        lambda: scene.footprint_scene(t_ns, s.robot_radius, s.base_frame))
+        self._log('/live/tf', t_ns,
+                  lambda: scene.robot_transform(t_ns, pose, s.odom_frame, s.base_frame))
+        self._log('/live/velocity', t_ns, lambda: scene.velocity_sample(t_ns, twist))
 
     def odometry(self, t_ns: int, pose: ArrayLike, twist: ArrayLike) -> None:
         """``/odom``: pose (x, y, θ) in odom, body twist (vx, vy, ωz)."""
@@ -227,36 +235,36 @@ class LiveView:
         """``/wheel_torque`` as wheel torques (τR, τL) (N·m)."""
         self._torque_seen = True
         if self._on_viewer_step(t_ns):
-            self._log('/live/torque', scene.torque_sample(t_ns, torques), t_ns)
+            self._log('/live/torque', t_ns, lambda: scene.torque_sample(t_ns, torques))
 
     def disturbance(self, t_ns: int, wrench: ArrayLike, estimate: bool = False) -> None:
         """``/disturbance`` (true) or ``/disturbance_estimate`` (ESO): body (F, T)."""
         if self._on_viewer_step(t_ns):
             topic = '/live/disturbance_estimate' if estimate else '/live/disturbance'
-            self._log(topic, scene.wrench_sample(t_ns, wrench), t_ns)
+            self._log(topic, t_ns, lambda: scene.wrench_sample(t_ns, wrench))
 
     def obstacles(self, t_ns: int, obstacles: ArrayLike, ids: ArrayLike,
                   frame: str = 'odom') -> None:
         """``/obstacles``: (M, 5) [x, y, vx, vy, radius] and their ids."""
         s = self.settings
-        self._log('/live/obstacles', scene.obstacle_scene(
-            t_ns, obstacles, ids, s.prediction_horizon_s, s.stage_s, frame), t_ns)
+        self._log('/live/obstacles', t_ns, lambda: scene.obstacle_scene(
+            t_ns, obstacles, ids, s.prediction_horizon_s, s.stage_s, frame))
 
     def plan(self, t_ns: int, states: ArrayLike, frame: str = 'odom') -> None:
         """``/reference_trajectory``: the plan's stage poses (n, 3)."""
-        self._log('/live/plan', scene.path_scene(t_ns, states, 'plan', scene.PLAN_COLOR, frame),
-                  t_ns)
+        self._log('/live/plan', t_ns,
+                  lambda: scene.path_scene(t_ns, states, 'plan', scene.PLAN_COLOR, frame))
 
     def global_plan(self, t_ns: int, xy: ArrayLike, frame: str = 'odom') -> None:
         """``/global_plan``: the route's vertices (n, 2)."""
-        self._latch('/live/global_plan', scene.path_scene(
-            t_ns, xy, 'global_plan', scene.GLOBAL_PATH_COLOR, frame), t_ns)
+        self._latch('/live/global_plan', t_ns, lambda: scene.path_scene(
+            t_ns, xy, 'global_plan', scene.GLOBAL_PATH_COLOR, frame))
 
     def occupancy_map(self, t_ns: int, occupancy: ArrayLike, resolution: float,
                       origin: Sequence[float], frame: str = 'odom') -> None:
         """``/map``: (H, W) int8 occupancy, cell size (m), origin (x, y) (m)."""
-        self._latch('/live/map', scene.map_grid(t_ns, occupancy, resolution, origin, frame),
-                    t_ns)
+        self._latch('/live/map', t_ns,
+                    lambda: scene.map_grid(t_ns, occupancy, resolution, origin, frame))
 
     def diagnostics(self, t_ns: int,
                     statuses: Sequence[tuple[int, str, Mapping[str, str]]]) -> None:
@@ -265,10 +273,11 @@ class LiveView:
         Also the plant's state and the controller's torques while no ``/odom`` /
         ``/wheel_torque`` was seen.
         """
-        self._log('/live/diagnostics', scene.diagnostics_sample(t_ns, statuses), t_ns)
+        self._log('/live/diagnostics', t_ns, lambda: scene.diagnostics_sample(t_ns, statuses))
         for _, name, values in statuses:
             if name == 'planner':
-                self._log('/live/planner', scene.solver_sample(t_ns, values), t_ns)
+                self._log('/live/planner', t_ns,
+                          lambda values=values: scene.solver_sample(t_ns, values))
             elif name == 'plant' and not self._odom_seen:
                 state = _floats(values, ('x', 'y', 'theta', 'vx', 'vy', 'wz'))
                 if state is not None:
@@ -276,7 +285,8 @@ class LiveView:
             elif name == 'controller' and not self._torque_seen:
                 tau = _floats(values, ('torque_r', 'torque_l'))
                 if tau is not None:
-                    self._log('/live/torque', scene.torque_sample(t_ns, tau), t_ns)
+                    self._log('/live/torque', t_ns,
+                              lambda tau=tau: scene.torque_sample(t_ns, tau))
 
 
 def _floats(values: Mapping[str, str], keys: Sequence[str]) -> np.ndarray | None:

@@ -21,7 +21,8 @@ other run on this host uses, with localhost-only discovery (SPEC §10). Then:
 Modes: ``--lockstep`` (default; deterministic, the plant waits for each step's command and,
 on planning ticks, the trajectory; the run equals ``ppc-sim``) or ``--realtime [--rate R]``
 (the plant steps on a wall-clock timer scaled by R; the controller's deadline misses are
-reported).
+reported). ``--live [--port P]`` adds the live view (``ppc_ros.nodes.live_node``), a Foxglove
+WebSocket server fed from the <= 20 Hz topics only, outside the loop.
 """
 
 from __future__ import annotations
