@@ -62,3 +62,19 @@ def test_tools_that_need_no_ros_run_without_it(tmp_path):
 def test_other_missing_modules_are_not_hidden():
     assert missing_dependency(ModuleNotFoundError('x', name='numpy')) is None
     assert 'ppc_ros[bags]' in missing_dependency(ModuleNotFoundError('x', name='matplotlib'))
+
+
+NO_FOXGLOVE = BLOCKED.replace("== 'rclpy'", "== 'foxglove'")
+
+
+@pytest.mark.parametrize('argv', [
+    ['live'], ['bag', 'play', str(ROOT / 'test' / 'bags' / 'tiny'), '--live'],
+])
+def test_without_the_live_extra_the_live_view_says_what_to_install(argv, tmp_path):
+    proc = subprocess.run([sys.executable, '-c', NO_FOXGLOVE, *argv], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 1, proc.stderr
+    assert 'Traceback' not in proc.stderr
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last == (f"{argv[0]}: needs the Python package 'foxglove', which is not installed: "
+                    'pip install "ppc_ros[live]"'), proc.stderr
