@@ -77,6 +77,7 @@ def run_cell(args: tuple) -> dict:
     distance, bearing, heading, case, overrides, settle = args
     import numpy as np
 
+    from ppc_ros.geometry import wrap_angles
     from ppc_ros.sim import simulate
 
     sc = cell_scenario(distance, bearing, heading, case)
@@ -94,7 +95,7 @@ def run_cell(args: tuple) -> dict:
         t = more.arrays['t_ns'] * 1e-9
         pose = more.arrays['pose'][t >= t_park - 1e-9]
         row['settle_max_position_error_m'] = float(np.max(np.hypot(pose[:, 0], pose[:, 1])))
-        heading = np.abs(np.remainder(pose[:, 2] + np.pi, 2 * np.pi) - np.pi)
+        heading = np.abs(wrap_angles(pose[:, 2]))
         row['settle_max_heading_error_rad'] = float(np.max(heading))
         row['settled_position_error_m'] = float(np.hypot(pose[-1, 0], pose[-1, 1]))
         row['settled_heading_error_rad'] = float(heading[-1])

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ppc_ros.geometry import wrap_angle
 from ppc_ros.model import VehicleParams
 from sim_node.disturbance import PaperDisturbance
 from sim_node.plant import Plant
@@ -90,7 +91,7 @@ def reference_difference(torques, p, dist) -> float:
     for k, tau in enumerate(torques):
         s = numpy_rk4_step(s, tau, k * TS, p, dist)
         d = np.asarray(plant.step(tau, TS).pose) - s[:3]
-        d[2] = (d[2] + math.pi) % (2.0 * math.pi) - math.pi
+        d[2] = wrap_angle(d[2])
         worst = max(worst, float(np.max(np.abs(d))))
     return worst
 

@@ -2,18 +2,39 @@
 
 The DDS graph carries headings as quaternions; the in-process loop applies the very same
 functions so both paths see identical floating-point values (SPEC §6 lockstep equality).
+The package's one angle wrap lives here, in three forms built from one formula.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
 TWO_PI = 2.0 * math.pi
 
 
 def wrap_angle(angle: float) -> float:
-    """Wrap an angle (rad) to [−π, π)."""
-    return (angle + math.pi) % TWO_PI - math.pi
+    """Wrap an angle (rad) to [−π, π): r = (θ + π) mod 2π − π (floor mod), +π → −π.
+
+    ±π and every odd multiple of π map to −π, −0.0 to 0.0, NaN and ±inf to NaN. The last
+    line catches the one rounding case of the mod (θ a hair below −π gives +π). The same
+    body serves as ``wrap_angle_jit`` (compiled) and, on arrays, ``wrap_angles``.
+    """
+    r = (angle + math.pi) % TWO_PI - math.pi
+    return r - TWO_PI * (r >= math.pi)
+
+
+wrap_angle_jit = njit(cache=True)(wrap_angle)
+"""``wrap_angle`` compiled (numba), to call from kernels. A kernel inlines it: after an edit
+of ``wrap_angle``, delete the callers' ``__pycache__/*.nb[ic]``."""
+
+
+def wrap_angles(angles: ArrayLike) -> NDArray[np.float64]:
+    """``wrap_angle`` elementwise over an array of angles (rad) → float64 array in [−π, π)."""
+    return wrap_angle(np.asarray(angles, dtype=np.float64))
 
 
 def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ppc_ros.errors import InputError
+from ppc_ros.geometry import wrap_angles
 
 SUMMARY_KEYS = (
     'scenario',
@@ -117,11 +118,6 @@ class RunSeries:
         self.solve_time_s = np.asarray(self.solve_time_s, dtype=float).reshape(-1)
 
 
-def wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Wrap angles (rad) to [−π, π) (the vector form of ``geometry.wrap_angle``)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def clearances(series: RunSeries) -> NDArray[np.float64]:
     """(K, M) clearance c_kh (m) at every plant sample; NaN where no obstacle is known."""
     k, m = series.t.shape[0], series.obstacles.shape[1]
@@ -144,7 +140,7 @@ def tracking_errors(series: RunSeries) -> NDArray[np.float64]:
     """(K', 3) errors actual − reference: x, y (m), θ (rad, wrapped), where a reference exists."""
     ok = ~np.isnan(series.ref_pose).any(axis=1)
     err = series.pose[ok] - series.ref_pose[ok]
-    err[:, 2] = wrap(err[:, 2])
+    err[:, 2] = wrap_angles(err[:, 2])
     return err
 
 
@@ -159,7 +155,7 @@ def goal_time(
     if series.goal is None or series.t.shape[0] == 0:
         return None
     dpos = np.hypot(series.pose[:, 0] - series.goal[0], series.pose[:, 1] - series.goal[1])
-    dth = np.abs(wrap(series.pose[:, 2] - series.goal[2]))
+    dth = np.abs(wrap_angles(series.pose[:, 2] - series.goal[2]))
     parked = (np.abs(series.twist[:, 0]) <= parked_speed) & (
         np.abs(series.twist[:, 2]) <= parked_yaw_rate
     )
@@ -216,7 +212,7 @@ def compute_summary(
     final_pos = final_head = None
     if series.goal is not None and k:
         final_pos = float(np.hypot(*(series.pose[-1, :2] - series.goal[:2])))
-        final_head = float(abs(wrap(series.pose[-1, 2] - series.goal[2])))
+        final_head = float(abs(wrap_angles(series.pose[-1, 2] - series.goal[2])))
     err = tracking_errors(series)
     err_norm = np.hypot(err[:, 0], err[:, 1])
     tracking = _stats(

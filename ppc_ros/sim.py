@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ppc_ros.errors import ConfigError
-from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion
+from ppc_ros.geometry import quaternion_to_yaw, wrap_angle, yaw_to_quaternion
 from ppc_ros.model import (
     VehicleParams,
     velocity_to_wheel_rates,
@@ -261,7 +261,7 @@ def _at_goal_parked(pose, twist, gx, gy, gth, tol_p, tol_h, parked_v, parked_w) 
     dy = float(pose[1]) - gy
     if dx * dx + dy * dy > tol_p * tol_p:
         return False
-    dth = (float(pose[2]) - gth + math.pi) % (2.0 * math.pi) - math.pi
+    dth = wrap_angle(float(pose[2]) - gth)
     return (abs(dth) <= tol_h and abs(float(twist[0])) <= parked_v
             and abs(float(twist[2])) <= parked_w)
 

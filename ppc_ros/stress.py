@@ -22,6 +22,7 @@ import yaml
 from numpy.typing import NDArray
 
 from ppc_ros.errors import ConfigError
+from ppc_ros.geometry import wrap_angle
 
 __all__ = [
     'GENERATOR_VERSION',
@@ -139,10 +140,6 @@ class StressSettings:
 # helpers
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def _r(x: float, nd: int = 3) -> float:
     """Round for the YAML (and use the rounded value in every check)."""
     return float(round(float(x), nd))
@@ -178,7 +175,7 @@ def motion_max_speed(motion: Mapping[str, Any]) -> float:
 
 
 def _deg(motion: dict, key: str, value: float) -> None:
-    motion[f'{key}_deg'] = _r(math.degrees(_wrap(value)), 2)
+    motion[f'{key}_deg'] = _r(math.degrees(wrap_angle(value)), 2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -297,7 +294,7 @@ def _draw(rng: np.random.Generator, seed: int, s: StressSettings, attempt: int) 
     p0, p1 = np.array(start), np.array(goal)
     length = float(np.linalg.norm(p1 - p0))
     u = (p1 - p0) / length
-    turn = abs(_wrap(math.atan2(u[1], u[0]) - math.radians(th0))) / s.witness_yaw_rate
+    turn = abs(wrap_angle(math.atan2(u[1], u[0]) - math.radians(th0))) / s.witness_yaw_rate
     route = {'p0': p0, 'u': u, 'length': length, 't_turn': turn}
     static_only = bool(rng.random() < s.static_only_probability)
     count = int(rng.integers(s.min_obstacles, s.max_obstacles + 1))
@@ -564,8 +561,8 @@ def _witness(models, start, goal, deadline: float, workspace, s: StressSettings,
         n = len(pts)
         d0 = pts[min(1, n - 1)] - pts[0]
         d1 = pts[-1] - pts[max(n - 2, 0)]
-        turn0 = abs(_wrap(math.atan2(d0[1], d0[0]) - float(start[2]))) / s.witness_yaw_rate
-        turn1 = abs(_wrap(float(goal[2]) - math.atan2(d1[1], d1[0]))) / s.witness_yaw_rate
+        turn0 = abs(wrap_angle(math.atan2(d0[1], d0[0]) - float(start[2]))) / s.witness_yaw_rate
+        turn1 = abs(wrap_angle(float(goal[2]) - math.atan2(d1[1], d1[0]))) / s.witness_yaw_rate
         k_end = min(int(math.floor((deadline - turn1) / dt + 1e-9)), len(times) - 1)
         k0 = int(math.ceil(turn0 / dt - 1e-9))
         if k_end <= k0:

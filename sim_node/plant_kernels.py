@@ -22,6 +22,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ppc_ros.geometry import wrap_angle_jit
+
 KIND_NONE = 0
 KIND_PAPER = 1
 KIND_PWL = 2
@@ -44,7 +46,6 @@ OUT_SLIP = 15  # η1, η2, μ
 OUT_SATURATED = 18  # 1.0 if a commanded wheel torque exceeded tau_max
 OUT_SIZE = 19
 
-_TWO_PI = 2.0 * math.pi
 
 #: A stage at a PWL knot is evaluated this far (s) inside its sub-step, so it sees the
 #: slope of that side whatever the rounding of t mod period (value error ≤ slope·1e-8).
@@ -364,7 +365,7 @@ def fill_output(state, tr, tl, saturated, phys, kind, coef, pwl_t, pwl_v, out):
     out[OUT_T] = t
     out[OUT_POSE] = state[1]
     out[OUT_POSE + 1] = state[2]
-    out[OUT_POSE + 2] = (th + math.pi) % _TWO_PI - math.pi
+    out[OUT_POSE + 2] = wrap_angle_jit(th)
     out[OUT_OMEGA] = n1 + eta1
     out[OUT_OMEGA + 1] = n2 + eta2
     out[OUT_TWIST] = n1

@@ -18,6 +18,8 @@ import math
 
 from numba import njit
 
+from ppc_ros.geometry import wrap_angle_jit
+
 INFEASIBLE = 4  # solve status after PANOC's (panoc_kernels) ones, see ocp_solve.solve_ocp
 
 # ``data`` layout.
@@ -722,12 +724,6 @@ def shift_multipliers(data, shift):
 
 
 @njit(cache=True)
-def _wrap(a):
-    """Angle wrapped to [−π, π)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@njit(cache=True)
 def pursuit_guess(data, u):
     """Cold-start guess: drive the reference robot to the goal, then turn (obstacle-blind).
 
@@ -749,17 +745,17 @@ def pursuit_guess(data, u):
         ey = data[D_GOAL + 1] - y
         d = math.sqrt(ex * ex + ey * ey)
         if d > 0.05:
-            alpha = _wrap(math.atan2(ey, ex) - th)
+            alpha = wrap_angle_jit(math.atan2(ey, ex) - th)
             direction = 1.0
             if abs(alpha) > 0.5 * math.pi:
                 direction = -1.0
-                alpha = _wrap(alpha - math.pi)
+                alpha = wrap_angle_jit(alpha - math.pi)
             w_star = min(wmax, max(-wmax, 2.0 * alpha))
             v_star = direction * min(vmax, d, math.sqrt(2.0 * av_max * d)) \
                 * max(0.0, math.cos(alpha))
         else:
             v_star = 0.0
-            w_star = min(wmax, max(-wmax, 2.0 * _wrap(data[D_GOAL + 2] - th)))
+            w_star = min(wmax, max(-wmax, 2.0 * wrap_angle_jit(data[D_GOAL + 2] - th)))
         av = min(av_max, max(-av_max, (v_star - v) / dt))
         aw = min(aw_max, max(-aw_max, (w_star - om) / dt))
         u[2 * k] = av

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.errors import InputError
+from ppc_ros.geometry import wrap_angle
 from ppc_ros.planning import ocp_kernels as ok
 from ppc_ros.planning import panoc_kernels as pk
 from ppc_ros.planning.braking import braking_plan
@@ -50,7 +51,7 @@ _DETOUR_TIMEOUT_S = 10.0
 def _goal_moved(goal: NDArray[np.float64], ref: NDArray[np.float64], limit: float) -> bool:
     """True when ``goal`` is more than ``limit`` (m, and rad for the heading) from ``ref``."""
     return (math.hypot(goal[0] - ref[0], goal[1] - ref[1]) > limit
-            or abs(math.remainder(goal[2] - ref[2], 2 * math.pi)) > limit)
+            or abs(wrap_angle(goal[2] - ref[2])) > limit)
 
 
 def _shift_rows(a: NDArray[np.float64], shift: int) -> None:
@@ -183,7 +184,7 @@ class NmpcPlanner:
         moved = (not self._has_warm
                  or math.hypot(goal[0] - self._goal_prev[0], goal[1] - self._goal_prev[1])
                  > s.goal_reset_distance
-                 or abs(math.remainder(goal[2] - self._goal_prev[2], 2 * math.pi))
+                 or abs(wrap_angle(goal[2] - self._goal_prev[2]))
                  > s.goal_reset_distance)
         shift = round((t - self._t_prev) / s.dt) if not moved else 0
         if moved or shift < 0 or shift >= n or not ok.all_finite(self._u):
@@ -329,7 +330,7 @@ class NmpcPlanner:
             return False
         end = plan.states[-1]
         return (math.hypot(end[0] - pose[0], end[1] - pose[1]) <= _DETOUR_STALL_DISTANCE
-                and abs(math.remainder(end[2] - pose[2], 2 * math.pi))
+                and abs(wrap_angle(end[2] - pose[2]))
                 <= _DETOUR_STALL_HEADING)
 
     def _solve(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
@@ -469,9 +470,9 @@ class NmpcPlanner:
         if d0 > s.park_tolerance:
             d_n = math.hypot(end[0] - goal[0], end[1] - goal[1])
             return 'position' if d_n > _PROGRESS * d0 else ''
-        e0 = abs(math.remainder(pose[2] - goal[2], 2 * math.pi))
+        e0 = abs(wrap_angle(pose[2] - goal[2]))
         if e0 > s.park_heading_tolerance:
-            e_n = abs(math.remainder(end[2] - goal[2], 2 * math.pi))
+            e_n = abs(wrap_angle(end[2] - goal[2]))
             return 'heading' if e_n > _PROGRESS * e0 else ''
         return ''
 
