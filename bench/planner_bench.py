@@ -41,6 +41,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from ppc_ros.geometry import wrap_angle  # noqa: E402
 from ppc_ros.planning import NmpcPlanner, PlannerSettings  # noqa: E402
 from ppc_ros.scenario import load_scenario  # noqa: E402
 from sim_node.obstacles import load_obstacles, obstacle_array  # noqa: E402
@@ -85,7 +86,7 @@ def closed_loop(solver, scenario, max_steps: int, dt: float) -> dict:
                 - scenario.robot_radius
             min_clear = min(min_clear, float(clear.min()))
         err = float(np.hypot(*(pose[:2] - goal[:2])))
-        herr = abs(math.remainder(pose[2] - goal[2], 2 * math.pi))
+        herr = abs(wrap_angle(pose[2] - goal[2]))
         if err <= tol['position_m'] and herr <= tol['heading_rad'] and abs(vel[0]) < 0.05:
             reached = True
             break

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from ppc_ros.control.controller import TrackingController
 from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.control.settings import ControllerSettings
+from ppc_ros.geometry import wrap_angles
 from ppc_ros.model import VehicleParams
 
 __all__ = ['TrackingRun', 'run_tracking', 'weighted_ise', 'tracking_stats']
@@ -59,10 +60,6 @@ class TrackingRun:
     skid_estimate: NDArray[np.float64]
     skid_offset: NDArray[np.float64]
     skid_truth: NDArray[np.float64]
-
-
-def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.arctan2(np.sin(a), np.cos(a))
 
 
 def run_tracking(
@@ -144,7 +141,7 @@ def run_tracking(
     sl = slice(0, k_end)
     pose, ref_p = pose[sl], ref_pose[sl]
     d = ref_p - pose
-    d[:, 2] = _wrap(d[:, 2])
+    d[:, 2] = wrap_angles(d[:, 2])
     cr, sr = np.cos(ref_p[:, 2]), np.sin(ref_p[:, 2])
     c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
     error_ref = np.column_stack([cr * d[:, 0] + sr * d[:, 1], -sr * d[:, 0] + cr * d[:, 1],

@@ -15,6 +15,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ppc_ros.geometry import wrap_angle_jit
+
 PARAM_SIZE = 23
 STATE_SIZE = 20
 OUT_SIZE = 17
@@ -31,19 +33,13 @@ STATUS_NON_FINITE = 1
 
 
 @njit(cache=True)
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle (rad) to (−π, π] via atan2 (smooth, no branch on the sign)."""
-    return math.atan2(math.sin(angle), math.cos(angle))
-
-
-@njit(cache=True)
 def body_error(x, y, theta, xr, yr, thr):
     """Eq. 18: e = R(θ)(Xr − X) in the robot's body frame (m, m, rad; e3 wrapped)."""
     c = math.cos(theta)
     s = math.sin(theta)
     dx = xr - x
     dy = yr - y
-    return c * dx + s * dy, -s * dx + c * dy, wrap_angle(thr - theta)
+    return c * dx + s * dy, -s * dx + c * dy, wrap_angle_jit(thr - theta)
 
 
 @njit(cache=True)
@@ -156,7 +152,7 @@ def skid_measurement(x0, y0, th0, x1, y1, th1, ts):
     μ·sinc(ωTs/2) exactly (the forward motion projects to zero), i.e. μ to 1e-6 at
     ω = 0.5 rad/s, Ts = 0.01 s.
     """
-    thm = th0 + 0.5 * wrap_angle(th1 - th0)
+    thm = th0 + 0.5 * wrap_angle_jit(th1 - th0)
     return (-math.sin(thm) * (x1 - x0) + math.cos(thm) * (y1 - y0)) / ts
 
 
@@ -257,7 +253,7 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
         e3s, residual = skid_offsets(state[16], lever, vr, wr, params[17])
         state[17] = lever_update(lever, residual, e2, vr, wr, params[16], params[18],
                                  params[17], params[19], ts)
-        e3c = wrap_angle(e3 - e3s)
+        e3c = wrap_angle_jit(e3 - e3s)
     av = ref_acc[0]
     aw = ref_acc[1]
     vc, wc, dvc, dwc = epkc(e1 - lever, e2, e3c, vr, wr, av, aw, v, w,

@@ -26,7 +26,7 @@ __all__ = ['body_frame_error', 'epkc_command']
 
 
 def body_frame_error(pose: ArrayLike, ref_pose: ArrayLike) -> NDArray[np.float64]:
-    """Eq. 18: e = R(θ)(Xr − X) (m, m, rad), heading error wrapped to (−π, π]."""
+    """Eq. 18: e = R(θ)(Xr − X) (m, m, rad), heading error wrapped to [−π, π)."""
     x, y, th = (float(a) for a in pose)
     xr, yr, thr = (float(a) for a in ref_pose)
     return np.array(kernels.body_error(x, y, th, xr, yr, thr))

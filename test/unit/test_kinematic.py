@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 
-from ppc_ros.control import kernels
 from ppc_ros.control.kinematic import body_frame_error, epkc_command
 
 
@@ -93,9 +92,3 @@ def test_command_derivative_matches_finite_difference(vr0):
     fd = (cmds[1] - cmds[0]) / (2 * dt)
     np.testing.assert_allclose(du, fd, atol=2e-5)
 
-
-def test_kernel_wrap_is_in_half_open_interval():
-    for a in (-7.0, -math.pi, 0.0, math.pi, 9.5):
-        w = kernels.wrap_angle(a)
-        assert -math.pi <= w <= math.pi
-        assert math.isclose(math.cos(w), math.cos(a), abs_tol=1e-12)
