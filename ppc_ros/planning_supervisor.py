@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.errors import ConfigError, InputError
-from ppc_ros.geometry import ns_to_seconds
+from ppc_ros.geometry import ns_to_seconds, wrap_angle
 from ppc_ros.planning import braking_plan
 
 # Reasons (diagnostics ``fallback_reason``); '' = the NMPC plan was used.
@@ -321,7 +321,7 @@ class PlanningSupervisor:
         if ref is None or t < ref.t0:
             return pose, velocity, 'odometry'
         r_pose, r_vel, _ = ref.sample(t)
-        dheading = math.remainder(float(r_pose[2]) - float(pose[2]), 2.0 * math.pi)
+        dheading = wrap_angle(float(r_pose[2]) - float(pose[2]))
         distance = math.hypot(float(r_pose[0]) - float(pose[0]),
                               float(r_pose[1]) - float(pose[1]))
         if not (distance < self.policy.reanchor_distance

@@ -4,7 +4,9 @@ Each case is checked against the closed-form answer and the three forms against 
 bit for bit (the lockstep loops compare floats exactly).
 """
 
+import ast
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -99,3 +101,24 @@ def test_compiled_form_callable_from_another_kernel():
 
     assert heading_error(3.0, -3.0) == wrap_angle(6.0)
 
+
+def test_no_other_angle_wrap_in_the_package():
+    """Every wrap goes through ppc_ros.geometry: no remainder/atan2(sin, cos)/mod-2π elsewhere."""
+    root = Path(__file__).resolve().parents[2]
+    offenders = []
+    for pkg in ('ppc_ros', 'sim_node'):
+        for path in sorted((root / pkg).rglob('*.py')):
+            if path.name == 'geometry.py' and path.parent.name == 'ppc_ros':
+                continue
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
+                    name = node.func.attr
+                    if name == 'remainder' or (
+                            name in ('atan2', 'arctan2') and node.args
+                            and isinstance(node.args[0], ast.Call)
+                            and getattr(node.args[0].func, 'attr', '') == 'sin'):
+                        offenders.append(f'{path.relative_to(root)}:{node.lineno}')
+                if (isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mod)
+                        and 'pi' in ast.unparse(node.right).lower()):
+                    offenders.append(f'{path.relative_to(root)}:{node.lineno}')
+    assert not offenders, f'angle wraps outside ppc_ros.geometry: {offenders}'
