@@ -24,10 +24,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from ppc_ros.errors import ConfigError
+from ppc_ros.params_yaml import load_yaml
 from ppc_ros.resources import scenario_dir
 
 __all__ = [
@@ -575,27 +575,6 @@ def _build(data: Any, default_name: str, path: Path) -> Scenario:
     )
 
 
-# libyaml's safe loader when PyYAML has it (see _UniqueKeyLoader for why)
-SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
-
-
-class _UniqueKeyLoader(SAFE_LOADER):
-    """Safe loader (libyaml's when PyYAML has it) that rejects a key repeated in one mapping.
-
-    PyYAML keeps the last of repeated keys; libyaml's scanner is much faster than the
-    pure-Python one (docs/scenarios.md, "Code notes").
-    """
-
-    def construct_mapping(self, node, deep=False):
-        seen = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            if key in seen:
-                raise ConfigError(f'line {key_node.start_mark.line + 1}: duplicate key {key!r}')
-            seen.add(key)
-        return super().construct_mapping(node, deep=deep)
-
-
 def scenario_path(name_or_path: str | Path) -> Path:
     """Resolve a shipped name (``paper_linear``) or a file path to the YAML file.
 
@@ -626,13 +605,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
     """
     path = scenario_path(name_or_path)
-    try:
-        data = yaml.load(path.read_text(encoding='utf-8'), Loader=_UniqueKeyLoader)
-    except ConfigError as exc:
-        raise ConfigError(f'{path}: {exc}') from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f'{path}: not valid YAML: {exc}') from None
-    return validate_scenario_dict(data, path.stem, path)
+    return validate_scenario_dict(load_yaml(path), path.stem, path)
 
 
 def list_scenarios() -> list[str]:

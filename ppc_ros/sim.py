@@ -35,6 +35,7 @@ from ppc_ros.model import (
     wheel_torques_to_wrench,
     wrench_to_wheel_torques,
 )
+from ppc_ros.params_yaml import load_parameters
 
 __all__ = [
     'TS_NS',
@@ -408,7 +409,7 @@ def shipped_parameters(node: str, names) -> dict[str, Any]:
         return {}
     if not path.is_file():
         return {}
-    params = _node_parameters_file(path)
+    params = load_parameters(path)
     out: dict[str, Any] = {}
     for key, value in params.get(node, {}).items():
         if key in names:
@@ -416,30 +417,6 @@ def shipped_parameters(node: str, names) -> dict[str, Any]:
                 value = tuple(value) if value else None
             out[key] = value
     return out
-
-
-_PARAMETER_FILES: dict[tuple[str, int, int], dict[str, dict[str, Any]]] = {}
-
-
-def _node_parameters_file(path) -> dict[str, dict[str, Any]]:
-    """``{node: ros__parameters}`` of a parameter file, parsed once per file version.
-
-    Keyed by (path, mtime, size), so an edited file is read again; libyaml's loader when
-    PyYAML has it (docs/scenarios.md, "Code notes").
-    """
-    import yaml
-
-    from ppc_ros.scenario import SAFE_LOADER
-
-    stat = path.stat()
-    key = (str(path), stat.st_mtime_ns, stat.st_size)
-    cached = _PARAMETER_FILES.get(key)
-    if cached is None:
-        data = yaml.load(path.read_text(encoding='utf-8'), Loader=SAFE_LOADER) or {}
-        cached = {name: dict((section or {}).get('ros__parameters') or {})
-                  for name, section in data.items() if isinstance(section, dict)}
-        _PARAMETER_FILES[key] = cached
-    return {name: dict(params) for name, params in cached.items()}
 
 
 def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:

@@ -10,9 +10,8 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ppc_ros.errors import ConfigError
+from ppc_ros.params_yaml import node_parameters
 
 # (low, high, low_inclusive) per numeric field; high is inclusive.
 PARAMETER_RANGES: dict[str, tuple[float, float, bool]] = {
@@ -158,12 +157,6 @@ class ControllerSettings:
         Keys that are not settings fields (node parameters such as timeouts) are ignored
         here; the node declares and validates those.
         """
-        path = Path(path)
-        try:
-            doc = yaml.safe_load(path.read_text()) or {}
-            params = doc[node_name]['ros__parameters']
-        except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
-            raise ConfigError(
-                f'{path}: cannot read {node_name}.ros__parameters ({exc!r})') from exc
+        params = node_parameters(path, node_name)
         names = set(cls.field_names())
         return cls.from_dict({k: v for k, v in params.items() if k in names})

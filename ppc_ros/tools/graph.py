@@ -30,10 +30,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ppc_ros.errors import BagError, ConfigError, PpcError
 from ppc_ros.nodes.common import take_waiting
+from ppc_ros.params_yaml import dump_parameters
 from ppc_ros.sim import TS_NS, build
 from ppc_ros.tools.procs import ProcessGroup, ShmTracker, claim_domain_id, cpu_seconds
 from ppc_ros.tools.sim_cli import (
@@ -219,8 +219,7 @@ def child_env(domain_id: int, log_dir: Path) -> dict[str, str]:
 
 def write_params_file(path: Path, params: Mapping[str, Mapping[str, Any]]) -> None:
     """``{node: {param: value}}`` → a ``--params-file`` YAML (``node: ros__parameters:``)."""
-    data = {node: {'ros__parameters': dict(values)} for node, values in params.items()}
-    path.write_text(yaml.safe_dump(data, sort_keys=True), encoding='utf-8')
+    path.write_text(dump_parameters(params, sort_keys=True), encoding='utf-8')
 
 
 # ``--executor single`` runs a node module as ``__main__`` with ``run_node``'s executor

@@ -17,7 +17,6 @@ Examples::
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import time
 from pathlib import Path
@@ -26,6 +25,7 @@ from ppc_ros.control.settings import ControllerSettings
 from ppc_ros.control.trajectories import PROFILES, reference_profile
 from ppc_ros.control.tuning import EvolutionSettings, TrackingFitness, tune_gains
 from ppc_ros.errors import ConfigError
+from ppc_ros.params_yaml import update_parameters
 
 DEFAULT_REFERENCES = ('straight', 'circle', 'figure_eight', 'reversing')
 DEFAULT_OUTPUT = Path('config/controller.yaml')
@@ -75,47 +75,14 @@ def _number_list(text: str, n: int, what: str) -> list[float]:
 def write_gains(path: Path, gains, note: str) -> None:
     """Set k_x, k_y, k_theta under ``controller: ros__parameters:`` of ``path`` in place.
 
-    Existing lines keep their indentation and trailing comment; missing keys are added
-    right after ``ros__parameters:``; a missing file is created with the full settings.
-    ``note`` replaces (or adds) a ``# ppc-tune: ...`` comment line before the gains.
+    Through :func:`ppc_ros.params_yaml.update_parameters`: other keys, comments and layout
+    are kept, ``note`` replaces (or adds) the ``# ppc-tune: ...`` line before the gains; a
+    missing file is created with the full settings.
     """
     values = dict(zip(GAIN_KEYS, (float(g) for g in gains), strict=True))
     if not path.exists():
-        s = ControllerSettings().to_dict()
-        s.update(values)
-        lines = ['controller:', '  ros__parameters:', f'    # ppc-tune: {note}']
-        for key, value in s.items():
-            lines.append(f'    {key}: {str(value).lower() if isinstance(value, bool) else value}')
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text('\n'.join(lines) + '\n')
-        return
-    text = path.read_text().splitlines()
-    if not any(re.match(r'^controller:\s*(#.*)?$', ln) for ln in text) or not any(
-            re.match(r'^\s+ros__parameters:\s*(#.*)?$', ln) for ln in text):
-        raise ConfigError(f'{path}: no "controller: ros__parameters:" section to write into')
-    found = set()
-    out = []
-    for ln in text:
-        if re.match(r'^\s+# ppc-tune:', ln):
-            continue
-        m = re.match(r'^(\s+)(k_x|k_y|k_theta):\s*[^#]*?(\s*#.*)?$', ln)
-        if m:
-            if not found:
-                out.append(f'{m.group(1)}# ppc-tune: {note}')
-            found.add(m.group(2))
-            out.append(f'{m.group(1)}{m.group(2)}: {values[m.group(2)]!r}{m.group(3) or ""}')
-        else:
-            out.append(ln)
-    result = []
-    for ln in out:
-        result.append(ln)
-        m = re.match(r'^(\s+)ros__parameters:', ln)
-        if m and len(found) < len(GAIN_KEYS):
-            indent = m.group(1) + '  '
-            if not found:
-                result.append(f'{indent}# ppc-tune: {note}')
-            result.extend(f'{indent}{k}: {values[k]!r}' for k in GAIN_KEYS if k not in found)
-    path.write_text('\n'.join(result) + '\n')
+        values = {**ControllerSettings().to_dict(), **values}
+    update_parameters(path, 'controller', values, note=('ppc-tune', note))
 
 
 def _fitnesses(args, base: ControllerSettings, weights) -> list[tuple[str, TrackingFitness]]:
