@@ -57,6 +57,7 @@ def scenario(count: int, horizon: int, seed: int) -> dict:
 
 
 def run_cell(count: int, horizon: int, seed: int) -> dict:
+    from ppc_ros.planning import PlanStatus
     from ppc_ros.scenario import validate_scenario_dict
     from ppc_ros.sim import build, simulate
 
@@ -66,7 +67,7 @@ def run_cell(count: int, horizon: int, seed: int) -> dict:
     res = simulate(sc, overrides)
     ms = 1e3 * np.asarray(res.series.solve_time_s)
     solved = [d.solved for d in res.plans if d.solved is not None]
-    cut = float(np.mean([p.status == 'time_limit' for p in solved])) if solved else 0.0
+    cut = float(np.mean([p.status == PlanStatus.TIME_LIMIT for p in solved])) if solved else 0.0
     s = res.summary
     return {'obstacles': count, 'horizon': horizon, 'seed': seed, 'solves': int(ms.size),
             'median_ms': float(np.median(ms)), 'p90_ms': float(np.percentile(ms, 90)),

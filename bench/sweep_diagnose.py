@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ppc_ros.planning import PlanStatus
 from ppc_ros.scenario import load_scenario
 from ppc_ros.sim import simulate
 from ppc_ros.tools.sim_cli import parse_set
@@ -112,7 +113,7 @@ def diagnose(task: tuple[str, float, float, dict]) -> dict:
                      'stage_clear_pred_mm': [round(c * 1e3, 1) for c in pred[:8]],
                      'v_stages': [round(float(v), 3) for v in p.velocities[:6, 0]]}
     twist = a['body_twist'][k]
-    first_bad = next((x['t'] for x in ticks if x['status'] != 'converged'), None)
+    first_bad = next((x['t'] for x in ticks if x['status'] != PlanStatus.CONVERGED), None)
     sat = float(np.mean(np.abs(a['torque'][k0:k + 1]) >= 0.99 * float(res.series.tau_max)))
     return {'scenario': name, 'offset_m': [dx, dy], 't_contact_s': round(float(t_c), 2),
             'clearance_mm': round(float(clear[j]) * 1e3, 2), 'obstacle_index': j,
@@ -155,8 +156,8 @@ def main(argv: list[str] | None = None) -> int:
         ticks = d['ticks_2s']
         bad = [f"{x['t']:.1f}:{x['status']}{'/FB ' + x['fallback'] if x['fallback'] else ''}"
                f"{'/W' if x['warning'] else ''}{'/odom' if x['start'] == 'odometry' else ''}"
-               for x in ticks if x['status'] != 'converged' or x['fallback'] or x['warning']
-               or x['start'] == 'odometry']
+               for x in ticks if x['status'] != PlanStatus.CONVERGED or x['fallback']
+               or x['warning'] or x['start'] == 'odometry']
         print(f"{d['scenario']:16s} ({d['offset_m'][0]:+.3f},{d['offset_m'][1]:+.3f}) "
               f"t {d['t_contact_s']:6.2f} ob {d['obstacle_id']} ({d['motion']}, "
               f"{d['obstacle_speed']:.2f} m/s) clr {d['clearance_mm']:+.2f} mm  v {d['v']:+.3f} "

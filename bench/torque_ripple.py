@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ppc_ros.sim import simulate
+from ppc_ros.sim import StopReason, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = {
@@ -55,7 +55,7 @@ def run(name: str, overrides: dict) -> dict:
     row = ripple(result.arrays['torque_cmd'], float(result.series.tau_max), 10)
     row.update({
         'stop_reason': result.stop_reason,
-        'goal_reached': bool(s.get('goal_reached', result.stop_reason == 'goal')),
+        'goal_reached': bool(s.get('goal_reached', result.stop_reason == StopReason.GOAL)),
         'collision': bool(s['collision']),
         'min_clearance_m': float(s['min_clearance_m']),
         'time_to_goal_s': s.get('time_to_goal_s'),

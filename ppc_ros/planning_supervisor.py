@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.geometry import ns_to_seconds, wrap_angle
-from ppc_ros.planning import braking_plan
+from ppc_ros.planning import PlanStatus, braking_plan
 
 # Reasons (diagnostics ``fallback_reason``); '' = the NMPC plan was used.
 NO_ODOMETRY = 'no odometry'
@@ -375,12 +375,12 @@ class PlanningSupervisor:
         # obstacle-blind braking plan instead was measured to stop a robot that had to flee
         # in front of the obstacle chasing it (forced_reverse collided).
         warning = ''
-        if status == 'infeasible':
+        if status == PlanStatus.INFEASIBLE:
             warning = (f'planner infeasible: least-violating plan published (violation '
                        f'{float(plan.max_violation):.4f})')
         elif float(plan.max_violation) > self.policy.max_violation:
             warning = (f'constraint violation {float(plan.max_violation):.4f} > '
                        f'{self.policy.max_violation}: least-violating plan published')
         self._reference = ReferenceTrajectory.from_plan(plan)
-        self._unconverged = 0 if status == 'converged' else self._unconverged + 1
+        self._unconverged = 0 if status == PlanStatus.CONVERGED else self._unconverged + 1
         return PlanDecision(t_ns, plan, '', plan, obs, warning, start)

@@ -36,11 +36,13 @@ from ppc_ros.model import (
     wrench_to_wheel_torques,
 )
 from ppc_ros.params_yaml import load_parameters
+from ppc_ros.str_enum import PlainStrEnum
 
 __all__ = [
     'TS_NS',
     'SimOptions',
     'SimResult',
+    'StopReason',
     'apply_overrides',
     'simulate',
     'run_scenario',
@@ -51,6 +53,14 @@ __all__ = [
 
 TS_NS = 10_000_000
 """Control period Ts = 0.01 s in integer nanoseconds (the plant's step)."""
+
+
+class StopReason(PlainStrEnum):
+    """Why a closed-loop run (``simulate``, ``ppc-graph``'s watcher) ended."""
+
+    GOAL = 'goal'
+    COLLISION = 'collision'
+    TIME_LIMIT = 'time_limit'
 
 DETERMINISTIC_BUDGET_S = 10.0
 """Planner wall-time budget (s) of deterministic runs: far above any solve's duration."""
@@ -231,7 +241,7 @@ class SimResult:
             (true states, (K, M, 5)).
         steps: control steps simulated.
         plans: the planning supervisor's decisions, one per planning tick.
-        stop_reason: ``goal``, ``collision`` or ``time_limit``.
+        stop_reason: a :class:`StopReason`.
 
     """
 
@@ -240,7 +250,7 @@ class SimResult:
     arrays: dict
     steps: int
     plans: list = field(default_factory=list)
-    stop_reason: str = ''
+    stop_reason: StopReason = StopReason.TIME_LIMIT
 
 
 def _load(scenario):
@@ -537,7 +547,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     plans: list = []
     obs_now = np.empty((m, 5))
     k = 0
-    stop_reason = 'time_limit'
+    stop_reason = StopReason.TIME_LIMIT
     while True:
         t_ns = k * TS_NS
         t = t_ns * 1e-9
@@ -557,11 +567,11 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
             dx = obs_now[:, 0] - pose[0]
             dy = obs_now[:, 1] - pose[1]
             if (dx * dx + dy * dy - radii2).min() < 0.0:
-                stop_reason = 'collision'
+                stop_reason = StopReason.COLLISION
                 break
         if opts.stop_at_goal and _at_goal_parked(pose, tw, gx, gy, gth, tol_p, tol_h,
                                                  parked_v, parked_w):
-            stop_reason = 'goal'
+            stop_reason = StopReason.GOAL
             break
         if k == n_max - 1:
             break

@@ -57,7 +57,7 @@ from ppc_ros.nodes.settings_params import (
     settings_param_specs,
     with_default_params_file,
 )
-from ppc_ros.planning import NmpcPlanner, PlannerSettings
+from ppc_ros.planning import NmpcPlanner, PlannerSettings, PlanStatus
 from ppc_ros.planning_supervisor import (
     NO_GOAL,
     NO_ODOMETRY,
@@ -485,7 +485,7 @@ class PlannerNode(Node):
             level, message = WARN, d.warning
             self._warn('violating', f'publishing a violating plan: {d.warning}')
         else:
-            level = OK if status == 'converged' else WARN
+            level = OK if status == PlanStatus.CONVERGED else WARN
             message = status
         self._diag_pub.publish(diagnostic_array(d.t_ns, NAME, level, message,
                                                 self._diagnostic_values(d)))

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ppc_ros.planning.plan import Plan
+from ppc_ros.planning.plan import Plan, PlanStatus
 from ppc_ros.planning.settings import PlannerSettings
 
 
@@ -17,7 +17,7 @@ def braking_plan(t: float, pose: ArrayLike, velocity: ArrayLike,
 
     a_k = −sign(Ω_k)·min(a_max, |Ω_k|/dt) per component, so each velocity reaches exactly 0
     and stays there; pose rolled out with x⁺ = x + dt·v cos θ, y⁺ = y + dt·v sin θ,
-    θ⁺ = θ + dt·ω. Status 'fallback'; residual, cost and max_violation are NaN (not
+    θ⁺ = θ + dt·ω. Status FALLBACK; residual, cost and max_violation are NaN (not
     evaluated: obstacles are not considered).
     """
     s = settings or PlannerSettings()
@@ -34,5 +34,5 @@ def braking_plan(t: float, pose: ArrayLike, velocity: ArrayLike,
     x = pose[0] + dt * np.concatenate([[0.0], np.cumsum(vel[:-1, 0] * np.cos(th[:-1]))])
     y = pose[1] + dt * np.concatenate([[0.0], np.cumsum(vel[:-1, 0] * np.sin(th[:-1]))])
     return Plan(times=t + dt * np.arange(n + 1), states=np.column_stack([x, y, th]),
-                velocities=vel, accelerations=acc, status='fallback', iterations=0,
+                velocities=vel, accelerations=acc, status=PlanStatus.FALLBACK, iterations=0,
                 residual=math.nan, cost=math.nan, max_violation=math.nan, solve_time_s=0.0)

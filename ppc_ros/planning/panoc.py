@@ -18,10 +18,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.planning import panoc_kernels as pk
+from ppc_ros.planning.plan import PlanStatus
 
 _KERNELS: dict = {}  # one compiled solver per (cost, cost_grad, cache) in this process
-STATUS_NAMES = {pk.CONVERGED: 'converged', pk.MAX_ITERATIONS: 'max_iterations',
-                pk.TIME_LIMIT: 'time_limit', pk.NOT_FINITE: 'not_finite'}
+STATUS_NAMES = {pk.CONVERGED: PlanStatus.CONVERGED, pk.MAX_ITERATIONS: PlanStatus.MAX_ITERATIONS,
+                pk.TIME_LIMIT: PlanStatus.TIME_LIMIT, pk.NOT_FINITE: PlanStatus.NOT_FINITE}
 
 
 @dataclass(frozen=True)
@@ -30,7 +31,7 @@ class PanocResult:
 
     Attributes:
         u: the last forward-backward point Π(u − γ∇f(u)) (inside the box).
-        status: 'converged', 'max_iterations', 'time_limit' or 'not_finite'.
+        status: PlanStatus CONVERGED, MAX_ITERATIONS, TIME_LIMIT or NOT_FINITE.
         iterations: PANOC iterations.
         residual: ‖R_γ(u)‖∞ = ‖u − T_γ(u)‖∞/γ at the last iterate.
         cost: f(u).
@@ -38,7 +39,7 @@ class PanocResult:
     """
 
     u: NDArray[np.float64]
-    status: str
+    status: PlanStatus
     iterations: int
     residual: float
     cost: float

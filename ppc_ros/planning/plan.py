@@ -7,7 +7,22 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-STATUSES = ('converged', 'max_iterations', 'time_limit', 'infeasible', 'fallback')
+from ppc_ros.errors import InputError
+from ppc_ros.str_enum import PlainStrEnum
+
+
+class PlanStatus(PlainStrEnum):
+    """Outcome of a plan or a PANOC solve (prints, compares and serialises as its value).
+
+    ``not_finite`` is a PANOC outcome only: the planner turns it into a ``fallback`` plan.
+    """
+
+    CONVERGED = 'converged'
+    MAX_ITERATIONS = 'max_iterations'
+    TIME_LIMIT = 'time_limit'
+    INFEASIBLE = 'infeasible'
+    FALLBACK = 'fallback'
+    NOT_FINITE = 'not_finite'
 
 
 @dataclass(frozen=True)
@@ -19,7 +34,8 @@ class Plan:
         states: poses (x, y, θ) at the stage times (m, m, rad), (N+1, 3).
         velocities: (v, ω) at the stage times (m/s, rad/s), (N+1, 2).
         accelerations: (a_v, a_ω) held over each stage (m/s², rad/s²), (N, 2), inside the box.
-        status: 'converged', 'max_iterations', 'time_limit', 'infeasible' or 'fallback'.
+        status: a :class:`PlanStatus` other than ``NOT_FINITE`` (a plain string is
+            converted; an unknown one raises InputError).
         iterations: PANOC iterations over all outer iterations.
         residual: last ‖R_γ‖∞ (NaN for a fallback).
         cost: J of eq. 9 without the penalty (NaN for a fallback).
@@ -33,7 +49,7 @@ class Plan:
     states: NDArray[np.float64]
     velocities: NDArray[np.float64]
     accelerations: NDArray[np.float64]
-    status: str
+    status: PlanStatus
     iterations: int
     residual: float
     cost: float
@@ -41,6 +57,17 @@ class Plan:
     solve_time_s: float
     penalty: float = 0.0
     outer_iterations: int = 0
+
+    def __post_init__(self) -> None:
+        try:
+            status = PlanStatus(self.status)
+        except ValueError:
+            status = None
+        if status is None or status is PlanStatus.NOT_FINITE:
+            raise InputError(f'Plan.status: expected one of '
+                             f'{[s.value for s in PlanStatus if s is not PlanStatus.NOT_FINITE]}'
+                             f', got {self.status!r}')
+        object.__setattr__(self, 'status', status)
 
     @property
     def horizon(self) -> int:
@@ -50,4 +77,4 @@ class Plan:
     @property
     def converged(self) -> bool:
         """True when the solve met both the residual and the constraint tolerance."""
-        return self.status == 'converged'
+        return self.status == PlanStatus.CONVERGED

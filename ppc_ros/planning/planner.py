@@ -23,11 +23,11 @@ from ppc_ros.planning import panoc_kernels as pk
 from ppc_ros.planning.braking import braking_plan
 from ppc_ros.planning.detour import detour_waypoint, segment_clear, static_discs
 from ppc_ros.planning.ocp_solve import solve_ocp
-from ppc_ros.planning.plan import Plan
+from ppc_ros.planning.plan import Plan, PlanStatus
 from ppc_ros.planning.settings import PlannerSettings
 
-_STATUS = {pk.CONVERGED: 'converged', pk.MAX_ITERATIONS: 'max_iterations',
-           pk.TIME_LIMIT: 'time_limit', ok.INFEASIBLE: 'infeasible'}
+_STATUS = {pk.CONVERGED: PlanStatus.CONVERGED, pk.MAX_ITERATIONS: PlanStatus.MAX_ITERATIONS,
+           pk.TIME_LIMIT: PlanStatus.TIME_LIMIT, ok.INFEASIBLE: PlanStatus.INFEASIBLE}
 _INITIAL_OBSTACLE_CAPACITY = 20
 _PLAN_RESERVE_NS = 2_000_000  # for the fallback candidates and packing the Plan
 _RESET_VIOLATION_FACTOR = 100.0
@@ -324,7 +324,7 @@ class NmpcPlanner:
                      goal: NDArray[np.float64], plan: Plan, radius: float) -> bool:
         """True when a plan from rest farther than ``radius`` from ``goal`` does not move."""
         s = self.settings
-        if plan.status == 'fallback' or abs(velocity[0]) > s.park_rest_speed \
+        if plan.status == PlanStatus.FALLBACK or abs(velocity[0]) > s.park_rest_speed \
                 or abs(velocity[1]) > s.park_rest_speed \
                 or math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= radius:
             return False
@@ -369,7 +369,7 @@ class NmpcPlanner:
             fallback = braking_plan(t, pose, velocity, s)
             return Plan(times=fallback.times, states=fallback.states,
                         velocities=fallback.velocities, accelerations=fallback.accelerations,
-                        status='fallback', iterations=int(out[ok.O_ITERATIONS]),
+                        status=PlanStatus.FALLBACK, iterations=int(out[ok.O_ITERATIONS]),
                         residual=math.nan, cost=math.nan, max_violation=math.nan,
                         solve_time_s=time.perf_counter() - start)
         self._has_warm = True
@@ -391,7 +391,7 @@ class NmpcPlanner:
                 return Plan(times=t + s.dt * np.arange(self._n + 1),
                             states=states[:, :3].copy(), velocities=states[:, 3:].copy(),
                             accelerations=u_safe.reshape(self._n, 2).copy(),
-                            status='fallback', iterations=int(out[ok.O_ITERATIONS]),
+                            status=PlanStatus.FALLBACK, iterations=int(out[ok.O_ITERATIONS]),
                             residual=float(out[ok.O_RESIDUAL]),
                             cost=float(ok.ocp_cost_no_penalty(u_safe, d)),
                             max_violation=safer[1], solve_time_s=time.perf_counter() - start,
@@ -460,7 +460,7 @@ class NmpcPlanner:
         (faster than park_rest_speed) or a fallback plan (obstacles decide there).
         """
         s = self.settings
-        if plan.status == 'fallback' or abs(velocity[0]) > s.park_rest_speed \
+        if plan.status == PlanStatus.FALLBACK or abs(velocity[0]) > s.park_rest_speed \
                 or abs(velocity[1]) > s.park_rest_speed:
             return ''
         end = plan.states[-1]
@@ -500,7 +500,7 @@ class NmpcPlanner:
             seed[half:2 * half, 1] = -sign * s.a_omega_max
             cand = aux._solve(t, pose, velocity, goal, obstacles, start, deadline_ns,
                               seed.reshape(-1))
-            if cand.status != 'fallback' and cand.max_violation <= s.constraint_tolerance \
+            if cand.status != PlanStatus.FALLBACK and cand.max_violation <= s.constraint_tolerance \
                     and cand.cost < best.cost * (1.0 - _CHEAPER):
                 best, best_u = cand, aux._u.copy()
         if best_u is not None:
@@ -518,7 +518,7 @@ class NmpcPlanner:
                 continue
             aux.reset()
             cand = aux._solve(t, pose, velocity, target, obstacles, start, deadline_ns)
-            if cand.status != 'fallback' and cand.max_violation <= s.constraint_tolerance:
+            if cand.status != PlanStatus.FALLBACK and cand.max_violation <= s.constraint_tolerance:
                 options.append((cand.cost, sign, target))
         if not options:
             return plan

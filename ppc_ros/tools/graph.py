@@ -34,7 +34,7 @@ import numpy as np
 from ppc_ros.errors import BagError, ConfigError, PpcError
 from ppc_ros.nodes.common import take_waiting
 from ppc_ros.params_yaml import dump_parameters
-from ppc_ros.sim import TS_NS, build
+from ppc_ros.sim import TS_NS, StopReason, build
 from ppc_ros.tools.procs import ProcessGroup, ShmTracker, claim_domain_id, cpu_seconds
 from ppc_ros.tools.sim_cli import (
     add_common_arguments,
@@ -798,18 +798,18 @@ class Watcher:
                 return goal
         return None
 
-    def verdict(self, t_ns: int, pose, twist) -> str:
-        """'' while running, else 'goal', 'collision' or 'time_limit'."""
+    def verdict(self, t_ns: int, pose, twist) -> StopReason | str:
+        """'' while running, else the StopReason."""
         t = t_ns * 1e-9
         if self.stop_on_collision:
             for ob, rr in zip(self.obstacles, self.radii, strict=True):
                 x, y = ob.state(t)[:2]
                 if (x - pose[0]) ** 2 + (y - pose[1]) ** 2 < rr * rr:
-                    return 'collision'
+                    return StopReason.COLLISION
         if self.stop_at_goal and self.parked_at(pose, twist) is not None:
-            return 'goal'
+            return StopReason.GOAL
         if t_ns >= self.limit_ns:
-            return 'time_limit'
+            return StopReason.TIME_LIMIT
         return ''
 
 
