@@ -41,7 +41,7 @@ _CHUNK_FIXED = 8 + 8 + 8 + 4 + 4  # start, end, uncompressed size, crc, compress
 _MAX_RECORD = 2**34  # 16 GiB: a larger length is garbage
 
 
-class _DamagedError(Exception):
+class _DamagedError(BagError):
     """A record failed a check (the message says which)."""
 
 
