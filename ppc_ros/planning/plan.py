@@ -34,8 +34,7 @@ class Plan:
         states: poses (x, y, θ) at the stage times (m, m, rad), (N+1, 3).
         velocities: (v, ω) at the stage times (m/s, rad/s), (N+1, 2).
         accelerations: (a_v, a_ω) held over each stage (m/s², rad/s²), (N, 2), inside the box.
-        status: a :class:`PlanStatus` other than ``NOT_FINITE`` (a plain string is
-            converted; an unknown one raises InputError).
+        status: a :class:`PlanStatus` but ``NOT_FINITE`` (strings converted, else InputError).
         iterations: PANOC iterations over all outer iterations.
         residual: last ‖R_γ‖∞ (NaN for a fallback).
         cost: J of eq. 9 without the penalty (NaN for a fallback).
