@@ -23,8 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.errors import ConfigError, InputError
-from ppc_ros.geometry import ns_to_seconds
-from ppc_ros.planning import braking_plan
+from ppc_ros.geometry import ns_to_seconds, wrap_angle
+from ppc_ros.planning import PlanStatus, braking_plan
 
 # Reasons (diagnostics ``fallback_reason``); '' = the NMPC plan was used.
 NO_ODOMETRY = 'no odometry'
@@ -321,7 +321,7 @@ class PlanningSupervisor:
         if ref is None or t < ref.t0:
             return pose, velocity, 'odometry'
         r_pose, r_vel, _ = ref.sample(t)
-        dheading = math.remainder(float(r_pose[2]) - float(pose[2]), 2.0 * math.pi)
+        dheading = wrap_angle(float(r_pose[2]) - float(pose[2]))
         distance = math.hypot(float(r_pose[0]) - float(pose[0]),
                               float(r_pose[1]) - float(pose[1]))
         if not (distance < self.policy.reanchor_distance
@@ -375,12 +375,12 @@ class PlanningSupervisor:
         # obstacle-blind braking plan instead was measured to stop a robot that had to flee
         # in front of the obstacle chasing it (forced_reverse collided).
         warning = ''
-        if status == 'infeasible':
+        if status == PlanStatus.INFEASIBLE:
             warning = (f'planner infeasible: least-violating plan published (violation '
                        f'{float(plan.max_violation):.4f})')
         elif float(plan.max_violation) > self.policy.max_violation:
             warning = (f'constraint violation {float(plan.max_violation):.4f} > '
                        f'{self.policy.max_violation}: least-violating plan published')
         self._reference = ReferenceTrajectory.from_plan(plan)
-        self._unconverged = 0 if status == 'converged' else self._unconverged + 1
+        self._unconverged = 0 if status == PlanStatus.CONVERGED else self._unconverged + 1
         return PlanDecision(t_ns, plan, '', plan, obs, warning, start)

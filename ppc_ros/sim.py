@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ppc_ros.errors import ConfigError
-from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion
+from ppc_ros.geometry import quaternion_to_yaw, wrap_angle, yaw_to_quaternion
 from ppc_ros.model import (
     VehicleParams,
     velocity_to_wheel_rates,
@@ -35,11 +35,14 @@ from ppc_ros.model import (
     wheel_torques_to_wrench,
     wrench_to_wheel_torques,
 )
+from ppc_ros.params_yaml import load_parameters
+from ppc_ros.str_enum import PlainStrEnum
 
 __all__ = [
     'TS_NS',
     'SimOptions',
     'SimResult',
+    'StopReason',
     'apply_overrides',
     'simulate',
     'run_scenario',
@@ -53,6 +56,13 @@ TS_NS = 10_000_000
 
 BASES = ('torque', 'velocity')
 """What the plant takes: wheel torques, or a velocity command (``sim.base``)."""
+
+class StopReason(PlainStrEnum):
+    """Why a closed-loop run (``simulate``, ``ppc-graph``'s watcher) ended."""
+
+    GOAL = 'goal'
+    COLLISION = 'collision'
+    TIME_LIMIT = 'time_limit'
 
 DETERMINISTIC_BUDGET_S = 10.0
 """Planner wall-time budget (s) of deterministic runs: far above any solve's duration."""
@@ -234,7 +244,7 @@ class SimResult:
             (true states, (K, M, 5)).
         steps: control steps simulated.
         plans: the planning supervisor's decisions, one per planning tick.
-        stop_reason: ``goal``, ``collision`` or ``time_limit``.
+        stop_reason: a :class:`StopReason`.
 
     """
 
@@ -243,7 +253,7 @@ class SimResult:
     arrays: dict
     steps: int
     plans: list = field(default_factory=list)
-    stop_reason: str = ''
+    stop_reason: StopReason = StopReason.TIME_LIMIT
 
 
 def _load(scenario):
@@ -265,7 +275,7 @@ def _at_goal_parked(pose, twist, gx, gy, gth, tol_p, tol_h, parked_v, parked_w) 
     dy = float(pose[1]) - gy
     if dx * dx + dy * dy > tol_p * tol_p:
         return False
-    dth = (float(pose[2]) - gth + math.pi) % (2.0 * math.pi) - math.pi
+    dth = wrap_angle(float(pose[2]) - gth)
     return (abs(dth) <= tol_h and abs(float(twist[0])) <= parked_v
             and abs(float(twist[2])) <= parked_w)
 
@@ -417,7 +427,7 @@ def shipped_parameters(file: str, names, node: str | None = None) -> dict[str, A
         return {}
     if not path.is_file():
         return {}
-    params = _node_parameters_file(path)
+    params = load_parameters(path)
     out: dict[str, Any] = {}
     for key, value in params.get(node, {}).items():
         if key in names:
@@ -425,30 +435,6 @@ def shipped_parameters(file: str, names, node: str | None = None) -> dict[str, A
                 value = tuple(value) if value else None
             out[key] = value
     return out
-
-
-_PARAMETER_FILES: dict[tuple[str, int, int], dict[str, dict[str, Any]]] = {}
-
-
-def _node_parameters_file(path) -> dict[str, dict[str, Any]]:
-    """``{node: ros__parameters}`` of a parameter file, parsed once per file version.
-
-    Keyed by (path, mtime, size), so an edited file is read again; libyaml's loader when
-    PyYAML has it (docs/scenarios.md, "Code notes").
-    """
-    import yaml
-
-    from ppc_ros.scenario import SAFE_LOADER
-
-    stat = path.stat()
-    key = (str(path), stat.st_mtime_ns, stat.st_size)
-    cached = _PARAMETER_FILES.get(key)
-    if cached is None:
-        data = yaml.load(path.read_text(encoding='utf-8'), Loader=SAFE_LOADER) or {}
-        cached = {name: dict((section or {}).get('ros__parameters') or {})
-                  for name, section in data.items() if isinstance(section, dict)}
-        _PARAMETER_FILES[key] = cached
-    return {name: dict(params) for name, params in cached.items()}
 
 
 def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
@@ -595,7 +581,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     plans: list = []
     obs_now = np.empty((m, 5))
     k = 0
-    stop_reason = 'time_limit'
+    stop_reason = StopReason.TIME_LIMIT
     while True:
         t_ns = k * TS_NS
         t = t_ns * 1e-9
@@ -615,11 +601,11 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
             dx = obs_now[:, 0] - pose[0]
             dy = obs_now[:, 1] - pose[1]
             if (dx * dx + dy * dy - radii2).min() < 0.0:
-                stop_reason = 'collision'
+                stop_reason = StopReason.COLLISION
                 break
         if opts.stop_at_goal and _at_goal_parked(pose, tw, gx, gy, gth, tol_p, tol_h,
                                                  parked_v, parked_w):
-            stop_reason = 'goal'
+            stop_reason = StopReason.GOAL
             break
         if k == n_max - 1:
             break

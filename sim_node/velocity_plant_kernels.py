@@ -21,12 +21,12 @@ import math
 
 from numba import njit
 
+from ppc_ros.geometry import wrap_angle_jit
 from sim_node import plant_kernels as _pk
 
 LIMITS_SIZE = 6
 STATE_SIZE = 6
 
-_TWO_PI = 2.0 * math.pi
 
 
 @njit(cache=True)
@@ -158,7 +158,7 @@ def fill_output(state, clipped, limits, kind, coef, pwl_t, pwl_v, out):
     out[_pk.OUT_T] = t
     out[_pk.OUT_POSE] = state[1]
     out[_pk.OUT_POSE + 1] = state[2]
-    out[_pk.OUT_POSE + 2] = (state[3] + math.pi) % _TWO_PI - math.pi
+    out[_pk.OUT_POSE + 2] = wrap_angle_jit(state[3])
     out[_pk.OUT_OMEGA] = v
     out[_pk.OUT_OMEGA + 1] = w
     out[_pk.OUT_TWIST] = n1

@@ -17,16 +17,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.errors import InputError
+from ppc_ros.geometry import wrap_angle
 from ppc_ros.planning import ocp_kernels as ok
 from ppc_ros.planning import panoc_kernels as pk
 from ppc_ros.planning.braking import braking_plan
 from ppc_ros.planning.detour import detour_waypoint, segment_clear, static_discs
 from ppc_ros.planning.ocp_solve import solve_ocp
-from ppc_ros.planning.plan import Plan
+from ppc_ros.planning.plan import Plan, PlanStatus
 from ppc_ros.planning.settings import PlannerSettings
 
-_STATUS = {pk.CONVERGED: 'converged', pk.MAX_ITERATIONS: 'max_iterations',
-           pk.TIME_LIMIT: 'time_limit', ok.INFEASIBLE: 'infeasible'}
+_STATUS = {pk.CONVERGED: PlanStatus.CONVERGED, pk.MAX_ITERATIONS: PlanStatus.MAX_ITERATIONS,
+           pk.TIME_LIMIT: PlanStatus.TIME_LIMIT, ok.INFEASIBLE: PlanStatus.INFEASIBLE}
 _INITIAL_OBSTACLE_CAPACITY = 20
 _PLAN_RESERVE_NS = 2_000_000  # for the fallback candidates and packing the Plan
 _RESET_VIOLATION_FACTOR = 100.0
@@ -50,7 +51,7 @@ _DETOUR_TIMEOUT_S = 10.0
 def _goal_moved(goal: NDArray[np.float64], ref: NDArray[np.float64], limit: float) -> bool:
     """True when ``goal`` is more than ``limit`` (m, and rad for the heading) from ``ref``."""
     return (math.hypot(goal[0] - ref[0], goal[1] - ref[1]) > limit
-            or abs(math.remainder(goal[2] - ref[2], 2 * math.pi)) > limit)
+            or abs(wrap_angle(goal[2] - ref[2])) > limit)
 
 
 def _shift_rows(a: NDArray[np.float64], shift: int) -> None:
@@ -190,7 +191,7 @@ class NmpcPlanner:
         moved = (not self._has_warm
                  or math.hypot(goal[0] - self._goal_prev[0], goal[1] - self._goal_prev[1])
                  > s.goal_reset_distance
-                 or abs(math.remainder(goal[2] - self._goal_prev[2], 2 * math.pi))
+                 or abs(wrap_angle(goal[2] - self._goal_prev[2]))
                  > s.goal_reset_distance)
         shift = round((t - self._t_prev) / s.dt) if not moved else 0
         if moved or shift < 0 or shift >= n or not ok.all_finite(self._u):
@@ -330,13 +331,13 @@ class NmpcPlanner:
                      goal: NDArray[np.float64], plan: Plan, radius: float) -> bool:
         """True when a plan from rest farther than ``radius`` from ``goal`` does not move."""
         s = self.settings
-        if plan.status == 'fallback' or abs(velocity[0]) > s.park_rest_speed \
+        if plan.status == PlanStatus.FALLBACK or abs(velocity[0]) > s.park_rest_speed \
                 or abs(velocity[1]) > s.park_rest_speed \
                 or math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= radius:
             return False
         end = plan.states[-1]
         return (math.hypot(end[0] - pose[0], end[1] - pose[1]) <= _DETOUR_STALL_DISTANCE
-                and abs(math.remainder(end[2] - pose[2], 2 * math.pi))
+                and abs(wrap_angle(end[2] - pose[2]))
                 <= _DETOUR_STALL_HEADING)
 
     def _solve(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
@@ -375,7 +376,7 @@ class NmpcPlanner:
             fallback = braking_plan(t, pose, velocity, s)
             return Plan(times=fallback.times, states=fallback.states,
                         velocities=fallback.velocities, accelerations=fallback.accelerations,
-                        status='fallback', iterations=int(out[ok.O_ITERATIONS]),
+                        status=PlanStatus.FALLBACK, iterations=int(out[ok.O_ITERATIONS]),
                         residual=math.nan, cost=math.nan, max_violation=math.nan,
                         solve_time_s=time.perf_counter() - start)
         self._has_warm = True
@@ -397,7 +398,7 @@ class NmpcPlanner:
                 return Plan(times=t + s.dt * np.arange(self._n + 1),
                             states=states[:, :3].copy(), velocities=states[:, 3:].copy(),
                             accelerations=u_safe.reshape(self._n, 2).copy(),
-                            status='fallback', iterations=int(out[ok.O_ITERATIONS]),
+                            status=PlanStatus.FALLBACK, iterations=int(out[ok.O_ITERATIONS]),
                             residual=float(out[ok.O_RESIDUAL]),
                             cost=float(ok.ocp_cost_no_penalty(u_safe, d)),
                             max_violation=safer[1], solve_time_s=time.perf_counter() - start,
@@ -466,7 +467,7 @@ class NmpcPlanner:
         (faster than park_rest_speed) or a fallback plan (obstacles decide there).
         """
         s = self.settings
-        if plan.status == 'fallback' or abs(velocity[0]) > s.park_rest_speed \
+        if plan.status == PlanStatus.FALLBACK or abs(velocity[0]) > s.park_rest_speed \
                 or abs(velocity[1]) > s.park_rest_speed:
             return ''
         end = plan.states[-1]
@@ -476,9 +477,9 @@ class NmpcPlanner:
         if d0 > s.park_tolerance:
             d_n = math.hypot(end[0] - goal[0], end[1] - goal[1])
             return 'position' if d_n > _PROGRESS * d0 else ''
-        e0 = abs(math.remainder(pose[2] - goal[2], 2 * math.pi))
+        e0 = abs(wrap_angle(pose[2] - goal[2]))
         if e0 > s.park_heading_tolerance:
-            e_n = abs(math.remainder(end[2] - goal[2], 2 * math.pi))
+            e_n = abs(wrap_angle(end[2] - goal[2]))
             return 'heading' if e_n > _PROGRESS * e0 else ''
         return ''
 
@@ -506,7 +507,7 @@ class NmpcPlanner:
             seed[half:2 * half, 1] = -sign * s.a_omega_max
             cand = aux._solve(t, pose, velocity, goal, obstacles, start, deadline_ns,
                               seed.reshape(-1))
-            if cand.status != 'fallback' and cand.max_violation <= s.constraint_tolerance \
+            if cand.status != PlanStatus.FALLBACK and cand.max_violation <= s.constraint_tolerance \
                     and cand.cost < best.cost * (1.0 - _CHEAPER):
                 best, best_u = cand, aux._u.copy()
         if best_u is not None:
@@ -524,7 +525,7 @@ class NmpcPlanner:
                 continue
             aux.reset()
             cand = aux._solve(t, pose, velocity, target, obstacles, start, deadline_ns)
-            if cand.status != 'fallback' and cand.max_violation <= s.constraint_tolerance:
+            if cand.status != PlanStatus.FALLBACK and cand.max_violation <= s.constraint_tolerance:
                 options.append((cand.cost, sign, target))
         if not options:
             return plan

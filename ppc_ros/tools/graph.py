@@ -32,11 +32,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ppc_ros.errors import BagError, ConfigError, PpcError
 from ppc_ros.nodes.common import take_waiting
-from ppc_ros.sim import TS_NS, build
+from ppc_ros.params_yaml import dump_parameters
+from ppc_ros.sim import TS_NS, StopReason, build
 from ppc_ros.tools.procs import ProcessGroup, ShmTracker, claim_domain_id, cpu_seconds
 from ppc_ros.tools.sim_cli import (
     add_common_arguments,
@@ -249,8 +249,7 @@ def child_env(domain_id: int, log_dir: Path) -> dict[str, str]:
 
 def write_params_file(path: Path, params: Mapping[str, Mapping[str, Any]]) -> None:
     """``{node: {param: value}}`` → a ``--params-file`` YAML (``node: ros__parameters:``)."""
-    data = {node: {'ros__parameters': dict(values)} for node, values in params.items()}
-    path.write_text(yaml.safe_dump(data, sort_keys=True), encoding='utf-8')
+    path.write_text(dump_parameters(params, sort_keys=True), encoding='utf-8')
 
 
 # ``--executor single`` runs a node module as ``__main__`` with ``run_node``'s executor
@@ -862,18 +861,18 @@ class Watcher:
                 return goal
         return None
 
-    def verdict(self, t_ns: int, pose, twist) -> str:
-        """'' while running, else 'goal', 'collision' or 'time_limit'."""
+    def verdict(self, t_ns: int, pose, twist) -> StopReason | str:
+        """'' while running, else the StopReason."""
         t = t_ns * 1e-9
         if self.stop_on_collision:
             for ob, rr in zip(self.obstacles, self.radii, strict=True):
                 x, y = ob.state(t)[:2]
                 if (x - pose[0]) ** 2 + (y - pose[1]) ** 2 < rr * rr:
-                    return 'collision'
+                    return StopReason.COLLISION
         if self.stop_at_goal and self.parked_at(pose, twist) is not None:
-            return 'goal'
+            return StopReason.GOAL
         if t_ns >= self.limit_ns:
-            return 'time_limit'
+            return StopReason.TIME_LIMIT
         return ''
 
 
