@@ -27,6 +27,7 @@ EXECUTABLES = {
     'tune': 'ppc_ros.tools.tune:main',
     'stress': 'ppc_ros.tools.stress:main',
     'bag': 'ppc_ros.bags.cli:main',
+    'warmup': 'ppc_ros.warmup:main',
 }
 
 # top-level module -> what installs it

@@ -1,0 +1,25 @@
+"""``ppc-warmup`` compiles (or loads) every kernel family without error."""
+
+import pytest
+
+from ppc_ros import warmup
+from ppc_ros.control import kernels as control_kernels
+from ppc_ros.global_planning import ppq_kernels
+
+
+def test_warmup_compiles_the_loop_kernels_here_and_the_planner_in_a_child():
+    assert warmup.main([]) == 0  # warm_up raises when the planner's process fails
+    # this process compiled (or loaded) the controller's both outputs and the grid planner
+    assert control_kernels.controller_step.signatures
+    assert control_kernels.velocity_command_step.signatures
+    assert ppq_kernels.ppq_kernel.signatures
+
+
+def test_a_failing_planner_process_is_an_error(monkeypatch):
+    monkeypatch.setattr(warmup, 'compile_planner', _fail)
+    with pytest.raises(RuntimeError, match='compiling the planner failed'):
+        warmup.warm_up()
+
+
+def _fail() -> None:
+    raise SystemExit(3)
