@@ -40,8 +40,8 @@ from ppc_ros.control.closed_loop import run_tracking, tracking_stats
 from ppc_ros.control.skid_bound import skid_spread_bound
 from ppc_ros.control.trajectories import PROFILES, profile_velocity, reference_profile
 from ppc_ros.model import VehicleParams
-from sim_node.disturbance import PaperDisturbance
-from sim_node.plant import Plant
+from ppc_ros.plant.disturbance import PaperDisturbance
+from ppc_ros.plant.plant import Plant
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_STD = (0.01, 0.013, 0.009)  # paper Fig. 4d: x (m), y (m), θ (rad)
@@ -151,7 +151,7 @@ def tracking_table(variants: dict[str, ControllerSettings]) -> list[dict]:
 def skid_series(times, v, w, disturbance=None, params: VehicleParams | None = None):
     """Lateral skid μ(t_k) (m/s) the plant applies to a robot moving at (v_k, ω_k) at t_k.
 
-    The plant's motion scaling (``sim_node.disturbance``, M5: μ = g(ν1)·μp, zero at rest,
+    The plant's motion scaling (``ppc_ros.plant.disturbance``, M5: μ = g(ν1)·μp, zero at rest,
     signed with travel) evaluated on the reference's motion, so the bound stays a property
     of the reference, not of a controller; ``disturbance`` defaults to the paper profile
     the tracking runs use.

@@ -41,9 +41,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from ppc_ros.obstacles import load_obstacles, obstacle_array  # noqa: E402
 from ppc_ros.planning import NmpcPlanner, PlannerSettings  # noqa: E402
 from ppc_ros.scenario import load_scenario  # noqa: E402
-from sim_node.obstacles import load_obstacles, obstacle_array  # noqa: E402
 
 PAPER_TABLE_MS = {15: 1.2, 50: 6.12, 100: 7.80, 150: 8.22}
 # our planner: the defaults (Gauss–Newton), and PANOC's L-BFGS direction with the ALM start

@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from ppc_ros.model import VehicleParams
-from sim_node.disturbance import PaperDisturbance
-from sim_node.plant import Plant
+from ppc_ros.plant.disturbance import PaperDisturbance
+from ppc_ros.plant.plant import Plant
 
 TS = 0.01
 TARGET_US = 30.0

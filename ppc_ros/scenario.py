@@ -312,7 +312,7 @@ def _goal_tolerance(value: Any, path: str) -> dict[str, float]:
 
 
 def _disturbance(value: Any, path: str) -> dict:
-    """Structural check, then ``sim_node.disturbance.disturbance_from_spec`` when available."""
+    """Structural check, then ``ppc_ros.plant.disturbance.disturbance_from_spec``."""
     if value is None:
         return {'profile': 'paper'}
     d = dict(_mapping(value, path))
@@ -321,10 +321,8 @@ def _disturbance(value: Any, path: str) -> dict:
         allowed = ', '.join(DISTURBANCE_PROFILES)
         raise _fail(f'{path}.profile', f'expected one of {allowed}', profile)
     _check_finite_tree(d, path)
-    try:
-        from sim_node.disturbance import disturbance_from_spec
-    except ImportError:
-        return d  # the plant's disturbance module is optional at this layer
+    from ppc_ros.plant.disturbance import disturbance_from_spec
+
     try:
         disturbance_from_spec(dict(d))
     except ValueError as exc:
@@ -373,7 +371,7 @@ def _plant(value: Any, path: str) -> dict:
             raise ConfigError(f'{path}.params: {exc}') from None
         out['params'] = params
     if 'velocity_base' in d:
-        from sim_node.velocity_plant import VelocityBaseSettings
+        from ppc_ros.plant.velocity_plant import VelocityBaseSettings
 
         base = dict(_mapping(d['velocity_base'], f'{path}.velocity_base'))
         try:
@@ -424,7 +422,7 @@ def _check_inside(pose: NDArray, ws: tuple | None, radius: float, path: str) -> 
 def initial_obstacle_position(spec: Mapping) -> tuple[float, float]:
     """Centre (x, y) in m at t = 0 of a *validated* obstacle spec, in closed form.
 
-    The motion models of ``sim_node.obstacles`` start there: static/linear/weave at p0, arc
+    The motion models of ``ppc_ros.obstacles`` start there: static/linear/weave at p0, arc
     at c + R(cos φ0, sin φ0), spline at its first waypoint (a = s·t = 0); a unit test checks
     this against every model's ``state(0)``. No spline is built, so loading stays cheap.
     """
@@ -484,8 +482,8 @@ class Scenario:
         start: initial pose [x, y, θ] (m, m, rad), read-only array.
         goal: goal pose [x, y, θ] (m, m, rad), read-only array.
         robot_radius: robot disc radius for clearance (m).
-        obstacles: validated obstacle specs for ``sim_node.obstacles.load_obstacles``.
-        disturbance: spec for ``sim_node.disturbance.disturbance_from_spec``.
+        obstacles: validated obstacle specs for ``ppc_ros.obstacles.load_obstacles``.
+        disturbance: spec for ``ppc_ros.plant.disturbance.disturbance_from_spec``.
         planner: PlannerSettings field overrides.
         planning: PlanningPolicy overrides by planner node parameter name (``odom_timeout``, ...).
         controller: ControllerSettings field overrides.

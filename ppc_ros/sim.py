@@ -395,62 +395,6 @@ class Components:
     velocity_base: Any
 
 
-def shipped_settings(file: str, cls: type, node: str | None = None) -> dict[str, Any]:
-    """Fields of ``cls`` set in the shipped ``config/<file>.yaml`` (the nodes' base layer).
-
-    The nodes load that file before any user file or ``-p`` override (``ppc-tune`` writes
-    its gains there), so the in-process loop starts from the same values. Lists become
-    tuples; an empty list is None (how a node declares an unset optional vector). ``node``
-    is the file's node key (default: ``file``).
-    """
-    return shipped_parameters(file, {f.name for f in fields(cls)}, node)
-
-
-def shipped_parameters(file: str, names, node: str | None = None) -> dict[str, Any]:
-    """The parameters ``names`` set in the shipped ``config/<file>.yaml`` (see above)."""
-    from ppc_ros.resources import config_path
-
-    node = file if node is None else node
-    try:
-        path = config_path(f'{file}.yaml')
-    except (FileNotFoundError, OSError):
-        return {}
-    if not path.is_file():
-        return {}
-    params = _node_parameters_file(path)
-    out: dict[str, Any] = {}
-    for key, value in params.get(node, {}).items():
-        if key in names:
-            if isinstance(value, list):
-                value = tuple(value) if value else None
-            out[key] = value
-    return out
-
-
-_PARAMETER_FILES: dict[tuple[str, int, int], dict[str, dict[str, Any]]] = {}
-
-
-def _node_parameters_file(path) -> dict[str, dict[str, Any]]:
-    """``{node: ros__parameters}`` of a parameter file, parsed once per file version.
-
-    Keyed by (path, mtime, size), so an edited file is read again; libyaml's loader when
-    PyYAML has it (docs/scenarios.md, "Code notes").
-    """
-    import yaml
-
-    from ppc_ros.scenario import SAFE_LOADER
-
-    stat = path.stat()
-    key = (str(path), stat.st_mtime_ns, stat.st_size)
-    cached = _PARAMETER_FILES.get(key)
-    if cached is None:
-        data = yaml.load(path.read_text(encoding='utf-8'), Loader=SAFE_LOADER) or {}
-        cached = {name: dict((section or {}).get('ros__parameters') or {})
-                  for name, section in data.items() if isinstance(section, dict)}
-        _PARAMETER_FILES[key] = cached
-    return {name: dict(params) for name, params in cached.items()}
-
-
 def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
     """Load the scenario, apply overrides and validate every algorithm's settings.
 
@@ -459,11 +403,12 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
 
     """
     from ppc_ros.control import ControllerSettings
+    from ppc_ros.obstacles import load_obstacles
     from ppc_ros.planning import PlannerSettings
     from ppc_ros.planning_supervisor import PlanningPolicy
-    from sim_node.disturbance import disturbance_from_spec
-    from sim_node.obstacles import load_obstacles
-    from sim_node.velocity_plant import VelocityBaseSettings
+    from ppc_ros.plant.disturbance import disturbance_from_spec
+    from ppc_ros.plant.velocity_plant import VelocityBaseSettings
+    from ppc_ros.shipped_config import shipped_parameters, shipped_settings
 
     sc, opts = apply_overrides(_load(scenario), overrides or {})
     try:
@@ -534,6 +479,7 @@ def velocity_base_controller_settings() -> dict[str, Any]:
     ``output: cmd_vel``, then the fields set in the shipped ``config/controller_velocity.yaml``.
     """
     from ppc_ros.control import ControllerSettings
+    from ppc_ros.shipped_config import shipped_settings
 
     return {'output': 'cmd_vel', **shipped_settings('controller_velocity', ControllerSettings,
                                                     node='controller')}
@@ -550,12 +496,12 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
 
     """
     from ppc_ros.control import TrackingController
+    from ppc_ros.obstacles import obstacle_array
     from ppc_ros.planning import NmpcPlanner
     from ppc_ros.planning_supervisor import PlanningSupervisor
+    from ppc_ros.plant.plant import Plant
+    from ppc_ros.plant.velocity_plant import VelocityPlant
     from ppc_ros.tracking_supervisor import TrackingSupervisor, reference_through_wire
-    from sim_node.obstacles import obstacle_array
-    from sim_node.plant import Plant
-    from sim_node.velocity_plant import VelocityPlant
 
     c = build(scenario, overrides)
     sc, opts = c.scenario, c.options

@@ -152,7 +152,7 @@ def motion_max_speed(motion: Mapping[str, Any]) -> float:
     """Largest |v| (m/s) of an obstacle motion spec (validated or as written).
 
     ``weave``: |v| = s·√(1 + (2πA/λ)²) at the crossings of its centre line; ``spline``: the
-    peak of |v| of the ``sim_node.obstacles`` model, sampled every 5 mm of arc length (its
+    peak of |v| of the ``ppc_ros.obstacles`` model, sampled every 5 mm of arc length (its
     arc-length parameterisation is not exact between sharp waypoints: |v| can exceed s);
     ``linear``, ``arc``: ``speed``; ``static``: 0.
     """
@@ -405,12 +405,13 @@ _PEAK_CACHE: dict[str, float] = {}
 
 
 def _obstacle_models(specs: Sequence[dict]):
-    """The ``sim_node.obstacles`` models of the specs, memoised by spec.
+    """The ``ppc_ros.obstacles`` models of the specs, memoised by spec.
 
     A spline's set-up is the costly part, and the generator checks each obstacle several
     times; the models are pure functions of t, so sharing them is safe.
     """
-    from sim_node.obstacles import load_obstacles
+    from ppc_ros.obstacles import load_obstacles
+    from ppc_ros.scenario import validate_obstacles
 
     out = []
     for spec in specs:
@@ -420,7 +421,7 @@ def _obstacle_models(specs: Sequence[dict]):
             if len(_MODEL_CACHE) > 4096:
                 _MODEL_CACHE.clear()
                 _TRACK_CACHE.clear()
-            model = _MODEL_CACHE[key] = load_obstacles([spec])[0]
+            model = _MODEL_CACHE[key] = load_obstacles(validate_obstacles([spec]))[0]
         out.append(model)
     return out
 

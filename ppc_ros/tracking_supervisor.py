@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ppc_ros.control.reference import ReferenceTrajectory, stop_reference
+from ppc_ros.control.reference import ReferenceTrajectory, stage_offsets_ns, stop_reference
 from ppc_ros.errors import ConfigError
-from ppc_ros.geometry import ns_to_seconds, quaternion_to_yaw, seconds_to_ns, yaw_to_quaternion
+from ppc_ros.geometry import ns_to_seconds, quaternion_to_yaw, yaw_to_quaternion
 
 # Watchdog states (reported in diagnostics).
 TRACKING = 'tracking'
@@ -34,12 +34,6 @@ NO_REFERENCE = 'no_reference'
 REFERENCE_STALE = 'reference_stale'  # stopping: no fresh plan, the stale one is used up
 FOLLOWING_STALE = 'following_stale'  # no fresh plan: the last one is followed to its end
 STATE_STALE = 'state_stale'
-
-
-def stage_offsets_ns(times: ArrayLike) -> NDArray[np.int64]:
-    """Stage times (s, absolute) → ``time_from_start`` offsets seconds_to_ns(t_i − t_0) (ns)."""
-    t = np.asarray(times, dtype=np.float64).tolist()  # Python floats: same IEEE arithmetic
-    return np.array([seconds_to_ns(ti - t[0]) for ti in t], dtype=np.int64)
 
 
 def reference_from_wire(

@@ -1,1 +1,4 @@
-"""Simulation nodes: the skid-slip plant and the obstacle publisher (no ROS in the models)."""
+"""Simulation nodes (ROS executables): the plant and the obstacle publisher.
+
+Their models are ROS-free and live in the core: ``ppc_ros.plant`` and ``ppc_ros.obstacles``.
+"""

@@ -38,8 +38,8 @@ from ppc_ros.nodes.common import (
     run_node,
 )
 from ppc_ros.nodes.settings_params import with_default_params_file
+from ppc_ros.obstacles import load_obstacles, obstacle_array, obstacle_ids
 from ppc_ros.scenario import load_scenario
-from sim_node.obstacles import load_obstacles, obstacle_array, obstacle_ids
 
 NAME = 'obstacles'
 SUMMARY = (

@@ -2,15 +2,15 @@
 
 Deadman (both modes): without a valid command stamped within ``command_timeout`` of the
 plant's sim time, the ``deadman`` policy acts: ``brake`` (default) drives the wheel speeds
-to rest within the torque limit (``sim_node.deadman``), ``coast`` applies zero torque.
+to rest within the torque limit (``ppc_ros.plant.deadman``), ``coast`` applies zero torque.
 Malformed commands (NaN, wrong frame, empty message) are logged (throttled) and the last
 valid command is kept; a wheel torque beyond ``tau_max`` is clipped to it and logged
 (throttled).
 
 The per-wheel torque disturbance τd itself is a closed-form function of the
-``disturbance.*`` parameters (``sim_node.disturbance``); it is also reported in
+``disturbance.*`` parameters (``ppc_ros.plant.disturbance``); it is also reported in
 ``/diagnostics`` and in ``PlantState.disturbance_torque`` of the in-process plant.
-``base: velocity``: a unicycle with slip (``sim_node.velocity_plant``) driven by a Twist.
+``base: velocity``: a unicycle with slip (``ppc_ros.plant.velocity_plant``) driven by a Twist.
 
 Details: docs/reference.md, "Code notes".
 """
@@ -45,16 +45,16 @@ from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
 from ppc_ros.nodes.common import KeyedWarnings, ParameterError, ParamSpec, parse_help, run_node
 from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
-from sim_node.deadman import DEADMAN_POLICIES, deadman_torque
-from sim_node.disturbance import (
+from ppc_ros.plant.deadman import DEADMAN_POLICIES, deadman_torque
+from ppc_ros.plant.disturbance import (
     PROFILES,
     SCALINGS,
     disturbance_from_spec,
     parameter_defaults,
     parameters_to_spec,
 )
-from sim_node.plant import Plant, PlantState
-from sim_node.velocity_plant import VelocityBaseSettings, VelocityPlant
+from ppc_ros.plant.plant import Plant, PlantState
+from ppc_ros.plant.velocity_plant import VelocityBaseSettings, VelocityPlant
 
 NAME = 'plant'
 SUMMARY = (
@@ -94,7 +94,7 @@ def _disturbance_specs() -> list[ParamSpec]:
     for name, default in parameter_defaults().items():
         if name == 'disturbance.profile':
             specs.append(ParamSpec(name, default, 'slip/skid/torque-disturbance profile '
-                                   '(sim_node.disturbance)', choices=tuple(PROFILES),
+                                   '(ppc_ros.plant.disturbance)', choices=tuple(PROFILES),
                                    read_only=True))
             continue
         if name == 'disturbance.scaling':

@@ -107,7 +107,7 @@ class Player:
     """
 
     def __init__(self, node, path: str | Path, options: PlayOptions, live=None) -> None:
-        from ppc_ros.bags.ros_types import import_message as get_message
+        from ppc_ros.conversions.ros_types import import_message as get_message
 
         self.node = node
         self.path = Path(path)

@@ -35,6 +35,7 @@ FIGSIZE = (9.0, 6.0)  # inches → 900 × 600 px per figure
 REPORT_SIZE = (24.0, 12.0)  # → 2400 × 1200 px
 # custom_data keys of the planner's acceleration box (m/s², rad/s²), when the run stored them
 LIMIT_KEYS = ('ppc_ros.planner.a_v_max', 'ppc_ros.planner.a_omega_max')
+_LIMIT_FIELDS = ('a_v_max', 'a_omega_max')  # their PlannerSettings fields / planner parameters
 ROBOT_COLOR = 'tab:blue'
 REF_COLOR = 'tab:orange'
 
@@ -169,21 +170,25 @@ def draw_velocities(fig, data: BagData) -> None:
 def _scenario_limits(name: str) -> tuple[float, float] | None:
     """(a_v_max, a_ω_max) a run of scenario ``name`` without overrides plans with.
 
-    ``ppc_ros.sim.build``: the shipped ``config/planner.yaml`` under the scenario's
-    ``planner`` section — the settings ``ppc-sim`` and ``ppc-graph`` give the planner.
-    None when the scenario cannot be loaded (checked first: ``build`` imports the planner).
+    The shipped ``config/planner.yaml`` under the scenario's ``planner`` section: the layers
+    ``ppc_ros.sim.build`` gives the planner, read from the files without building the run.
+    None when the scenario cannot be loaded or a limit is set in neither.
     """
     from ppc_ros.errors import ConfigError
     from ppc_ros.scenario import load_scenario
+    from ppc_ros.shipped_config import shipped_parameters
 
     try:
         scenario = load_scenario(name)
-        from ppc_ros.sim import build
-
-        s = build(scenario).planner_settings
-    except (ConfigError, OSError, ValueError):
+    except (ConfigError, OSError):
         return None
-    return float(s.a_v_max), float(s.a_omega_max)
+    values = shipped_parameters('planner', _LIMIT_FIELDS)
+    values.update({k: v for k, v in scenario.planner.items() if k in _LIMIT_FIELDS})
+    try:
+        a_v, a_w = (float(values[k]) for k in _LIMIT_FIELDS)
+    except (KeyError, TypeError, ValueError):
+        return None
+    return a_v, a_w
 
 
 def acceleration_limits(data: BagData) -> tuple[tuple[float, float] | None, str]:

@@ -23,7 +23,7 @@ from typing import Any
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.metadata import dump_qos_v9
 
-from ppc_ros.bags.writer import jazzy_typestore
+from ppc_ros.conversions.typestore import jazzy_typestore
 from ppc_ros.errors import BagError
 
 

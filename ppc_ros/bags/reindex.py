@@ -29,7 +29,8 @@ import yaml
 from mcap.data_stream import ReadDataStream
 from mcap.records import Channel, Message, Schema
 
-from ppc_ros.bags.writer import BagWriter, jazzy_typestore
+from ppc_ros.bags.writer import BagWriter
+from ppc_ros.conversions.typestore import jazzy_typestore
 from ppc_ros.errors import BagError
 
 MAGIC = b'\x89MCAP0\r\n'

@@ -27,9 +27,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ppc_ros.bags.reader import bag_summary, newest_messages, read_messages
-from ppc_ros.bags.writer import jazzy_typestore
 from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.conversions import cdr
+from ppc_ros.conversions.typestore import jazzy_typestore
 from ppc_ros.geometry import quaternion_to_yaw
 from ppc_ros.metrics import RunSeries
 from ppc_ros.model import VehicleParams, wheel_rates_to_velocity, wrench_to_wheel_torques

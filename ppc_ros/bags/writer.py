@@ -24,21 +24,11 @@ from typing import Any
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
-from rosbags.typesys import Stores, get_typestore
 
+from ppc_ros.conversions.typestore import jazzy_typestore
 from ppc_ros.errors import BagError
 
 QosDict = dict[str, Any]
-
-_TYPESTORE = None
-
-
-def jazzy_typestore():
-    """The rosbags typestore of ROS 2 Jazzy's message definitions (built once)."""
-    global _TYPESTORE
-    if _TYPESTORE is None:
-        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-    return _TYPESTORE
 
 
 def default_qos(

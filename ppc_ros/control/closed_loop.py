@@ -82,13 +82,13 @@ def run_tracking(
         nominal: the controller's nominal model (default ``VehicleParams()``).
         plant_params: the plant's true parameters (default ``VehicleParams()``).
         disturbance: plant disturbance (``None`` = the paper's profile; see
-            ``sim_node.plant.NO_DISTURBANCE``).
+            ``ppc_ros.plant.plant.NO_DISTURBANCE``).
         duration: simulated time (s).
-        plant: an existing ``sim_node.plant.Plant`` to reuse (``plant_params`` and
+        plant: an existing ``ppc_ros.plant.plant.Plant`` to reuse (``plant_params`` and
             ``disturbance`` are then ignored); it is reset.
 
     """
-    from sim_node.plant import Plant
+    from ppc_ros.plant.plant import Plant
 
     controller = TrackingController(settings, nominal)
     ts = controller.settings.control_period

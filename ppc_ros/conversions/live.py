@@ -42,7 +42,7 @@ _NOMINAL = VehicleParams()  # the controller's geometry turns /wheel_torque's (F
 
 
 def _deserialize(raw: bytes, topic: str):
-    from ppc_ros.bags.writer import jazzy_typestore
+    from ppc_ros.conversions.typestore import jazzy_typestore
 
     return jazzy_typestore().deserialize_cdr(bytes(raw), LIVE_TOPICS[topic])
 

@@ -23,8 +23,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ppc_ros.bags.ros_types import import_message
 from ppc_ros.conversions.live import LIVE_TOPICS, PER_STEP_TOPICS, feed
+from ppc_ros.conversions.ros_types import import_message
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.live.view import LiveSettings, LiveView
 from ppc_ros.nodes.common import (

@@ -27,8 +27,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ppc_ros.bags.ros_types import import_message as get_message
-from ppc_ros.bags.writer import BagWriter, jazzy_typestore
+from ppc_ros.bags.writer import BagWriter
+from ppc_ros.conversions.ros_types import import_message as get_message
+from ppc_ros.conversions.typestore import jazzy_typestore
 from ppc_ros.errors import BagError
 from ppc_ros.nodes.common import (
     ParameterError,

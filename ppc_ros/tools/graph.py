@@ -593,7 +593,7 @@ def _plant_parameters(c, mode: str, rate: float,
     at the obstacle period.
     """
     budget = budget or DeliveryBudget()
-    from sim_node.disturbance import spec_to_parameters
+    from ppc_ros.plant.disturbance import spec_to_parameters
 
     sc = c.scenario
     p = c.plant_params

@@ -123,8 +123,8 @@ def _fitnesses(args, base: ControllerSettings, weights) -> list[tuple[str, Track
     refs = [reference_profile(n) for n in names]
     if not args.scenario:
         return [('paper disturbance', TrackingFitness(refs, base, weights))]
+    from ppc_ros.plant.disturbance import disturbance_from_spec
     from ppc_ros.scenario import load_scenario
-    from sim_node.disturbance import disturbance_from_spec
 
     out = []
     for name in args.scenario:

@@ -37,7 +37,8 @@ ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from ppc_ros.bags.writer import BagWriter, default_qos, jazzy_typestore  # noqa: E402
+from ppc_ros.bags.writer import BagWriter, default_qos  # noqa: E402
+from ppc_ros.conversions.typestore import jazzy_typestore  # noqa: E402
 from ppc_ros.geometry import yaw_to_quaternion  # noqa: E402
 from ppc_ros.model import (  # noqa: E402
     VehicleParams,

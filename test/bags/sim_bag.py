@@ -38,8 +38,8 @@ def record_sim(result, components, path: Path, repeat_first: int = 0) -> Path:
     from ppc_ros.conversions.state import joint_state_msg, odometry_msg
     from ppc_ros.conversions.trajectory import goal_msg, plan_to_trajectory_cdr
     from ppc_ros.conversions.wrench import wheel_torque_msg
+    from ppc_ros.obstacles import obstacle_ids
     from ppc_ros.sim import TS_NS
-    from sim_node.obstacles import obstacle_ids
 
     sc, opts = components.scenario, components.options
     a = result.arrays

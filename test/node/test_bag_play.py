@@ -20,7 +20,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ppc_ros.bags.reader import bag_summary, read_messages
-from ppc_ros.bags.ros_types import import_message
+from ppc_ros.conversions.ros_types import import_message
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -109,7 +109,7 @@ def test_topic_filter_start_offset_and_clock(ros_env):
     assert '/cmd_vel' not in col.got
     # /clock comes from --clock (bag time, 50 Hz over the 3 s played), not from the bag's
     # recorded /clock (whose stamps start at 0)
-    from ppc_ros.bags.writer import jazzy_typestore
+    from ppc_ros.conversions.typestore import jazzy_typestore
 
     store = jazzy_typestore()
     stamps = [store.deserialize_cdr(b, 'rosgraph_msgs/msg/Clock').clock for b in col.got['/clock']]

@@ -20,10 +20,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ppc_ros.conversions.obstacles import pointcloud_to_obstacles
 from ppc_ros.conversions.time import clock_msg, stamp_to_ns
+from ppc_ros.obstacles import load_obstacles, obstacle_array
 from ppc_ros.resources import config_path
 from ppc_ros.scenario import load_scenario
 from sim_node.obstacle_node import NAME, SPECS
-from sim_node.obstacles import load_obstacles, obstacle_array
 
 pytestmark = pytest.mark.ros
 

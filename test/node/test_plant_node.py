@@ -27,7 +27,7 @@ from ppc_ros.conversions.time import stamp_to_ns
 from ppc_ros.conversions.wrench import body_wrench_from_msg, wheel_torque_msg
 from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion
 from ppc_ros.model import VehicleParams, wheel_torques_through_wire
-from sim_node.plant import Plant
+from ppc_ros.plant.plant import Plant
 
 pytestmark = pytest.mark.ros
 

@@ -19,7 +19,7 @@ import yaml
 
 from ppc_ros.bags.reader import bag_summary, read_messages
 from ppc_ros.bags.reindex import reindex
-from ppc_ros.bags.writer import jazzy_typestore
+from ppc_ros.conversions.typestore import jazzy_typestore
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

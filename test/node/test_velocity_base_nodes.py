@@ -25,8 +25,8 @@ from ppc_ros.conversions.trajectory import plan_to_trajectory_msg
 from ppc_ros.geometry import ns_to_seconds, quaternion_to_yaw, yaw_to_quaternion
 from ppc_ros.model import VehicleParams
 from ppc_ros.planning.plan import Plan
+from ppc_ros.plant.velocity_plant import VelocityBaseSettings, VelocityPlant
 from ppc_ros.tracking_supervisor import TrackingSupervisor, reference_through_wire
-from sim_node.velocity_plant import VelocityBaseSettings, VelocityPlant
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from ppc_ros.bags.reader import read_messages
-from ppc_ros.bags.writer import jazzy_typestore
 from ppc_ros.conversions import cdr
+from ppc_ros.conversions.typestore import jazzy_typestore
 from ppc_ros.errors import InputError
 
 FIXTURE = Path(__file__).resolve().parents[1] / 'bags' / 'tiny'

@@ -20,7 +20,8 @@ from ppc_ros.bags.cli import main as cli_main
 from ppc_ros.bags.info import info_dict
 from ppc_ros.bags.reader import UnknownTypeWarning, bag_summary, read_messages
 from ppc_ros.bags.reindex import reindex
-from ppc_ros.bags.writer import BagWriter, default_qos, jazzy_typestore
+from ppc_ros.bags.writer import BagWriter, default_qos
+from ppc_ros.conversions.typestore import jazzy_typestore
 from ppc_ros.errors import BagError
 
 FIXTURE = Path(__file__).resolve().parents[1] / 'bags' / 'tiny'

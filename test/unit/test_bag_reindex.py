@@ -20,7 +20,8 @@ from mcap.reader import make_reader
 
 from ppc_ros.bags.reader import read_messages
 from ppc_ros.bags.reindex import reindex
-from ppc_ros.bags.writer import BagWriter, default_qos, jazzy_typestore
+from ppc_ros.bags.writer import BagWriter, default_qos
+from ppc_ros.conversions.typestore import jazzy_typestore
 from ppc_ros.errors import BagError
 
 STRING = 'std_msgs/msg/String'

@@ -21,7 +21,7 @@ from ppc_ros.control import ControllerSettings
 from ppc_ros.control.closed_loop import run_tracking, tracking_stats
 from ppc_ros.control.trajectories import reference_profile
 from ppc_ros.model import VehicleParams
-from sim_node.disturbance import ConstantDisturbance, PaperDisturbance
+from ppc_ros.plant.disturbance import ConstantDisturbance, PaperDisturbance
 
 TARGET = np.array([0.01, 0.013, 0.009])
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'controller.yaml'

@@ -14,7 +14,7 @@ from ppc_ros.control import ControllerSettings, TrackingController
 from ppc_ros.control import kernels as k
 from ppc_ros.control.closed_loop import run_tracking
 from ppc_ros.control.trajectories import reference_profile
-from sim_node.plant import Plant
+from ppc_ros.plant.plant import Plant
 
 
 def arc_pose(pose, v, mu, w, t):

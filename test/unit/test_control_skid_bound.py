@@ -13,7 +13,7 @@ from ppc_ros.control import ControllerSettings
 from ppc_ros.control.closed_loop import run_tracking
 from ppc_ros.control.skid_bound import skid_spread_bound
 from ppc_ros.control.trajectories import profile_velocity, reference_profile
-from sim_node.disturbance import PaperDisturbance
+from ppc_ros.plant.disturbance import PaperDisturbance
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'controller.yaml'
 SIGMA = np.array([0.01, 0.013, 0.009])

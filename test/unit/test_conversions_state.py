@@ -34,7 +34,7 @@ from ppc_ros.model import (
     wheel_torques_through_wire,
     wheel_velocity_through_wire,
 )
-from sim_node.plant import Plant
+from ppc_ros.plant.plant import Plant
 
 P = VehicleParams()
 

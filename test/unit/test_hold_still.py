@@ -11,10 +11,10 @@ from ppc_ros.errors import ConfigError
 from ppc_ros.model import VehicleParams
 from ppc_ros.planning import NmpcPlanner
 from ppc_ros.planning_supervisor import NO_GOAL, PlanningSupervisor
+from ppc_ros.plant.deadman import brake_torque, deadman_torque
+from ppc_ros.plant.plant import NO_DISTURBANCE, Plant
 from ppc_ros.sim import TS_NS, build, wire_torque, wire_wheel_velocity, wire_yaw
 from ppc_ros.tracking_supervisor import TrackingSupervisor, reference_through_wire
-from sim_node.deadman import brake_torque, deadman_torque
-from sim_node.plant import NO_DISTURBANCE, Plant
 
 PARKED_TORQUE_STD = 0.5  # N·m, issue 17 item 3
 

@@ -14,7 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 ROS_FACING = ('ppc_ros.nodes', 'ppc_ros.conversions', 'ppc_ros.bags', 'ppc_ros.tools.graph',
               'ppc_ros.tools.procs')
-REQUIRED = ['ppc_ros.model', 'sim_node.plant', 'sim_node.obstacles']
+REQUIRED = ['ppc_ros.model', 'ppc_ros.plant.plant', 'ppc_ros.obstacles']
 ROS_PACKAGES = ('rclpy', 'rosidl_runtime_py', 'rpyutils', 'builtin_interfaces', 'std_msgs',
                 'geometry_msgs', 'nav_msgs', 'sensor_msgs', 'trajectory_msgs',
                 'visualization_msgs', 'diagnostic_msgs', 'rosgraph_msgs', 'rcl_interfaces')

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ppc_ros.errors import ConfigError
-from sim_node.obstacles import (
+from ppc_ros.obstacles import (
     ArcObstacle,
     LinearObstacle,
     SplineObstacle,
@@ -16,6 +16,7 @@ from sim_node.obstacles import (
     obstacle_array,
     obstacle_ids,
 )
+from ppc_ros.scenario import validate_obstacles
 
 TIMES = np.linspace(-3.0, 40.0, 977)
 
@@ -45,7 +46,7 @@ SPECS = {
 
 
 def one(motion, radius=0.2, oid=7):
-    return load_obstacles([{'id': oid, 'radius': radius, 'motion': motion}])[0]
+    return load_obstacles(validate_obstacles([{'id': oid, 'radius': radius, 'motion': motion}]))[0]
 
 
 def states(ob, times=TIMES):
@@ -164,9 +165,9 @@ def test_collinear_spline_is_the_straight_line():
 
 
 def test_obstacle_array_matches_state_and_fills_out():
-    obs = load_obstacles(
+    obs = load_obstacles(validate_obstacles(
         [{'id': i, 'radius': 0.1 + 0.05 * i, 'motion': SPECS[k]} for i, k in enumerate(SPECS)]
-    )
+    ))
     for t in (0.0, 2.5, 31.0):
         arr = obstacle_array(obs, t)
         assert arr.shape == (len(SPECS), 5) and arr.dtype == np.float64
@@ -194,9 +195,19 @@ def test_obstacle_array_matches_state_and_fills_out():
         ({'type': 'teleport', 'position': [0, 0]}, 'motion.type'),
     ],
 )
-def test_load_obstacles_names_the_key(motion, where):
+def test_validation_names_the_key(motion, where):
     specs = [{'id': 1, 'radius': 0.2, 'motion': SPECS['static']},
              {'id': 2, 'radius': 0.2, 'motion': motion}]
     with pytest.raises(ConfigError, match=r'obstacles\[1\]\.' + where.replace('[', r'\[')
                        .replace(']', r'\]').replace('.', r'\.')):
-        load_obstacles(specs)
+        load_obstacles(validate_obstacles(specs))
+
+
+def test_load_obstacles_rejects_an_unvalidated_spec():
+    # the models take the normalised form (radians keys); a raw scenario spec is named
+    raw = [{'id': 1, 'radius': 0.2, 'motion': SPECS['static']},
+           {'id': 2, 'radius': 0.2, 'motion': SPECS['linear']}]
+    with pytest.raises(ConfigError, match=r'obstacles\[1\]: not a validated .*heading_rad.*'
+                       r'validate_obstacles'):
+        load_obstacles(raw)
+    assert len(load_obstacles(validate_obstacles(raw))) == 2

@@ -9,8 +9,8 @@ from scipy.integrate import solve_ivp
 from ppc_ros.errors import InputError
 from ppc_ros.geometry import wrap_angle
 from ppc_ros.model import VehicleParams, coriolis_h1, inertia_matrix, input_matrix
-from sim_node.disturbance import ConstantDisturbance, PaperDisturbance, PwlDisturbance
-from sim_node.plant import NO_DISTURBANCE, Plant
+from ppc_ros.plant.disturbance import ConstantDisturbance, PaperDisturbance, PwlDisturbance
+from ppc_ros.plant.plant import NO_DISTURBANCE, Plant
 
 # Paper §IV values, written out here so the test does not trust model.py's properties.
 B_HALF, R, D, M_BODY, M_W, J_C, J_W, J_M = 0.76, 0.29, 0.59, 49.0, 1.9, 14.0, 0.008, 0.0034

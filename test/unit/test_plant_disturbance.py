@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ppc_ros.errors import ConfigError
-from sim_node.disturbance import (
+from ppc_ros.plant.disturbance import (
     SCALINGS,
     ConstantDisturbance,
     NoDisturbance,

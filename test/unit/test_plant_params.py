@@ -5,8 +5,8 @@ import math
 import pytest
 import yaml
 
+from ppc_ros.plant.disturbance import PaperDisturbance, PwlDisturbance, spec_to_parameters
 from ppc_ros.resources import config_path
-from sim_node.disturbance import PaperDisturbance, PwlDisturbance, spec_to_parameters
 from sim_node.plant_node import SPECS, vehicle_from_values
 
 SPEC_BY_NAME = {s.name: s for s in SPECS}

@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from ppc_ros.errors import ConfigError
+from ppc_ros.obstacles import load_obstacles, obstacle_array
 from ppc_ros.resources import scenario_dir
 from ppc_ros.scenario import (
     Scenario,
@@ -19,7 +20,6 @@ from ppc_ros.scenario import (
     validate_obstacles,
     validate_scenario_dict,
 )
-from sim_node.obstacles import load_obstacles, obstacle_array
 
 REQUIRED = ['paper_linear', 'paper_nonlinear', 'paper_static', 'crossing_traffic',
             'forced_reverse']
@@ -57,7 +57,7 @@ def test_small_scenarios_use_the_paper_geometry(name):
 
 
 def test_shipped_disturbances_build():
-    from sim_node.disturbance import disturbance_from_spec
+    from ppc_ros.plant.disturbance import disturbance_from_spec
 
     for name in REQUIRED:
         dist = disturbance_from_spec(load_scenario(name).disturbance)

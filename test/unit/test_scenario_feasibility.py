@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
+from ppc_ros.obstacles import load_obstacles, obstacle_array
 from ppc_ros.scenario import load_scenario
-from sim_node.obstacles import load_obstacles, obstacle_array
 
 V_MAX = 0.45  # m/s (paper)
 A_MAX = 3.0  # m/s² (paper)

@@ -81,8 +81,8 @@ def test_event_ordering_matches_the_lockstep_contract(short_run):
     stamps = [d.t_ns for d in r.plans]
     assert stamps == [k * TS_NS for k in range(0, r.steps, 10)]
     # obstacles at 10 Hz: each plan used the obstacle states at exactly t_k
+    from ppc_ros.obstacles import load_obstacles, obstacle_array
     from ppc_ros.scenario import load_scenario
-    from sim_node.obstacles import load_obstacles, obstacle_array
 
     obs = load_obstacles(load_scenario('paper_linear').obstacles)
     for d in r.plans[:5]:
@@ -93,8 +93,8 @@ def test_obstacle_snapshots_between_planning_ticks_are_propagated():
     # obstacles at 5 Hz, planner at 10 Hz: every other plan uses a snapshot 0.1 s old,
     # moved at its velocity (the planning supervisor's rule, same as the planner node)
     r = simulate('paper_linear', {'time_limit_s': 0.5, 'sim.obstacle_rate_hz': 5.0})
+    from ppc_ros.obstacles import load_obstacles, obstacle_array
     from ppc_ros.scenario import load_scenario
-    from sim_node.obstacles import load_obstacles, obstacle_array
 
     obs = load_obstacles(load_scenario('paper_linear').obstacles)
     d = r.plans[1]  # t = 0.1 s, latest snapshot at 0.0 s

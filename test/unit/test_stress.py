@@ -20,7 +20,8 @@ import pytest
 import yaml
 
 from ppc_ros.errors import ConfigError
-from ppc_ros.scenario import load_scenario, validate_scenario_dict
+from ppc_ros.obstacles import load_obstacles
+from ppc_ros.scenario import load_scenario, validate_obstacles, validate_scenario_dict
 from ppc_ros.stress import (
     ROBOT_V_MAX,
     StressSettings,
@@ -30,7 +31,6 @@ from ppc_ros.stress import (
     scenario_yaml,
 )
 from ppc_ros.tools import stress as cli
-from sim_node.obstacles import load_obstacles
 
 SETTINGS = StressSettings()
 PROPERTY_SEEDS = range(1000, 1200)
@@ -196,8 +196,8 @@ def test_blocked_route_has_no_witness():
 
 def test_weave_speed_is_the_peak_speed():
     m = {'type': 'weave', 'speed': 0.2, 'amplitude': 0.3, 'wavelength': 1.5}
-    ob = load_obstacles([{'id': 1, 'radius': 0.2, 'motion': {
-        **m, 'start': [0.0, 0.0], 'heading_deg': 0.0}}])[0]
+    ob = load_obstacles(validate_obstacles([{'id': 1, 'radius': 0.2, 'motion': {
+        **m, 'start': [0.0, 0.0], 'heading_deg': 0.0}}]))[0]
     peak = max(math.hypot(*ob.state(t)[2:4]) for t in np.arange(0.0, 20.0, 0.01))
     assert motion_max_speed(m) == pytest.approx(peak, rel=1e-4)
 

@@ -8,9 +8,9 @@ from scipy.integrate import solve_ivp
 
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
-from sim_node.disturbance import ConstantDisturbance, PaperDisturbance, PwlDisturbance
-from sim_node.plant import NO_DISTURBANCE
-from sim_node.velocity_plant import (
+from ppc_ros.plant.disturbance import ConstantDisturbance, PaperDisturbance, PwlDisturbance
+from ppc_ros.plant.plant import NO_DISTURBANCE
+from ppc_ros.plant.velocity_plant import (
     VelocityBaseSettings,
     VelocityPlant,
     torque_limited_accelerations,

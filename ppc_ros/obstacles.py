@@ -26,7 +26,6 @@ from numpy.typing import NDArray
 from scipy.interpolate import CubicSpline
 
 from ppc_ros.errors import ConfigError
-from ppc_ros.scenario import validate_obstacles
 
 __all__ = [
     'ArcObstacle',
@@ -305,24 +304,27 @@ def obstacle_from_spec(spec: dict) -> Obstacle:
 
 
 def load_obstacles(spec_list: Iterable[dict], path: str = 'obstacles') -> list[Obstacle]:
-    """Validate obstacle specs (``docs/scenarios.md``) and build their motion models.
+    """Build the motion models of *validated* obstacle specs.
 
     Args:
-        spec_list: ``[{id, radius, motion: {type, ...}}, ...]`` as in a scenario file (degrees
-            or radians keys) or as normalised by ``ppc_ros.scenario``.
+        spec_list: ``[{id, radius, motion: {type, ...}}, ...]`` as normalised by
+            ``ppc_ros.scenario.validate_obstacles`` (``Scenario.obstacles``; radians keys).
         path: key path used in error messages.
 
     Raises:
-        ConfigError: naming the key path (``obstacles[2].motion.speed``) and the value.
+        ConfigError: naming the key path (``obstacles[2].motion``): a model rejects its
+            values, or the spec was not validated (a key of the normalised form is missing).
 
     """
-    specs = validate_obstacles(list(spec_list), path)
     out = []
-    for i, spec in enumerate(specs):
+    for i, spec in enumerate(spec_list):
         try:
             out.append(obstacle_from_spec(spec))
         except ConfigError as exc:
             raise ConfigError(f'{path}[{i}].motion: {exc}') from None
+        except (KeyError, TypeError) as exc:
+            raise ConfigError(f'{path}[{i}]: not a validated obstacle spec ({exc!r}); '
+                              'validate it with ppc_ros.scenario.validate_obstacles') from None
     return out
 
 

@@ -24,8 +24,8 @@ from numpy.typing import NDArray
 
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
-from sim_node import plant_kernels as _k
-from sim_node.disturbance import Disturbance, NoDisturbance, PaperDisturbance
+from ppc_ros.plant import plant_kernels as _k
+from ppc_ros.plant.disturbance import Disturbance, NoDisturbance, PaperDisturbance
 
 __all__ = ['Plant', 'PlantState', 'NO_DISTURBANCE']
 

@@ -1,7 +1,7 @@
 """Compiled kernels of the plant (numba, no ROS): disturbance profiles and the RK4 step.
 
-The kernels never see a dataclass: :class:`sim_node.plant.Plant` and
-:mod:`sim_node.disturbance` own the settings and hand arrays and scalars in.
+The kernels never see a dataclass: :class:`ppc_ros.plant.plant.Plant` and
+:mod:`ppc_ros.plant.disturbance` own the settings and hand arrays and scalars in.
 
 Arrays passed in:
 

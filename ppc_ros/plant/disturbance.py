@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ppc_ros.errors import ConfigError
-from sim_node import plant_kernels as _k
+from ppc_ros.plant import plant_kernels as _k
 
 __all__ = [
     'Disturbance',

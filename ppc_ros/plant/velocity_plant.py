@@ -10,8 +10,8 @@ velocity the base regulates::
     Ẋ = S(θ) ν + ρ(θ, μ)                               (M1)
 
 integrated with classical RK4 over ``ceil(dt / max_substep)`` sub-steps by
-:func:`sim_node.velocity_plant_kernels.velocity_plant_step`. The output is the skid-slip
-plant's :class:`~sim_node.plant.PlantState` (applied torque and lumped disturbance NaN: a
+:func:`ppc_ros.plant.velocity_plant_kernels.velocity_plant_step`. The output is the skid-slip
+plant's :class:`~ppc_ros.plant.plant.PlantState` (applied torque and lumped disturbance NaN: a
 velocity base has none).
 """
 
@@ -27,10 +27,10 @@ from numpy.typing import NDArray
 
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
-from sim_node import plant_kernels as _pk
-from sim_node import velocity_plant_kernels as _k
-from sim_node.disturbance import Disturbance, PaperDisturbance
-from sim_node.plant import PlantState, _finite_pair, _state_from_buffer
+from ppc_ros.plant import plant_kernels as _pk
+from ppc_ros.plant import velocity_plant_kernels as _k
+from ppc_ros.plant.disturbance import Disturbance, PaperDisturbance
+from ppc_ros.plant.plant import PlantState, _finite_pair, _state_from_buffer
 
 __all__ = ['VelocityBaseSettings', 'VelocityPlant', 'torque_limited_accelerations']
 
@@ -100,7 +100,7 @@ class VelocityPlant:
     Args:
         settings: limits and loop bandwidth (defaults: :class:`VelocityBaseSettings`).
         disturbance: slip/skid profile (τd is not used); ``None`` = the paper's profile
-            with the default motion scaling, as :class:`~sim_node.plant.Plant`.
+            with the default motion scaling, as :class:`~ppc_ros.plant.plant.Plant`.
         params: vehicle geometry; only the half track b enters (M5's yaw scale).
         max_substep: longest RK4 sub-step (s); default 4 per 0.01 s.
 

@@ -1,7 +1,7 @@
 """Compiled kernels of the velocity-base plant (numba, no ROS): unicycle with slip, RK4 step.
 
 The slip/skid profile and its motion scaling are the skid-slip plant's own kernels
-(:mod:`sim_node.plant_kernels`: ``disturbance_at``, ``body_velocity``, ``speed_scale``,
+(:mod:`ppc_ros.plant.plant_kernels`: ``disturbance_at``, ``body_velocity``, ``speed_scale``,
 ``yaw_scale``), so both plants apply the same η1, η2, μ at the same (t, ν).
 
 Arrays passed in:
@@ -9,7 +9,7 @@ Arrays passed in:
 * ``limits`` (6,): ``[a_v, a_ω, v_max, ω_max, k, b]`` (m/s², rad/s², m/s, rad/s, 1/s, m):
   acceleration and speed limits, the base's velocity-loop bandwidth and the half track b
   (the yaw scale of M5 uses it).
-* disturbance ``kind``, ``coef``, ``pwl_t``, ``pwl_v`` as for :mod:`sim_node.plant_kernels`.
+* disturbance ``kind``, ``coef``, ``pwl_t``, ``pwl_v`` as for :mod:`ppc_ros.plant.plant_kernels`.
 * ``state`` (6,): ``[t, x, y, θ, v, ω]`` (s, m, m, rad (unwrapped), m/s, rad/s), updated in
   place; (v, ω) = Ω is the wheel-derived velocity the base's own loop regulates.
 * ``out``: ``plant_kernels.OUT_SIZE`` floats in the skid-slip plant's ``OUT_*`` layout.
@@ -21,7 +21,7 @@ import math
 
 from numba import njit
 
-from sim_node import plant_kernels as _pk
+from ppc_ros.plant import plant_kernels as _pk
 
 LIMITS_SIZE = 6
 STATE_SIZE = 6
