@@ -77,9 +77,9 @@ def violations(edges) -> list[str]:
         src, dst = layer_of(e.importer), layer_of(e.target)
         if src is None or dst is None or dst == src or dst in _BY_NAME[src].may_import:
             continue
-        allowed = ', '.join(_BY_NAME[src].may_import) or 'nothing'
+        allowed = ', '.join((src, *_BY_NAME[src].may_import))
         out.append(f'{e.where()}: {e.importer} ({src}) imports {e.target} ({dst}) with '
-                   f'`{e.statement}`; {src} may import only itself and {allowed}')
+                   f'`{e.statement}`; {src} may import only {allowed}')
     return out
 
 
