@@ -35,7 +35,6 @@ from ppc_ros.model import (
     wheel_torques_to_wrench,
     wrench_to_wheel_torques,
 )
-from ppc_ros.params_yaml import load_parameters
 from ppc_ros.str_enum import PlainStrEnum
 
 __all__ = [
@@ -405,38 +404,6 @@ class Components:
     velocity_base: Any
 
 
-def shipped_settings(file: str, cls: type, node: str | None = None) -> dict[str, Any]:
-    """Fields of ``cls`` set in the shipped ``config/<file>.yaml`` (the nodes' base layer).
-
-    The nodes load that file before any user file or ``-p`` override (``ppc-tune`` writes
-    its gains there), so the in-process loop starts from the same values. Lists become
-    tuples; an empty list is None (how a node declares an unset optional vector). ``node``
-    is the file's node key (default: ``file``).
-    """
-    return shipped_parameters(file, {f.name for f in fields(cls)}, node)
-
-
-def shipped_parameters(file: str, names, node: str | None = None) -> dict[str, Any]:
-    """The parameters ``names`` set in the shipped ``config/<file>.yaml`` (see above)."""
-    from ppc_ros.resources import config_path
-
-    node = file if node is None else node
-    try:
-        path = config_path(f'{file}.yaml')
-    except (FileNotFoundError, OSError):
-        return {}
-    if not path.is_file():
-        return {}
-    params = load_parameters(path)
-    out: dict[str, Any] = {}
-    for key, value in params.get(node, {}).items():
-        if key in names:
-            if isinstance(value, list):
-                value = tuple(value) if value else None
-            out[key] = value
-    return out
-
-
 def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
     """Load the scenario, apply overrides and validate every algorithm's settings.
 
@@ -445,11 +412,12 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
 
     """
     from ppc_ros.control import ControllerSettings
+    from ppc_ros.obstacles import load_obstacles
     from ppc_ros.planning import PlannerSettings
     from ppc_ros.planning_supervisor import PlanningPolicy
-    from sim_node.disturbance import disturbance_from_spec
-    from sim_node.obstacles import load_obstacles
-    from sim_node.velocity_plant import VelocityBaseSettings
+    from ppc_ros.plant.disturbance import disturbance_from_spec
+    from ppc_ros.plant.velocity_plant import VelocityBaseSettings
+    from ppc_ros.shipped_config import shipped_parameters, shipped_settings
 
     sc, opts = apply_overrides(_load(scenario), overrides or {})
     try:
@@ -520,6 +488,7 @@ def velocity_base_controller_settings() -> dict[str, Any]:
     ``output: cmd_vel``, then the fields set in the shipped ``config/controller_velocity.yaml``.
     """
     from ppc_ros.control import ControllerSettings
+    from ppc_ros.shipped_config import shipped_settings
 
     return {'output': 'cmd_vel', **shipped_settings('controller_velocity', ControllerSettings,
                                                     node='controller')}
@@ -536,12 +505,12 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
 
     """
     from ppc_ros.control import TrackingController
+    from ppc_ros.obstacles import obstacle_array
     from ppc_ros.planning import NmpcPlanner
     from ppc_ros.planning_supervisor import PlanningSupervisor
+    from ppc_ros.plant.plant import Plant
+    from ppc_ros.plant.velocity_plant import VelocityPlant
     from ppc_ros.tracking_supervisor import TrackingSupervisor, reference_through_wire
-    from sim_node.obstacles import obstacle_array
-    from sim_node.plant import Plant
-    from sim_node.velocity_plant import VelocityPlant
 
     c = build(scenario, overrides)
     sc, opts = c.scenario, c.options

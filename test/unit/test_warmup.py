@@ -2,9 +2,9 @@
 
 import pytest
 
-from ppc_ros import warmup
 from ppc_ros.control import kernels as control_kernels
 from ppc_ros.global_planning import ppq_kernels
+from ppc_ros.tools import warmup
 
 
 def test_warmup_compiles_the_loop_kernels_here_and_the_planner_in_a_child():

@@ -20,7 +20,7 @@ import numpy as np
 def compile_planner() -> None:
     """The NMPC planner with the shipped settings (its constructor compiles every kernel)."""
     from ppc_ros.planning import NmpcPlanner, PlannerSettings
-    from ppc_ros.sim import shipped_settings
+    from ppc_ros.shipped_config import shipped_settings
 
     NmpcPlanner(PlannerSettings.from_dict(shipped_settings('planner', PlannerSettings)))
 
@@ -31,7 +31,7 @@ def compile_loop() -> None:
     from ppc_ros.control.closed_loop import run_tracking
     from ppc_ros.control.trajectories import reference_profile
     from ppc_ros.global_planning.ppq import ppq_dijkstra
-    from sim_node.velocity_plant import VelocityPlant
+    from ppc_ros.plant.velocity_plant import VelocityPlant
 
     run_tracking(reference_profile('circle'), duration=0.05)
     controller = TrackingController(ControllerSettings(output='cmd_vel'))
