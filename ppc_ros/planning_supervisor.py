@@ -309,6 +309,18 @@ class PlanningSupervisor:
         self._reference = ReferenceTrajectory.from_plan(plan)
         return PlanDecision(t_ns, plan, reason, solved, obs, start=start)
 
+    def brake(self, t_ns: int, reason: str) -> PlanDecision:
+        """A braking plan at t_ns (ns) from the latest odometry, whatever the goal.
+
+        For the planner node's deactivation; the plan is None without odometry.
+        """
+        t_ns = int(t_ns)
+        obs = self.obstacles_at(t_ns)
+        if self._odom is None:
+            return PlanDecision(t_ns, None, NO_ODOMETRY, None, obs)
+        _, pose, velocity = self._odom
+        return self._brake(t_ns, pose, velocity, reason, None, obs)
+
     def start_state(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64]
                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
         """(pose, velocity, 'reference' | 'odometry') the plan at t (s) starts from.

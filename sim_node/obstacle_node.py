@@ -19,7 +19,6 @@ from collections.abc import Sequence
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
@@ -37,6 +36,7 @@ from ppc_ros.nodes.common import (
     parse_help,
     run_node,
 )
+from ppc_ros.nodes.lifecycle import ManagedNode
 from ppc_ros.nodes.settings_params import with_default_params_file
 from ppc_ros.scenario import load_scenario
 from sim_node.obstacles import load_obstacles, obstacle_array, obstacle_ids
@@ -61,11 +61,17 @@ SPECS = [
 _NS = 1_000_000_000
 
 
-class ObstacleNode(Node):
-    """The ``obstacles`` node (see the module docstring)."""
+class ObstacleNode(ManagedNode):
+    """The ``obstacles`` node (see the module docstring); managed (docs/reference.md).
+
+    On wall time, scenario time starts at the first activation.
+    """
 
     def __init__(self) -> None:
         super().__init__(NAME)
+
+    def configure(self) -> None:
+        """Parameters, the scenario's obstacles, publishers, the /clock subscription or timer."""
         v = declare_parameters(self, SPECS)
         try:
             scenario = load_scenario(v['scenario'])
@@ -85,10 +91,11 @@ class ObstacleNode(Node):
         self._jumps_back = 0
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self._cloud_pub = self.create_publisher(PointCloud2, 'obstacles', reliable)
-        self._marker_pub = self.create_publisher(MarkerArray, 'obstacle_markers', reliable)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
+        self._cloud_pub = self.managed_publisher(PointCloud2, 'obstacles', reliable)
+        self._marker_pub = self.managed_publisher(MarkerArray, 'obstacle_markers', reliable)
+        self._diag_pub = self.managed_publisher(DiagnosticArray, 'diagnostics', reliable)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        self._t0_ns = 0  # wall time: set at the first activation
         if self._sim_time:
             # A lost reading would delay a publication to the next reading, and the lockstep
             # planner would wait for it, so reliable is the default.
@@ -97,16 +104,19 @@ class ObstacleNode(Node):
                 'best_effort': ReliabilityPolicy.BEST_EFFORT,
             }[v['clock_qos']]
             clock_qos = QoSProfile(depth=100, reliability=reliability)
-            self.create_subscription(Clock, 'clock', self._on_clock, clock_qos)
-            self._t0_ns = 0
+            self.managed_subscription(Clock, 'clock', self._on_clock, clock_qos)
         else:
-            self._t0_ns = self.get_clock().now().nanoseconds
-            self.create_timer(self._period_ns * 1e-9, self._on_timer)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+            self.managed_timer(self._period_ns * 1e-9, self._on_timer)
+        self.managed_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
-            f'obstacles ready: scenario={scenario.name} ({len(self._obstacles)} obstacles) '
+            f'obstacles configured: scenario={scenario.name} ({len(self._obstacles)} obstacles) '
             f'rate={v["rate"]} Hz clock={"sim" if self._sim_time else "wall"}'
         )
+
+    def activate(self) -> None:
+        """Wall time: scenario time 0 is now unless something was published already."""
+        if not self._sim_time and self._last_k is None:
+            self._t0_ns = self.get_clock().now().nanoseconds
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         """Apply the run-time switches (read-only ones are rejected by rclpy itself)."""

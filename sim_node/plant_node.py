@@ -28,7 +28,6 @@ from geometry_msgs.msg import Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -44,6 +43,7 @@ from ppc_ros.conversions.wrench import (
 from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
 from ppc_ros.nodes.common import KeyedWarnings, ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.lifecycle import ManagedNode
 from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
 from sim_node.deadman import DEADMAN_POLICIES, deadman_torque
 from sim_node.disturbance import (
@@ -227,11 +227,18 @@ def vehicle_from_values(values: dict[str, Any]) -> VehicleParams:
         raise ParameterError(f'parameter {name!r}: {exc}') from None
 
 
-class PlantNode(Node):
-    """The ``plant`` node (see the module docstring)."""
+class PlantNode(ManagedNode):
+    """The ``plant`` node (see the module docstring); managed (docs/reference.md).
+
+    Activation publishes the current state (and the clock) and restarts the wait for a
+    command; while inactive the plant neither steps nor takes commands.
+    """
 
     def __init__(self) -> None:
         super().__init__(NAME)
+
+    def configure(self) -> None:
+        """Parameters, plant model (compiled once), publishers, command subscription, timer."""
         self._values = v = declare_all(self, SPECS)
         reason = _check_cross(v)
         if reason:
@@ -278,32 +285,36 @@ class PlantNode(Node):
         # The per-step topics go out as bytes built by the struct CDR codecs and the command
         # comes in raw (no message objects, docs/reference.md "Code notes").
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self._clock_pub = self.create_publisher(ClockMsg, 'clock', reliable)
-        self._odom_pub = self.create_publisher(Odometry, 'odom', reliable)
-        self._js_pub = self.create_publisher(JointState, 'joint_states', reliable)
-        self._state_pub = self.create_publisher(JointState, 'plant_state', reliable)
-        self._dist_pub = self.create_publisher(WrenchStamped, 'disturbance', reliable)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
+        self._clock_pub = self.managed_publisher(ClockMsg, 'clock', reliable)
+        self._odom_pub = self.managed_publisher(Odometry, 'odom', reliable)
+        self._js_pub = self.managed_publisher(JointState, 'joint_states', reliable)
+        self._state_pub = self.managed_publisher(JointState, 'plant_state', reliable)
+        self._dist_pub = self.managed_publisher(WrenchStamped, 'disturbance', reliable)
+        self._diag_pub = self.managed_publisher(DiagnosticArray, 'diagnostics', reliable)
         if self._velocity_base:
-            self.create_subscription(Twist, self._command_topic, self._on_twist, reliable,
+            self.managed_subscription(Twist, self._command_topic, self._on_twist, reliable,
                                      raw=True)
         else:
-            self.create_subscription(WrenchStamped, 'wheel_torque', self._on_command,
+            self.managed_subscription(WrenchStamped, 'wheel_torque', self._on_command,
                                      reliable, raw=True)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self._lockstep:
             check = min(0.05, v['lockstep_timeout'] / 4, v['startup_republish_period'] / 2)
-            self._timer = self.create_timer(check, self._on_lockstep_check, clock=steady)
+            self._timer = self.managed_timer(check, self._on_lockstep_check, clock=steady)
         else:
-            self._timer = self.create_timer(self._ts / v['rate'], self._on_realtime_timer,
+            self._timer = self.managed_timer(self._ts / v['rate'], self._on_realtime_timer,
                                             clock=steady)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._publish(self._state, force=True)
+        self.managed_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
-            f'plant ready: mode={v["mode"]} Ts={self._ts} s substeps={v["substeps"]} '
+            f'plant configured: mode={v["mode"]} Ts={self._ts} s substeps={v["substeps"]} '
             f'disturbance={disturbance.profile} base={v["base"]}'
             + ('' if self._lockstep else f' rate={v["rate"]}')
         )
+
+    def activate(self) -> None:
+        """The state of step k (t_0 at the first activation) out now; the wait starts."""
+        self._publish(self._state, force=True)
+        self._wait_start = time.monotonic()
 
     # --- parameters -----------------------------------------------------------------------
     def _on_set_parameters(self, params) -> SetParametersResult:

@@ -192,6 +192,9 @@ class ParameterError(ConfigError):
 def declare_parameters(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
     """Declare every spec on ``node`` and return ``{name: value}``.
 
+    A spec already declared (a managed node configured again after cleanup) is not declared
+    again: its current value is taken.
+
     Raises:
         ParameterError: an override is out of range, of the wrong type or not a choice.
 
@@ -200,17 +203,24 @@ def declare_parameters(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
 
     values: dict[str, Any] = {}
     for spec in specs:
+        if node.has_parameter(spec.name):  # a managed node configured again keeps its values
+            values[spec.name] = _checked_choice(spec, node.get_parameter(spec.name).value)
+            continue
         try:
             param = node.declare_parameter(spec.name, spec.default, descriptor_for(spec))
         except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
             raise ParameterError(f'parameter {spec.name!r}: {exc}') from None
-        value = param.value
-        if spec.choices and value not in spec.choices:
-            raise ParameterError(
-                f'parameter {spec.name!r}: {value!r} is not one of {", ".join(spec.choices)}'
-            )
-        values[spec.name] = value
+        values[spec.name] = _checked_choice(spec, param.value)
     return values
+
+
+def _checked_choice(spec: ParamSpec, value: Any) -> Any:
+    """``value`` if ``spec`` has no choices or it is one of them, else ParameterError."""
+    if spec.choices and value not in spec.choices:
+        raise ParameterError(
+            f'parameter {spec.name!r}: {value!r} is not one of {", ".join(spec.choices)}'
+        )
+    return value
 
 
 def parse_help(argv: Sequence[str], name: str, summary: str, specs: Iterable[ParamSpec]) -> None:
@@ -240,7 +250,9 @@ def run_node(
     """Run one node until SIGINT/SIGTERM or shutdown; return the process exit code.
 
     Args:
-        make_node: builds the node (after ``rclpy.init``); may raise ParameterError.
+        make_node: builds the node (after ``rclpy.init``); may raise ParameterError. A
+            :class:`~ppc_ros.nodes.lifecycle.ManagedNode` with ``autostart`` is configured and
+            activated (configure failing: exit code 2, the reason on stderr).
         argv: command line including ``--ros-args``; ``sys.argv`` when None.
         executor: ``'events'`` (rclpy.experimental.EventsExecutor, cheaper per message) or
             ``'single'`` (SingleThreadedExecutor).
@@ -264,6 +276,13 @@ def run_node(
             if not rclpy.ok():
                 return 0  # SIGINT/SIGTERM arrived while the node was being built
             raise
+        if getattr(node, 'autostart', False):  # a ManagedNode: configure + activate now
+            reason = node.start()
+            if reason:
+                if not rclpy.ok():
+                    return 0  # a signal during configure (the numba warm-up) failed it
+                print(f'error: {reason}', file=sys.stderr)
+                return 2
         if executor == 'events':
             from rclpy.experimental import EventsExecutor
 
@@ -273,7 +292,8 @@ def run_node(
         ex.add_node(node)
         # EventsExecutor.spin() does not return when a signal shuts the context down
         # (rclpy 7.1); spin_once in a loop sees the shutdown within the timeout.
-        while rclpy.ok():
+        # a managed node's shutdown transition ends the loop (its answer is sent by then)
+        while rclpy.ok() and not getattr(node, 'finalized', False):
             ex.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

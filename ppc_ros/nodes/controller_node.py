@@ -28,7 +28,6 @@ from geometry_msgs.msg import Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -48,6 +47,7 @@ from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.geometry import ns_to_seconds
 from ppc_ros.model import VehicleParams
 from ppc_ros.nodes.common import KeyedWarnings, ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.lifecycle import ManagedNode
 from ppc_ros.nodes.settings_params import (
     declare_all,
     settings_from_values,
@@ -134,11 +134,18 @@ def _supervisor_settings(values: dict) -> SupervisorSettings:
                               follow_stale_plan=bool(values['follow_stale_plan']))
 
 
-class ControllerNode(Node):
-    """The ``controller`` node (see the module docstring)."""
+class ControllerNode(ManagedNode):
+    """The ``controller`` node (see the module docstring); managed (docs/reference.md).
+
+    Deactivation publishes one zero command (zero wheel torques; output cmd_vel: a zero
+    Twist) stamped with the newest state.
+    """
 
     def __init__(self) -> None:
         super().__init__(NAME)
+
+    def configure(self) -> None:
+        """Parameters, controller (compiled once), publishers, subscriptions, timers."""
         self._warn = KeyedWarnings(self.get_logger())
         self._values = declare_all(self, SPECS)
         v = self._values
@@ -183,37 +190,56 @@ class ControllerNode(Node):
         self._last_diag = -(2**62)
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self._cmd_pub = self.create_publisher(Twist, v['cmd_vel_topic'], reliable)
+        self._cmd_pub = self.managed_publisher(Twist, v['cmd_vel_topic'], reliable)
         if not self._cmd_vel_output:
-            self._torque_pub = self.create_publisher(WrenchStamped, 'wheel_torque', reliable)
-            self._dist_pub = self.create_publisher(WrenchStamped, 'disturbance_estimate',
+            self._torque_pub = self.managed_publisher(WrenchStamped, 'wheel_torque', reliable)
+            self._dist_pub = self.managed_publisher(WrenchStamped, 'disturbance_estimate',
                                                    reliable)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
+        self._diag_pub = self.managed_publisher(DiagnosticArray, 'diagnostics', reliable)
         self._ref_topic = self.resolve_topic_name('reference_trajectory')
         # raw subscriptions + the struct CDR codecs: no message objects on the per-step path
         if v['state_input'] == 'plant_state':
-            self.create_subscription(JointState, 'plant_state', self._on_plant_state,
+            self.managed_subscription(JointState, 'plant_state', self._on_plant_state,
                                      reliable, raw=True)
         elif v['state_input'] == 'odom':
-            self.create_subscription(Odometry, 'odom', self._on_odom_twist, reliable,
+            self.managed_subscription(Odometry, 'odom', self._on_odom_twist, reliable,
                                      raw=True)
         else:
-            self.create_subscription(Odometry, 'odom', self._on_odom, reliable, raw=True)
-            self.create_subscription(JointState, 'joint_states', self._on_joint_states,
+            self.managed_subscription(Odometry, 'odom', self._on_odom, reliable, raw=True)
+            self.managed_subscription(JointState, 'joint_states', self._on_joint_states,
                                      reliable, raw=True)
-        self.create_subscription(MultiDOFJointTrajectory, 'reference_trajectory',
+        self.managed_subscription(MultiDOFJointTrajectory, 'reference_trajectory',
                                  self._on_reference, reliable, raw=True)
-        self._wait_timer = self.create_timer(
+        self._wait_timer = self.managed_timer(
             max(v['reference_wait_timeout'], 1e-3), self._on_wait_timeout,
-            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+            clock=Clock(clock_type=ClockType.STEADY_TIME), periodic=False)
         if not self._lockstep:
             # Lockstep reads no clock (every time is a stamp; the plant waits for each command,
             # so stale stamps are caught in _step): no timer, and no need for /clock.
-            self.create_timer(0.5 * v['odom_timeout'], self._on_watchdog_timer)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.get_logger().info(f'controller ready: mode={v["mode"]} output={settings.output} '
+            self.managed_timer(0.5 * v['odom_timeout'], self._on_watchdog_timer)
+        self.managed_parameters_callback(self._on_set_parameters)
+        self.get_logger().info(f'controller configured: mode={v["mode"]} output={settings.output} '
                                f'Ts={settings.control_period} s '
                                f'planner_period={v["planner_period"]} s')
+
+    def deactivate(self) -> None:
+        """One zero command stamped with the newest state; forget the plan and observer.
+
+        A wait for a plan ends; the reactivated controller starts from its next state like a
+        configured one (no reference until the next plan).
+        """
+        self._wait_timer.cancel()
+        self._pending_t = None
+        t_ns = max(self._odom_seen, self._js_seen)
+        if t_ns < 0:
+            t_ns = max(self.get_clock().now().nanoseconds, 0)
+        if self._cmd_vel_output:
+            self._cmd_pub.publish(twist_cdr(0.0, 0.0))
+        else:
+            self._torque_pub.publish(wheel_torque_cdr(t_ns, np.zeros(2), self._nominal,
+                                                      self._frame))
+        self._sup.reset()
+        self.get_logger().info(f'deactivated: zero command stamped {t_ns * 1e-9:.3f} s sent')
 
     def _warm_up(self, controller: TrackingController) -> None:
         """One step so numba compiles (or loads its cache) before the first real step."""
@@ -237,7 +263,7 @@ class ControllerNode(Node):
         if settings != self._sup.controller.settings:
             self._pending_settings = settings
         self._sup.settings = sup_settings
-        if released:
+        if released and self.active:
             self._try_step()  # the state (and plan) held so far
         return SetParametersResult(successful=True)
 

@@ -26,7 +26,6 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from nav_msgs.msg import Path as PathMsg
 from numpy.typing import NDArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 
@@ -41,6 +40,7 @@ from ppc_ros.global_planning.path import path_headings, path_length
 from ppc_ros.global_planning.route import RANGES as ROUTE_RANGES
 from ppc_ros.global_planning.route import GlobalRoute, RouteSettings
 from ppc_ros.nodes.common import KeyedWarnings, ParameterError, ParamSpec, parse_help, run_node
+from ppc_ros.nodes.lifecycle import ManagedNode
 from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
 from ppc_ros.planning_supervisor import moved_obstacles
 
@@ -145,11 +145,17 @@ def build_route(map_name: str, destinations: Sequence[float],
         raise ConfigError(f"parameter 'destinations': {exc}") from None
 
 
-class GlobalPlannerNode(Node):
-    """The ``global_planner`` node (see the module docstring)."""
+class GlobalPlannerNode(ManagedNode):
+    """The ``global_planner`` node (see the module docstring); managed (docs/reference.md).
+
+    Activation publishes the map (latched) and the route again at the next ``/odom``.
+    """
 
     def __init__(self) -> None:
         super().__init__(NAME)
+
+    def configure(self) -> None:
+        """Parameters, map, cost layer and cost-to-go fields, publishers, subscriptions."""
         self._warn = KeyedWarnings(self.get_logger())
         v = declare_all(self, SPECS)
         self._frame = v['frame_id']
@@ -167,14 +173,14 @@ class GlobalPlannerNode(Node):
             raise ParameterError(str(exc)) from None
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._map_pub = self.create_publisher(OccupancyGrid, 'map', latched)
-        self._plan_pub = self.create_publisher(PathMsg, 'global_plan', latched)
-        self._diag_pub = self.create_publisher(
+        self._map_pub = self.managed_publisher(OccupancyGrid, 'map', latched)
+        self._plan_pub = self.managed_publisher(PathMsg, 'global_plan', latched)
+        self._diag_pub = self.managed_publisher(
             DiagnosticArray, 'diagnostics',
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-        self.create_subscription(Odometry, 'odom', self._on_odom,
+        self.managed_subscription(Odometry, 'odom', self._on_odom,
                                  QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles,
+        self.managed_subscription(PointCloud2, 'obstacles', self._on_obstacles,
                                  QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE))
         self._obstacles: tuple[int, NDArray[np.float64]] | None = None
         self._published = None  # the RoutePlan last published
@@ -182,13 +188,17 @@ class GlobalPlannerNode(Node):
         self._bad_input = 0
         self._newest_odom_ns = -1
         self._last_warn_diag = -math.inf
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._publish_map()
+        self.managed_parameters_callback(self._on_set_parameters)
         h, w = self._route.grid.shape
         self.get_logger().info(
-            f'global_planner ready: map {self._route.grid.source} ({w}x{h} cells at '
+            f'global_planner configured: map {self._route.grid.source} ({w}x{h} cells at '
             f'{self._route.grid.resolution} m), {len(self._route.goal_cells)} destinations, '
             f'PPQ-Dijkstra {self._route.solve_time_s * 1e3:.1f} ms')
+
+    def activate(self) -> None:
+        """The map now; the route at the next /odom (even if unchanged)."""
+        self._published = None
+        self._publish_map()
 
     def _publish_map(self) -> None:
         g = self._route.grid

@@ -24,7 +24,6 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import PointCloud2
@@ -51,6 +50,7 @@ from ppc_ros.nodes.common import (
     parse_help,
     run_node,
 )
+from ppc_ros.nodes.lifecycle import ManagedNode
 from ppc_ros.nodes.settings_params import (
     declare_all,
     settings_from_values,
@@ -155,11 +155,17 @@ def _policy(values: dict) -> PlanningPolicy:
     return PlanningPolicy.from_dict({k: values[k] for k in PlanningPolicy.PARAMETERS})
 
 
-class PlannerNode(Node):
-    """The ``planner`` node (see the module docstring)."""
+class PlannerNode(ManagedNode):
+    """The ``planner`` node (see the module docstring); managed (docs/reference.md).
+
+    Deactivation publishes one braking plan from the latest odometry.
+    """
 
     def __init__(self) -> None:
         super().__init__(NAME)
+
+    def configure(self) -> None:
+        """Parameters, planner (compiled once), goal, publishers, subscriptions, timers."""
         self._warn = KeyedWarnings(self.get_logger())
         self._values = declare_all(self, SPECS)
         v = self._values
@@ -204,16 +210,16 @@ class PlannerNode(Node):
         self._last_now = -1  # realtime: the latest node-clock time a plan was considered at
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self._traj_pub = self.create_publisher(MultiDOFJointTrajectory, 'reference_trajectory',
+        self._traj_pub = self.managed_publisher(MultiDOFJointTrajectory, 'reference_trajectory',
                                                reliable)
-        self._path_pub = self.create_publisher(Path, 'plan', reliable)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
+        self._path_pub = self.managed_publisher(Path, 'plan', reliable)
+        self._diag_pub = self.managed_publisher(DiagnosticArray, 'diagnostics', reliable)
         self._obstacle_topic = self.resolve_topic_name('obstacles')
         # keep-last 1: only the newest /odom is ever used
-        self._taps = TapNode(self)
+        self._taps = self.own(TapNode(self))
         self._odom_tap = self._taps.tap(
             Odometry, 'odom', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, reliable)
+        self.managed_subscription(PoseStamped, 'goal_pose', self._on_goal, reliable)
         if v['route_topic']:
             own = self.resolve_topic_name('plan')
             if self.resolve_topic_name(v['route_topic']) == own:
@@ -224,24 +230,24 @@ class PlannerNode(Node):
             durability = (DurabilityPolicy.TRANSIENT_LOCAL
                           if v['route_durability'] == 'transient_local'
                           else DurabilityPolicy.VOLATILE)
-            self.create_subscription(
+            self.managed_subscription(
                 Path, v['route_topic'], self._on_route,
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            durability=durability))
-        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles, reliable)
-        self._wait_timer = self.create_timer(
+        self.managed_subscription(PointCloud2, 'obstacles', self._on_obstacles, reliable)
+        self._wait_timer = self.managed_timer(
             max(v['obstacle_wait_timeout'], 1e-3), self._on_wait_timeout,
-            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
-        self._odom_poll = self.create_timer(
+            clock=Clock(clock_type=ClockType.STEADY_TIME), periodic=False)
+        self._odom_poll = self.managed_timer(
             v['odom_poll_period'], self._on_odom_poll,
-            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+            clock=Clock(clock_type=ClockType.STEADY_TIME), periodic=False)
         if self._lockstep:
-            self.create_subscription(ClockMsg, 'clock', self._on_clock, reliable, raw=True)
+            self.managed_subscription(ClockMsg, 'clock', self._on_clock, reliable, raw=True)
         else:
-            self.create_timer(1.0 / v['rate'], self._on_timer)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+            self.managed_timer(1.0 / v['rate'], self._on_timer)
+        self.managed_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
-            f'planner ready: mode={v["mode"]} rate={v["rate"]} Hz N={settings.horizon} '
+            f'planner configured: mode={v["mode"]} rate={v["rate"]} Hz N={settings.horizon} '
             f'dt={settings.dt} s')
 
     # --- set-up ---------------------------------------------------------------------------
@@ -312,10 +318,6 @@ class PlannerNode(Node):
 
     def _on_odom_poll(self) -> None:
         self._service_pending()
-
-    def close(self) -> None:
-        """Destroy the /odom tap's helper node (``run_node`` calls this before exiting)."""
-        self._taps.destroy()
 
     def _parse_latest_odom(self) -> None:
         """Deserialise the newest /odom (only when a plan needs it); keep the last good one."""
@@ -465,7 +467,25 @@ class PlannerNode(Node):
     def _plan_and_publish(self, t_ns: int) -> None:
         self._apply_pending_settings()
         self._follow_route()
-        d = self._sup.plan(t_ns)
+        self._publish_decision(self._sup.plan(t_ns))
+
+    def deactivate(self) -> None:
+        """One braking plan from the latest odometry; a tick being waited for is dropped."""
+        self._wait_timer.cancel()
+        self._odom_poll.cancel()
+        self._pending_t = None
+        self._parse_latest_odom()
+        t_odom = self._sup.odometry_stamp_ns
+        if t_odom is None:
+            self.get_logger().info('deactivated: no odometry yet, so no braking plan')
+            return
+        t_ns = max(self._last_plan_t, self._last_tick, t_odom)
+        self._publish_decision(self._sup.brake(t_ns, 'planner deactivated'))
+        self.get_logger().info(f'deactivated: braking plan stamped {t_ns * 1e-9:.3f} s sent')
+
+    def _publish_decision(self, d: PlanDecision) -> None:
+        """Publish a decision's plan (trajectory, path) and its diagnostics."""
+        t_ns = d.t_ns
         if d.plan is None:
             self._warn('no_plan', f'no plan at t={t_ns * 1e-9:.3f} s: {d.fallback_reason}')
             self._diag_pub.publish(diagnostic_array(

@@ -160,7 +160,11 @@ def declare_all(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
         ParameterError: an override is out of range, of the wrong type or not a choice.
 
     """
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    from rclpy.exceptions import (
+        InvalidParameterTypeException,
+        InvalidParameterValueException,
+        ParameterUninitializedException,
+    )
     from rclpy.parameter import Parameter
 
     from ppc_ros.nodes.common import ParameterError, declare_parameters, descriptor_for
@@ -169,6 +173,13 @@ def declare_all(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
     values = declare_parameters(node, [s for s in specs if s.default != []])
     for spec in specs:
         if spec.default != []:
+            continue
+        if node.has_parameter(spec.name):  # configured again: the current value
+            try:
+                value = node.get_parameter(spec.name).value
+            except ParameterUninitializedException:  # declared without a value
+                value = None
+            values[spec.name] = None if value is None else list(value)
             continue
         try:
             param = node.declare_parameter(spec.name, Parameter.Type.DOUBLE_ARRAY,

@@ -127,6 +127,34 @@ class RosTestNode:
         finally:
             self.node.destroy_client(client)
 
+    def lifecycle(self):
+        """The :class:`~ppc_ros.nodes.lifecycle_client.LifecycleClients` of this node."""
+        if not hasattr(self, '_lifecycle'):
+            from ppc_ros.nodes.lifecycle_client import LifecycleClients
+
+            self._lifecycle = LifecycleClients(self.node)
+        return self._lifecycle
+
+    def change_state(self, node_name: str, transition: str,
+                     timeout: float = STARTUP_TIMEOUT) -> bool:
+        """Call ``/<node_name>/change_state`` with ``transition``; return ``success``.
+
+        The default bound is the start-up one: configure compiles the planner's kernels.
+        """
+        clients = self.lifecycle()
+        self.wait_until(lambda: clients.ready(node_name), timeout, f'{node_name} lifecycle')
+        future = clients.change_state(node_name, transition)
+        self.wait_until(future.done, timeout, f'{node_name} {transition} response')
+        return bool(future.result().success)
+
+    def lifecycle_state(self, node_name: str, timeout: float = 20.0) -> str:
+        """The label of ``/<node_name>/get_state``'s current state ('active', ...)."""
+        clients = self.lifecycle()
+        self.wait_until(lambda: clients.ready(node_name), timeout, f'{node_name} lifecycle')
+        future = clients.get_state(node_name)
+        self.wait_until(future.done, timeout, f'{node_name} get_state response')
+        return future.result().current_state.label
+
     def wait_for_node(self, proc: NodeProcess, sub_topics: list[str], pub_topics: list[str],
                       timeout: float = STARTUP_TIMEOUT) -> None:
         """Until the node under test subscribes to and publishes the given topics."""
