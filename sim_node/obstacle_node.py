@@ -5,8 +5,9 @@ UINT32, layout in :mod:`ppc_ros.conversions.obstacles`), ``/obstacle_markers``
 (visualization_msgs/MarkerArray) and ``/diagnostics`` (once per second of node time).
 
 Nothing here can be malformed at run time except the clock; a negative clock reading is
-logged (throttled) and ignored. A bad ``scenario`` (unknown name, invalid file) stops the node
-at start-up with exit code 2 and the loader's message (file, key path, value).
+logged (throttled) and ignored. A bad ``scenario`` (unknown name, invalid file) fails the
+configure transition with the loader's message (file, key path, value); with ``autostart``
+(the default) the node then exits with code 2.
 
 Details: docs/lockstep.md, "Code notes".
 """

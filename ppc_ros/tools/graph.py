@@ -37,6 +37,7 @@ import yaml
 from ppc_ros.errors import BagError, ConfigError, PpcError
 from ppc_ros.nodes.common import take_waiting
 from ppc_ros.sim import TS_NS, build
+from ppc_ros.tools.lifecycle_manager import LifecycleError, drive, wait_active
 from ppc_ros.tools.procs import ProcessGroup, ShmTracker, claim_domain_id, cpu_seconds
 from ppc_ros.tools.sim_cli import (
     add_common_arguments,
@@ -58,6 +59,9 @@ NODES: dict[str, str] = {
     'controller': 'ppc_ros.nodes.controller_node',
     'plant': 'sim_node.plant_node',
 }
+# Lifecycle nodes (ppc_ros.nodes.lifecycle): started with autostart false, then configured and
+# activated by ppc-graph (or, with --external-lifecycle, by another manager).
+MANAGED = frozenset({'obstacles', 'global_planner', 'planner', 'controller', 'plant'})
 
 # topic -> (minimum publishers, minimum subscribers), not counting this script's own probe.
 # Before the plant starts: every other node is up and subscribed (the recorder subscribes to
@@ -984,6 +988,7 @@ def run_graph(
     max_respawns: int = 3,
     heartbeat_timeout_s: float | None = None,
     live_port: int | None = None,
+    external_lifecycle: bool = False,
 ) -> tuple[dict, GraphRun]:
     """Run ``scenario`` on the DDS graph; return (summary from the bag, run info).
 
@@ -994,7 +999,10 @@ def run_graph(
     each; ``heartbeat_timeout_s`` (wall s; default real time max(1, 1/rate) s, lockstep 0 =
     off) reports a node whose ``/diagnostics`` stopped (:mod:`ppc_ros.tools.supervise`).
     ``live_port`` starts the live view (``ppc_ros.nodes.live_node``) on that port, outside the
-    loop (a lockstep run's numbers do not change).
+    loop (a lockstep run's numbers do not change). The managed nodes (:data:`MANAGED`) start
+    unconfigured; ppc-graph configures and activates them through their lifecycle services,
+    or, with ``external_lifecycle``, waits (``startup_timeout_s``) for another lifecycle
+    manager to have them active.
 
     Raises:
         ConfigError: bad scenario or override (nothing was started).
@@ -1031,14 +1039,22 @@ def run_graph(
     os.environ.setdefault('ROS_LOG_DIR', str(log_dir / 'ros'))
     env = child_env(lock.domain_id, log_dir)
     params_file = log_dir / 'params.yaml'
-    write_params_file(params_file, node_parameters(c, mode, rate, bag, budget, live_port))
+    params = node_parameters(c, mode, rate, bag, budget, live_port)
+    for node in MANAGED.intersection(params):
+        params[node]['autostart'] = False
+    write_params_file(params_file, params)
     group = ProcessGroup()
     launches: dict[str, Launch] = {}
 
     def respawn_argv(node: str) -> list[str]:
-        # a respawned controller must not wait for the start gate that opened long ago
+        # a respawned controller must not wait for the start gate that opened long ago, and a
+        # respawned managed node activates itself (with an external manager: the manager's job)
         argv = list(launches[node].argv)
-        return argv + ['-p', 'hold:=false'] if node == 'controller' else argv
+        if node == 'controller':
+            argv += ['-p', 'hold:=false']
+        if node in MANAGED and not external_lifecycle:
+            argv += ['-p', 'autostart:=true']
+        return argv
 
     supervisor = Supervisor(group, launches, policy, _log, before_respawn=respawn_argv)
     shm = ShmTracker(lock.domain_id)
@@ -1087,8 +1103,10 @@ def run_graph(
     wall0 = time.monotonic()
     try:
         _log(f'run {run_id}: ROS_DOMAIN_ID={lock.domain_id}, mode {mode}, logs in {log_dir}')
-        # Start-up order (docs/system.md): everything but the plant, the controller holding its
-        # commands (parameter hold); the goal (acknowledged); the plant, which publishes its t_0
+        # Start-up order (docs/system.md): everything but the plant, unconfigured (autostart
+        # false), then configured and activated through their lifecycle services, the controller
+        # holding its commands (parameter hold); the goal (acknowledged); the plant, configured
+        # and activated the same way, which on activation publishes its t_0
         # state again every startup_republish_period until a command arrives (in real time too:
         # wait_for_command, so no step runs before the controller answers); a settle time for every
         # node to match the plant (the recorder above all: once the loop runs, a busy host delays
@@ -1104,6 +1122,24 @@ def run_graph(
         for node in others:
             start(node)
         probe = Probe(lock.domain_id, budget.watch)
+
+        def bring_up(names: Sequence[str]) -> None:
+            managed = [n for n in names if n in MANAGED]
+            try:
+                if external_lifecycle:
+                    _log(f'waiting for an external lifecycle manager to activate '
+                         f'{", ".join(managed)}')
+                    wait_active(probe.node, probe.context, managed, startup_timeout_s,
+                                lambda: _check_children(group), _log)
+                else:
+                    drive(probe.node, probe.context, managed, ('configure', 'activate'),
+                          startup_timeout_s, lambda: _check_children(group))
+            except LifecycleError as exc:
+                child = next(ch for ch in group.children if ch.name == exc.node)
+                raise GraphError(f'{exc}; last log lines ({child.log_path}):\n'
+                                 f'{child.tail()}') from None
+
+        bring_up(others)
         before_plant, with_plant = topic_expectations(c.options.base)
         wait_ready(probe, group, others,
                    {**before_plant, **(MISSION_BEFORE_PLANT if mission else {})},
@@ -1111,6 +1147,7 @@ def run_graph(
         if not mission:  # a mission's goal is the route's (the global planner's first plan)
             probe.send_goal(sc.goal, timeout_s=10.0)
         start('plant')
+        bring_up(['plant'])  # publishes its t_0 state on activation
         wait_ready(probe, group, nodes, with_plant, startup_timeout_s)
         if mode == 'realtime' and c.options.base == 'torque':  # a Twist has no stamp
             probe.monitor_deadlines(TS_NS * 1e-9 / rate)
@@ -1256,6 +1293,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         'layout config/foxglove/ppc.json); needs the live extra')
     parser.add_argument('--port', type=int, default=8765,
                         help='TCP port of --live (default 8765)')
+    parser.add_argument('--external-lifecycle', action='store_true',
+                        help='start the managed nodes (obstacles, global_planner, planner, '
+                        'controller, plant) unconfigured and wait, up to --startup-timeout, '
+                        'for another lifecycle manager (e.g. Nav2 lifecycle_manager) to '
+                        'activate them; the plant starts once the others are active. Default: '
+                        'ppc-graph configures and activates them itself')
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     if not (args.rate > 0.0):
         parser.error(f'--rate must be > 0, got {args.rate}')
@@ -1286,6 +1329,7 @@ def _main(args: argparse.Namespace, summary_out) -> int:
             respawn=args.respawn, max_respawns=args.max_respawns,
             heartbeat_timeout_s=args.heartbeat_timeout,
             live_port=args.port if args.live else None,
+            external_lifecycle=args.external_lifecycle,
         )
     except ConfigError as exc:
         print(f'ppc-graph: error: {exc}', file=sys.stderr)
