@@ -124,6 +124,19 @@ def test_goal_outside_workspace_rejected_and_brakes():
     assert 'finite' in sup.set_goal([math.nan, 0.0, 0.0])
 
 
+def test_brake_on_request_whatever_the_goal_and_none_without_odometry():
+    """The planner node's deactivation: a braking plan from the latest state, goal or not."""
+    sup, planner = make()
+    assert sup.brake(0, 'deactivated').plan is None
+    sup.set_goal([3.0, 4.0, 0.0])
+    sup.set_odometry(0, [1.0, 1.0, 0.0], [0.3, 0.1])
+    d = sup.brake(50_000_000, 'deactivated')
+    assert d.fallback_reason == 'deactivated' and d.t_ns == 50_000_000 and not planner.calls
+    assert_braking(d.plan, [0.3, 0.1])
+    np.testing.assert_array_equal(d.plan.states[0], [1.0, 1.0, 0.0])
+    assert sup.goal is not None  # the goal is kept for the next activation
+
+
 def test_stale_odometry_brakes_from_the_last_state():
     sup, planner = make()
     sup.set_goal([3.0, 4.0, 0.0])
