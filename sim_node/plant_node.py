@@ -293,10 +293,10 @@ class PlantNode(ManagedNode):
         self._diag_pub = self.managed_publisher(DiagnosticArray, 'diagnostics', reliable)
         if self._velocity_base:
             self.managed_subscription(Twist, self._command_topic, self._on_twist, reliable,
-                                     raw=True)
+                                      raw=True)
         else:
             self.managed_subscription(WrenchStamped, 'wheel_torque', self._on_command,
-                                     reliable, raw=True)
+                                      reliable, raw=True)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self._lockstep:
             check = min(0.05, v['lockstep_timeout'] / 4, v['startup_republish_period'] / 2)

@@ -200,16 +200,16 @@ class ControllerNode(ManagedNode):
         # raw subscriptions + the struct CDR codecs: no message objects on the per-step path
         if v['state_input'] == 'plant_state':
             self.managed_subscription(JointState, 'plant_state', self._on_plant_state,
-                                     reliable, raw=True)
+                                      reliable, raw=True)
         elif v['state_input'] == 'odom':
             self.managed_subscription(Odometry, 'odom', self._on_odom_twist, reliable,
-                                     raw=True)
+                                      raw=True)
         else:
             self.managed_subscription(Odometry, 'odom', self._on_odom, reliable, raw=True)
             self.managed_subscription(JointState, 'joint_states', self._on_joint_states,
-                                     reliable, raw=True)
+                                      reliable, raw=True)
         self.managed_subscription(MultiDOFJointTrajectory, 'reference_trajectory',
-                                 self._on_reference, reliable, raw=True)
+                                  self._on_reference, reliable, raw=True)
         self._wait_timer = self.managed_timer(
             max(v['reference_wait_timeout'], 1e-3), self._on_wait_timeout,
             clock=Clock(clock_type=ClockType.STEADY_TIME), periodic=False)

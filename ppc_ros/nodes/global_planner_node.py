@@ -179,9 +179,9 @@ class GlobalPlannerNode(ManagedNode):
             DiagnosticArray, 'diagnostics',
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.managed_subscription(Odometry, 'odom', self._on_odom,
-                                 QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
+                                  QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.managed_subscription(PointCloud2, 'obstacles', self._on_obstacles,
-                                 QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE))
+                                  QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE))
         self._obstacles: tuple[int, NDArray[np.float64]] | None = None
         self._published = None  # the RoutePlan last published
         self._plans = 0

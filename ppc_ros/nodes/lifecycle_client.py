@@ -20,7 +20,7 @@ TRANSITIONS: dict[str, int] = {
     'active_shutdown': Transition.TRANSITION_ACTIVE_SHUTDOWN,
 }
 # primary state labels of lifecycle_msgs/State
-UNCONFIGURED, INACTIVE, ACTIVE, FINALIZED = 'unconfigured', 'inactive', 'active', 'finalized'
+UNCONFIGURED, INACTIVE, ACTIVE = 'unconfigured', 'inactive', 'active'
 
 
 class LifecycleClients:

@@ -13,7 +13,7 @@ reason) and the unconfigured node shuts down on request. Every wait is bounded.
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Twist, WrenchStamped
 from harness import NodeProcess, RosTestNode
 from nav_msgs.msg import OccupancyGrid, Odometry
 from nav_msgs.msg import Path as PathMsg
@@ -162,6 +162,27 @@ def test_controller_shutdown_from_active_sends_the_zero_command(ros_env):
         m.shutdown('active_shutdown')
         m.tn.wait_until(lambda: torques, 20.0, 'the zero command')
         assert len(torques) == 1 and torques[0].wrench.torque.z == 0.0
+    finally:
+        m.close()
+
+
+def test_velocity_controller_deactivate_sends_one_zero_twist(ros_env):
+    m = Managed(ros_env, 'ppc_ros.nodes.controller_node', 'controller',
+                {'output': 'cmd_vel', 'state_input': 'odom'})
+    tn = m.tn
+    try:
+        tn.publisher('/odom', Odometry)
+        twists = tn.collect('/cmd_vel', Twist)
+        m.first_cycle(['/cmd_vel'])
+        m.transition('activate', 'active')
+        tn.wait_for_node(m.proc, ['/odom'], ['/cmd_vel'])
+        tn.publish('/odom', odometry_msg(TICK, np.zeros(3), np.array([0.3, 0.0, 0.2])))
+        tn.wait_until(lambda: twists, 20.0, 'the command of the state')
+        m.transition('deactivate', 'inactive')
+        tn.wait_until(lambda: len(twists) == 2, 20.0, 'the zero Twist')
+        assert (twists[1].linear.x, twists[1].angular.z) == (0.0, 0.0)
+        m.shutdown('inactive_shutdown')
+        assert len(twists) == 2
     finally:
         m.close()
 
