@@ -1,26 +1,16 @@
 """Managed (lifecycle) nodes: planner, controller, plant, obstacles and global planner.
 
-One implementation of the transitions for the five (docs/reference.md, "Managed nodes").
-A :class:`ManagedNode` is an ``rclpy.lifecycle.LifecycleNode`` whose subclass puts in
-:meth:`~ManagedNode.configure` what a plain node did in its constructor (declare and validate
-parameters, build the algorithm objects, create publishers, subscriptions and timers through
-the ``managed_*`` helpers). The base then owns the transitions:
+One implementation of the transitions for the five (table: docs/reference.md, "Managed
+nodes"). A subclass puts in :meth:`~ManagedNode.configure` what a plain node did in its
+constructor, creating its entities through the ``managed_*`` helpers; the base enables them
+on activate, stops them on deactivate (after the subclass's last messages), destroys them on
+cleanup and shutdown. A :class:`~ppc_ros.nodes.common.ParameterError` in configure logs the
+reason and returns FAILURE (the node stays unconfigured).
 
-* configure: ``configure()``; a :class:`~ppc_ros.nodes.common.ParameterError` logs the reason
-  and returns FAILURE (the node stays unconfigured, nothing it made is kept).
-* activate: the publishers are enabled, the periodic timers started, ``activate()`` runs.
-* deactivate: subscriptions and timers stop doing anything, ``deactivate()`` sends the node's
-  last messages (the controller's zero command, the planner's braking plan), then the
-  publishers are disabled.
-* cleanup: everything configure made is destroyed (parameters stay declared with their values).
-* shutdown: the same from any state, then :attr:`finalized` ends :func:`~ppc_ros.nodes.common
-  .run_node`'s loop (exit code 0).
-
-Publishers are ``LifecyclePublisher`` s (``create_lifecycle_publisher``): their ``publish``
-takes the serialised bytes of the CDR codecs as well as message objects and drops both while
-inactive. Subscription and timer callbacks are gated on :attr:`active` instead of being created
-and destroyed on every activation, so discovery (which ``ppc-graph`` waits for) is done by the
-end of configure.
+Publishers are ``LifecyclePublisher`` s: ``publish`` takes the CDR bytes of the codecs as well
+as messages and drops both while inactive. Subscription and timer callbacks are gated on
+:attr:`ManagedNode.active` rather than made on every activation, so discovery (which
+``ppc-graph`` waits for) is done by the end of configure.
 """
 
 from __future__ import annotations

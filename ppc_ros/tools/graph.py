@@ -999,10 +999,7 @@ def run_graph(
     each; ``heartbeat_timeout_s`` (wall s; default real time max(1, 1/rate) s, lockstep 0 =
     off) reports a node whose ``/diagnostics`` stopped (:mod:`ppc_ros.tools.supervise`).
     ``live_port`` starts the live view (``ppc_ros.nodes.live_node``) on that port, outside the
-    loop (a lockstep run's numbers do not change). The managed nodes (:data:`MANAGED`) start
-    unconfigured; ppc-graph configures and activates them through their lifecycle services,
-    or, with ``external_lifecycle``, waits (``startup_timeout_s``) for another lifecycle
-    manager to have them active.
+    loop (a lockstep run's numbers do not change). ``external_lifecycle``: see ``main``.
 
     Raises:
         ConfigError: bad scenario or override (nothing was started).
