@@ -23,6 +23,7 @@ from import_graph import ROOT, edges_of, modules
 
 ROS_FACING = (
     'ppc_ros.nodes', 'sim_node', 'ppc_ros.bags.play', 'ppc_ros.tools.graph',
+    'ppc_ros.tools.lifecycle_manager',
     'ppc_ros.conversions.diagnostics', 'ppc_ros.conversions.global_plan',
     'ppc_ros.conversions.live', 'ppc_ros.conversions.obstacles', 'ppc_ros.conversions.ros_types',
     'ppc_ros.conversions.state', 'ppc_ros.conversions.time', 'ppc_ros.conversions.trajectory',
