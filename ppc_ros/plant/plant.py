@@ -27,7 +27,7 @@ from ppc_ros.model import VehicleParams
 from ppc_ros.plant import plant_kernels as _k
 from ppc_ros.plant.disturbance import Disturbance, NoDisturbance, PaperDisturbance
 
-__all__ = ['Plant', 'PlantState', 'NO_DISTURBANCE']
+__all__ = ['Plant', 'PlantState', 'NO_DISTURBANCE', 'SteppedPlant']
 
 #: Turns slip, skid and τd off: ``Plant(disturbance=NO_DISTURBANCE)``.
 NO_DISTURBANCE = NoDisturbance()
@@ -91,7 +91,80 @@ def _finite_pair(name: str, value: Sequence[float] | NDArray) -> tuple[float, fl
     return a, b
 
 
-class Plant:
+class SteppedPlant:
+    """What both plants share: the state buffer, reset's input checks and the step clock.
+
+    A subclass sets ``_x`` (its integrated state, ``_x[0]`` = t) and ``max_substep``, calls
+    :meth:`_start_clock` once, and builds its steps on :meth:`_reset_values` and
+    :meth:`_step_end`.
+    """
+
+    _x: NDArray[np.float64]
+    _state: PlantState
+    max_substep: float
+
+    def _start_clock(self) -> None:
+        self._last_dt = -1.0
+        self._n_sub = 1
+        self._seg_t0 = 0.0
+        self._seg_n = 0
+
+    @property
+    def state(self) -> PlantState:
+        """The latest output (after the last ``reset`` or ``step``)."""
+        return self._state
+
+    @property
+    def t(self) -> float:
+        """Sim time (s)."""
+        return float(self._x[0])
+
+    def state_vector(self) -> NDArray[np.float64]:
+        """Copy of the integrated state ``[t, x, y, θ (unwrapped), v or ν1, ω or ν2]``."""
+        return self._x.copy()
+
+    def _reset_values(self, pose, velocity, t) -> tuple[float, ...]:
+        """(t0, x, y, θ, v, ω) of a reset, checked; restarts the step clock.
+
+        Raises:
+            InputError: a value is not finite or has the wrong length.
+
+        """
+        if isinstance(pose, np.ndarray) and pose.shape != (3,):
+            raise InputError(f'reset pose: expected shape (3,), got {pose.shape}')
+        if len(pose) != 3:
+            raise InputError(f'reset pose: expected 3 numbers (x, y, θ), got {pose!r}')
+        x, y = _finite_pair('reset pose', (pose[0], pose[1]))
+        th, _ = _finite_pair('reset pose', (pose[2], 0.0))
+        v, w = _finite_pair('reset velocity', velocity)
+        t0, _ = _finite_pair('reset t', (t, 0.0))
+        self._last_dt = -1.0
+        return t0, x, y, th, v, w
+
+    def _step_end(self, dt: float) -> float:
+        """End time of the next step of ``dt`` s; sets the RK4 sub-step count.
+
+        Time is t0 + n·dt over a run of equal steps, so k steps of 0.01 s end at k·0.01
+        (rounded once), not at a sum of k rounded increments.
+
+        Raises:
+            InputError: ``dt`` is not a positive finite number (the state is unchanged).
+
+        """
+        if dt != self._last_dt:
+            if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (
+                0.0 < dt < math.inf
+            ):
+                raise InputError(f'step dt: must be a positive finite number of s, got {dt!r}')
+            self._n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
+            self._last_dt = dt
+            self._seg_t0 = float(self._x[0])
+            self._seg_n = 0
+        self._seg_n += 1
+        return self._seg_t0 + self._seg_n * dt
+
+
+class Plant(SteppedPlant):
     """Skid-slip UGV plant (SPEC §9).
 
     Args:
@@ -133,25 +206,8 @@ class Plant:
         self._kind, self._coef, self._pwl_t, self._pwl_v = self.disturbance.kernel_arrays()
         self._x = np.zeros(_k.STATE_SIZE)
         self._out = np.zeros(_k.OUT_SIZE)
-        self._last_dt = -1.0
-        self._n_sub = 1
-        self._seg_t0 = 0.0
-        self._seg_n = 0
+        self._start_clock()
         self._state = self.reset()
-
-    @property
-    def state(self) -> PlantState:
-        """The latest output (after the last ``reset`` or ``step``)."""
-        return self._state
-
-    @property
-    def t(self) -> float:
-        """Sim time (s)."""
-        return float(self._x[0])
-
-    def state_vector(self) -> NDArray[np.float64]:
-        """Copy of the integrated state ``[t, x, y, θ (unwrapped), ν1, ν2]``."""
-        return self._x.copy()
 
     def reset(
         self,
@@ -168,18 +224,10 @@ class Plant:
             InputError: a value is not finite or has the wrong length.
 
         """
-        if isinstance(pose, np.ndarray) and pose.shape != (3,):
-            raise InputError(f'reset pose: expected shape (3,), got {pose.shape}')
-        if len(pose) != 3:
-            raise InputError(f'reset pose: expected 3 numbers (x, y, θ), got {pose!r}')
-        x, y = _finite_pair('reset pose', (pose[0], pose[1]))
-        th, _ = _finite_pair('reset pose', (pose[2], 0.0))
-        v, w = _finite_pair('reset velocity', velocity)
-        t0, _ = _finite_pair('reset t', (t, 0.0))
+        t0, x, y, th, v, w = self._reset_values(pose, velocity, t)
         n1, n2 = _k.body_velocity(t0, v, w, self.params.b, self._kind, self._coef,
                                   self._pwl_t, self._pwl_v)
         self._x[:] = (t0, x, y, th, n1, n2)
-        self._last_dt = -1.0
         out = np.empty(_k.OUT_SIZE)
         _k.plant_step(self._x, 0.0, 0.0, t0, 0, self._phys, self._kind, self._coef,
                       self._pwl_t, self._pwl_v, out)
@@ -195,19 +243,7 @@ class Plant:
 
         """
         tau_r, tau_l = _finite_pair('torque command', tau)
-        if dt != self._last_dt:
-            if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (
-                0.0 < dt < math.inf
-            ):
-                raise InputError(f'step dt: must be a positive finite number of s, got {dt!r}')
-            self._n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
-            self._last_dt = dt
-            self._seg_t0 = float(self._x[0])
-            self._seg_n = 0
-        # Time as t0 + n·dt over a run of equal steps, so k steps of 0.01 s end at k·0.01
-        # (rounded once), not at a sum of k rounded increments.
-        self._seg_n += 1
-        t_end = self._seg_t0 + self._seg_n * dt
+        t_end = self._step_end(dt)
         out = np.empty(_k.OUT_SIZE)
         _k.plant_step(self._x, tau_r, tau_l, t_end, self._n_sub, self._phys, self._kind,
                       self._coef, self._pwl_t, self._pwl_v, out)

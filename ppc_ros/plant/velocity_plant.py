@@ -25,12 +25,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.errors import ConfigError
 from ppc_ros.model import VehicleParams
 from ppc_ros.plant import plant_kernels as _pk
 from ppc_ros.plant import velocity_plant_kernels as _k
 from ppc_ros.plant.disturbance import Disturbance, PaperDisturbance
-from ppc_ros.plant.plant import PlantState, _finite_pair, _state_from_buffer
+from ppc_ros.plant.plant import PlantState, SteppedPlant, _finite_pair, _state_from_buffer
 
 __all__ = ['VelocityBaseSettings', 'VelocityPlant', 'torque_limited_accelerations']
 
@@ -94,7 +94,7 @@ class VelocityBaseSettings:
         return cls(**d)
 
 
-class VelocityPlant:
+class VelocityPlant(SteppedPlant):
     """Unicycle-with-slip plant of a velocity-controlled base (module docstring).
 
     Args:
@@ -132,25 +132,8 @@ class VelocityPlant:
                                  s.bandwidth, self.params.b])
         self._kind, self._coef, self._pwl_t, self._pwl_v = self.disturbance.kernel_arrays()
         self._x = np.zeros(_k.STATE_SIZE)
-        self._last_dt = -1.0
-        self._n_sub = 1
-        self._seg_t0 = 0.0
-        self._seg_n = 0
+        self._start_clock()
         self._state = self.reset()
-
-    @property
-    def state(self) -> PlantState:
-        """The latest output (after the last ``reset`` or ``step``)."""
-        return self._state
-
-    @property
-    def t(self) -> float:
-        """Sim time (s)."""
-        return float(self._x[0])
-
-    def state_vector(self) -> NDArray[np.float64]:
-        """Copy of the integrated state ``[t, x, y, θ (unwrapped), v, ω]``."""
-        return self._x.copy()
 
     def reset(
         self,
@@ -164,16 +147,8 @@ class VelocityPlant:
             InputError: a value is not finite or has the wrong length.
 
         """
-        if isinstance(pose, np.ndarray) and pose.shape != (3,):
-            raise InputError(f'reset pose: expected shape (3,), got {pose.shape}')
-        if len(pose) != 3:
-            raise InputError(f'reset pose: expected 3 numbers (x, y, θ), got {pose!r}')
-        x, y = _finite_pair('reset pose', (pose[0], pose[1]))
-        th, _ = _finite_pair('reset pose', (pose[2], 0.0))
-        v, w = _finite_pair('reset velocity', velocity)
-        t0, _ = _finite_pair('reset t', (t, 0.0))
+        t0, x, y, th, v, w = self._reset_values(pose, velocity, t)
         self._x[:] = (t0, x, y, th, v, w)
-        self._last_dt = -1.0
         out = np.empty(_pk.OUT_SIZE)
         _k.velocity_plant_step(self._x, 0.0, 0.0, t0, 0, self._limits, self._kind, self._coef,
                                self._pwl_t, self._pwl_v, out)
@@ -189,17 +164,7 @@ class VelocityPlant:
 
         """
         cmd_v, cmd_w = _finite_pair('velocity command', command)
-        if dt != self._last_dt:
-            if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (
-                0.0 < dt < math.inf
-            ):
-                raise InputError(f'step dt: must be a positive finite number of s, got {dt!r}')
-            self._n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
-            self._last_dt = dt
-            self._seg_t0 = float(self._x[0])
-            self._seg_n = 0
-        self._seg_n += 1  # time as t0 + n·dt over a run of equal steps (as Plant.step)
-        t_end = self._seg_t0 + self._seg_n * dt
+        t_end = self._step_end(dt)
         out = np.empty(_pk.OUT_SIZE)
         _k.velocity_plant_step(self._x, cmd_v, cmd_w, t_end, self._n_sub, self._limits,
                                self._kind, self._coef, self._pwl_t, self._pwl_v, out)
