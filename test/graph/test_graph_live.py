@@ -1,6 +1,6 @@
 """``ppc-graph --live``: a Foxglove client sees the run, and the run's numbers do not change.
 
-Two lockstep runs of paper_linear, started together, one with ``--live``; a real WebSocket
+Two lockstep runs of paper_linear, one after the other, the second with ``--live``; a real WebSocket
 client (``test/live_client.py``) connects to the live run, subscribes to every channel and
 reads until the server closes at the end of the run.
 """
@@ -41,18 +41,22 @@ def test_live_view_serves_the_run_and_changes_none_of_its_numbers(tmp_path):
     with socket.socket() as s:
         s.bind(('127.0.0.1', 0))
         port = s.getsockname()[1]
+    # one after the other: two graphs at once on a 2-core machine once delayed DDS matching
+    # enough for a planner to miss the first /obstacles (docs/system.md), which is not what
+    # this test is about
     plain = _graph(tmp_path / 'plain')
-    live = _graph(tmp_path / 'live', '--live', '--port', str(port))
+    live = None
     try:
+        out_plain, err_plain = plain.communicate(timeout=600)
+        live = _graph(tmp_path / 'live', '--live', '--port', str(port))
         client = LiveClient(f'ws://127.0.0.1:{port}', timeout_s=300)
         client.subscribe(CHANNELS)
         got = client.receive(lambda o: False, timeout_s=600)  # until the server closes
         client.close()
         out_live, err_live = live.communicate(timeout=300)
-        out_plain, err_plain = plain.communicate(timeout=600)
     finally:
         for proc in (plain, live):
-            if proc.poll() is None:
+            if proc is not None and proc.poll() is None:
                 proc.kill()
     assert live.returncode in (0, 1), err_live
     assert plain.returncode in (0, 1), err_plain
