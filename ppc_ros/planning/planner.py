@@ -188,11 +188,7 @@ class NmpcPlanner:
     def _initial_guess(self, t: float, goal: NDArray[np.float64]) -> None:
         s = self.settings
         n = self._n
-        moved = (not self._has_warm
-                 or math.hypot(goal[0] - self._goal_prev[0], goal[1] - self._goal_prev[1])
-                 > s.goal_reset_distance
-                 or abs(wrap_angle(goal[2] - self._goal_prev[2]))
-                 > s.goal_reset_distance)
+        moved = not self._has_warm or _goal_moved(goal, self._goal_prev, s.goal_reset_distance)
         shift = round((t - self._t_prev) / s.dt) if not moved else 0
         if moved or shift < 0 or shift >= n or not ok.all_finite(self._u):
             if s.cold_start == 'pursuit':
@@ -228,7 +224,7 @@ class NmpcPlanner:
     def _load_multipliers(self, count: int) -> None:
         """Keep the warm multipliers in ``data`` if they belong to ``count`` obstacles, else 0."""
         if self._multiplier_count != count:
-            base = ok.D_HEADER + count * (self._n + 1) * 2 + 2 * count
+            base = ok._multiplier_base(self._n, count)
             self._data[base:base + 6 * self._n + count * self._n] = 0.0
 
     def _save_multipliers(self, count: int) -> None:
