@@ -10,3 +10,6 @@ obstacles:
     clock_qos: reliable       # /clock subscription: reliable (lockstep) or best_effort (read-only)
     publish_markers: true     # also publish /obstacle_markers (MarkerArray)
     marker_horizon: 1.0       # s: velocity arrow length = speed * marker_horizon
+    wait_for_subscribers: 0   # hold the first sim-time cloud until this many readers matched
+                              # (ppc-graph sets it; read-only)
+    subscriber_wait_timeout: 10.0  # s of wall time: longest such hold (read-only)

@@ -15,6 +15,7 @@ Details: docs/lockstep.md, "Code notes".
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Sequence
 
 import numpy as np
@@ -58,6 +59,10 @@ SPECS = [
               choices=('reliable', 'best_effort'), read_only=True),
     ParamSpec('publish_markers', True, 'also publish /obstacle_markers'),
     ParamSpec('marker_horizon', 1.0, 'velocity arrow length = speed x this', 's', 0.0, 60.0),
+    ParamSpec('wait_for_subscribers', 0, 'hold the first sim-time publication until /obstacles '
+              'has matched this many subscriptions', '', 0, 1000, read_only=True),
+    ParamSpec('subscriber_wait_timeout', 10.0, 'longest hold of the first publication (wall '
+              'time); then it goes out with a warning', 's', 0.0, 600.0, read_only=True),
 ]
 _NS = 1_000_000_000
 
@@ -90,6 +95,8 @@ class ObstacleNode(ManagedNode):
         self._last_k: int | None = None
         self._published = 0
         self._jumps_back = 0
+        self._wait_subscribers = int(v['wait_for_subscribers'])
+        self._wait_timeout_s = float(v['subscriber_wait_timeout'])
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._cloud_pub = self.managed_publisher(PointCloud2, 'obstacles', reliable)
@@ -141,6 +148,22 @@ class ObstacleNode(ManagedNode):
         elapsed = self.get_clock().now().nanoseconds - self._t0_ns
         self._tick(max(elapsed, 0) // self._period_ns)
 
+    def _await_subscribers(self) -> None:
+        """Hold the first cloud until ``wait_for_subscribers`` readers matched (bounded).
+
+        Discovery matches endpoints pairwise: a reader matched after the first (t = 0) cloud
+        would never get it, and a lockstep planner would plan its first tick without obstacles.
+        """
+        deadline = time.monotonic() + self._wait_timeout_s
+        while self._cloud_pub.get_subscription_count() < self._wait_subscribers:
+            if time.monotonic() >= deadline:
+                self.get_logger().warning(
+                    f'/obstacles: {self._cloud_pub.get_subscription_count()} of '
+                    f'{self._wait_subscribers} subscriptions matched after '
+                    f'{self._wait_timeout_s:g} s; publishing the first cloud anyway')
+                return
+            time.sleep(0.002)
+
     def _tick(self, k: int) -> None:
         """Publish the states at k·P unless that multiple was already published."""
         if self._last_k is not None:
@@ -153,6 +176,8 @@ class ObstacleNode(ManagedNode):
                     f'{self._last_k * self._period_ns} ns (time never goes back)',
                     throttle_duration_sec=1.0)
                 return
+        if self._published == 0 and self._sim_time:
+            self._await_subscribers()
         self._last_k = k
         scenario_ns = k * self._period_ns
         stamp_ns = self._t0_ns + scenario_ns

@@ -631,8 +631,10 @@ def _plant_parameters(c, mode: str, rate: float,
 
 
 def _obstacle_parameters(c) -> dict[str, Any]:
-    """The obstacle node's parameters: the scenario file and the obstacle rate."""
-    return {'scenario': str(c.scenario.path), 'rate': c.options.obstacle_rate_hz}
+    """The obstacle node's parameters: scenario file, rate, readers to match before t = 0."""
+    readers = (MISSION_BEFORE_PLANT if has_mission(c.scenario) else BEFORE_PLANT)['/obstacles'][1]
+    return {'scenario': str(c.scenario.path), 'rate': c.options.obstacle_rate_hz,
+            'wait_for_subscribers': readers}
 
 
 def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None

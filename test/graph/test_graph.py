@@ -163,10 +163,14 @@ def test_two_runs_at_once_do_not_interfere(tmp_path):
     assert sa['sim_time_s'] == sb['sim_time_s']
 
 
-def _start_graph_until_up(tmp_path) -> tuple[subprocess.Popen, str]:
-    """Start a lockstep paper_linear ppc-graph; return it and its stderr up to 'graph up'."""
+def _start_graph_until_up(tmp_path, *args: str) -> tuple[subprocess.Popen, str]:
+    """Start a paper_linear ppc-graph; return it and its stderr up to 'graph up'.
+
+    Real time at rate 1: the run lasts ~15 s of wall time on any machine, so a signal or a
+    kill sent after 'graph up' always lands in a running loop (lockstep may end in ~1 s).
+    """
     proc = subprocess.Popen(_graph_cmd('--bag-dir', str(tmp_path), '--scenario', 'paper_linear',
-                                       '--lockstep'),
+                                       '--realtime', '--rate', '1', *args),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
     deadline = time.monotonic() + 180
@@ -197,7 +201,7 @@ def test_sigint_stops_every_process_and_cleans_up(tmp_path):
 
 
 def test_a_dying_node_stops_the_run(tmp_path):
-    proc, text = _start_graph_until_up(tmp_path)
+    proc, text = _start_graph_until_up(tmp_path, '--no-respawn')
     log_dir = _log_dir(text)
     planner = [p for p in _processes_mentioning(str(log_dir))
                if 'planner_node' in open(f'/proc/{p}/cmdline', 'rb').read().decode(errors='ignore')]

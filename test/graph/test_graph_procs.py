@@ -34,9 +34,12 @@ def _alive(pid: int) -> bool:
 
 
 def test_stop_escalates_sigint_sigterm_sigkill(tmp_path):
-    group = ProcessGroup(sigint_wait_s=0.5, sigterm_wait_s=0.5)
-    polite = group.start('polite', _script('import time\ntime.sleep(60)'), os.environ,
-                         tmp_path / 'a.log')
+    # waits long enough for a loaded machine: a polite child must die of SIGINT in time
+    group = ProcessGroup(sigint_wait_s=3.0, sigterm_wait_s=3.0)
+    polite = group.start('polite', _script('''
+        import time
+        print('ready', flush=True)
+        time.sleep(60)'''), os.environ, tmp_path / 'a.log')
     stubborn = group.start('stubborn', _script('''
         import signal, time
         signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -50,11 +53,11 @@ def test_stop_escalates_sigint_sigterm_sigkill(tmp_path):
         time.sleep(60)'''), os.environ, tmp_path / 'c.log')
     deadline = time.monotonic() + 20
     while time.monotonic() < deadline and not all(
-            'ready' in (tmp_path / f).read_text() for f in ('b.log', 'c.log')):
+            'ready' in (tmp_path / f).read_text() for f in ('a.log', 'b.log', 'c.log')):
         time.sleep(0.05)
     t0 = time.monotonic()
     codes = group.stop()
-    assert time.monotonic() - t0 < 8.0
+    assert time.monotonic() - t0 < 20.0
     assert codes['polite'] == -signal.SIGINT  # uncaught KeyboardInterrupt re-raises SIGINT
     assert codes['stubborn'] == -signal.SIGTERM
     assert codes['deaf'] == -signal.SIGKILL

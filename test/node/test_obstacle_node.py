@@ -1,6 +1,7 @@
 """The ``obstacles`` node as a subprocess: topics, types, sim-time multiples, rates, exits."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -199,6 +200,68 @@ def test_bad_scenario_and_bad_rate_exit_2_naming_the_problem(ros_env, tmp_path):
     proc = _start(ros_env, 'rate:=0.0')
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "parameter 'rate'" in err
+
+
+def _clock_until(probe, predicate, timeout, what, t_ns=0):
+    """Publish /clock = t_ns every 50 ms until ``predicate`` holds.
+
+    A node that is not yet active drops the readings, so one reading may not be enough.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with probe.lock:
+            if predicate():
+                return
+        probe.publish_clock(t_ns)
+        time.sleep(0.05)
+    pytest.fail(f'timed out after {timeout} s waiting for {what}')
+
+
+def _wait_clock_matched(probe):
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and probe.clock_pub.get_subscription_count() < 1:
+        time.sleep(0.05)
+    assert probe.clock_pub.get_subscription_count() >= 1, 'node not discovered'
+
+
+def test_first_cloud_waits_for_the_expected_readers(ros_env, probe):
+    """wait_for_subscribers holds the t = 0 cloud until a late reader matched (bounded)."""
+    proc = _start(ros_env, 'use_sim_time:=true', 'wait_for_subscribers:=2')
+    late = []
+    try:
+        _wait_clock_matched(probe)
+        # a node without the hold would publish at the first reading once active
+        with pytest.raises(pytest.fail.Exception):
+            _clock_until(probe, lambda: probe.clouds, 1.5, 'a cloud with one reader of two')
+        created = time.monotonic()
+        probe.node.create_subscription(PointCloud2, 'obstacles',
+                                       lambda m: probe._add(late, m), 100)
+        _clock_until(probe, lambda: late and probe.clouds, 30, 'the first cloud at both readers')
+        with probe.lock:
+            assert stamp_to_ns(late[0].header.stamp) == 0
+            assert stamp_to_ns(probe.clouds[0].header.stamp) == 0
+            assert probe.wall[0] >= created
+    finally:
+        code, _, err = _stop(proc, signal.SIGINT)
+    assert code == 0, err
+    assert 'publishing the first cloud anyway' not in err
+
+
+def test_first_cloud_hold_is_bounded(ros_env, probe):
+    proc = _start(ros_env, 'use_sim_time:=true', 'wait_for_subscribers:=5',
+                  'subscriber_wait_timeout:=1.0')
+    try:
+        _wait_clock_matched(probe)
+        sent = time.monotonic()
+        _clock_until(probe, lambda: probe.clouds, 30, 'the first cloud after the hold')
+        with probe.lock:
+            assert probe.wall[0] - sent >= 1.0
+            assert stamp_to_ns(probe.clouds[0].header.stamp) == 0
+    finally:
+        code, _, err = _stop(proc, signal.SIGINT)
+    assert code == 0, err
+    assert re.search(r'\d of 5 subscriptions matched after 1 s; publishing the first cloud anyway',
+                     err), err
 
 
 def test_shipped_params_file_is_declared_and_in_range():
