@@ -17,6 +17,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+import numba
 import numpy as np
 import yaml
 from numpy.typing import NDArray
@@ -494,46 +495,59 @@ def _candidate_paths(p0: NDArray, p1: NDArray, ds: float):
         yield f'bezier{off:+.1f}', pts, kappa
 
 
+@numba.njit(cache=True)
 def _lattice(pts: NDArray, pos: NDArray, need2: NDArray, allowed: NDArray, levels: int,
-             k0: int, k_end: int) -> int | None:
-    """First step k ≤ k_end at which the path's end is reached at rest, or None.
+             k0: int, k_end: int) -> int:
+    """First step k ≤ k_end at which the path's end is reached at rest, or −1.
 
     State (speed level j, cell i): v = (j − levels)·dv, position i·ds with ds = dv·dt. From
     step k to k + 1 the level changes by at most one and the cell by the new level's
     shift; a state is kept if its speed is ``allowed`` there and the cell is clear of
-    every obstacle (``pos[k + 1]``, ``need2`` = squared clearance radii). The search starts
-    at rest in cell 0 at step k0 and only handles the columns the reachable set can span.
+    every obstacle (``pos[k + 1]``, ``need2`` = squared clearance radii, shape (M,)). The
+    search starts at rest in cell 0 at step k0 and only visits the cells lo … hi the
+    reachable set spans, widened by ``levels`` each step.
     """
-    n = len(pts)
+    n = pts.shape[0]
     nl = 2 * levels + 1
-    shift = np.arange(nl) - levels
-    reach = np.zeros((nl, 1), dtype=bool)
+    m = need2.shape[0]
+    reach = np.zeros((nl, n), dtype=np.bool_)
+    new = np.zeros((nl, n), dtype=np.bool_)
+    clear = np.zeros(n, dtype=np.bool_)
     reach[levels, 0] = True
-    lo = hi = 0  # reach covers cells lo … hi
-    pad = 2 * levels
+    lo = hi = 0
     for k in range(k0, k_end):
-        w = hi - lo + 1
-        grown = np.zeros((nl, w + 2 * pad), dtype=bool)
-        core = grown[:, pad:pad + w]
-        core |= reach
-        core[1:] |= reach[:-1]
-        core[:-1] |= reach[1:]
         nlo, nhi = max(lo - levels, 0), min(hi + levels, n - 1)
-        cells = np.arange(nlo, nhi + 1)
-        src = cells[None, :] - shift[:, None] - lo + pad  # (nl, new width) into grown
-        new = grown[np.arange(nl)[:, None], src]
-        new &= allowed[:, nlo:nhi + 1]
-        dx = pts[None, nlo:nhi + 1, 0] - pos[k + 1, :, 0][:, None]
-        dy = pts[None, nlo:nhi + 1, 1] - pos[k + 1, :, 1][:, None]
-        new &= (dx * dx + dy * dy >= need2).all(axis=0)[None, :]
-        if nhi == n - 1 and new[levels, -1]:
+        for c in range(nlo, nhi + 1):
+            ok = True
+            for i in range(m):
+                dx = pts[c, 0] - pos[k + 1, i, 0]
+                dy = pts[c, 1] - pos[k + 1, i, 1]
+                if not dx * dx + dy * dy >= need2[i]:
+                    ok = False
+                    break
+            clear[c] = ok
+        first = last = -1
+        for c in range(nlo, nhi + 1):
+            any_level = False
+            for j in range(nl):
+                src = c - (j - levels)
+                v = False
+                if clear[c] and allowed[j, c] and lo <= src <= hi:
+                    v = (reach[j, src] or (j > 0 and reach[j - 1, src])
+                         or (j < nl - 1 and reach[j + 1, src]))
+                new[j, c] = v
+                any_level = any_level or v
+            if any_level:
+                if first < 0:
+                    first = c
+                last = c
+        if nhi == n - 1 and new[levels, n - 1]:
             return k + 1
-        live = np.flatnonzero(new.any(axis=0))
-        if live.size == 0:
-            return None
-        reach = new[:, live[0]:live[-1] + 1]
-        lo, hi = nlo + int(live[0]), nlo + int(live[-1])
-    return None
+        if first < 0:
+            return -1
+        reach, new = new, reach
+        lo, hi = first, last
+    return -1
 
 
 def _witness(models, start, goal, deadline: float, workspace, s: StressSettings,
@@ -568,14 +582,14 @@ def _witness(models, start, goal, deadline: float, workspace, s: StressSettings,
         k0 = int(math.ceil(turn0 / dt - 1e-9))
         if k_end <= k0:
             continue
-        need2 = (need * need)[:, None]
+        need2 = np.ascontiguousarray(need * need)
         d0s = np.hypot(pos[: k0 + 1, :, 0] - pts[0, 0], pos[: k0 + 1, :, 1] - pts[0, 1])
         if (d0s < need[None, :]).any():
             continue  # the turn in place at the start is hit
         allowed = np.abs(speeds)[:, None] <= np.minimum(
             s.witness_speed, s.witness_yaw_rate / np.maximum(kappa, 1e-12))[None, :] + 1e-9
-        hit = _lattice(pts, pos, need2, allowed, levels, k0, k_end)
-        if hit is not None:
+        hit = _lattice(np.ascontiguousarray(pts), pos, need2, allowed, levels, k0, k_end)
+        if hit >= 0:
             arrival = hit * dt + turn1
             return {'path': name, 'length_m': float(ds * (len(pts) - 1)), 'arrival_s': arrival}
     return None

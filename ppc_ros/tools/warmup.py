@@ -26,18 +26,20 @@ def compile_planner() -> None:
 
 
 def compile_loop() -> None:
-    """Controller (both outputs), skid-slip and velocity plants, PPQ-Dijkstra."""
+    """Controller (both outputs), skid-slip and velocity plants, PPQ-Dijkstra, ppc-stress."""
     from ppc_ros.control import ControllerSettings, TrackingController
     from ppc_ros.control.closed_loop import run_tracking
     from ppc_ros.control.trajectories import reference_profile
     from ppc_ros.global_planning.ppq import ppq_dijkstra
     from ppc_ros.plant.velocity_plant import VelocityPlant
+    from ppc_ros.stress import generate_scenario
 
     run_tracking(reference_profile('circle'), duration=0.05)
     controller = TrackingController(ControllerSettings(output='cmd_vel'))
     controller.step([0.0, 0.0, 0.0], [0.0, 0.0], [0.0, 0.0, 0.0], [0.1, 0.0], [0.0, 0.0])
     VelocityPlant().step([0.1, 0.1], 0.01)
     ppq_dijkstra(np.ones((4, 4)), [(0, 0)])
+    generate_scenario(0)  # the witness search's lattice kernel
 
 
 def warm_up() -> float:

@@ -2,6 +2,7 @@
 
 import pytest
 
+from ppc_ros import stress
 from ppc_ros.control import kernels as control_kernels
 from ppc_ros.global_planning import ppq_kernels
 from ppc_ros.tools import warmup
@@ -13,6 +14,7 @@ def test_warmup_compiles_the_loop_kernels_here_and_the_planner_in_a_child():
     assert control_kernels.controller_step.signatures
     assert control_kernels.velocity_command_step.signatures
     assert ppq_kernels.ppq_kernel.signatures
+    assert stress._lattice.signatures
 
 
 def test_a_failing_planner_process_is_an_error(monkeypatch):
