@@ -20,12 +20,15 @@ import math
 from abc import ABC, abstractmethod
 from bisect import bisect_right
 from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicSpline
 
 from ppc_ros.errors import ConfigError
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 __all__ = [
     'ArcObstacle',
@@ -186,6 +189,8 @@ def _arc_length_spline(points: NDArray[np.float64], loop: bool) -> CubicSpline:
     (a_i, c(u_i)) with unit end tangents (or periodic), so |P′(a)| − 1 is the interpolation
     error only, O(h⁴) in the sample spacing.
     """
+    from scipy.interpolate import CubicSpline  # here: only spline obstacles pay its import
+
     pts = np.vstack([points, points[:1]]) if loop else points
     chord = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     u = np.concatenate([[0.0], np.cumsum(chord)])

@@ -24,7 +24,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import distance_transform_edt
 
 from ppc_ros.errors import ConfigError, InputError, check_known_keys
 from ppc_ros.global_planning.grid import OCCUPIED, UNKNOWN, OccupancyMap
@@ -93,6 +92,8 @@ def wall_distance(grid: OccupancyMap) -> NDArray[np.float64]:
     blocked = grid.occupancy == OCCUPIED
     if not blocked.any():
         return np.full(grid.shape, math.inf)
+    from scipy.ndimage import distance_transform_edt  # here: keeps it out of node start-up
+
     return distance_transform_edt(~blocked) * grid.resolution
 
 

@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 import yaml
 from numpy.typing import NDArray
-from scipy.ndimage import distance_transform_edt
 
 from ppc_ros.errors import ConfigError, InputError
 
@@ -208,6 +207,8 @@ def cost_grid(
     cost[occ == UNKNOWN] = unknown_cost
     blocked = occ == OCCUPIED
     if inflation_radius > 0.0 and blocked.any():
+        from scipy.ndimage import distance_transform_edt  # here: keeps it out of node start-up
+
         dist_cells = distance_transform_edt(~blocked)
         # in cells, with a 1e-9 cell margin so a radius of exactly k cells includes them
         blocked = dist_cells <= inflation_radius / grid.resolution + 1e-9
