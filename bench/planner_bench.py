@@ -6,7 +6,11 @@ scenarios' obstacles; every solver gets the same problem (PlannerSettings, const
 tolerance). Our planner runs twice (``PANOC_VARIANTS``): as shipped (``panoc``, Gauss–Newton)
 and with PANOC's L-BFGS direction (``panoc_lbfgs``). Per solver and N: median/p90/max solve ms,
 iterations, status counts, goal reached, min clearance, final error, ratio to IPOPT-MS,
-solves over the time budget.
+solves over the time budget. Beside the shipped scenarios, ``--random-moving K`` and
+``--random-static K`` add K instances each that ppc_ros.stress draws from seeds
+``--random-seed`` … (random start, goal and obstacle set in a 5 m × 5 m area, no workspace;
+nothing was tuned on them); :func:`summary` pools every instance of a kind (moving: any
+obstacle moves) per N into one cell and checks issue #20's targets.
 PANOC's solves stop at a wall-time budget, which makes its closed loop differ run to run,
 and IPOPT-MS's solve times vary between runs too (N = 15: median 5.8–8.6 ms in four runs);
 both run ``--repeats`` times (default 3) and a row pools them (see :func:`pooled`).
@@ -14,6 +18,8 @@ both run ``--repeats`` times (default 3) and a row pools them (see :func:`pooled
     .venv/bin/python bench/planner_bench.py                       # full default (minutes)
     .venv/bin/python bench/planner_bench.py --horizons 15 50 --scenarios paper_linear
     .venv/bin/python bench/planner_bench.py --startup             # compile / cache timing
+    .venv/bin/python bench/planner_bench.py --random-moving 4 --random-static 4 \
+        --solvers panoc ipopt_ms                                      # unseen instances
 
 IPOPT single shooting is slow at N ≥ 50 (0.2–2 s per solve); ``--ipopt-steps`` caps its
 closed-loop steps per N (default 15:300, 50:100, 100:20, 150:10) so the default run stays a
@@ -45,6 +51,7 @@ from ppc_ros.geometry import wrap_angle  # noqa: E402
 from ppc_ros.obstacles import load_obstacles, obstacle_array  # noqa: E402
 from ppc_ros.planning import NmpcPlanner, PlannerSettings  # noqa: E402
 from ppc_ros.scenario import load_scenario  # noqa: E402
+from ppc_ros.stress import StressSettings, generate_scenario, scenario_yaml  # noqa: E402
 
 PAPER_TABLE_MS = {15: 1.2, 50: 6.12, 100: 7.80, 150: 8.22}
 # our planner: the defaults (Gauss–Newton), and PANOC's L-BFGS direction with the ALM start
@@ -53,6 +60,32 @@ PANOC_VARIANTS = {'panoc': {},
                   'panoc_lbfgs': {'direction': 'lbfgs', 'penalty_initial': 100.0,
                                   'penalty_cold_start': 0.0, 'penalty_restart': 0.0}}
 DEFAULT_IPOPT_STEPS = {15: 300, 50: 100, 100: 20, 150: 10}
+# issue #20: per (kind, N) cell, median ≤ 0.02 × and p90 ≤ 0.1 × the IPOPT-MS median
+TARGET_MEDIAN, TARGET_P90 = 0.02, 0.1
+RANDOM_AREA = (0.0, 5.0, 0.0, 5.0)
+
+
+def obstacle_kind(scenario) -> str:
+    """'moving' when any obstacle moves, else 'static'."""
+    moving = any(ob['motion']['type'] != 'static' for ob in scenario.obstacles)
+    return 'moving' if moving else 'static'
+
+
+def bench_scenarios(args, tmp: Path) -> list[tuple[str, object]]:
+    """(label, scenario): the shipped ones by name, then the random instances (YAML in tmp)."""
+    out = [(name, load_scenario(ROOT / 'config' / 'scenarios' / f'{name}.yaml'))
+           for name in args.scenarios]
+    seed = args.random_seed
+    for kind, count in (('moving', args.random_moving), ('static', args.random_static)):
+        settings = StressSettings(area=RANDOM_AREA, workspace_probability=0.0,
+                                  static_only_probability=1.0 if kind == 'static' else 0.0)
+        for _ in range(count):
+            data = generate_scenario(seed, settings)
+            path = tmp / f'random-{kind}-{seed}.yaml'
+            path.write_text(scenario_yaml({**data, 'name': path.stem}))
+            out.append((path.stem, load_scenario(path)))
+            seed += 1
+    return out
 
 
 def closed_loop(solver, scenario, max_steps: int, dt: float) -> dict:
@@ -158,18 +191,20 @@ def run(args) -> dict:
     """The benchmark table: one closed loop per (scenario, N, solver)."""
     # unmeasured closed loops first: in one run the first cell's PANOC solves took 1.7× the
     # CPU time of the same solves (same iterations) in a later process (0.22 vs 0.13 ms)
-    warm_scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{args.scenarios[0]}.yaml')
+    with tempfile.TemporaryDirectory() as tmp:
+        scenarios = bench_scenarios(args, Path(tmp))
+    warm_scenario = scenarios[0][1]
     warm_settings = scenario_settings(warm_scenario, args.horizons[0], args.planner)
     variants = [name for name in PANOC_VARIANTS if name in args.solvers]
     for _, name in itertools.product(range(args.warmup), variants):
         closed_loop(NmpcPlanner(variant_settings(warm_settings, name, args)), warm_scenario,
                     args.max_steps, warm_settings.dt)
     results = []
-    for name in args.scenarios:
-        scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{name}.yaml')
+    for name, scenario in scenarios:
         for n in args.horizons:
             settings = scenario_settings(scenario, n, args.planner)
-            row = {'scenario': name, 'horizon': n, 'solvers': {}}
+            row = {'scenario': name, 'kind': obstacle_kind(scenario), 'horizon': n,
+                   'solvers': {}}
             for solver_name in args.solvers:
                 runs = []
                 if solver_name in PANOC_VARIANTS:
@@ -209,7 +244,7 @@ def run(args) -> dict:
                     out['max_overrun_cpu_ms'] = max((c - budget_ms for _, c in over),
                                                     default=0.0)
                 row['solvers'][solver_name] = out
-                print(f'{name:13s} N={n:3d} {solver_name:9s} steps={out["steps_per_run"]} '
+                print(f'{name:20s} N={n:3d} {solver_name:9s} steps={out["steps_per_run"]} '
                       f'median={out["median_ms"]:8.3f} ms p90={out["p90_ms"]:8.3f} ms '
                       f'reached={out["reached_count"]}/{out["repeats"]} '
                       f'clear={out["min_clearance_m"]:+.4f} '
@@ -236,6 +271,56 @@ def run(args) -> dict:
     return {'command': ' '.join([Path(sys.executable).name] + sys.argv),
             'machine': os.uname().nodename, 'time_budget_s': PlannerSettings().time_budget_s,
             'paper_table_ms': PAPER_TABLE_MS, 'results': results}
+
+
+def summary(report: dict) -> list[dict]:
+    """One cell per (kind, N, PANOC variant): every instance's warm solves pooled.
+
+    ratio_median = pooled median / pooled IPOPT-MS median, ratio_p90 = pooled p90 / the same
+    IPOPT-MS median; goal reached in every run of every instance; least clearance.
+    """
+    cells = []
+    keys = sorted({(r['kind'], r['horizon']) for r in report['results']})
+    for (kind, n), name in itertools.product(keys, PANOC_VARIANTS):
+        rows = [r for r in report['results'] if (r['kind'], r['horizon']) == (kind, n)
+                and name in r['solvers'] and 'ipopt_ms' in r['solvers']]
+        if not rows:
+            continue
+        ours = np.concatenate([without_cold_solve(ms) for r in rows
+                               for ms in r['solvers'][name]['solve_ms_runs']])
+        ref = np.concatenate([without_cold_solve(ms) for r in rows
+                              for ms in r['solvers']['ipopt_ms']['solve_ms_runs']])
+        ref_median = float(np.median(ref))
+        cells.append({
+            'kind': kind, 'horizon': n, 'solver': name, 'instances': len(rows),
+            'median_ms': float(np.median(ours)), 'p90_ms': float(np.percentile(ours, 90)),
+            'ipopt_ms_median_ms': ref_median,
+            'ratio_median': float(np.median(ours)) / ref_median,
+            'ratio_p90': float(np.percentile(ours, 90)) / ref_median,
+            'reached_goal': all(r['solvers'][name]['reached_goal'] for r in rows),
+            'ipopt_ms_reached_goal': all(r['solvers']['ipopt_ms']['reached_goal'] for r in rows),
+            'min_clearance_m': min(r['solvers'][name]['min_clearance_m'] for r in rows)})
+    return cells
+
+
+def summary_table(cells: list[dict]) -> str:
+    """Markdown table of :func:`summary` with ✓/✗ against issue #20's targets."""
+    lines = [f'| kind | N | solver | instances | median ms | p90 ms | IPOPT-MS median ms | '
+             f'median / MS ≤ {TARGET_MEDIAN} | p90 / MS ≤ {TARGET_P90} | goal (ours / MS) | '
+             'min clear m |', '|---|---|---|---|---|---|---|---|---|---|---|']
+
+    def mark(ok):
+        return '✓' if ok else '✗'
+
+    for c in cells:
+        lines.append(
+            f"| {c['kind']} | {c['horizon']} | {c['solver']} | {c['instances']} | "
+            f"{c['median_ms']:.3f} | {c['p90_ms']:.3f} | {c['ipopt_ms_median_ms']:.3f} | "
+            f"{mark(c['ratio_median'] <= TARGET_MEDIAN)} {c['ratio_median']:.4f} | "
+            f"{mark(c['ratio_p90'] <= TARGET_P90)} {c['ratio_p90']:.4f} | "
+            f"{mark(c['reached_goal'])} / {mark(c['ipopt_ms_reached_goal'])} | "
+            f"{mark(c['min_clearance_m'] >= 0.0)} {c['min_clearance_m']:+.4f} |")
+    return '\n'.join(lines)
 
 
 def table(report: dict) -> str:
@@ -347,6 +432,12 @@ def main(argv=None) -> int:
                         help='unmeasured PANOC closed loops (per variant) before the first cell')
     parser.add_argument('--planner', type=json.loads, default={},
                         help='JSON PlannerSettings overrides for every solver')
+    parser.add_argument('--random-moving', type=int, default=0,
+                        help='random instances with moving obstacles (ppc_ros.stress draws)')
+    parser.add_argument('--random-static', type=int, default=0,
+                        help='random instances with static obstacles only')
+    parser.add_argument('--random-seed', type=int, default=5000,
+                        help='first seed of the random instances (one seed per instance)')
     parser.add_argument('--startup', action='store_true', help='only measure start-up')
     parser.add_argument('--out', type=Path, default=ROOT / 'bench' / 'results'
                         / 'planner_bench.json')
@@ -358,9 +449,12 @@ def main(argv=None) -> int:
         path = args.out.with_name('planner_startup.json')
     else:
         report = run(args)
+        report['summary'] = summary(report)
         print(table(report))
         print()
         print(targets(report))
+        print()
+        print(summary_table(report['summary']))
         path = args.out
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(report, indent=1) + '\n')
