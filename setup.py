@@ -59,7 +59,8 @@ setup(
         # benchmark baselines only (bench/ppq_bench.py), never needed by the package
         'bench': ['scikit-image'],
         'test': [
-            'pytest', 'pytest-timeout', 'ruff', 'casadi', 'colcon-common-extensions',
+            'pytest', 'pytest-timeout', 'pytest-xdist', 'ruff', 'casadi',
+            'colcon-common-extensions',
             'websockets', 'protobuf',  # the live view's protocol test: a real WebSocket client
         ],
     },
