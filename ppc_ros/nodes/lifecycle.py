@@ -34,14 +34,15 @@ class ManagedNode(LifecycleNode):
 
     Args:
         name: the node name.
+        context: the rclpy context (None: the default one).
 
     The ``autostart`` parameter (bool, default true, read-only) makes :func:`run_node`
     configure and activate the node at start (a bad parameter then exits with code 2);
     false leaves it unconfigured for a lifecycle manager.
     """
 
-    def __init__(self, name: str) -> None:
-        super().__init__(name)
+    def __init__(self, name: str, context=None) -> None:
+        super().__init__(name, context=context)
         self.autostart = bool(self.declare_parameter(
             'autostart', True, ParameterDescriptor(
                 description='configure and activate at start; false: stay unconfigured '
