@@ -367,6 +367,8 @@ class Probe:
         self.watch_sub = self.node.create_subscription(
             self._watch_type, self._watch_topic, lambda _m: None, latest, raw=True)
         self.heartbeats: dict[str, float] = {}  # node -> wall time of its newest diagnostics
+        self.latencies_ns: list[int] = []  # monitor_deadlines: controller latency per step
+        self._deadline_period_ns = 0
 
     def monitor_deadlines(self, period_s: float) -> None:
         """Real-time mode: measure the controller's latency per step from middleware stamps.
@@ -386,7 +388,6 @@ class Probe:
                          reliability=ReliabilityPolicy.RELIABLE)
         self._deadline_period_ns = int(round(period_s * 1e9))
         self._odom_sent: dict[int, int] = {}
-        self.latencies_ns: list[int] = []
         self._cmd_type = WrenchStamped
         self._state_sub = self.node.create_subscription(Odometry, '/odom', lambda _m: None, qos,
                                                         raw=True)

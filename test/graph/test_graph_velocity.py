@@ -1,4 +1,4 @@
-"""ppc-graph --base velocity: lockstep equality with ppc-sim, and the default scenario's goal.
+"""ppc-graph --base velocity: lockstep equality with ppc-sim; the default scenario in real time.
 
 The velocity base's loop is /odom → controller (output cmd_vel) → /cmd_vel → plant
 (base velocity); these tests check that wiring and the acceptance criterion, not the math.
@@ -15,9 +15,9 @@ import pytest
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 
-def _run(tmp_path, *args, timeout=900):
+def _run(tmp_path, *args, mode='--lockstep', timeout=900):
     cmd = [sys.executable, '-m', 'ppc_ros.tools.graph', '--bag-dir', str(tmp_path),
-           '--base', 'velocity', '--lockstep', '--json', *args]
+           '--base', 'velocity', mode, '--json', *args]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
 
 
@@ -54,8 +54,11 @@ def test_velocity_base_lockstep_graph_equals_the_in_process_loop(tmp_path):
     assert data.custom['ppc_ros.publish_dividers'] == '/cmd_vel:1'
 
 
-def test_velocity_base_graph_reaches_the_goal_of_the_default_scenario(tmp_path):
-    proc = _run(tmp_path, '--scenario', 'paper_linear')
+def test_velocity_base_realtime_graph_reaches_the_goal_of_the_default_scenario(tmp_path):
+    # real time at rate 1: the plant steps on its wall-clock timer and takes the latest
+    # /cmd_vel (the lockstep run of the whole scenario equals ppc-sim, tested above and in
+    # test/unit/test_sim_velocity_base.py)
+    proc = _run(tmp_path, '--scenario', 'paper_linear', mode='--realtime')
     summary = json.loads(proc.stdout)
     assert summary['reached_goal'] and not summary['collision'], summary
     assert summary['min_clearance_m'] >= 0.0
