@@ -15,6 +15,7 @@ as messages and drops both while inactive. Subscription and timer callbacks are 
 
 from __future__ import annotations
 
+import contextlib
 import traceback
 from collections.abc import Callable
 from typing import Any
@@ -78,6 +79,19 @@ class ManagedNode(LifecycleNode):
         """True between activate and deactivate (callbacks run only then)."""
         return self._active
 
+    @contextlib.contextmanager
+    def _quiet_at_shutdown(self):
+        """Let a callback's error through unless the context closed under it.
+
+        SIGINT shuts the context down while a callback may be running; its next publish then
+        raises "publisher's context is invalid", which the executor would log as FATAL.
+        """
+        try:
+            yield
+        except Exception:
+            if self.context.ok():
+                raise
+
     def managed_publisher(self, msg_type, topic: str, qos):
         """A lifecycle publisher (enabled while active; accepts messages and CDR bytes)."""
         pub = self.create_lifecycle_publisher(msg_type, topic, qos)
@@ -89,7 +103,8 @@ class ManagedNode(LifecycleNode):
         """A subscription whose callback runs only while the node is active."""
         def gated(msg) -> None:
             if self._active:
-                callback(msg)
+                with self._quiet_at_shutdown():
+                    callback(msg)
 
         sub = self.create_subscription(msg_type, topic, gated, qos, raw=raw)
         self._subscriptions_made.append(sub)
@@ -104,7 +119,8 @@ class ManagedNode(LifecycleNode):
         """
         def gated() -> None:
             if self._active:
-                callback()
+                with self._quiet_at_shutdown():
+                    callback()
 
         timer = self.create_timer(period_s, gated, clock=clock, autostart=False)
         self._timers_made.append((timer, periodic))

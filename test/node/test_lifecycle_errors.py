@@ -75,3 +75,17 @@ def test_an_exception_in_a_transition_ends_unconfigured_and_the_node_recovers(co
         assert _publishers(node) == 1
     finally:
         node.destroy_node()
+
+
+def test_a_callback_error_is_raised_while_running_and_silent_once_the_context_closed(context):
+    node = Flaky('', context)
+    assert node.start() == ''
+
+    def publish_after(_msg):
+        raise RuntimeError("publisher's context is invalid")  # what publish raises then
+
+    sub = node.managed_subscription(String, 'flaky_in', publish_after, 10)
+    with pytest.raises(RuntimeError):
+        sub.callback(String())  # the context is fine: a real error, the executor reports it
+    rclpy.shutdown(context=context)  # what SIGINT does while a callback runs
+    sub.callback(String())  # no error out of the callback: the executor has nothing to log
