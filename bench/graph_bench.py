@@ -5,8 +5,8 @@ sim time in one invocation, side by side. The graph run records a bag (as ppc-gr
 does); from it, from the graph's subscriber counts and from /proc the script also reports
 the per-step delivery budget: messages per topic per step, receivers per topic, deliveries
 (messages × receivers) per step, and CPU ms per node per step. The lockstep graph runs once
-per ``--variants`` entry (delivery budgets, ``ppc_ros.tools.graph.DeliveryBudget``), so the
-levers are compared in one run:
+per ``--variants`` entry (delivery budgets, ``ppc_ros.tools.graph.budget.DeliveryBudget``),
+so the levers are compared in one run:
 
 * ``full``: every topic every step, the watcher on /odom (the budget before issue #5);
 * ``dividers``: /cmd_vel, /disturbance, /disturbance_estimate every 5th step;
@@ -100,7 +100,8 @@ def run_graph_once(scenario: str, seconds: float, mode: str, rate: float, bag_ro
                    planner_iterations: int = 0, domain_id: int | None = None) -> dict:
     from ppc_ros.bags.reader import bag_summary
     from ppc_ros.bags.series import load_bag_data
-    from ppc_ros.tools.graph import DeliveryBudget, run_graph
+    from ppc_ros.tools.graph.budget import DeliveryBudget
+    from ppc_ros.tools.graph.run import run_graph
 
     overrides = _overrides(seconds, planner_iterations)
     budget = DeliveryBudget(**VARIANTS[variant])

@@ -61,7 +61,7 @@ def _client(port: int, out: dict) -> None:
 
 
 def run_once(scenario: str, live: bool, bag_root: Path) -> dict:
-    from ppc_ros.tools.graph import run_graph
+    from ppc_ros.tools.graph.run import run_graph
 
     port = _free_port() if live else None
     seen: dict = {}

@@ -22,7 +22,7 @@ EXECUTABLES = {
     'recorder': 'ppc_ros.nodes.recorder_node:main',
     'global_planner': 'ppc_ros.nodes.global_planner_node:main',
     'live': 'ppc_ros.nodes.live_node:main',
-    'graph': 'ppc_ros.tools.graph:main',
+    'graph': 'ppc_ros.tools.graph.cli:main',
     'sim': 'ppc_ros.tools.sim_cli:main',
     'tune': 'ppc_ros.tools.tune:main',
     'stress': 'ppc_ros.tools.stress:main',

@@ -8,7 +8,8 @@ import pytest
 
 from ppc_ros.errors import ConfigError
 from ppc_ros.sim import build
-from ppc_ros.tools.graph import DeliveryBudget, node_parameters
+from ppc_ros.tools.graph.budget import DeliveryBudget
+from ppc_ros.tools.graph.params import node_parameters
 from ppc_ros.tools.procs import ProcessGroup
 
 

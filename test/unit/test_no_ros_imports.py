@@ -2,8 +2,8 @@
 
 Every module of ``ppc_ros`` and ``sim_node`` is held to it except the ROS-facing ones in
 :data:`ROS_FACING`: the nodes, the message conversions, ``ppc-bag play`` (the one bag module
-that publishes) and the graph launcher. Read from each module's AST (``import_graph``), so
-imports inside functions count too. A ROS-free module
+that publishes) and ppc-graph's DDS side (probe, waits, run, CLI). Read from each module's
+AST (``import_graph``), so imports inside functions count too. A ROS-free module
 
 * imports no ROS package anywhere;
 * imports no ROS-facing module anywhere, except the command dispatchers (:data:`DISPATCHERS`),
@@ -22,8 +22,9 @@ import pytest
 from import_graph import ROOT, edges_of, modules
 
 ROS_FACING = (
-    'ppc_ros.nodes', 'sim_node', 'ppc_ros.bags.play', 'ppc_ros.tools.graph',
-    'ppc_ros.tools.lifecycle_manager',
+    'ppc_ros.nodes', 'sim_node', 'ppc_ros.bags.play',
+    'ppc_ros.tools.graph.probe', 'ppc_ros.tools.graph.wait', 'ppc_ros.tools.graph.run',
+    'ppc_ros.tools.graph.cli', 'ppc_ros.tools.graph.__main__', 'ppc_ros.tools.lifecycle_manager',
     'ppc_ros.conversions.diagnostics', 'ppc_ros.conversions.global_plan',
     'ppc_ros.conversions.live', 'ppc_ros.conversions.obstacles', 'ppc_ros.conversions.ros_types',
     'ppc_ros.conversions.state', 'ppc_ros.conversions.time', 'ppc_ros.conversions.trajectory',

@@ -190,7 +190,7 @@ def test_planning_policy_comes_from_the_planner_config_and_the_scenario():
     from ppc_ros.planning_supervisor import PlanningPolicy
     from ppc_ros.resources import config_path
     from ppc_ros.sim import build
-    from ppc_ros.tools.graph import node_parameters
+    from ppc_ros.tools.graph.params import node_parameters
 
     shipped = yaml.safe_load(config_path('planner.yaml').read_text())['planner'][
         'ros__parameters']

@@ -1,0 +1,5 @@
+"""``python -m ppc_ros.tools.graph``: the ``ppc-graph`` command (:func:`.cli.main`)."""
+
+from ppc_ros.tools.graph.cli import main
+
+raise SystemExit(main())
