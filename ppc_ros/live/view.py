@@ -59,6 +59,26 @@ JSON_FIELDS: dict[str, dict[str, Any]] = {
 _LATCHED = ('/live/robot', '/live/map', '/live/global_plan')
 
 
+class _ResendLatched:
+    """Server listener: a new subscriber of a latched channel gets it at the next flush.
+
+    Implements ``foxglove.websocket.ServerListener`` (a Protocol, so no foxglove import
+    here): the server calls ``on_subscribe``/``on_unsubscribe`` from its thread; its other
+    callbacks need capabilities the view does not offer (only ``Capability.Time``).
+    """
+
+    def __init__(self, resend: set[str]) -> None:
+        self._resend = resend
+
+    def on_subscribe(self, client, channel) -> None:
+        """Queue ``channel``'s latched message for :meth:`LiveView.flush`."""
+        if channel.topic in _LATCHED:
+            self._resend.add(channel.topic)
+
+    def on_unsubscribe(self, client, channel) -> None:
+        """Nothing to undo."""
+
+
 @dataclass(frozen=True)
 class LiveSettings:
     """What the live view draws and where it serves.
@@ -149,20 +169,14 @@ class LiveView:
             self.server = self._start_server(foxglove)
 
     def _start_server(self, foxglove):
-        from foxglove.websocket import Capability, ServerListener
-
-        view = self
-
-        class Listener(ServerListener):
-            def on_subscribe(self, client, channel) -> None:  # server thread
-                if channel.topic in _LATCHED:
-                    view._resend.add(channel.topic)
+        from foxglove.websocket import Capability
 
         s = self.settings
         try:
             return foxglove.start_server(name='ppc_ros', host=s.host, port=s.port,
                                          capabilities=[Capability.Time],
-                                         server_listener=Listener(), context=self.context)
+                                         server_listener=_ResendLatched(self._resend),
+                                         context=self.context)
         except RuntimeError as exc:
             raise ConfigError(f'live view: cannot serve on {s.host}:{s.port}: {exc}') from None
 
