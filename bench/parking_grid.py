@@ -92,7 +92,7 @@ def run_cell(args: tuple) -> dict:
         t_park = float(s['time_to_goal_s'])
         more = simulate(sc, {**overrides, 'sim.stop_at_goal': False,
                              'time_limit_s': t_park + settle})
-        t = more.arrays['t_ns'] * 1e-9
+        t = more.arrays['t']
         pose = more.arrays['pose'][t >= t_park - 1e-9]
         row['settle_max_position_error_m'] = float(np.max(np.hypot(pose[:, 0], pose[:, 1])))
         heading = np.abs(wrap_angles(pose[:, 2]))

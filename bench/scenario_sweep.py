@@ -49,7 +49,7 @@ def run_one(task: tuple[str, float, float, dict]) -> dict:
     ok = bool(s['reached_goal'] and not s['collision'])
     return {'scenario': name, 'offset_m': [dx, dy], 'success': ok,
             'collision': bool(s['collision']), 'stop_reason': r.stop_reason,
-            'end_time_s': float(r.arrays['t_ns'][-1]) * 1e-9,
+            'end_time_s': float(r.arrays['t'][-1]),
             'time_to_goal_s': s['time_to_goal_s'],
             'final_position_error_m': s['final_position_error_m'],
             'final_heading_error_rad': s['final_heading_error_rad'],

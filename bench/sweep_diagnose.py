@@ -44,8 +44,8 @@ def diagnose(task: tuple[str, float, float, dict]) -> dict:
     res = simulate(name, {**overrides, 'start': start})
     a = res.arrays
     rr = float(sc.robot_radius)
-    k = len(a['t_ns']) - 1
-    t_c = a['t_ns'][k] * 1e-9
+    k = len(a['t']) - 1
+    t_c = a['t'][k]
     pose, obs = a['pose'][k], a['obstacles'][k]
     clear = np.hypot(obs[:, 0] - pose[0], obs[:, 1] - pose[1]) - obs[:, 4] - rr
     j = int(np.argmin(clear))
@@ -69,7 +69,7 @@ def diagnose(task: tuple[str, float, float, dict]) -> dict:
                    a['pose'][k0:k + 1, 1] - a['obstacles'][k0:k + 1, j, 1]) \
         - a['obstacles'][k0:k + 1, j, 4] - rr
     # planner decisions over the last 2 s
-    recent = [d for d in res.plans if d.t_ns * 1e-9 >= t_c - 2.0]
+    recent = [d for d in res.plans if d.t >= t_c - 2.0]
     ticks = []
     for d in recent:
         sol = d.solved
@@ -77,10 +77,10 @@ def diagnose(task: tuple[str, float, float, dict]) -> dict:
         if d.plan is not None:  # the published plan's stage-1..3 clearance, predicted
             ob0 = d.obstacles[j]
             st = d.plan.states[1:4]
-            tau = d.plan.times[1:4] - d.t_ns * 1e-9
+            tau = d.plan.times[1:4] - d.t
             first = float(np.min(np.hypot(st[:, 0] - ob0[0] - ob0[2] * tau,
                                           st[:, 1] - ob0[1] - ob0[3] * tau) - ob0[4] - rr))
-        ticks.append({'t': round(d.t_ns * 1e-9, 2),
+        ticks.append({'t': round(d.t, 2),
                       'status': None if sol is None else sol.status,
                       'viol': None if sol is None else float(sol.max_violation),
                       'fallback': d.fallback_reason, 'start': d.start,
@@ -92,7 +92,7 @@ def diagnose(task: tuple[str, float, float, dict]) -> dict:
     plan_info = {}
     if last is not None:
         p = last.plan
-        t0 = last.t_ns * 1e-9
+        t0 = last.t
         ob0 = last.obstacles[j]
         pred, true = [], []
         for i, ts in enumerate(p.times):

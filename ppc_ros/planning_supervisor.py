@@ -5,7 +5,10 @@ the odometry, the start state (the last plan sampled at t_k while the robot stay
 else the odometry), the goal check, the obstacles moved to t_k, then the solve with a cold
 start after ``solver_reset_after`` unconverged plans and a braking plan for a non-finite one.
 
-Every outcome is a :class:`PlanDecision` with the reason, never an exception.
+Every outcome is a :class:`PlanDecision` with the reason, never an exception. Times are
+seconds; stamps are kept as whole nanoseconds (``seconds_to_ns``), so "latest obstacles with
+stamp ≤ t" and the gaps between stamps are the nodes' integer arithmetic (exact for times
+below 10^6 s, where float seconds hold every nanosecond).
 
 Details: docs/planner.md, "Code notes".
 """
@@ -23,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.errors import ConfigError, InputError
-from ppc_ros.geometry import ns_to_seconds, wrap_angle
+from ppc_ros.geometry import ns_to_seconds, seconds_to_ns, wrap_angle
 from ppc_ros.planning import PlanStatus, braking_plan
 
 # Reasons (diagnostics ``fallback_reason``); '' = the NMPC plan was used.
@@ -119,7 +122,7 @@ class PlanDecision:
     """The outcome of one planning tick.
 
     Attributes:
-        t_ns: plan time (ns) = the stamp to publish.
+        t: plan time (s) = the stamp to publish.
         plan: the Plan to publish (NMPC or braking), None when no odometry was ever received.
         fallback_reason: '' when the NMPC plan is used, else why braking was published.
         solved: the NMPC Plan of this tick (its solve time, iterations, residual ...) or
@@ -132,7 +135,7 @@ class PlanDecision:
 
     """
 
-    t_ns: int
+    t: float
     plan: Any
     fallback_reason: str
     solved: Any
@@ -207,58 +210,50 @@ class PlanningSupervisor:
         self.planner.reset()
         return reason
 
-    def set_odometry(self, t_ns: int, pose: ArrayLike, velocity: ArrayLike) -> None:
-        """Latest state: pose [x, y, θ] (odom) and velocity [v, ω] (m/s, rad/s) at t_ns."""
+    def set_odometry(self, t: float, pose: ArrayLike, velocity: ArrayLike) -> None:
+        """Latest state: pose [x, y, θ] (odom) and velocity [v, ω] (m/s, rad/s) at t (s)."""
         pose = np.asarray(pose, dtype=np.float64).reshape(3)
         velocity = np.asarray(velocity, dtype=np.float64).reshape(2)
         if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(velocity))):
             raise InputError(f'odometry: non-finite pose {pose} or velocity {velocity}')
-        self._odom = (int(t_ns), pose, velocity)
+        self._odom = (seconds_to_ns(t), pose, velocity)
 
     @property
     def odometry_pose(self) -> NDArray[np.float64] | None:
         """Pose [x, y, θ] of the latest odometry, None before the first."""
         return None if self._odom is None else self._odom[1]
 
-    @property
-    def odometry_stamp_ns(self) -> int | None:
-        """Stamp of the latest odometry (ns), None before the first."""
-        return None if self._odom is None else self._odom[0]
-
-    def set_obstacles(self, t_ns: int, obstacles: ArrayLike) -> None:
-        """Obstacles (M, 5) [x, y, vx, vy, radius] observed at t_ns (kept in stamp order)."""
+    def set_obstacles(self, t: float, obstacles: ArrayLike) -> None:
+        """Obstacles (M, 5) [x, y, vx, vy, radius] observed at t (s; kept in stamp order)."""
         arr = np.array(obstacles, dtype=np.float64)  # a copy: callers reuse their buffers
         if arr.size == 0:
             arr = np.zeros((0, 5))
         if arr.ndim != 2 or arr.shape[1] != 5 or not np.all(np.isfinite(arr)):
             raise InputError(f'obstacles: expected a finite (M, 5) array, got shape {arr.shape}')
-        t_ns = int(t_ns)
+        t_ns = seconds_to_ns(t)
         while self._obstacles and self._obstacles[-1][0] >= t_ns:
             self._obstacles.pop()
         self._obstacles.append((t_ns, arr))
 
-    @property
-    def latest_obstacle_stamp_ns(self) -> int | None:
-        """Stamp of the newest obstacle message (ns), None before the first."""
-        return self._obstacles[-1][0] if self._obstacles else None
-
-    def obstacles_at(self, t_ns: int) -> NDArray[np.float64]:
-        """Latest obstacles with stamp ≤ t_ns moved to t_ns at constant velocity; (0, 5) if none."""
+    def obstacles_at(self, t: float) -> NDArray[np.float64]:
+        """Latest obstacles with stamp ≤ t moved to t (s) at constant velocity; (0, 5) if none."""
+        t_ns = seconds_to_ns(t)
         for stamp, arr in reversed(self._obstacles):
             if stamp <= t_ns:
                 if stamp == t_ns or arr.shape[0] == 0:
                     return arr
-                return moved_obstacles(arr, ns_to_seconds(int(t_ns) - stamp))
+                return moved_obstacles(arr, ns_to_seconds(t_ns - stamp))
         return np.zeros((0, 5))
 
-    def turn_rates(self, t_ns: int) -> NDArray[np.float64]:
-        """Turn rate ω_h (rad/s) of each obstacle row of :meth:`obstacles_at` at t_ns.
+    def turn_rates(self, t: float) -> NDArray[np.float64]:
+        """Turn rate ω_h (rad/s) of each obstacle row of :meth:`obstacles_at` at t (s).
 
         ω = wrap(φ_a − φ_b)/(t_a − t_b), φ = atan2(vy, vx), from the latest message a with
-        stamp ≤ t_ns and the one before it, b, when both have the same rows (count and
+        stamp ≤ t and the one before it, b, when both have the same rows (count and
         radii), t_a − t_b ≤ ``_TURN_RATE_MAX_GAP_S`` and both speeds exceed
         ``_TURN_RATE_MIN_SPEED``; else 0. Clipped to ±``_TURN_RATE_MAX``.
         """
+        t_ns = seconds_to_ns(t)
         newer = None
         for stamp, arr in reversed(self._obstacles):
             if stamp > t_ns:
@@ -282,7 +277,7 @@ class PlanningSupervisor:
         return np.zeros(0 if newer is None else newer[1].shape[0])
 
     # --- one tick ------------------------------------------------------------------------
-    def _brake(self, t_ns: int, pose, velocity, reason: str, solved, obs) -> PlanDecision:
+    def _brake(self, t: float, pose, velocity, reason: str, solved, obs) -> PlanDecision:
         """Braking plan from :meth:`start_state` (stitched to the last plan when close).
 
         Braking from the odometry state at every tick re-anchored the hold 10 times a second
@@ -295,7 +290,6 @@ class PlanningSupervisor:
         reference stays continuous instead).
         """
         self.planner.reset()
-        t = ns_to_seconds(t_ns)
         start_pose, start_velocity, start = self.start_state(t, pose, velocity)
         if (start == 'reference' and abs(float(start_velocity[0])) < _REST_SPEED
                 and abs(float(start_velocity[1])) < _REST_YAW_RATE):
@@ -307,19 +301,18 @@ class PlanningSupervisor:
             start_pose[1] += lateral * ny
         plan = braking_plan(t, start_pose, start_velocity, self.settings)
         self._reference = ReferenceTrajectory.from_plan(plan)
-        return PlanDecision(t_ns, plan, reason, solved, obs, start=start)
+        return PlanDecision(t, plan, reason, solved, obs, start=start)
 
-    def brake(self, t_ns: int, reason: str) -> PlanDecision:
-        """A braking plan at t_ns (ns) from the latest odometry, whatever the goal.
+    def brake(self, t: float, reason: str) -> PlanDecision:
+        """A braking plan at t (s) from the latest odometry, whatever the goal.
 
         For the planner node's deactivation; the plan is None without odometry.
         """
-        t_ns = int(t_ns)
-        obs = self.obstacles_at(t_ns)
+        obs = self.obstacles_at(t)
         if self._odom is None:
-            return PlanDecision(t_ns, None, NO_ODOMETRY, None, obs)
+            return PlanDecision(t, None, NO_ODOMETRY, None, obs)
         _, pose, velocity = self._odom
-        return self._brake(t_ns, pose, velocity, reason, None, obs)
+        return self._brake(t, pose, velocity, reason, None, obs)
 
     def start_state(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64]
                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
@@ -342,24 +335,21 @@ class PlanningSupervisor:
         r_pose[2] = float(pose[2]) + dheading
         return r_pose, r_vel, 'reference'
 
-    def plan(self, t_ns: int) -> PlanDecision:
-        """Plan at t_ns (ns): the NMPC plan, or a braking plan with the reason.
+    def plan(self, t: float) -> PlanDecision:
+        """Plan at t (s): the NMPC plan, or a braking plan with the reason.
 
-        The plan time is t_ns; the initial state is :meth:`start_state` of the latest
+        The plan time is t; the initial state is :meth:`start_state` of the latest
         odometry (pose and velocity, not propagated), for braking plans too.
         """
-        t_ns = int(t_ns)
-        obs = self.obstacles_at(t_ns)
+        obs = self.obstacles_at(t)
         if self._odom is None:
-            return PlanDecision(t_ns, None, NO_ODOMETRY, None, obs)
+            return PlanDecision(t, None, NO_ODOMETRY, None, obs)
         t_odom, pose, velocity = self._odom
-        age = ns_to_seconds(t_ns - t_odom)
+        age = ns_to_seconds(seconds_to_ns(t) - t_odom)
         if age > self.policy.odom_timeout_s:
-            return self._brake(t_ns, pose, velocity, f'odometry stale ({age:.3f} s old)', None,
-                               obs)
+            return self._brake(t, pose, velocity, f'odometry stale ({age:.3f} s old)', None, obs)
         if self.goal is None:
-            return self._brake(t_ns, pose, velocity, self.goal_reason, None, obs)
-        t = ns_to_seconds(t_ns)
+            return self._brake(t, pose, velocity, self.goal_reason, None, obs)
         start_pose, start_velocity, start = self.start_state(t, pose, velocity)
         reset_after = self.policy.solver_reset_after
         if reset_after and self._unconverged >= reset_after:
@@ -368,19 +358,18 @@ class PlanningSupervisor:
         obs_in = obs
         if obs.shape[0] and (getattr(self.settings, 'obstacle_model', '') == 'constant_turn_rate'
                              or getattr(self.settings, 'prediction_spread', 0.0) > 0.0):
-            obs_in = np.column_stack([obs, self.turn_rates(t_ns)])
+            obs_in = np.column_stack([obs, self.turn_rates(t)])
         try:
             plan = self.planner.plan(t, start_pose, start_velocity, self.goal, obs_in)
         except InputError as exc:
-            return self._brake(t_ns, pose, velocity, f'planner input rejected: {exc}', None,
-                               obs)
+            return self._brake(t, pose, velocity, f'planner input rejected: {exc}', None, obs)
         status = str(plan.status)
         finite = all(
             np.all(np.isfinite(np.asarray(a)))
             for a in (plan.states, plan.velocities, plan.accelerations)
         )
         if not finite:
-            return self._brake(t_ns, pose, velocity, 'plan has non-finite values', plan, obs)
+            return self._brake(t, pose, velocity, 'plan has non-finite values', plan, obs)
         # An infeasible or violating plan is still published: the planner already returned
         # the least-violating of its solve, the shifted previous plan and its brake/flee
         # manoeuvres (braking included), evaluated on the predicted obstacles. An
@@ -395,4 +384,4 @@ class PlanningSupervisor:
                        f'{self.policy.max_violation}: least-violating plan published')
         self._reference = ReferenceTrajectory.from_plan(plan)
         self._unconverged = 0 if status == PlanStatus.CONVERGED else self._unconverged + 1
-        return PlanDecision(t_ns, plan, '', plan, obs, warning, start)
+        return PlanDecision(t, plan, '', plan, obs, warning, start)

@@ -235,7 +235,7 @@ class SimResult:
     Attributes:
         summary: SPEC §6 summary dict (``ppc_ros.metrics.compute_summary``).
         series: the run as ``ppc_ros.metrics.RunSeries``.
-        arrays: every per-step array (row k at t_k): ``t_ns``, ``pose``, ``wheel_velocity``,
+        arrays: every per-step array (row k at t_k): ``t`` (s), ``pose``, ``wheel_velocity``,
             ``body_twist``, ``ref_pose``, ``ref_velocity``, ``torque_cmd`` (controller output),
             ``torque`` (the plant's applied torque reported at t_k, i.e. over [t_{k−1}, t_k),
             as ``/joint_states`` effort carries it), ``cmd_velocity``, ``disturbance``
@@ -284,12 +284,12 @@ def to_run_series(sc, series: Mapping[str, NDArray], plans: list, tau_max: float
     """The loop's arrays → ``ppc_ros.metrics.RunSeries`` (obstacles exact at every step)."""
     from ppc_ros.metrics import RunSeries
 
-    t = series['t_ns'] * 1e-9
+    t = series['t']
     solve_t, solve_s = [], []
     for decision in plans:
         dt = getattr(decision.solved, 'solve_time_s', None)
         if dt is not None:
-            solve_t.append(decision.t_ns * 1e-9)
+            solve_t.append(decision.t)
             solve_s.append(float(dt))
     return RunSeries(
         t=t,
@@ -357,7 +357,7 @@ class _RecordingController:
 def _series_arrays(n: int, m: int) -> dict[str, NDArray]:
     """Preallocated per-step arrays (row k = step k at t_k; filled up to the run's length)."""
     return {
-        't_ns': np.zeros(n, dtype=np.int64),
+        't': np.zeros(n),
         'pose': np.zeros((n, 3)),
         'wheel_velocity': np.zeros((n, 2)),
         'body_twist': np.zeros((n, 3)),
@@ -536,7 +536,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     obstacles = c.obstacles
     m = len(obstacles)
     s = _series_arrays(n_max, m)
-    t_ns_a, pose_a, wv_a, tw_a = s['t_ns'], s['pose'], s['wheel_velocity'], s['body_twist']
+    t_a, pose_a, wv_a, tw_a = s['t'], s['pose'], s['wheel_velocity'], s['body_twist']
     rp_a, rv_a, tq_a, tc_a = s['ref_pose'], s['ref_velocity'], s['torque'], s['torque_cmd']
     cv_a, d_a, de_a, ob_a = (s['cmd_velocity'], s['disturbance'], s['disturbance_estimate'],
                              s['obstacles'])
@@ -552,12 +552,11 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     k = 0
     stop_reason = StopReason.TIME_LIMIT
     while True:
-        t_ns = k * TS_NS
-        t = t_ns * 1e-9
+        t = k * TS_NS * 1e-9  # (integer ns) * 1e-9, as a stamp converts
         pose = state.pose
         wv = state.wheel_velocity
         tw = state.body_twist
-        t_ns_a[k] = t_ns
+        t_a[k] = t
         pose_a[k] = pose
         wv_a[k] = wv
         tw_a[k] = tw
@@ -584,17 +583,17 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
         else:
             pose_in, wv_in = pose, wv
         if k % obs_every == 0:
-            planning.set_obstacles(t_ns, obs_now)  # the supervisor copies it
+            planning.set_obstacles(t, obs_now)  # the supervisor copies it
         if k % plan_every == 0:
-            planning.set_odometry(t_ns, pose_in, (float(tw[0]), float(tw[2])))
+            planning.set_odometry(t, pose_in, (float(tw[0]), float(tw[2])))
             if mission is not None:  # the route's moving goal; the stop test's destination
-                g = mission.goal(t_ns, pose_in, planning.obstacles_at(t_ns))
+                g = mission.goal(t, pose_in, planning.obstacles_at(t))
                 planning.set_goal((g[0], g[1], wire_yaw(g[2])) if wire else g)
                 gx, gy, gth = (float(v) for v in mission.destination_pose)
-            decision = planning.plan(t_ns)
+            decision = planning.plan(t)
             plans.append(decision)
             if decision.plan is not None:
-                tracking.set_reference(reference_through_wire(decision.plan, t_ns))
+                tracking.set_reference(reference_through_wire(decision.plan, t))
         if velocity_base:  # /odom: pose (heading through the quaternion) and (vx, ωz)
             out = tracking.step(t, pose_in, (float(tw[0]), float(tw[2])))
         else:

@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ppc_ros.control.reference import ReferenceTrajectory, stage_offsets_ns, stop_reference
+from ppc_ros.control.reference import ReferenceTrajectory, stop_reference
 from ppc_ros.errors import ConfigError
-from ppc_ros.geometry import ns_to_seconds, quaternion_to_yaw, yaw_to_quaternion
+from ppc_ros.geometry import ns_to_seconds, quaternion_to_yaw, seconds_to_ns, yaw_to_quaternion
 
 # Watchdog states (reported in diagnostics).
 TRACKING = 'tracking'
@@ -36,44 +36,25 @@ FOLLOWING_STALE = 'following_stale'  # no fresh plan: the last one is followed t
 STATE_STALE = 'state_stale'
 
 
-def reference_from_wire(
-    t_ns: int,
-    offsets_ns: ArrayLike,
-    states: ArrayLike,
-    velocities: ArrayLike,
-    accelerations: ArrayLike,
-) -> ReferenceTrajectory:
-    """ReferenceTrajectory from what ``/reference_trajectory`` carries.
+def reference_through_wire(plan: Any, t: float) -> ReferenceTrajectory:
+    """The ReferenceTrajectory the controller node builds from ``plan`` published at t (s).
 
-    Args:
-        t_ns: header stamp = plan time (ns).
-        offsets_ns: (n,) ``time_from_start`` (ns); stage i is at ns_to_seconds(t_ns + off_i).
-        states: (n, 3) [x, y, θ] with θ already read through ``quaternion_to_yaw``.
-        velocities: (n, 2) [v, ω]; accelerations: (n − 1, 2) [a_v, a_ω].
-
-    """
-    offs = np.asarray(offsets_ns, dtype=np.int64)
-    t_ns = int(t_ns)
-    times = np.array([ns_to_seconds(t_ns + o) for o in offs.tolist()])
-    return ReferenceTrajectory(
-        ns_to_seconds(t_ns),
-        times,
-        np.asarray(states, dtype=np.float64),
-        np.asarray(velocities, dtype=np.float64),
-        np.asarray(accelerations, dtype=np.float64),
-    )
-
-
-def reference_through_wire(plan: Any, t_ns: int) -> ReferenceTrajectory:
-    """The ReferenceTrajectory the controller node builds from ``plan`` published at ``t_ns``.
-
-    Same floating-point values as ``conversions.trajectory`` encode → decode: θ_i becomes
-    quaternion_to_yaw(yaw_to_quaternion(θ_i)), stage times go through integer-ns offsets.
+    Same floating-point values as the message's encode → decode: θ_i becomes
+    quaternion_to_yaw(yaw_to_quaternion(θ_i)), and stage i, at t_i, comes back at
+    ns_to_seconds(seconds_to_ns(t) + seconds_to_ns(t_i − t_0)) (integer-ns stamp and
+    offsets, ``ppc_ros.conversions.reference``).
     """
     states = np.array(plan.states, dtype=np.float64)
     states[:, 2] = [quaternion_to_yaw(*yaw_to_quaternion(th)) for th in states[:, 2].tolist()]
-    return reference_from_wire(
-        t_ns, stage_offsets_ns(plan.times), states, plan.velocities, plan.accelerations
+    t_ns = seconds_to_ns(t)
+    stages = np.asarray(plan.times, dtype=np.float64).tolist()  # Python floats, as encoded
+    times = np.array([ns_to_seconds(t_ns + seconds_to_ns(ti - stages[0])) for ti in stages])
+    return ReferenceTrajectory(
+        ns_to_seconds(t_ns),
+        times,
+        states,
+        np.asarray(plan.velocities, dtype=np.float64),
+        np.asarray(plan.accelerations, dtype=np.float64),
     )
 
 

@@ -29,11 +29,12 @@ from numpy.typing import NDArray
 from ppc_ros.bags.reader import bag_summary, newest_messages, read_messages
 from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.conversions import cdr
+from ppc_ros.conversions.reference import reference_from_wire
 from ppc_ros.conversions.typestore import jazzy_typestore
 from ppc_ros.geometry import quaternion_to_yaw
 from ppc_ros.metrics import RunSeries
 from ppc_ros.model import VehicleParams, wheel_rates_to_velocity, wrench_to_wheel_torques
-from ppc_ros.tracking_supervisor import SupervisorSettings, reference_from_wire
+from ppc_ros.tracking_supervisor import SupervisorSettings
 
 DEFAULT_ROBOT_RADIUS = 0.3
 
@@ -67,7 +68,7 @@ class Plan:
 
     Attributes:
         t_ns: header stamp (ns) = plan time.
-        reference: ``tracking_supervisor.reference_from_wire`` of the message's fields.
+        reference: ``conversions.reference.reference_from_wire`` of the message's fields.
 
     """
 

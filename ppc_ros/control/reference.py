@@ -19,9 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.errors import InputError
-from ppc_ros.geometry import seconds_to_ns
 
-__all__ = ['ReferenceTrajectory', 'stage_offsets_ns', 'stop_reference']
+__all__ = ['ReferenceTrajectory', 'stop_reference']
 
 
 def _array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
@@ -31,12 +30,6 @@ def _array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.fl
     if not np.all(np.isfinite(a)):
         raise InputError(f'ReferenceTrajectory.{name}: contains NaN/inf')
     return a
-
-
-def stage_offsets_ns(times: ArrayLike) -> NDArray[np.int64]:
-    """Stage times (s, absolute) → ``time_from_start`` offsets seconds_to_ns(t_i − t_0) (ns)."""
-    t = np.asarray(times, dtype=np.float64).tolist()  # Python floats: same IEEE arithmetic
-    return np.array([seconds_to_ns(ti - t[0]) for ti in t], dtype=np.int64)
 
 
 class ReferenceTrajectory:

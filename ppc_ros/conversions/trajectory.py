@@ -33,10 +33,10 @@ from nav_msgs.msg import Path
 from numpy.typing import NDArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from ppc_ros.control.reference import stage_offsets_ns
 from ppc_ros.conversions import cdr
 from ppc_ros.conversions.cdr import ENCAP_LE, TRAJECTORY_POINT, pad, string_bytes
 from ppc_ros.conversions.cdr import header_stamp_ns as cdr_stamp_ns  # noqa: F401 - nodes' name
+from ppc_ros.conversions.reference import stage_offsets_ns
 from ppc_ros.conversions.time import ns_to_stamp, stamp_to_ns
 from ppc_ros.errors import InputError
 from ppc_ros.geometry import quaternion_to_yaw, yaw_to_quaternion

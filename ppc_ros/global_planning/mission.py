@@ -101,9 +101,9 @@ class Mission:
         """[x, y, θ] of the current destination."""
         return self.route.destinations[self.destination].copy()
 
-    def goal(self, t_ns: int, pose: ArrayLike,
+    def goal(self, t: float, pose: ArrayLike,
              obstacles: ArrayLike | None = None) -> NDArray[np.float64]:
-        """The NMPC goal [x, y, θ] at a planning tick; a re-plan is recorded in ``events``.
+        """The NMPC goal [x, y, θ] at the planning tick t (s); a re-plan is recorded in ``events``.
 
         ``obstacles`` (M, 5) [x, y, vx, vy, radius]: what the planner sees at this tick
         (static ones blocking the path are drawn into the map, :mod:`.route`).
@@ -113,7 +113,7 @@ class Mission:
         if step.replan:
             p = np.asarray(pose, dtype=np.float64)
             self.events.append({
-                't_s': int(t_ns) * 1e-9, 'reason': step.replan,
+                't_s': float(t), 'reason': step.replan,
                 'x': float(p[0]), 'y': float(p[1]), 'destination': self.destination,
                 'path_length_m': path_length(self.route.plan.path),
                 'latency_ms': (time.perf_counter() - t0) * 1e3,

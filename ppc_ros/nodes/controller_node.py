@@ -36,6 +36,7 @@ from ppc_ros.control import ControllerSettings, TrackingController
 from ppc_ros.control.settings import OUTPUTS
 from ppc_ros.control.settings import PARAMETER_RANGES as _CONTROLLER_RANGES
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
+from ppc_ros.conversions.reference import reference_from_wire
 from ppc_ros.conversions.state import (
     joint_state_cdr_to_wheel_velocity,
     odometry_cdr_to_arrays,
@@ -59,7 +60,6 @@ from ppc_ros.tracking_supervisor import (
     TRACKING,
     SupervisorSettings,
     TrackingSupervisor,
-    reference_from_wire,
 )
 
 NAME = 'controller'

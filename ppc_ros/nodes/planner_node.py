@@ -40,6 +40,7 @@ from ppc_ros.conversions.trajectory import (
     plan_to_trajectory_cdr,
 )
 from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.geometry import ns_to_seconds
 from ppc_ros.global_planning.route import RANGES as ROUTE_RANGES
 from ppc_ros.global_planning.route import RouteFollower, RouteSettings, RouteStep
 from ppc_ros.nodes.common import (
@@ -203,6 +204,8 @@ class PlannerNode(ManagedNode):
         self._odom_raw: bytes | None = None
         self._odom_raw_t = -1
         self._odom_parsed_t = -1
+        self._odom_stamp: int | None = None  # stamp (ns) of the state the supervisor holds
+        self._obstacle_stamp: int | None = None  # stamp (ns) of its newest obstacles
         self._last_tick = -1
         self._pending_t: int | None = None
         self._pending_since = 0.0
@@ -327,7 +330,8 @@ class PlannerNode(ManagedNode):
         self._odom_parsed_t = self._odom_raw_t
         try:
             t_ns, pose, twist = odometry_cdr_to_arrays(self._odom_raw, self._frame)
-            self._sup.set_odometry(t_ns, pose, (twist[0], twist[2]))
+            self._sup.set_odometry(ns_to_seconds(t_ns), pose, (twist[0], twist[2]))
+            self._odom_stamp = t_ns
         except InputError as exc:
             self._warn('odom', f'odom ignored (last good state kept): {exc}')
 
@@ -389,12 +393,13 @@ class PlannerNode(ManagedNode):
         """Store the cloud; an empty one is legal ("no obstacles") but logged after non-empty."""
         try:
             t_ns, arr, _ = pointcloud_to_obstacles(msg, self._frame)
-            latest = self._sup.latest_obstacle_stamp_ns
+            latest = self._obstacle_stamp
             if latest is not None and t_ns < latest:
                 self._warn('obstacles_back', f'/obstacles stamped {t_ns} ns is older than the '
                            f'newest ({latest} ns): ignored (time never goes back)')
                 return
-            self._sup.set_obstacles(t_ns, arr)
+            self._sup.set_obstacles(ns_to_seconds(t_ns), arr)
+            self._obstacle_stamp = t_ns
         except InputError as exc:
             self._warn('obstacles', f'obstacles ignored (last good kept): {exc}')
             return
@@ -412,7 +417,7 @@ class PlannerNode(ManagedNode):
         if self._obstacle_period_ns <= 0 or self.count_publishers(self._obstacle_topic) == 0:
             return False
         expected = (t_ns // self._obstacle_period_ns) * self._obstacle_period_ns
-        latest = self._sup.latest_obstacle_stamp_ns
+        latest = self._obstacle_stamp
         return latest is None or latest < expected
 
     def _service_pending(self, timed_out: bool = False) -> None:
@@ -458,7 +463,7 @@ class PlannerNode(ManagedNode):
             return
         self._last_now = now
         self._parse_latest_odom()
-        t_odom = self._sup.odometry_stamp_ns
+        t_odom = self._odom_stamp
         fresh = t_odom is not None and (now - t_odom) * 1e-9 <= self._sup.policy.odom_timeout_s
         if fresh and t_odom == self._last_plan_t:
             return  # no new state since the last plan (the plant is paused)
@@ -467,7 +472,7 @@ class PlannerNode(ManagedNode):
     def _plan_and_publish(self, t_ns: int) -> None:
         self._apply_pending_settings()
         self._follow_route()
-        self._publish_decision(self._sup.plan(t_ns))
+        self._publish_decision(t_ns, self._sup.plan(ns_to_seconds(t_ns)))
 
     def deactivate(self) -> None:
         """One braking plan from the latest odometry; a tick being waited for is dropped."""
@@ -475,26 +480,25 @@ class PlannerNode(ManagedNode):
         self._odom_poll.cancel()
         self._pending_t = None
         self._parse_latest_odom()
-        t_odom = self._sup.odometry_stamp_ns
+        t_odom = self._odom_stamp
         if t_odom is None:
             self.get_logger().info('deactivated: no odometry yet, so no braking plan')
             return
         t_ns = max(self._last_plan_t, self._last_tick, t_odom)
-        self._publish_decision(self._sup.brake(t_ns, 'planner deactivated'))
+        self._publish_decision(t_ns, self._sup.brake(ns_to_seconds(t_ns), 'planner deactivated'))
         self.get_logger().info(f'deactivated: braking plan stamped {t_ns * 1e-9:.3f} s sent')
 
-    def _publish_decision(self, d: PlanDecision) -> None:
-        """Publish a decision's plan (trajectory, path) and its diagnostics."""
-        t_ns = d.t_ns
+    def _publish_decision(self, t_ns: int, d: PlanDecision) -> None:
+        """Publish a decision's plan (trajectory, path) and its diagnostics, stamped t_ns."""
         if d.plan is None:
             self._warn('no_plan', f'no plan at t={t_ns * 1e-9:.3f} s: {d.fallback_reason}')
             self._diag_pub.publish(diagnostic_array(
                 t_ns, NAME, WARN, NO_ODOMETRY, self._diagnostic_values(d)))
             return
         self._last_plan_t = t_ns
-        self._traj_pub.publish(plan_to_trajectory_cdr(d.t_ns, d.plan, self._frame))
+        self._traj_pub.publish(plan_to_trajectory_cdr(t_ns, d.plan, self._frame))
         if self._values['publish_path']:
-            self._path_pub.publish(plan_to_path_cdr(d.t_ns, d.plan, self._frame))
+            self._path_pub.publish(plan_to_path_cdr(t_ns, d.plan, self._frame))
         status = str(d.plan.status)
         if d.fallback_reason and d.fallback_reason != NO_GOAL:
             level, message = WARN, f'braking: {d.fallback_reason}'
@@ -507,7 +511,7 @@ class PlannerNode(ManagedNode):
         else:
             level = OK if status == PlanStatus.CONVERGED else WARN
             message = status
-        self._diag_pub.publish(diagnostic_array(d.t_ns, NAME, level, message,
+        self._diag_pub.publish(diagnostic_array(t_ns, NAME, level, message,
                                                 self._diagnostic_values(d)))
 
     def _diagnostic_values(self, d: PlanDecision) -> dict[str, object]:

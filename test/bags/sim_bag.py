@@ -38,12 +38,13 @@ def record_sim(result, components, path: Path, repeat_first: int = 0) -> Path:
     from ppc_ros.conversions.state import joint_state_msg, odometry_msg
     from ppc_ros.conversions.trajectory import goal_msg, plan_to_trajectory_cdr
     from ppc_ros.conversions.wrench import wheel_torque_msg
+    from ppc_ros.geometry import seconds_to_ns
     from ppc_ros.obstacles import obstacle_ids
     from ppc_ros.sim import TS_NS
 
     sc, opts = components.scenario, components.options
     a = result.arrays
-    k_end = a['t_ns'].shape[0]
+    k_end = a['t'].shape[0]
     custom = {
         'ppc_ros.scenario': sc.name,
         'ppc_ros.robot_radius': repr(float(sc.robot_radius)),
@@ -52,7 +53,7 @@ def record_sim(result, components, path: Path, repeat_first: int = 0) -> Path:
         'ppc_ros.log_clock': 'sim',
     }
     ids = obstacle_ids(components.obstacles)
-    plans = {d.t_ns: d for d in result.plans}
+    plans = {seconds_to_ns(d.t): d for d in result.plans}
     types = {
         '/odom': 'nav_msgs/msg/Odometry',
         '/joint_states': 'sensor_msgs/msg/JointState',
@@ -67,8 +68,8 @@ def record_sim(result, components, path: Path, repeat_first: int = 0) -> Path:
             bag.add_topic(topic, msgtype, [default_qos()])
         bag.write('/goal_pose', serialize_message(goal_msg(0, sc.goal)), 0)
         for k in range(k_end):
-            t_ns = int(a['t_ns'][k])
-            assert t_ns == k * TS_NS
+            t_ns = k * TS_NS
+            assert seconds_to_ns(a['t'][k]) == t_ns
             if k % opts.obstacle_every == 0:
                 cloud = obstacles_to_pointcloud(t_ns, a['obstacles'][k], ids)
                 bag.write('/obstacles', serialize_message(cloud), t_ns)

@@ -96,7 +96,7 @@ class Loop:
 
     def reference(self, plan, t_ns):
         self.tn.publish('/reference_trajectory', plan_to_trajectory_msg(t_ns, plan))
-        self.expected.set_reference(reference_through_wire(plan, t_ns))
+        self.expected.set_reference(reference_through_wire(plan, t_ns * 1e-9))
         self.tn.spin_for(0.2)
 
     def step(self, n, odom_on=True, nan_odom=False, wall=0.001, wait=True):
@@ -285,7 +285,7 @@ def test_lockstep_waits_for_the_plan_of_a_planning_tick(ros_env):
             return any(stamp_to_ns(m.header.stamp) == t for m in torques)
 
         plan = straight_plan(0)
-        loop.expected.set_reference(reference_through_wire(plan, 0))
+        loop.expected.set_reference(reference_through_wire(plan, 0.0))
         loop.step(1, wait=False)  # k = 0, a planning tick, before its plan
         tn.spin_for(0.4)
         assert not has(0), 'computed a planning tick before its plan arrived'

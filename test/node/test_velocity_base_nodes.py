@@ -164,7 +164,7 @@ def test_cmd_vel_controller_answers_each_odom_with_the_in_process_command(contro
     plan_t = 30 * TS
     plan = straight_plan(plan_t, x0=0.08)  # from where the robot is
     tn.publish('/reference_trajectory', plan_to_trajectory_msg(plan_t, plan))
-    expected.set_reference(reference_through_wire(plan, plan_t))
+    expected.set_reference(reference_through_wire(plan, ns_to_seconds(plan_t)))
     tn.spin_for(0.3)
     for k in range(30, 90):
         step(k)

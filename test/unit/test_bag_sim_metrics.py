@@ -61,7 +61,7 @@ def test_bag_reference_is_the_reference_the_controller_tracked(run):
     assert np.abs(ref[ok] - sim_ref[ok]).max() <= 1e-12
     # every topic loaded (plot, export) or only the metrics' (info): the same reference
     full = load_bag_data(bag)
-    assert full.last_command_t == data.last_command_t == result.arrays['t_ns'][-2] * 1e-9
+    assert full.last_command_t == data.last_command_t == result.arrays['t'][-2]
     assert np.array_equal(full.reference_at(full.odom_t)[0], ref, equal_nan=True)
 
 

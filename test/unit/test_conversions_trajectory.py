@@ -14,6 +14,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from ppc_ros.conversions.reference import reference_from_wire
 from ppc_ros.conversions.trajectory import (
     cdr_stamp_ns,
     cmd_vel_msg,
@@ -27,7 +28,7 @@ from ppc_ros.conversions.trajectory import (
 )
 from ppc_ros.errors import InputError
 from ppc_ros.planning.plan import Plan
-from ppc_ros.tracking_supervisor import reference_from_wire, reference_through_wire
+from ppc_ros.tracking_supervisor import reference_through_wire
 
 
 def make_plan(n=19, t=12.34, dt=0.1, seed=0):
@@ -94,7 +95,7 @@ def test_reference_through_wire_is_bit_identical_to_the_node_path():
     a = trajectory_cdr_to_arrays(plan_to_trajectory_cdr(T_NS, plan))
     node_ref = reference_from_wire(a.t_ns, a.offsets_ns, a.states, a.velocities,
                                    a.accelerations)
-    sim_ref = reference_through_wire(plan, T_NS)
+    sim_ref = reference_through_wire(plan, T_NS * 1e-9)
     for name in ('times', 'states', 'velocities', 'accelerations'):
         np.testing.assert_array_equal(getattr(node_ref, name), getattr(sim_ref, name))
     assert node_ref.t0 == sim_ref.t0 == T_NS * 1e-9

@@ -36,15 +36,15 @@ def holding_loop(scenario: str, seconds: float, velocity=(0.0, 0.0), overrides=N
     tau = np.zeros((n, 2))
     reasons = set()
     for k in range(n):
-        t_ns = k * TS_NS
+        t = k * TS_NS * 1e-9
         pose, wv, tw = state.pose, state.wheel_velocity, state.body_twist
         if k % 10 == 0:
-            planning.set_odometry(t_ns, (pose[0], pose[1], wire_yaw(pose[2])), (tw[0], tw[2]))
-            decision = planning.plan(t_ns)
+            planning.set_odometry(t, (pose[0], pose[1], wire_yaw(pose[2])), (tw[0], tw[2]))
+            decision = planning.plan(t)
             reasons.add(decision.fallback_reason)
-            tracking.set_reference(reference_through_wire(decision.plan, t_ns))
+            tracking.set_reference(reference_through_wire(decision.plan, t))
         wv_in = wire_wheel_velocity(c.plant_params, c.nominal, float(wv[0]), float(wv[1]))
-        out = tracking.step(t_ns * 1e-9, pose, wv_in)
+        out = tracking.step(t, pose, wv_in)
         tau[k] = out.torque
         state = plant.step(wire_torque(c.nominal, c.plant_params, *map(float, out.torque)),
                            TS_NS * 1e-9)
@@ -84,8 +84,8 @@ def test_brake_reference_is_stitched_to_the_last_plan():
     assert first.fallback_reason == NO_GOAL and first.start == 'odometry'
     # the robot slid 1 cm forward and 2 cm sideways: the hold keeps its along-track anchor
     # and heading and takes the sideways offset over
-    sup.set_odometry(100_000_000, (0.01, 0.02, 0.001), (0.0, 0.0))
-    second = sup.plan(100_000_000)
+    sup.set_odometry(0.1, (0.01, 0.02, 0.001), (0.0, 0.0))
+    second = sup.plan(0.1)
     assert second.start == 'reference'
     assert second.plan.states[0].tolist() == pytest.approx([0.0, 0.02, 0.0], abs=1e-12)
     assert np.all(second.plan.velocities == 0.0)
@@ -98,8 +98,8 @@ def test_moving_brake_reference_stays_continuous():
     sup.set_odometry(0, (0.0, 0.0, 0.0), (0.3, 0.0))
     first = sup.plan(0)
     ref = ReferenceTrajectory.from_plan(first.plan)
-    sup.set_odometry(100_000_000, (0.03, 0.02, 0.0), (0.2, 0.0))
-    second = sup.plan(100_000_000)
+    sup.set_odometry(0.1, (0.03, 0.02, 0.0), (0.2, 0.0))
+    second = sup.plan(0.1)
     assert second.start == 'reference'  # stitched, no sideways jump while braking
     pose, vel, _ = ref.sample(0.1)
     assert second.plan.states[0].tolist() == pytest.approx(pose.tolist(), abs=1e-12)

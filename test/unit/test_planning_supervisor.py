@@ -85,10 +85,10 @@ def test_nmpc_plan_used_with_latest_state_and_obstacles_moved_to_t():
     sup, planner = make()
     assert sup.set_goal([3.0, 4.0, 0.0]) == ''
     sup.set_obstacles(0, [[1.0, 1.0, 0.5, -0.2, 0.2]])
-    sup.set_obstacles(100_000_000, [[2.0, 2.0, 0.5, -0.2, 0.2]])
-    sup.set_obstacles(300_000_000, [[9.0, 9.0, 0.0, 0.0, 0.2]])  # newer than t: not used
-    sup.set_odometry(150_000_000, [0.1, 0.2, 0.3], [0.2, 0.0])
-    d = sup.plan(200_000_000)
+    sup.set_obstacles(0.1, [[2.0, 2.0, 0.5, -0.2, 0.2]])
+    sup.set_obstacles(0.3, [[9.0, 9.0, 0.0, 0.0, 0.2]])  # newer than t: not used
+    sup.set_odometry(0.15, [0.1, 0.2, 0.3], [0.2, 0.0])
+    d = sup.plan(0.2)
     assert d.fallback_reason == '' and d.plan is d.solved
     t, pose, vel, goal, obs = planner.calls[-1]
     assert t == pytest.approx(0.2)
@@ -96,8 +96,8 @@ def test_nmpc_plan_used_with_latest_state_and_obstacles_moved_to_t():
     np.testing.assert_allclose(obs, [[2.0 + 0.1 * 0.5, 2.0 - 0.1 * 0.2, 0.5, -0.2, 0.2]],
                                rtol=0, atol=1e-15)
     # exact stamp: no propagation, same values
-    np.testing.assert_array_equal(sup.obstacles_at(100_000_000), [[2.0, 2.0, 0.5, -0.2, 0.2]])
-    assert sup.latest_obstacle_stamp_ns == 300_000_000
+    np.testing.assert_array_equal(sup.obstacles_at(0.1), [[2.0, 2.0, 0.5, -0.2, 0.2]])
+    np.testing.assert_array_equal(sup.obstacles_at(0.3), [[9.0, 9.0, 0.0, 0.0, 0.2]])
 
 
 def test_obstacles_are_copied():
@@ -130,8 +130,8 @@ def test_brake_on_request_whatever_the_goal_and_none_without_odometry():
     assert sup.brake(0, 'deactivated').plan is None
     sup.set_goal([3.0, 4.0, 0.0])
     sup.set_odometry(0, [1.0, 1.0, 0.0], [0.3, 0.1])
-    d = sup.brake(50_000_000, 'deactivated')
-    assert d.fallback_reason == 'deactivated' and d.t_ns == 50_000_000 and not planner.calls
+    d = sup.brake(0.05, 'deactivated')
+    assert d.fallback_reason == 'deactivated' and d.t == 0.05 and not planner.calls
     assert_braking(d.plan, [0.3, 0.1])
     np.testing.assert_array_equal(d.plan.states[0], [1.0, 1.0, 0.0])
     assert sup.goal is not None  # the goal is kept for the next activation
@@ -141,11 +141,11 @@ def test_stale_odometry_brakes_from_the_last_state():
     sup, planner = make()
     sup.set_goal([3.0, 4.0, 0.0])
     sup.set_odometry(0, [1.0, 1.0, 0.0], [0.3, 0.0])
-    d = sup.plan(210_000_000)
+    d = sup.plan(0.21)
     assert 'stale' in d.fallback_reason and not planner.calls and d.solved is None
-    assert d.t_ns == 210_000_000
+    assert d.t == 0.21
     assert_braking(d.plan, [0.3, 0.0])
-    assert sup.plan(200_000_000).fallback_reason == ''  # exactly at the timeout: fresh
+    assert sup.plan(0.2).fallback_reason == ''  # exactly at the timeout: fresh
 
 
 def test_non_finite_solution_is_replaced_by_braking():
@@ -200,8 +200,8 @@ def _two_ticks(odom_pose, policy=None, heading=0.0):
     assert sup.set_goal([3.0, 4.0, 0.0]) == ''
     sup.set_odometry(0, [1.0, 2.0, heading], [0.4, 0.0])
     first = sup.plan(0)
-    sup.set_odometry(250_000_000, odom_pose, [0.35, 0.02])
-    second = sup.plan(250_000_000)
+    sup.set_odometry(0.25, odom_pose, [0.35, 0.02])
+    second = sup.plan(0.25)
     return first, second, planner.calls
 
 
@@ -245,8 +245,8 @@ def test_after_braking_the_braking_plan_is_the_reference():
     brake = sup.plan(0)  # no goal: brake
     assert brake.fallback_reason == NO_GOAL and brake.start == 'odometry'
     sup.set_goal([3.0, 4.0, 0.0])
-    sup.set_odometry(100_000_000, [1.03, 2.0, 0.0], [0.3, 0.0])
-    d = sup.plan(100_000_000)
+    sup.set_odometry(0.1, [1.03, 2.0, 0.0], [0.3, 0.0])
+    d = sup.plan(0.1)
     assert d.start == 'reference'
     np.testing.assert_allclose(planner.calls[-1][1], brake.plan.states[1], atol=1e-12)
     np.testing.assert_allclose(planner.calls[-1][2], brake.plan.velocities[1], atol=1e-12)
@@ -272,16 +272,16 @@ def test_solver_restarts_cold_after_consecutive_unconverged_plans():
     sup.set_goal([3.0, 4.0, 0.0])
     resets = []
     for k in range(7):
-        sup.set_odometry(k * 100_000_000, [1.0, 2.0, 0.0], [0.0, 0.0])
-        sup.plan(k * 100_000_000)
+        sup.set_odometry(k * 0.1, [1.0, 2.0, 0.0], [0.0, 0.0])
+        sup.plan(k * 0.1)
         resets.append(planner.resets)
     # plans 0-2 unconverged -> reset before plan 3; plans 3-5 -> reset before plan 6
     assert resets == [0, 0, 0, 1, 1, 1, 2]
     sup, planner = make(PlanningPolicy(solver_reset_after=0), status='max_iterations')
     sup.set_goal([3.0, 4.0, 0.0])
     for k in range(7):
-        sup.set_odometry(k * 100_000_000, [1.0, 2.0, 0.0], [0.0, 0.0])
-        sup.plan(k * 100_000_000)
+        sup.set_odometry(k * 0.1, [1.0, 2.0, 0.0], [0.0, 0.0])
+        sup.plan(k * 0.1)
     assert planner.resets == 0
 
 
@@ -289,8 +289,8 @@ def test_converged_plans_never_restart_the_solver():
     sup, planner = make(PlanningPolicy(solver_reset_after=1))
     sup.set_goal([3.0, 4.0, 0.0])
     for k in range(5):
-        sup.set_odometry(k * 100_000_000, [1.0, 2.0, 0.0], [0.0, 0.0])
-        sup.plan(k * 100_000_000)
+        sup.set_odometry(k * 0.1, [1.0, 2.0, 0.0], [0.0, 0.0])
+        sup.plan(k * 0.1)
     assert planner.resets == 0
 
 
@@ -305,14 +305,14 @@ def _circle_row(t, omega=0.4, speed=0.3, radius=0.2):
 def test_turn_rates_from_the_last_two_messages():
     sup, _ = make()
     sup.set_obstacles(0, [_circle_row(0.0), _circle_row(0.0, omega=-0.9), [1, 1, 0, 0, 0.3]])
-    sup.set_obstacles(100_000_000, [_circle_row(0.1), _circle_row(0.1, omega=-0.9),
+    sup.set_obstacles(0.1, [_circle_row(0.1), _circle_row(0.1, omega=-0.9),
                                     [1, 1, 0, 0, 0.3]])
-    np.testing.assert_allclose(sup.turn_rates(150_000_000), [0.4, -0.9, 0.0], atol=1e-12)
+    np.testing.assert_allclose(sup.turn_rates(0.15), [0.4, -0.9, 0.0], atol=1e-12)
     # only one message at or before t, a changed row set or a slow obstacle: no turn rate
-    np.testing.assert_array_equal(sup.turn_rates(50_000_000), [0.0, 0.0, 0.0])
-    sup.set_obstacles(200_000_000, [_circle_row(0.2, radius=0.25), _circle_row(0.2, omega=-0.9),
+    np.testing.assert_array_equal(sup.turn_rates(0.05), [0.0, 0.0, 0.0])
+    sup.set_obstacles(0.2, [_circle_row(0.2, radius=0.25), _circle_row(0.2, omega=-0.9),
                                     [1, 1, 0, 0, 0.3]])
-    np.testing.assert_array_equal(sup.turn_rates(200_000_000), [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(sup.turn_rates(0.2), [0.0, 0.0, 0.0])
 
 
 def test_turn_rate_column_reaches_the_planner_only_when_a_setting_uses_it():
@@ -323,9 +323,9 @@ def test_turn_rate_column_reaches_the_planner_only_when_a_setting_uses_it():
         sup = PlanningSupervisor(planner, settings, PlanningPolicy())
         sup.set_goal([3.0, 4.0, 0.0])
         sup.set_obstacles(0, [_circle_row(0.0)])
-        sup.set_obstacles(100_000_000, [_circle_row(0.1)])
-        sup.set_odometry(100_000_000, [0.0, 0.0, 0.0], [0.0, 0.0])
-        d = sup.plan(100_000_000)
+        sup.set_obstacles(0.1, [_circle_row(0.1)])
+        sup.set_odometry(0.1, [0.0, 0.0, 0.0], [0.0, 0.0])
+        d = sup.plan(0.1)
         obs = planner.calls[-1][4]
         assert obs.shape == (1, columns) and d.obstacles.shape == (1, 5)
         if columns == 6:

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from ppc_ros.errors import ConfigError
+from ppc_ros.geometry import seconds_to_ns
 from ppc_ros.sim import (
     TS_NS,
     SimOptions,
@@ -75,18 +76,18 @@ def test_paper_scenarios_park_at_the_goal_without_skid(name):
 
 def test_event_ordering_matches_the_lockstep_contract(short_run):
     r = short_run
-    t_ns = r.arrays['t_ns']
-    assert np.array_equal(t_ns, np.arange(t_ns.shape[0]) * TS_NS)
+    t = r.arrays['t']
+    assert np.array_equal(t, np.arange(t.shape[0]) * TS_NS * 1e-9)
     # one planning tick every plan_every steps, stamped t_k (k % 10 == 0 for 10 Hz)
-    stamps = [d.t_ns for d in r.plans]
-    assert stamps == [k * TS_NS for k in range(0, r.steps, 10)]
+    stamps = [d.t for d in r.plans]
+    assert stamps == [k * TS_NS * 1e-9 for k in range(0, r.steps, 10)]
     # obstacles at 10 Hz: each plan used the obstacle states at exactly t_k
     from ppc_ros.obstacles import load_obstacles, obstacle_array
     from ppc_ros.scenario import load_scenario
 
     obs = load_obstacles(load_scenario('paper_linear').obstacles)
     for d in r.plans[:5]:
-        assert np.array_equal(d.obstacles, obstacle_array(obs, d.t_ns * 1e-9))
+        assert np.array_equal(d.obstacles, obstacle_array(obs, d.t))
 
 
 def test_obstacle_snapshots_between_planning_ticks_are_propagated():
@@ -131,7 +132,7 @@ def test_reference_is_the_plan_sampled_at_each_step(short_run):
     a = short_run.arrays
     # on planning ticks the reference is the plan's first stage: the state the planner saw
     for d in short_run.plans[1:5]:
-        k = d.t_ns // TS_NS
+        k = seconds_to_ns(d.t) // TS_NS
         if d.plan is not None and not d.fallback_reason:
             np.testing.assert_allclose(a['ref_pose'][k, :2], d.plan.states[0, :2], atol=1e-12)
 

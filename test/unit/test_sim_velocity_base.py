@@ -63,7 +63,7 @@ def test_the_controller_is_fed_the_odom_pose_and_twist():
     for k in range(a['pose'].shape[0] - 1):
         if k % 10 == 0:
             d = sim.plans[k // 10]
-            sup.set_reference(reference_through_wire(d.plan, k * 10_000_000))
+            sup.set_reference(reference_through_wire(d.plan, k * 10_000_000 * 1e-9))
         pose = a['pose'][k]
         out = sup.step(k * 10_000_000 * 1e-9, (pose[0], pose[1], wire_yaw(pose[2])),
                        (a['body_twist'][k, 0], a['body_twist'][k, 2]))
