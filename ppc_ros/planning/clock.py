@@ -1,10 +1,11 @@
 """A monotonic wall clock readable from inside numba-compiled code (Linux).
 
-numba's nopython mode has no ``time`` module. ``monotonic_ns()`` is an intrinsic that calls
+numba's nopython mode has no ``time`` module. ``monotonic()`` reads an intrinsic that calls
 ``clock_gettime(CLOCK_MONOTONIC, …)`` from libc directly (≈20 ns per call), so a compiled
 solver can honour a wall-time budget without leaving compiled code. It references the libc
 symbol by name (resolved when the module is loaded), so functions that use it stay cacheable
-with ``cache=True``. Its reading equals Python's ``time.monotonic_ns()``.
+with ``cache=True``. Its reading equals Python's ``time.monotonic()`` (s): the clock's integer
+nanoseconds divided by 1e9, as CPython converts them.
 """
 
 from __future__ import annotations
@@ -39,6 +40,6 @@ def _clock_monotonic_ns(typingctx):
 
 
 @njit(cache=True)
-def monotonic_ns() -> int:
-    """Nanoseconds of the monotonic clock (same epoch as ``time.monotonic_ns()``)."""
-    return _clock_monotonic_ns()
+def monotonic() -> float:
+    """Seconds of the monotonic clock (same epoch as ``time.monotonic()``)."""
+    return _clock_monotonic_ns() / 1e9

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ppc_ros.planning.clock import monotonic_ns
+from ppc_ros.planning.clock import monotonic
 from ppc_ros.planning.gauss_newton import gauss_newton_direction
 from ppc_ros.planning.ocp_kernels import (
     D_N,
@@ -81,7 +81,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
 
     Details: docs/planner.md, "Code notes".
     """
-    t0 = monotonic_ns()
+    t0 = monotonic()
     predict_obstacles(obstacles, obstacle_count, data, use_turn_rate)
     set_relaxation(data)
     set_scaling(data)
@@ -144,8 +144,8 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         if inner == CONVERGED and final and criterion <= violation_tol:
             status = CONVERGED
             break
-        if inner == TIME_LIMIT or (deadline > 0 and monotonic_ns()
-                                   + (monotonic_ns() - t0) // outer >= deadline):
+        if inner == TIME_LIMIT or (deadline > 0.0 and monotonic()
+                                   + (monotonic() - t0) / outer >= deadline):
             status = TIME_LIMIT
             break
         if iterations >= max_iterations:

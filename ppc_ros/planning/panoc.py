@@ -86,8 +86,7 @@ class PanocSolver:
         work = np.zeros(1) if work is None else np.ascontiguousarray(work, dtype=np.float64)
         self._info[pk.INFO_DAMPING] = 0.0  # each solve starts at pk.DAMPING_START
         t0 = time.perf_counter()
-        deadline = 0 if self.time_budget_s is None else \
-            time.monotonic_ns() + int(self.time_budget_s * 1e9)
+        deadline = 0.0 if self.time_budget_s is None else time.monotonic() + self.time_budget_s
         status = self._kernel(u, lo, hi, data, work, self._vec, self._mem_s, self._mem_y,
                               self._mem_rho, self._mem_alpha, self.tolerance,
                               self.max_iterations, deadline, self._info)

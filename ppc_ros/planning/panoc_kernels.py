@@ -21,7 +21,7 @@ import math
 
 from numba import njit
 
-from ppc_ros.planning.clock import monotonic_ns
+from ppc_ros.planning.clock import monotonic
 
 # Status codes (the Python layer maps them to strings).
 CONVERGED = 0
@@ -121,10 +121,10 @@ def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
     """Compile a box-constrained PANOC solver for the given numba cost functions.
 
     Returns ``panoc(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, tol,
-    max_iterations, deadline_ns, info) -> status`` where ``u`` (n,) is the initial guess and
+    max_iterations, deadline, info) -> status`` where ``u`` (n,) is the initial guess and
     is overwritten with the solution, ``vec`` is (N_VEC, n) scratch, ``mem_s``/``mem_y`` are
     (m, n) L-BFGS memory (m ≥ 1; m = the memory length), ``mem_rho``/``mem_alpha`` (m,),
-    ``deadline_ns`` an absolute ``monotonic_ns()`` time (≤ 0: none) and ``info`` (N_INFO,)
+    ``deadline`` an absolute ``monotonic()`` time (s; ≤ 0: none) and ``info`` (N_INFO,)
     receives status, iterations, ‖R_γ‖∞, f(u), γ and the final damping μ.
 
     ``direction`` (optional, numba): ``direction(u, g, r, lo, hi, gamma, damping, data, work,
@@ -140,7 +140,7 @@ def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
 
     @njit(cache=cache, fastmath=_FASTMATH)
     def panoc(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, tol,
-              max_iterations, deadline_ns, info):
+              max_iterations, deadline, info):
         n = u.shape[0]
         m = mem_s.shape[0]
         g = vec[0]
@@ -194,8 +194,8 @@ def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
         count = 0
         newest = m - 1
         mu = info[INFO_DAMPING] if info[INFO_DAMPING] > 0.0 else DAMPING_START
-        longest = 0
-        t_last = 0
+        longest = 0.0
+        t_last = 0.0
         status = MAX_ITERATIONS
         rinf = math.inf
         f_half = f
@@ -206,7 +206,7 @@ def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
             nbt = 0
             while (f_half > f - rg + 0.5 * lip * rr + 1e-6 * abs(f)
                    and nbt < _MAX_BACKTRACK and rr > 0.0
-                   and not (deadline_ns > 0 and nbt > 0 and monotonic_ns() >= deadline_ns)):
+                   and not (deadline > 0.0 and nbt > 0 and monotonic() >= deadline)):
                 lip *= 2.0
                 gamma *= 0.5
                 sigma *= 2.0
@@ -223,13 +223,13 @@ def make_panoc(cost, cost_grad, cache: bool = True, direction=None):
             if it >= max_iterations:
                 status = MAX_ITERATIONS
                 break
-            if deadline_ns > 0:
+            if deadline > 0.0:
                 # stop when another iteration as long as the longest so far would overrun
-                now = monotonic_ns()
+                now = monotonic()
                 if it > 0:
                     longest = max(longest, now - t_last)
                 t_last = now
-                if now + longest >= deadline_ns:
+                if now + longest >= deadline:
                     status = TIME_LIMIT
                     break
             it += 1

@@ -29,7 +29,7 @@ from ppc_ros.planning.settings import PlannerSettings
 _STATUS = {pk.CONVERGED: PlanStatus.CONVERGED, pk.MAX_ITERATIONS: PlanStatus.MAX_ITERATIONS,
            pk.TIME_LIMIT: PlanStatus.TIME_LIMIT, ok.INFEASIBLE: PlanStatus.INFEASIBLE}
 _INITIAL_OBSTACLE_CAPACITY = 20
-_PLAN_RESERVE_NS = 2_000_000  # for the fallback candidates and packing the Plan
+_PLAN_RESERVE_S = 0.002  # for the fallback candidates and packing the Plan
 _RESET_VIOLATION_FACTOR = 100.0
 # parking escape (NmpcPlanner._park): a plan stalls when its last stage keeps more than this
 # share of the start's position (or, parked in position, heading) error; a turn candidate
@@ -105,8 +105,7 @@ class NmpcPlanner:
             if s.park_staging_distance > 0.0 else None)
         # the kernel's deadline keeps 2 ms (at most a fifth of the budget) for the fallback
         # candidates and packing the Plan, counted from the start of plan()
-        budget_ns = int(s.time_budget_s * 1e9)
-        self._budget_ns = max(budget_ns * 4 // 5, budget_ns - _PLAN_RESERVE_NS)
+        self._budget_s = max(s.time_budget_s * 0.8, s.time_budget_s - _PLAN_RESERVE_S)
         self._load_kernels()
         self.reset()
 
@@ -122,7 +121,7 @@ class NmpcPlanner:
         s = self.settings
         solve_ocp(self._u, self._lo, self._hi, self._data, self._work, self._vec, self._mem_s,
                   self._mem_y, self._mem_rho, self._mem_alpha, self._obstacles, 0,
-                  self._use_turn_rate, s.tolerance, 1, 0, self._cold_penalty,
+                  self._use_turn_rate, s.tolerance, 1, 0.0, self._cold_penalty,
                   s.penalty_max, s.penalty_growth, s.multiplier_max, 1,
                   s.constraint_tolerance, self._states, self._out,
                   s.direction == 'gauss_newton')
@@ -255,7 +254,7 @@ class NmpcPlanner:
     def _plan(self, t: float, pose: ArrayLike, velocity: ArrayLike, goal: ArrayLike,
               obstacles: ArrayLike | None) -> Plan:
         start = time.perf_counter()
-        deadline_ns = time.monotonic_ns() + self._budget_ns
+        deadline = time.monotonic() + self._budget_s
         pose = _as_vector('pose', pose, 3)
         velocity = _as_vector('velocity', velocity, 2)
         goal = _as_vector('goal', goal, 3)
@@ -263,20 +262,20 @@ class NmpcPlanner:
         if not math.isfinite(t):
             raise InputError(f't: expected a finite time, got {t!r}')
         if self.settings.detour_lookahead > 0.0:
-            return self._detour_plan(t, pose, velocity, goal, obstacles, start, deadline_ns)
-        return self._goal_plan(t, pose, velocity, goal, obstacles, start, deadline_ns)
+            return self._detour_plan(t, pose, velocity, goal, obstacles, start, deadline)
+        return self._goal_plan(t, pose, velocity, goal, obstacles, start, deadline)
 
     def _goal_plan(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
                    goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
-                   deadline_ns: int) -> Plan:
+                   deadline: float) -> Plan:
         """The plan towards the goal, with the parking escape unless it is off."""
         if self.settings.park_staging_distance == 0.0:
-            return self._solve(t, pose, velocity, goal, obstacles, start, deadline_ns)
-        return self._park(t, pose, velocity, goal, obstacles, start, deadline_ns)
+            return self._solve(t, pose, velocity, goal, obstacles, start, deadline)
+        return self._park(t, pose, velocity, goal, obstacles, start, deadline)
 
     def _detour_plan(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
                      goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
-                     deadline_ns: int) -> Plan:
+                     deadline: float) -> Plan:
         """Plan towards the goal, or towards a detour waypoint around static obstacles.
 
         A plan from rest (|v|, |ω| ≤ park_rest_speed) farther than park_radius from the
@@ -307,11 +306,11 @@ class NmpcPlanner:
                 self._detour_t0 = t
             self._detour = target
         if target is not None:
-            plan = self._solve(t, pose, velocity, target, obstacles, start, deadline_ns)
+            plan = self._solve(t, pose, velocity, target, obstacles, start, deadline)
             if not self._stalled_far(pose, velocity, target, plan, 0.0):
                 return plan
             self._detour = None
-        plan = self._goal_plan(t, pose, velocity, goal, obstacles, start, deadline_ns)
+        plan = self._goal_plan(t, pose, velocity, goal, obstacles, start, deadline)
         if not self._stalled_far(pose, velocity, goal, plan, s.park_radius) \
                 or segment_clear(pose[:2], goal[:2], discs, see):
             return plan
@@ -320,7 +319,7 @@ class NmpcPlanner:
         if target is None:
             return plan
         self._detour, self._detour_goal, self._detour_t0 = target, goal.copy(), t
-        plan = self._solve(t, pose, velocity, target, obstacles, start, deadline_ns)
+        plan = self._solve(t, pose, velocity, target, obstacles, start, deadline)
         return replace(plan, solve_time_s=time.perf_counter() - start)
 
     def _stalled_far(self, pose: NDArray[np.float64], velocity: NDArray[np.float64],
@@ -338,7 +337,7 @@ class NmpcPlanner:
 
     def _solve(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
                goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
-               deadline_ns: int, seed: NDArray[np.float64] | None = None) -> Plan:
+               deadline: float, seed: NDArray[np.float64] | None = None) -> Plan:
         """One solve towards ``goal``; ``seed``: a cold start from that input sequence."""
         s = self.settings
         count = self._load_obstacles(obstacles)
@@ -359,7 +358,7 @@ class NmpcPlanner:
         solve_ocp(self._u, self._lo, self._hi, d, self._work, self._vec, self._mem_s,
                   self._mem_y, self._mem_rho, self._mem_alpha, self._obstacles, count,
                   self._use_turn_rate, s.tolerance, s.max_iterations,
-                  deadline_ns, self._penalty_next, s.penalty_max,
+                  deadline, self._penalty_next, s.penalty_max,
                   s.penalty_growth, s.multiplier_max, s.max_outer_iterations,
                   s.constraint_tolerance, self._states, self._out,
                   s.direction == 'gauss_newton')
@@ -423,7 +422,7 @@ class NmpcPlanner:
 
     def _park(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
               goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
-              deadline_ns: int) -> Plan:
+              deadline: float) -> Plan:
         """Plan towards the goal, or towards the staging pose while a parking escape runs.
 
         The staging pose is dropped when the goal moves, the start state comes within
@@ -440,15 +439,15 @@ class NmpcPlanner:
                     <= _STAGING_REACH * s.park_staging_distance):
                 self._staging = staging = None
         if staging is not None:
-            plan = self._solve(t, pose, velocity, staging, obstacles, start, deadline_ns)
+            plan = self._solve(t, pose, velocity, staging, obstacles, start, deadline)
             if not self._stalled(pose, velocity, staging, plan):
                 return plan
             self._staging = None
-        plan = self._solve(t, pose, velocity, goal, obstacles, start, deadline_ns)
+        plan = self._solve(t, pose, velocity, goal, obstacles, start, deadline)
         stall = self._stalled(pose, velocity, goal, plan)
         if not stall:
             return plan
-        plan = self._escape(t, pose, velocity, goal, obstacles, start, deadline_ns, plan,
+        plan = self._escape(t, pose, velocity, goal, obstacles, start, deadline, plan,
                             stall == 'position')
         return replace(plan, solve_time_s=time.perf_counter() - start)
 
@@ -481,7 +480,7 @@ class NmpcPlanner:
 
     def _escape(self, t: float, pose: NDArray[np.float64], velocity: NDArray[np.float64],
                 goal: NDArray[np.float64], obstacles: ArrayLike | None, start: float,
-                deadline_ns: int, plan: Plan, detour: bool) -> Plan:
+                deadline: float, plan: Plan, detour: bool) -> Plan:
         """Leave the parking saddle: a turn in place, else (``detour``) over a staging pose.
 
         First the same problem from two cold guesses, a turn at the a_ω limit either way
@@ -501,7 +500,7 @@ class NmpcPlanner:
             seed = np.zeros((n, 2))
             seed[:half, 1] = sign * s.a_omega_max
             seed[half:2 * half, 1] = -sign * s.a_omega_max
-            cand = aux._solve(t, pose, velocity, goal, obstacles, start, deadline_ns,
+            cand = aux._solve(t, pose, velocity, goal, obstacles, start, deadline,
                               seed.reshape(-1))
             if cand.status != PlanStatus.FALLBACK and cand.max_violation <= s.constraint_tolerance \
                     and cand.cost < best.cost * (1.0 - _CHEAPER):
@@ -520,14 +519,14 @@ class NmpcPlanner:
             if not self._target_free(target, obstacles):
                 continue
             aux.reset()
-            cand = aux._solve(t, pose, velocity, target, obstacles, start, deadline_ns)
+            cand = aux._solve(t, pose, velocity, target, obstacles, start, deadline)
             if cand.status != PlanStatus.FALLBACK and cand.max_violation <= s.constraint_tolerance:
                 options.append((cand.cost, sign, target))
         if not options:
             return plan
         _, _, target = min(options, key=lambda o: o[0])
         self._staging, self._staging_goal, self._staging_t0 = target, goal.copy(), t
-        return self._solve(t, pose, velocity, target, obstacles, start, deadline_ns)
+        return self._solve(t, pose, velocity, target, obstacles, start, deadline)
 
     def _target_free(self, target: NDArray[np.float64], obstacles: ArrayLike | None) -> bool:
         """True when the robot disc at ``target`` is in the workspace and off every obstacle."""
