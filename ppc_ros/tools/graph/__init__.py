@@ -7,7 +7,8 @@ other run on this host uses, with localhost-only discovery (SPEC §10). One modu
 :mod:`.params` (every node's parameters), :mod:`.launch` (child command and environment),
 :mod:`.probe` (our DDS node), :mod:`.wait` (start-up waits), :mod:`.watcher` (end of run),
 :mod:`.summary` (summary from the bag), :mod:`.result` (GraphRun, GraphError), :mod:`.run`
-(``run_graph``), :mod:`.cli` (``main``); ``python -m ppc_ros.tools.graph`` runs ``main``.
+(``run_graph``), :mod:`.cli` (``main``), :mod:`.log` (progress lines on stderr);
+``python -m ppc_ros.tools.graph`` runs ``main``.
 
 Details: docs/system.md, "Code notes".
 """
