@@ -21,6 +21,7 @@ import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -324,52 +325,18 @@ def summarise(sc, run_series) -> dict:
     )
 
 
-class _RecordingController:
-    """Wraps the TrackingController to keep the reference the supervisor handed it.
-
-    The supervisor samples the reference it tracks (plan or stop) once per step; recording
-    that sample here avoids sampling it a second time for the tracking error.
-    """
-
-    __slots__ = ('controller', 'ref_pose', 'ref_velocity')
-
-    def __init__(self, controller) -> None:
-        self.controller = controller
-        self.ref_pose = None
-        self.ref_velocity = None
-
-    @property
-    def settings(self):
-        """The wrapped controller's settings."""
-        return self.controller.settings
-
-    def reset(self) -> None:
-        """Reset the wrapped controller."""
-        self.controller.reset()
-
-    def step(self, pose, wheel_velocity, ref_pose, ref_velocity, ref_accel):
-        """Record the reference, then run the wrapped controller's step."""
-        self.ref_pose = ref_pose
-        self.ref_velocity = ref_velocity
-        return self.controller.step(pose, wheel_velocity, ref_pose, ref_velocity, ref_accel)
-
-
-def _series_arrays(n: int, m: int) -> dict[str, NDArray]:
-    """Preallocated per-step arrays (row k = step k at t_k; filled up to the run's length)."""
-    return {
-        't_ns': np.zeros(n, dtype=np.int64),
-        'pose': np.zeros((n, 3)),
-        'wheel_velocity': np.zeros((n, 2)),
-        'body_twist': np.zeros((n, 3)),
-        'ref_pose': np.full((n, 3), np.nan),
-        'ref_velocity': np.full((n, 2), np.nan),
-        'torque_cmd': np.zeros((n, 2)),
-        'torque': np.zeros((n, 2)),
-        'cmd_velocity': np.zeros((n, 2)),
-        'disturbance': np.zeros((n, 2)),
-        'disturbance_estimate': np.zeros((n, 2)),
-        'obstacles': np.zeros((n, m, 5)),
-    }
+def _arrays(log: Mapping[str, NDArray], t_ns: NDArray, obstacles: NDArray, n: int
+            ) -> dict[str, NDArray]:
+    """SimResult.arrays: the loop's log (``control.plant_loop``) cut to the run's ``n`` rows."""
+    names = {'pose': 'pose', 'wheel_velocity': 'wheel_velocity', 'body_twist': 'body_twist',
+             'ref_pose': 'ref_pose', 'ref_velocity': 'ref_velocity',
+             'torque_cmd': 'torque_cmd', 'torque': 'applied_torque',
+             'cmd_velocity': 'cmd_velocity', 'disturbance': 'lumped_disturbance',
+             'disturbance_estimate': 'disturbance_estimate'}
+    out = {'t_ns': t_ns[:n]}
+    out.update((name, log[row][:n]) for name, row in names.items())
+    out['obstacles'] = obstacles[:n]
+    return out
 
 
 @dataclass
@@ -505,12 +472,17 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
 
     """
     from ppc_ros.control import TrackingController
+    from ppc_ros.control.plant_loop import PlantLoop
     from ppc_ros.obstacles import obstacle_array
     from ppc_ros.planning import NmpcPlanner
     from ppc_ros.planning_supervisor import PlanningSupervisor
     from ppc_ros.plant.plant import Plant
     from ppc_ros.plant.velocity_plant import VelocityPlant
-    from ppc_ros.tracking_supervisor import TrackingSupervisor, reference_through_wire
+    from ppc_ros.tracking_supervisor import (
+        TRACKING,
+        TrackingSupervisor,
+        reference_through_wire,
+    )
 
     c = build(scenario, overrides)
     sc, opts = c.scenario, c.options
@@ -520,11 +492,10 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     plant = (VelocityPlant(c.velocity_base, c.disturbance, c.plant_params) if velocity_base
              else Plant(c.plant_params, c.disturbance))
     v0, w0 = sc.plant.get('initial_velocity', (0.0, 0.0))
-    state = plant.reset(pose=tuple(float(v) for v in sc.start), velocity=(v0, w0), t=0.0)
+    plant.reset(pose=tuple(float(v) for v in sc.start), velocity=(v0, w0), t=0.0)
     planning = PlanningSupervisor(NmpcPlanner(c.planner_settings), c.planner_settings,
                                   c.planning_policy)
-    recorder = _RecordingController(TrackingController(c.controller_settings, nominal=c.nominal))
-    tracking = TrackingSupervisor(recorder)
+    tracking = TrackingSupervisor(TrackingController(c.controller_settings, nominal=c.nominal))
     goal = np.asarray(sc.goal, dtype=np.float64)
     wire = opts.wire
     mission = _mission(sc)  # global route when the scenario has a map and destinations
@@ -535,13 +506,13 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     n_max = int(math.ceil(float(sc.time_limit_s) * 1e9 / TS_NS)) + 1
     obstacles = c.obstacles
     m = len(obstacles)
-    s = _series_arrays(n_max, m)
-    t_ns_a, pose_a, wv_a, tw_a = s['t_ns'], s['pose'], s['wheel_velocity'], s['body_twist']
-    rp_a, rv_a, tq_a, tc_a = s['ref_pose'], s['ref_velocity'], s['torque'], s['torque_cmd']
-    cv_a, d_a, de_a, ob_a = (s['cmd_velocity'], s['disturbance'], s['disturbance_estimate'],
-                             s['obstacles'])
-    plan_every, obs_every = opts.plan_every, opts.obstacle_every
     p_true, p_nom = c.plant_params, c.nominal
+    loop = PlantLoop(plant, TS_NS * 1e-9, n_max, velocity_command=velocity_base,
+                     torque_wire=(partial(wire_torque, p_nom, p_true)
+                                  if wire and not velocity_base else None))
+    t_ns_a = np.zeros(n_max, dtype=np.int64)
+    ob_a = np.zeros((n_max, m, 5))
+    plan_every, obs_every = opts.plan_every, opts.obstacle_every
     tol_p = float(sc.goal_tolerance['position_m'])
     tol_h = float(sc.goal_tolerance['heading_rad'])
     radii2 = (np.array([ob.radius for ob in obstacles]) + float(sc.robot_radius)) ** 2
@@ -554,15 +525,11 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     while True:
         t_ns = k * TS_NS
         t = t_ns * 1e-9
+        state = loop.observe()
         pose = state.pose
         wv = state.wheel_velocity
         tw = state.body_twist
         t_ns_a[k] = t_ns
-        pose_a[k] = pose
-        wv_a[k] = wv
-        tw_a[k] = tw
-        d_a[k] = state.lumped_disturbance
-        tq_a[k] = state.applied_torque
         obstacle_array(obstacles, t, obs_now)
         ob_a[k] = obs_now
         # Stop checks at t_k on the true state (the graph's watcher sees the same).
@@ -599,22 +566,13 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
             out = tracking.step(t, pose_in, (float(tw[0]), float(tw[2])))
         else:
             out = tracking.step(t, pose, wv_in)  # /plant_state: pose as is
-        if out.watchdog == 'tracking':
-            rp_a[k] = recorder.ref_pose
-            rv_a[k] = recorder.ref_velocity
-        tau = out.torque
-        tc_a[k] = tau
-        cv_a[k] = out.cmd_velocity
-        de_a[k] = out.disturbance_estimate
-        if velocity_base:  # /cmd_vel carries (v_c, ω_c) as float64: exact
-            state = plant.step(out.cmd_velocity, TS_NS * 1e-9)
+        if out.watchdog == TRACKING:  # the reference of a fresh plan (/controller/reference)
+            loop.actuate(out, out.ref_pose, out.ref_velocity)
         else:
-            if wire:
-                tau = wire_torque(p_nom, p_true, float(tau[0]), float(tau[1]))
-            state = plant.step(tau, TS_NS * 1e-9)
+            loop.actuate(out)
         k += 1
     n = k + 1
-    arrays = {name: arr[:n] for name, arr in s.items()}
+    arrays = _arrays(loop.log, t_ns_a, ob_a, n)
     wall = time.perf_counter() - wall0
     if mission is not None:  # judged against the destination the route went to
         sc = replace(sc, goal=mission.destination_pose)

@@ -122,6 +122,9 @@ class TrackingStep:
         watchdog: TRACKING / FOLLOWING_STALE / NO_REFERENCE / REFERENCE_STALE /
             STATE_STALE.
         reference_age_s: t − plan time of the tracked plan (s; inf without one).
+        ref_pose: (3,) the reference sample tracked, Xr = (x, y, θ) (m, m, rad); None in a
+            hold (no controller step).
+        ref_velocity: (2,) its Ω_r = (v_r, ω_r) (m/s, rad/s); None in a hold.
 
     """
 
@@ -133,6 +136,8 @@ class TrackingStep:
     saturated: bool
     watchdog: str
     reference_age_s: float
+    ref_pose: NDArray[np.float64] | None = None
+    ref_velocity: NDArray[np.float64] | None = None
 
 
 class TrackingSupervisor:
@@ -225,6 +230,8 @@ class TrackingSupervisor:
             saturated=bool(out.saturated),
             watchdog=watchdog,
             reference_age_s=age,
+            ref_pose=ref_pose,
+            ref_velocity=ref_vel,
         )
 
     def hold(self, t: float) -> TrackingStep:

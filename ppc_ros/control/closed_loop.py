@@ -1,6 +1,7 @@
 """In-process tracking loop: Plant.step + TrackingController.step at Ts, no planner, no ROS.
 
-Step k (docs/lockstep.md order): read the plant state at t_k, sample the reference at t_k,
+Step k (docs/lockstep.md order; the step :class:`~ppc_ros.control.plant_loop.PlantLoop` that
+``ppc_ros.sim`` runs too): read the plant state at t_k, take the reference sample at t_k,
 compute the torque, apply it over [t_k, t_k+1). The plant starts on the reference (pose and
 velocity of its first stage). Used by the EP fitness (:mod:`ppc_ros.control.tuning`), the
 tracking tests and ``bench/controller_bench.py``.
@@ -22,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ppc_ros.control.controller import TrackingController
+from ppc_ros.control.plant_loop import PlantLoop
 from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.control.settings import ControllerSettings
 from ppc_ros.geometry import wrap_angles
@@ -97,49 +99,34 @@ def run_tracking(
     n = max(1, int(round(duration / ts)))
     times = t0 + ts * np.arange(n)
     ref_pose, ref_vel, ref_acc = reference.sample_many(times)
-    state = plant.reset(pose=ref_pose[0], velocity=ref_vel[0], t=t0)
-
-    pose = np.empty((n, 3))
-    omega = np.empty((n, 2))
-    cmd = np.empty((n, 2))
-    torque = np.empty((n, 2))
-    applied = np.empty((n, 2))
-    est = np.empty((n, 2))
-    lumped = np.empty((n, 2))
-    sat = np.zeros(n, dtype=bool)
+    plant.reset(pose=ref_pose[0], velocity=ref_vel[0], t=t0)
+    loop = PlantLoop(plant, ts, n)
     mu_hat = np.full(n, np.nan)
     mu_true = np.empty(n)
     offset = np.full((n, 2), np.nan)
     diverged = False
     limit2 = DIVERGENCE_LIMIT_M**2
     k_end = n
+    log = loop.log
     for k in range(n):
-        pose[k] = state.pose
-        omega[k] = state.wheel_velocity
-        applied[k] = state.applied_torque
-        lumped[k] = state.lumped_disturbance
+        state = loop.observe()
         mu_true[k] = state.slip[2]  # the applied (motion-scaled) skid
         dx = ref_pose[k, 0] - state.pose[0]
         dy = ref_pose[k, 1] - state.pose[1]
         if not (dx * dx + dy * dy <= limit2):
             diverged = True
             k_end = k + 1
-            cmd[k] = np.nan
-            torque[k] = 0.0
-            est[k] = np.nan
+            log['cmd_velocity'][k] = np.nan
+            log['disturbance_estimate'][k] = np.nan
             break
         out = controller.step(state.pose, state.wheel_velocity, ref_pose[k], ref_vel[k],
                               ref_acc[k])
-        cmd[k] = out.cmd_velocity
-        torque[k] = out.torque
-        est[k] = out.disturbance_estimate
-        sat[k] = out.saturated
         mu_hat[k] = out.skid_estimate
         offset[k] = out.skid_offset
-        state = plant.step(out.torque, ts)
+        loop.actuate(out, ref_pose[k], ref_vel[k])
 
     sl = slice(0, k_end)
-    pose, ref_p = pose[sl], ref_pose[sl]
+    pose, ref_p = log['pose'][sl], ref_pose[sl]
     d = ref_p - pose
     d[:, 2] = wrap_angles(d[:, 2])
     cr, sr = np.cos(ref_p[:, 2]), np.sin(ref_p[:, 2])
@@ -149,10 +136,12 @@ def run_tracking(
     error_body = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1],
                                   d[:, 2]])
     return TrackingRun(
-        times=times[sl], pose=pose, ref_pose=ref_p, wheel_velocity=omega[sl],
-        ref_velocity=ref_vel[sl], cmd_velocity=cmd[sl], torque=torque[sl],
-        applied_torque=applied[sl], disturbance_estimate=est[sl], lumped_disturbance=lumped[sl],
-        saturated=sat[sl], error_world=d, error_ref=error_ref, error_body=error_body,
+        times=times[sl], pose=pose, ref_pose=ref_p, wheel_velocity=log['wheel_velocity'][sl],
+        ref_velocity=ref_vel[sl], cmd_velocity=log['cmd_velocity'][sl],
+        torque=log['torque_cmd'][sl], applied_torque=log['applied_torque'][sl],
+        disturbance_estimate=log['disturbance_estimate'][sl],
+        lumped_disturbance=log['lumped_disturbance'][sl], saturated=log['saturated'][sl],
+        error_world=d, error_ref=error_ref, error_body=error_body,
         diverged=diverged, period=ts, skid_estimate=mu_hat[sl], skid_offset=offset[sl],
         skid_truth=mu_true[sl],
     )

@@ -1,0 +1,118 @@
+"""One plant + controller step with its per-step log, shared by the in-process loops (no ROS).
+
+``ppc_ros.sim.simulate`` (planner, supervisor, obstacles around it) and
+:func:`ppc_ros.control.closed_loop.run_tracking` (the tuner's fitness, a fixed reference)
+run the same step k at t_k = k·Ts (docs/lockstep.md order):
+
+1. :meth:`PlantLoop.observe`: log the plant state at t_k (row k) and hand it out;
+2. the caller computes the command from that state and a reference sample;
+3. :meth:`PlantLoop.actuate`: log the command and the reference it tracked (row k), then
+   integrate the plant over [t_k, t_{k+1}) with it (slip, skid and τd inside the plant).
+
+Rows of the log (:data:`STATE_ROWS`, :data:`COMMAND_ROWS`) are preallocated for the run's
+longest length; reference rows stay NaN where the caller tracked none.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ['COMMAND_ROWS', 'STATE_ROWS', 'PlantLoop']
+
+STATE_ROWS = {'pose': 3, 'wheel_velocity': 2, 'body_twist': 3, 'applied_torque': 2,
+              'lumped_disturbance': 2}
+"""Plant state at t_k: pose (m, m, rad), Ω (m/s, rad/s), body twist (m/s, m/s, rad/s),
+applied torque over [t_{k−1}, t_k) (N·m), lumped disturbance (N, N·m)."""
+COMMAND_ROWS = {'torque_cmd': 2, 'cmd_velocity': 2, 'disturbance_estimate': 2,
+                'ref_pose': 3, 'ref_velocity': 2}
+"""Command from the state at t_k: wheel torques (N·m), û_c (m/s, rad/s), ESO M0·ẑ (N, N·m),
+and the reference sample it tracked, Xr (m, m, rad) and Ω_r (m/s, rad/s)."""
+
+
+class PlantLoop:
+    """A plant stepped at a fixed period by a controller's commands, logging every step.
+
+    Args:
+        plant: a ``ppc_ros.plant`` plant (``Plant`` or ``VelocityPlant``) already reset.
+        period_s: control period Ts (s).
+        steps: rows to allocate (the run's longest length).
+        velocity_command: the plant takes the command û_c (a velocity base) instead of the
+            wheel torques.
+        torque_wire: (τR, τL) commanded → as the plant receives them (None: as computed).
+
+    Attributes:
+        log: name → (steps, n) array per row of :data:`STATE_ROWS`, :data:`COMMAND_ROWS`,
+            plus ``saturated`` (steps,) bool.
+        state: the plant state at t_k.
+        k: the current step.
+
+    """
+
+    __slots__ = ('plant', 'period_s', 'log', 'state', 'k', '_command', '_wire', '_rows')
+
+    def __init__(self, plant, period_s: float, steps: int, velocity_command: bool = False,
+                 torque_wire: Callable[[float, float], tuple[float, float]] | None = None
+                 ) -> None:
+        self.plant = plant
+        self.period_s = float(period_s)
+        log: dict[str, NDArray] = {}
+        for name, cols in STATE_ROWS.items():
+            log[name] = np.zeros((steps, cols))
+        for name, cols in COMMAND_ROWS.items():
+            log[name] = np.full((steps, cols), np.nan) if name.startswith('ref_') else \
+                np.zeros((steps, cols))
+        log['saturated'] = np.zeros(steps, dtype=bool)
+        self.log = log
+        self.state = plant.state
+        self.k = 0
+        self._command = 'cmd_velocity' if velocity_command else 'torque'
+        self._wire = torque_wire
+        self._rows = tuple(log[name] for name in (*STATE_ROWS, *COMMAND_ROWS, 'saturated'))
+
+    def observe(self):
+        """Log the plant state at t_k in row k and return it (a ``PlantState``)."""
+        s, k = self.state, self.k
+        pose, omega, twist, applied, lumped = self._rows[:5]
+        pose[k] = s.pose
+        omega[k] = s.wheel_velocity
+        twist[k] = s.body_twist
+        applied[k] = s.applied_torque
+        lumped[k] = s.lumped_disturbance
+        return s
+
+    def actuate(self, out, ref_pose: NDArray | None = None,
+                ref_velocity: NDArray | None = None):
+        """Log the command ``out`` of row k's state, step the plant over [t_k, t_{k+1}).
+
+        Args:
+            out: the controller's output (``torque``, ``cmd_velocity``,
+                ``disturbance_estimate``, ``saturated``: a ``ControlOutput`` or a
+                ``TrackingStep``).
+            ref_pose, ref_velocity: the reference sample tracked (None: the rows stay NaN).
+
+        Returns:
+            the plant state at t_{k+1} (now :attr:`state`; :attr:`k` is k + 1).
+
+        """
+        k = self.k
+        rows = self._rows
+        tau = out.torque
+        rows[5][k] = tau
+        rows[6][k] = out.cmd_velocity
+        rows[7][k] = out.disturbance_estimate
+        if ref_pose is not None:
+            rows[8][k] = ref_pose
+            rows[9][k] = ref_velocity
+        rows[10][k] = out.saturated
+        if self._command == 'cmd_velocity':
+            command = out.cmd_velocity
+        elif self._wire is not None:
+            command = self._wire(float(tau[0]), float(tau[1]))
+        else:
+            command = tau
+        self.state = self.plant.step(command, self.period_s)
+        self.k = k + 1
+        return self.state
