@@ -510,7 +510,6 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     loop = PlantLoop(plant, TS_NS * 1e-9, n_max, velocity_command=velocity_base,
                      torque_wire=(partial(wire_torque, p_nom, p_true)
                                   if wire and not velocity_base else None))
-    t_ns_a = np.zeros(n_max, dtype=np.int64)
     ob_a = np.zeros((n_max, m, 5))
     plan_every, obs_every = opts.plan_every, opts.obstacle_every
     tol_p = float(sc.goal_tolerance['position_m'])
@@ -519,7 +518,6 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     gx, gy, gth = float(goal[0]), float(goal[1]), float(goal[2])
     parked_v, parked_w = _PARKED_SPEED, _PARKED_YAW_RATE
     plans: list = []
-    obs_now = np.empty((m, 5))
     k = 0
     stop_reason = StopReason.TIME_LIMIT
     while True:
@@ -529,9 +527,8 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
         pose = state.pose
         wv = state.wheel_velocity
         tw = state.body_twist
-        t_ns_a[k] = t_ns
+        obs_now = ob_a[k]
         obstacle_array(obstacles, t, obs_now)
-        ob_a[k] = obs_now
         # Stop checks at t_k on the true state (the graph's watcher sees the same).
         if m and opts.stop_on_collision:
             dx = obs_now[:, 0] - pose[0]
@@ -572,7 +569,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
             loop.actuate(out)
         k += 1
     n = k + 1
-    arrays = _arrays(loop.log, t_ns_a, ob_a, n)
+    arrays = _arrays(loop.log, np.arange(n, dtype=np.int64) * TS_NS, ob_a, n)
     wall = time.perf_counter() - wall0
     if mission is not None:  # judged against the destination the route went to
         sc = replace(sc, goal=mission.destination_pose)

@@ -102,7 +102,6 @@ def run_tracking(
     plant.reset(pose=ref_pose[0], velocity=ref_vel[0], t=t0)
     loop = PlantLoop(plant, ts, n)
     mu_hat = np.full(n, np.nan)
-    mu_true = np.empty(n)
     offset = np.full((n, 2), np.nan)
     diverged = False
     limit2 = DIVERGENCE_LIMIT_M**2
@@ -110,7 +109,6 @@ def run_tracking(
     log = loop.log
     for k in range(n):
         state = loop.observe()
-        mu_true[k] = state.slip[2]  # the applied (motion-scaled) skid
         dx = ref_pose[k, 0] - state.pose[0]
         dy = ref_pose[k, 1] - state.pose[1]
         if not (dx * dx + dy * dy <= limit2):
@@ -143,7 +141,7 @@ def run_tracking(
         lumped_disturbance=log['lumped_disturbance'][sl], saturated=log['saturated'][sl],
         error_world=d, error_ref=error_ref, error_body=error_body,
         diverged=diverged, period=ts, skid_estimate=mu_hat[sl], skid_offset=offset[sl],
-        skid_truth=mu_true[sl],
+        skid_truth=log['slip'][sl, 2],  # the applied (motion-scaled) skid
     )
 
 

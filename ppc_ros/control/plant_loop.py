@@ -10,7 +10,9 @@ run the same step k at t_k = k·Ts (docs/lockstep.md order):
    integrate the plant over [t_k, t_{k+1}) with it (slip, skid and τd inside the plant).
 
 Rows of the log (:data:`STATE_ROWS`, :data:`COMMAND_ROWS`) are preallocated for the run's
-longest length; reference rows stay NaN where the caller tracked none.
+longest length; reference rows stay NaN where the caller tracked none. The state rows are
+column views of one (steps, OUT_SIZE) array that takes the plant's output buffer in one
+copy per step.
 """
 
 from __future__ import annotations
@@ -20,12 +22,16 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from ppc_ros.plant import plant_kernels as _pk
+
 __all__ = ['COMMAND_ROWS', 'STATE_ROWS', 'PlantLoop']
 
-STATE_ROWS = {'pose': 3, 'wheel_velocity': 2, 'body_twist': 3, 'applied_torque': 2,
-              'lumped_disturbance': 2}
-"""Plant state at t_k: pose (m, m, rad), Ω (m/s, rad/s), body twist (m/s, m/s, rad/s),
-applied torque over [t_{k−1}, t_k) (N·m), lumped disturbance (N, N·m)."""
+STATE_ROWS = {'pose': (_pk.OUT_POSE, 3), 'wheel_velocity': (_pk.OUT_OMEGA, 2),
+              'body_twist': (_pk.OUT_TWIST, 3), 'applied_torque': (_pk.OUT_TAU, 2),
+              'lumped_disturbance': (_pk.OUT_LUMPED, 2), 'slip': (_pk.OUT_SLIP, 3)}
+"""Plant state at t_k (offset in the plant's output, width): pose (m, m, rad), Ω (m/s,
+rad/s), body twist (m/s, m/s, rad/s), applied torque over [t_{k−1}, t_k) (N·m), lumped
+disturbance (N, N·m), applied slip (η1, η2, μ) (m/s, rad/s, m/s)."""
 COMMAND_ROWS = {'torque_cmd': 2, 'cmd_velocity': 2, 'disturbance_estimate': 2,
                 'ref_pose': 3, 'ref_velocity': 2}
 """Command from the state at t_k: wheel torques (N·m), û_c (m/s, rad/s), ESO M0·ẑ (N, N·m),
@@ -51,16 +57,17 @@ class PlantLoop:
 
     """
 
-    __slots__ = ('plant', 'period_s', 'log', 'state', 'k', '_command', '_wire', '_rows')
+    __slots__ = ('plant', 'period_s', 'log', 'state', 'k', '_command', '_wire', '_rows',
+                 '_states')
 
     def __init__(self, plant, period_s: float, steps: int, velocity_command: bool = False,
                  torque_wire: Callable[[float, float], tuple[float, float]] | None = None
                  ) -> None:
         self.plant = plant
         self.period_s = float(period_s)
-        log: dict[str, NDArray] = {}
-        for name, cols in STATE_ROWS.items():
-            log[name] = np.zeros((steps, cols))
+        self._states = np.zeros((steps, _pk.OUT_SIZE))
+        log: dict[str, NDArray] = {name: self._states[:, i:i + cols]
+                                   for name, (i, cols) in STATE_ROWS.items()}
         for name, cols in COMMAND_ROWS.items():
             log[name] = np.full((steps, cols), np.nan) if name.startswith('ref_') else \
                 np.zeros((steps, cols))
@@ -70,17 +77,12 @@ class PlantLoop:
         self.k = 0
         self._command = 'cmd_velocity' if velocity_command else 'torque'
         self._wire = torque_wire
-        self._rows = tuple(log[name] for name in (*STATE_ROWS, *COMMAND_ROWS, 'saturated'))
+        self._rows = tuple(log[name] for name in (*COMMAND_ROWS, 'saturated'))
 
     def observe(self):
         """Log the plant state at t_k in row k and return it (a ``PlantState``)."""
-        s, k = self.state, self.k
-        pose, omega, twist, applied, lumped = self._rows[:5]
-        pose[k] = s.pose
-        omega[k] = s.wheel_velocity
-        twist[k] = s.body_twist
-        applied[k] = s.applied_torque
-        lumped[k] = s.lumped_disturbance
+        s = self.state
+        self._states[self.k] = s.values
         return s
 
     def actuate(self, out, ref_pose: NDArray | None = None,
@@ -98,15 +100,15 @@ class PlantLoop:
 
         """
         k = self.k
-        rows = self._rows
+        torque, cmd, est, rp, rv, sat = self._rows
         tau = out.torque
-        rows[5][k] = tau
-        rows[6][k] = out.cmd_velocity
-        rows[7][k] = out.disturbance_estimate
+        torque[k] = tau
+        cmd[k] = out.cmd_velocity
+        est[k] = out.disturbance_estimate
         if ref_pose is not None:
-            rows[8][k] = ref_pose
-            rows[9][k] = ref_velocity
-        rows[10][k] = out.saturated
+            rp[k] = ref_pose
+            rv[k] = ref_velocity
+        sat[k] = out.saturated
         if self._command == 'cmd_velocity':
             command = out.cmd_velocity
         elif self._wire is not None:

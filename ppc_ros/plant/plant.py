@@ -60,6 +60,11 @@ class PlantState:
     slip: NDArray[np.float64]
     saturated: bool
 
+    @property
+    def values(self) -> NDArray[np.float64]:
+        """The read-only buffer every array views: (OUT_SIZE,) in ``plant_kernels.OUT_*`` order."""
+        return self.pose.base
+
 
 def _state_from_buffer(buf: NDArray[np.float64]) -> PlantState:
     buf.setflags(write=False)
