@@ -249,7 +249,7 @@ def draw_tracking_error(fig, data: BagData) -> None:
     """Box plots of x, y (cm) and θ (rad) tracking errors against the tracked reference."""
     err = tracking_errors(data.run_series())
     if err.shape[0] == 0:
-        _missing(fig, 'reference (/reference_trajectory or /reference_pose)')
+        _missing(fig, 'reference (/controller/reference or /reference_trajectory)')
         return
     ax_xy, ax_th = fig.subplots(1, 2, gridspec_kw={'width_ratios': [2, 1]})
     ax_xy.boxplot([100 * err[:, 0], 100 * err[:, 1]], tick_labels=['x', 'y'], showfliers=True)

@@ -5,8 +5,9 @@ rclpy side) with the same value conversions the graph uses: headings through
 ``geometry.quaternion_to_yaw``, wheel rates through ``model.wheel_rates_to_velocity``,
 wrenches through ``model.wrench_to_wheel_torques``, stamps as integer ns.
 
-The tracked reference at each odom stamp t is ``/reference_pose`` (PoseStamped) if the
-controller publishes its sampled reference; otherwise it is rebuilt exactly as the controller
+The tracked reference at each odom stamp t is the ``/controller/reference`` stamped t (the
+sample the controller tracked; NaN at stamps without one: no fresh plan). Bags recorded
+before the controller published it (no such topic) rebuild it exactly as the controller
 holds and samples it (``tracking_supervisor``, the class the controller node and the
 in-process loop both run).
 
@@ -46,13 +47,13 @@ TOPIC_TYPES = {
     '/disturbance': 'geometry_msgs/msg/WrenchStamped',
     '/disturbance_estimate': 'geometry_msgs/msg/WrenchStamped',
     '/reference_trajectory': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
-    '/reference_pose': 'geometry_msgs/msg/PoseStamped',
+    '/controller/reference': 'nav_msgs/msg/Odometry',
     '/obstacles': 'sensor_msgs/msg/PointCloud2',
     '/goal_pose': 'geometry_msgs/msg/PoseStamped',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 METRIC_TOPICS = (
-    '/odom', '/joint_states', '/reference_trajectory', '/reference_pose', '/obstacles',
+    '/odom', '/joint_states', '/reference_trajectory', '/controller/reference', '/obstacles',
     '/goal_pose', '/diagnostics',
 )
 WHEEL_JOINTS = ('right_wheel_joint', 'left_wheel_joint')
@@ -105,7 +106,9 @@ class BagData:
     """Every series the plots, exports and metrics use (sim time s, SI units).
 
     Filled once by :func:`load_bag_data`, then read only: :meth:`reference_at` keeps the
-    references it sampled on ``odom_t`` and ``wheel_t``.
+    references it looked up on ``odom_t`` and ``wheel_t``. ``reference_t`` (s),
+    ``reference_pose`` (K, 3) and ``reference_velocity`` (K, 2): ``/controller/reference``,
+    one per stamp.
     """
 
     path: Path
@@ -126,8 +129,9 @@ class BagData:
     dist_est_t: NDArray = field(default_factory=lambda: np.zeros(0))
     dist_est: NDArray = field(default_factory=lambda: np.zeros((0, 2)))
     plans: list[Plan] = field(default_factory=list)
-    ref_pose_t: NDArray = field(default_factory=lambda: np.zeros(0))
-    ref_pose_msgs: NDArray = field(default_factory=lambda: np.zeros((0, 3)))
+    reference_t: NDArray = field(default_factory=lambda: np.zeros(0))
+    reference_pose: NDArray = field(default_factory=lambda: np.zeros((0, 3)))
+    reference_velocity: NDArray = field(default_factory=lambda: np.zeros((0, 2)))
     obstacle_t: NDArray = field(default_factory=lambda: np.zeros(0))
     obstacles: NDArray = field(default_factory=lambda: np.zeros((0, 0, 5)))
     obstacle_ids: NDArray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
@@ -140,16 +144,19 @@ class BagData:
     def reference_at(self, t: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
         """(K, 3) reference pose and (K, 2) reference Ω tracked at times ``t`` (NaN if none).
 
-        The module docstring's rules: the held plan sampled like the controller, NaN where
-        the controller tracked no plan (after ``last_command_t``, the last /wheel_torque
-        stamp, when the bag has one).
+        The module docstring's rules: the recorded sample of each stamp; without the topic,
+        the held plan sampled like the controller, NaN where the controller tracked no plan
+        (after ``last_command_t``, the last /wheel_torque stamp, when the bag has one).
         """
         # the figures ask several times for the odom and wheel time bases: sampled once
         key = next((name for name in ('odom_t', 'wheel_t') if t is getattr(self, name)), None)
         if key is None or key not in self._reference_cache:
             t = np.asarray(t, dtype=float)
-            pose, omega = sample_reference(self.plans, t)
-            if self.last_command_t is not None:
+            if self.reference_t.shape[0]:
+                pose, omega = self._recorded_reference(t)
+            else:
+                pose, omega = sample_reference(self.plans, t)
+            if self.last_command_t is not None and not self.reference_t.shape[0]:
                 after = t > self.last_command_t
                 pose[after] = np.nan
                 omega[after] = np.nan
@@ -159,13 +166,21 @@ class BagData:
         pose, omega = self._reference_cache[key]
         return pose.copy(), omega.copy()
 
+    def _recorded_reference(self, t: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+        """``/controller/reference`` at the stamps ``t`` (s, matched in integer ns); NaN: none."""
+        pose = np.full((t.shape[0], 3), np.nan)
+        omega = np.full((t.shape[0], 2), np.nan)
+        have = np.rint(self.reference_t * _NS).astype(np.int64)
+        want = np.rint(t * _NS).astype(np.int64)
+        idx = np.minimum(np.searchsorted(have, want), have.shape[0] - 1)
+        hit = have[idx] == want
+        pose[hit] = self.reference_pose[idx[hit]]
+        omega[hit] = self.reference_velocity[idx[hit]]
+        return pose, omega
+
     def run_series(self, robot_radius: float | None = None) -> RunSeries:
         """The metrics' input built from this recording."""
-        if self.ref_pose_t.shape[0]:
-            idx = np.searchsorted(self.ref_pose_t, self.odom_t, side='right') - 1
-            ref = np.where((idx >= 0)[:, None], self.ref_pose_msgs[np.maximum(idx, 0)], np.nan)
-        else:
-            ref, _ = self.reference_at(self.odom_t)
+        ref, _ = self.reference_at(self.odom_t)
         if robot_radius is None:
             robot_radius = float(self.custom.get('ppc_ros.robot_radius', DEFAULT_ROBOT_RADIUS))
         wall = None
@@ -319,13 +334,13 @@ def load_bag_data(
     data = BagData(path=summary.path, custom=dict(summary.custom_data))
     odom_log = []
     cv_log, cv = [], []
-    rp_t, rp = [], []
     ob_t, ob, ob_id = [], [], []
     s_t, s_v = [], []
     bad: dict[str, int] = {}
     deserialize = jazzy_typestore().deserialize_cdr
     batched: dict[str, list] = {t: [] for t in ('/odom', '/joint_states', '/wheel_torque',
-                                                '/disturbance', '/disturbance_estimate')}
+                                                '/disturbance', '/disturbance_estimate',
+                                                '/controller/reference')}
     for topic, raw, log_ns in read_messages(summary.path, topics=list(present), raw=True):
         try:
             if topic in batched:
@@ -348,11 +363,7 @@ def load_bag_data(
                             s_v.append(val)
             else:
                 msg = deserialize(raw, present[topic])
-                if topic == '/reference_pose':
-                    rp_t.append(_ns(msg.header.stamp))
-                    p = msg.pose
-                    rp.append((p.position.x, p.position.y, _yaw(p.orientation)))
-                elif topic == '/obstacles':
+                if topic == '/obstacles':
                     arr, ids = parse_pointcloud(msg)
                     ob_t.append(_ns(msg.header.stamp))
                     ob.append(arr)
@@ -377,8 +388,6 @@ def load_bag_data(
         data.cmd_vel_t = data.odom_t[idx[keep]]
         data.cmd_vel = _stack(cv, 2)[keep]
     data.plans.sort(key=lambda p: p.t)
-    data.ref_pose_t = np.asarray(rp_t, dtype=np.int64) * sec
-    data.ref_pose_msgs = _stack(rp, 3)
     if ob:
         m = max(a.shape[0] for a in ob)
         data.obstacles = np.full((len(ob), m, 5), np.nan)
@@ -489,6 +498,13 @@ def _batched_series(data: BagData, raws: dict[str, list], odom_log: np.ndarray,
         t, (w,), _ = cdr.batch(raws['/wheel_torque'], cdr.wrench_stamped)
         data.torque_cmd_t = t * sec
         data.torque_cmd = np.column_stack(wrench_to_wheel_torques(params, w[:, 0], w[:, 5]))
+    if raws['/controller/reference']:
+        t, (p, tw), _ = cdr.batch(raws['/controller/reference'], cdr.odometry)
+        order = _last_per_stamp(t)
+        data.reference_t = t[order] * sec
+        yaw = [quaternion_to_yaw(*q) for q in p[order, 3:7].tolist()]
+        data.reference_pose = np.column_stack([p[order, 0], p[order, 1], yaw])
+        data.reference_velocity = tw[order][:, [0, 5]]
     for topic, attr in (('/disturbance', 'dist'), ('/disturbance_estimate', 'dist_est')):
         if raws[topic]:
             t, (w,), _ = cdr.batch(raws[topic], cdr.wrench_stamped)

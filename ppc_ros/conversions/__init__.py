@@ -1,6 +1,6 @@
 """Message ↔ array conversion: the only package that knows both ROS messages and arrays.
 
-One module per message family (``time``, ``state``, ``wrench``, ``obstacles``,
+One module per message family (``time``, ``state``, ``reference``, ``wrench``, ``obstacles``,
 ``trajectory``, ``global_plan``, ``diagnostics``), ``live`` (the live view's topics), and
 the ROS-free ones ``ppc_ros.bags`` reads recorded messages with: ``cdr`` (the one CDR reader,
 both byte orders) and ``typestore`` (Jazzy's message definitions); ``ros_types`` imports

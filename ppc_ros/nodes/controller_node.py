@@ -5,11 +5,12 @@ wheel rates → Ω, the encoder-derived velocity, which slip makes differ from t
 motion) and ``/reference_trajectory`` (trajectory_msgs/MultiDOFJointTrajectory, raw: decoded
 with the NumPy CDR codec). Publishes ``/wheel_torque`` (geometry_msgs/WrenchStamped, body
 F and T of the saturated wheel torques), ``/cmd_vel`` (geometry_msgs/Twist, û_c),
-``/disturbance_estimate`` (geometry_msgs/WrenchStamped, M0·ẑ) and ``/diagnostics``.
-``/cmd_vel`` and ``/disturbance_estimate`` feed viewers and bags only: with
-``cmd_vel_divider`` / ``disturbance_estimate_divider`` = n they go out only for stamps t_k
-with k mod n = 0 (default 1: every step); ``/wheel_torque`` always goes out every step.
-``output: cmd_vel`` (a velocity base) runs the EPKC alone and publishes only the Twist.
+``/disturbance_estimate`` (geometry_msgs/WrenchStamped, M0·ẑ), ``/controller/reference``
+(nav_msgs/Odometry: the sample Xr, Ω_r tracked, on steps tracking a fresh plan) and
+``/diagnostics``. ``/cmd_vel`` and ``/disturbance_estimate`` feed viewers and bags only:
+with ``cmd_vel_divider`` / ``disturbance_estimate_divider`` = n they go out only for stamps
+t_k with k mod n = 0 (default 1); ``/wheel_torque`` always goes out every step.
+``output: cmd_vel`` (a velocity base) runs the EPKC alone: no torque topics.
 
 Details: docs/reference.md, "Code notes".
 """
@@ -36,6 +37,7 @@ from ppc_ros.control import ControllerSettings, TrackingController
 from ppc_ros.control.settings import OUTPUTS
 from ppc_ros.control.settings import PARAMETER_RANGES as _CONTROLLER_RANGES
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
+from ppc_ros.conversions.reference import reference_cdr
 from ppc_ros.conversions.state import (
     joint_state_cdr_to_wheel_velocity,
     odometry_cdr_to_arrays,
@@ -65,9 +67,9 @@ from ppc_ros.tracking_supervisor import (
 NAME = 'controller'
 SUMMARY = (
     'Tracking controller (EPKC + dynamic controller + ESO): /odom, /joint_states and '
-    '/reference_trajectory in, /wheel_torque, /cmd_vel, /disturbance_estimate and '
-    '/diagnostics out, once per plant step (output cmd_vel: the EPKC command on /cmd_vel '
-    'only, for a velocity-controlled base).'
+    '/reference_trajectory in, /wheel_torque, /cmd_vel, /disturbance_estimate, '
+    '/controller/reference and /diagnostics out, once per plant step (output cmd_vel: the '
+    'EPKC command on /cmd_vel, no torque topics, for a velocity-controlled base).'
 )
 
 STATE_INPUTS = ('odom_joint_states', 'plant_state', 'odom')
@@ -196,6 +198,7 @@ class ControllerNode(ManagedNode):
             self._dist_pub = self.managed_publisher(WrenchStamped, 'disturbance_estimate',
                                                    reliable)
         self._diag_pub = self.managed_publisher(DiagnosticArray, 'diagnostics', reliable)
+        self._tracked_pub = self.managed_publisher(Odometry, '~/reference', reliable)
         self._ref_topic = self.resolve_topic_name('reference_trajectory')
         # raw subscriptions + the struct CDR codecs: no message objects on the per-step path
         if v['state_input'] == 'plant_state':
@@ -444,6 +447,9 @@ class ControllerNode(ManagedNode):
             if k % self._values['disturbance_estimate_divider'] == 0:
                 self._dist_pub.publish(body_wrench_cdr(t_ns, out.disturbance_estimate,
                                                        self._frame))
+        if out.watchdog == TRACKING:  # after the command: nothing in the loop waits for it
+            self._tracked_pub.publish(reference_cdr(t_ns, out.ref_pose, out.ref_velocity,
+                                                    self._frame))
         changed = out.watchdog != self._watchdog
         if not changed and (t_ns - self._last_diag) * 1e-9 < self._values['diagnostics_period']:
             return

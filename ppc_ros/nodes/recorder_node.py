@@ -44,7 +44,7 @@ NODE_NAME = 'recorder'
 DRAIN_PERIOD_S = 0.01
 """Steady-clock period (s) of taking the messages waiting in the middleware."""
 
-# SPEC §5 topics and their types (plus /reference_pose, the controller's sampled reference).
+# SPEC §5 topics and their types (plus /controller/reference, the reference sample tracked).
 GRAPH_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/odom': 'nav_msgs/msg/Odometry',
@@ -54,7 +54,7 @@ GRAPH_TOPICS = {
     '/obstacles': 'sensor_msgs/msg/PointCloud2',
     '/obstacle_markers': 'visualization_msgs/msg/MarkerArray',
     '/reference_trajectory': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
-    '/reference_pose': 'geometry_msgs/msg/PoseStamped',
+    '/controller/reference': 'nav_msgs/msg/Odometry',
     '/plan': 'nav_msgs/msg/Path',
     '/cmd_vel': 'geometry_msgs/msg/Twist',
     '/wheel_torque': 'geometry_msgs/msg/WrenchStamped',

@@ -74,6 +74,7 @@ BEFORE_PLANT: dict[str, tuple[int, int]] = {
     '/obstacles': (1, 2),  # obstacles -> planner, recorder
     '/reference_trajectory': (1, 2),  # planner -> controller, recorder
     '/wheel_torque': (1, 1),  # controller -> recorder (the plant comes next)
+    '/controller/reference': (1, 1),  # controller -> recorder
     '/goal_pose': (0, 2),  # (us) -> planner, recorder
 }
 # After the plant started: its publishers and its command subscription.

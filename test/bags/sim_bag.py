@@ -7,6 +7,9 @@ the same step, and serialised with ``rclpy.serialization`` (no DDS):
 * ``/joint_states`` (plant, every step): ``joint_state_msg(t_k, Ω_k, τ_applied,k, true params)``;
 * ``/wheel_torque`` (controller, every step it ran, k = 0…K−2):
   ``wheel_torque_msg(t_k, τ_cmd,k, nominal params)``;
+* ``/controller/reference`` (controller, every step that tracked a fresh plan, i.e. a row of
+  ``ref_pose`` that is not NaN): ``reference_cdr(t_k, Xr_k, Ω_r,k)``; left out with
+  ``reference=False`` (a bag recorded before the controller published it);
 * ``/reference_trajectory`` (planner, every planning tick with a plan):
   ``plan_to_trajectory_cdr(t_ns, plan)``, and the planner's ``/diagnostics`` with
   ``solve_time_ms`` (``solver_status: not run`` when nothing was solved);
@@ -25,16 +28,19 @@ import numpy as np
 from ppc_ros.bags.writer import BagWriter, default_qos
 
 
-def record_sim(result, components, path: Path, repeat_first: int = 0) -> Path:
+def record_sim(result, components, path: Path, repeat_first: int = 0, reference: bool = True,
+               plans: bool = True) -> Path:
     """Write ``result`` (a ``SimResult``) of ``components`` (``sim.build``) to bag ``path``.
 
     ``repeat_first``: extra copies of the t_0 ``/odom`` and ``/joint_states`` (a lockstep
-    graph's plant re-publishes t_0 until every node is up).
+    graph's plant re-publishes t_0 until every node is up). ``reference`` / ``plans``: write
+    ``/controller/reference`` / ``/reference_trajectory`` (and the planner's diagnostics).
     """
     from rclpy.serialization import serialize_message
 
     from ppc_ros.conversions.diagnostics import diagnostic_array
     from ppc_ros.conversions.obstacles import obstacles_to_pointcloud
+    from ppc_ros.conversions.reference import reference_cdr
     from ppc_ros.conversions.state import joint_state_msg, odometry_msg
     from ppc_ros.conversions.trajectory import goal_msg, plan_to_trajectory_cdr
     from ppc_ros.conversions.wrench import wheel_torque_msg
@@ -52,7 +58,7 @@ def record_sim(result, components, path: Path, repeat_first: int = 0) -> Path:
         'ppc_ros.log_clock': 'sim',
     }
     ids = obstacle_ids(components.obstacles)
-    plans = {d.t_ns: d for d in result.plans}
+    decisions = {d.t_ns: d for d in result.plans} if plans else {}
     types = {
         '/odom': 'nav_msgs/msg/Odometry',
         '/joint_states': 'sensor_msgs/msg/JointState',
@@ -62,6 +68,8 @@ def record_sim(result, components, path: Path, repeat_first: int = 0) -> Path:
         '/goal_pose': 'geometry_msgs/msg/PoseStamped',
         '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     }
+    if reference:
+        types['/controller/reference'] = 'nav_msgs/msg/Odometry'
     with BagWriter(path, custom_data=custom) as bag:
         for topic, msgtype in types.items():
             bag.add_topic(topic, msgtype, [default_qos()])
@@ -72,7 +80,7 @@ def record_sim(result, components, path: Path, repeat_first: int = 0) -> Path:
             if k % opts.obstacle_every == 0:
                 cloud = obstacles_to_pointcloud(t_ns, a['obstacles'][k], ids)
                 bag.write('/obstacles', serialize_message(cloud), t_ns)
-            d = plans.get(t_ns)
+            d = decisions.get(t_ns)
             if d is not None and d.plan is not None:
                 bag.write('/reference_trajectory', plan_to_trajectory_cdr(t_ns, d.plan), t_ns)
                 solved = d.solved
@@ -92,4 +100,7 @@ def record_sim(result, components, path: Path, repeat_first: int = 0) -> Path:
             if k < k_end - 1:  # the loop ends at t_K before the controller runs
                 wt = wheel_torque_msg(t_ns, np.asarray(a['torque_cmd'][k]), components.nominal)
                 bag.write('/wheel_torque', serialize_message(wt), t_ns)
+                if reference and not np.isnan(a['ref_pose'][k]).any():
+                    bag.write('/controller/reference',
+                              reference_cdr(t_ns, a['ref_pose'][k], a['ref_velocity'][k]), t_ns)
     return path

@@ -103,6 +103,18 @@ def test_lockstep_graph_equals_the_in_process_loop(tmp_path):
     kt_keep = kt < sim.steps
     np.testing.assert_allclose(data.torque_cmd[kt_keep], sim.arrays['torque_cmd'][kt[kt_keep]],
                                rtol=0, atol=1e-12)
+    # /controller/reference: the reference the loop tracked, at the same steps, same values
+    kr = np.rint(data.reference_t * 100).astype(int)
+    in_sim = kr < sim.steps
+    sim_ref = sim.arrays['ref_pose']
+    tracked = np.flatnonzero(~np.isnan(sim_ref[:, 0]))
+    common = tracked[tracked <= kr.max()]
+    assert common.shape[0] >= 0.9 * tracked.shape[0]
+    assert np.array_equal(kr[in_sim], common)
+    graph_ref = data.reference_pose[in_sim]
+    assert np.array_equal(graph_ref[:, :2], sim_ref[common, :2])
+    assert np.abs(graph_ref[:, 2] - sim_ref[common, 2]).max() <= 1e-12
+    assert np.array_equal(data.reference_velocity[in_sim], sim.arrays['ref_velocity'][common])
     # the summary from the bag is the in-process summary (up to timing keys)
     for key in ('reached_goal', 'collision', 'time_to_goal_s', 'sim_time_s'):
         assert summary[key] == sim.summary[key], key

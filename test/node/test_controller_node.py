@@ -15,12 +15,14 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, WrenchStamped
 from harness import NodeProcess, RosTestNode
 from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from ppc_ros.control import ControllerSettings, TrackingController
 from ppc_ros.conversions.diagnostics import parse_diagnostics
+from ppc_ros.conversions.reference import reference_cdr_to_arrays
 from ppc_ros.conversions.state import (
     joint_state_msg,
     joint_state_to_wheel_velocity,
@@ -65,12 +67,14 @@ def make_test_node(name):
     tn.collect('/cmd_vel', Twist)
     tn.collect('/disturbance_estimate', WrenchStamped)
     tn.collect('/diagnostics', DiagnosticArray)
+    tn.collect('/controller/reference', Odometry)
     return tn
 
 
 def wait_ready(tn, proc, inputs=('/odom', '/joint_states')):
     tn.wait_for_node(proc, [*inputs, '/reference_trajectory'],
-                     ['/wheel_torque', '/cmd_vel', '/disturbance_estimate', '/diagnostics'])
+                     ['/wheel_torque', '/cmd_vel', '/disturbance_estimate', '/diagnostics',
+                      '/controller/reference'])
 
 
 def diag_values(tn):
@@ -87,6 +91,7 @@ class Loop:
         self.k = 0
         self.expected = TrackingSupervisor(TrackingController(SETTINGS, PARAMS))
         self.want = {}  # stamp -> expected WrenchStamped
+        self.tracked = {}  # stamp -> the reference sample the supervisor tracked (fresh plan)
         self.last_pose = None
 
     def state(self, k):
@@ -126,6 +131,8 @@ class Loop:
                     w = joint_state_to_wheel_velocity(js, PARAMS)[1]
                 out = self.expected.step(t_ns * 1e-9, self.last_pose, w)
                 self.want[t_ns] = (wheel_torque_msg(t_ns, out.torque, PARAMS), out.watchdog)
+                if out.watchdog == 'tracking':
+                    self.tracked[t_ns] = (out.ref_pose, out.ref_velocity)
                 if wait:  # paced by the node: no wall-time assumption about its latency
                     self.tn.wait_until(lambda t=t_ns: t in self.stamps(), 10.0, f'cmd {t_ns}')
             self.tn.spin_for(wall)
@@ -182,6 +189,19 @@ def test_one_command_per_state_stamp_equal_to_the_in_process_supervisor(realtime
     assert {loop.want[k * TS][1] for k in range(50, 80)} == {'tracking'}
     assert {loop.want[k * TS][1] for k in range(81, 240)} == {'following_stale'}
     assert {loop.want[k * TS][1] for k in range(241, 250)} == {'reference_stale'}
+    # /controller/reference: the sample tracked, on exactly the steps tracking a fresh plan
+    refs = by_stamp(tn.received['/controller/reference'])
+    assert len(tn.received['/controller/reference']) == len(refs)  # one per stamp
+    assert sorted(refs) == sorted(loop.tracked) and len(refs) >= 30
+    for t_ns, msg in refs.items():
+        raw = serialize_message(msg)
+        t, pose, omega = reference_cdr_to_arrays(raw)
+        want_pose, want_omega = loop.tracked[t_ns]
+        assert t == t_ns and msg.header.frame_id == 'odom'
+        assert msg.child_frame_id == 'base_link'
+        assert pose[:2].tolist() == want_pose[:2].tolist()  # float64 on the wire: exact
+        assert abs(pose[2] - want_pose[2]) <= 1e-12  # one quaternion rounding
+        assert omega.tolist() == want_omega.tolist()
     watchdogs = [v['watchdog'] for v in diag_values(tn)]
     assert watchdogs[0] == 'no_reference' and 'tracking' in watchdogs
     assert 'following_stale' in watchdogs and watchdogs[-1] == 'reference_stale'

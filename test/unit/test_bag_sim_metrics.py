@@ -3,7 +3,8 @@
 The in-process run (``ppc_ros.sim.simulate``) is written as the bag the graph's recorder
 writes (``test/bags/sim_bag.py``: every message from the function its node publishes it
 with); the bag side must then recover the reference the controller tracked at every step
-and the SPEC §6 summary of the loop, to 1e-9 m.
+(from ``/controller/reference``, or re-sampled from the plans in a bag without it) and the
+SPEC §6 summary of the loop, to 1e-9 m.
 """
 
 from __future__ import annotations
@@ -43,12 +44,17 @@ def run(tmp_path_factory):
     rec = _sim_bag_module().record_sim
     bag = rec(result, components, root / 'run')
     graph_like = rec(result, components, root / 'graph_like', repeat_first=14)
-    return result, bag, graph_like
+    old = rec(result, components, root / 'old', reference=False)
+    no_plans = rec(result, components, root / 'no_plans', plans=False)
+    return result, bag, graph_like, old, no_plans
 
 
-def test_bag_reference_is_the_reference_the_controller_tracked(run):
-    result, bag, _ = run
+@pytest.mark.parametrize('which', ['recorded', 'resampled'])
+def test_bag_reference_is_the_reference_the_controller_tracked(run, which):
+    result, bag, _, old, _ = run
+    bag = bag if which == 'recorded' else old
     data = load_bag_data(bag, topics=METRIC_TOPICS)
+    assert (data.reference_t.shape[0] > 0) == (which == 'recorded')
     ref, _ = data.reference_at(data.odom_t)
     sim_ref = result.arrays['ref_pose']
     assert ref.shape == sim_ref.shape
@@ -59,16 +65,21 @@ def test_bag_reference_is_the_reference_the_controller_tracked(run):
     ok = ~np.isnan(sim_ref)
     assert ok.sum() == 3 * (sim_ref.shape[0] - 1)
     assert np.abs(ref[ok] - sim_ref[ok]).max() <= 1e-12
+    # Ω_r too (export's v_ref, ω_ref columns)
+    _, omega = data.reference_at(data.wheel_t)
+    ok_v = ~np.isnan(result.arrays['ref_velocity'])
+    assert np.array_equal(np.isnan(omega), ~ok_v)
+    assert np.abs(omega[ok_v] - result.arrays['ref_velocity'][ok_v]).max() <= 1e-12
     # every topic loaded (plot, export) or only the metrics' (info): the same reference
     full = load_bag_data(bag)
     assert full.last_command_t == data.last_command_t == result.arrays['t_ns'][-2] * 1e-9
     assert np.array_equal(full.reference_at(full.odom_t)[0], ref, equal_nan=True)
 
 
-@pytest.mark.parametrize('which', ['bag', 'graph_like'])
+@pytest.mark.parametrize('which', ['bag', 'graph_like', 'old'])
 def test_bag_summary_equals_the_in_process_summary(run, which):
-    result, bag, graph_like = run
-    path = bag if which == 'bag' else graph_like
+    result, bag, graph_like, old, _ = run
+    path = {'bag': bag, 'graph_like': graph_like, 'old': old}[which]
     got = info_dict(path)['metrics']
     want = result.summary
     for key in ('rms', 'p95', 'max'):
@@ -86,8 +97,35 @@ def test_bag_summary_equals_the_in_process_summary(run, which):
                                                              rel=1e-12), key
 
 
+def test_tracking_error_comes_from_the_recorded_reference(run, tmp_path):
+    result, _, _, _, no_plans = run
+    # no plan in the bag: nothing to re-sample, the recorded reference alone gives the error
+    data = load_bag_data(no_plans, topics=METRIC_TOPICS)
+    assert data.plans == [] and data.reference_t.shape[0] > 0
+    got = info_dict(no_plans)['metrics']['tracking_error_m']
+    for key in ('rms', 'p95', 'max'):
+        assert got[key] == pytest.approx(result.summary['tracking_error_m'][key], abs=TOL)
+    # and a recorded reference 3 cm off in y moves the error by exactly that (the plans
+    # that are in the bag are not used)
+    from ppc_ros.sim import build
+
+    shifted = dict(result.arrays)
+    shifted['ref_pose'] = result.arrays['ref_pose'] + np.array([0.0, 0.03, 0.0])
+    fake = type(result)(summary=result.summary, series=result.series, arrays=shifted,
+                        steps=result.steps, plans=result.plans)
+    bag = _sim_bag_module().record_sim(fake, build('paper_linear', {'time_limit_s': SECONDS}),
+                                       tmp_path / 'shifted')
+    d = load_bag_data(bag, topics=METRIC_TOPICS)
+    assert d.plans  # the true plans are there ...
+    err = d.run_series().pose[:, 1] - d.run_series().ref_pose[:, 1]
+    want = result.arrays['pose'][:, 1] - shifted['ref_pose'][:, 1]
+    ok = ~np.isnan(want)
+    assert np.abs(err[ok] - want[ok]).max() <= 1e-12  # ... but the recorded reference counts
+    assert np.abs(want[ok]).mean() > 0.02
+
+
 def test_repeated_first_odom_is_kept_once(run):
-    _, bag, graph_like = run
+    _, bag, graph_like, _, _ = run
     a = load_bag_data(bag, topics=METRIC_TOPICS)
     b = load_bag_data(graph_like, topics=METRIC_TOPICS)
     assert np.array_equal(a.odom_t, b.odom_t)

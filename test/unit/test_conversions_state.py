@@ -153,3 +153,22 @@ def _wrench(frame='base_link', **values):
 def test_bad_wheel_torque_messages_are_rejected(msg, match):
     with pytest.raises(InputError, match=match):
         wheel_torques_from_msg(msg, P)
+
+
+def test_controller_reference_is_an_odometry_of_the_sample_and_reads_back():
+    from ppc_ros.conversions.reference import reference_cdr, reference_cdr_to_arrays
+
+    t_ns = 1_234_560_000
+    pose, omega = np.array([1.5, -0.25, 2.9]), np.array([0.4, -0.3])
+    raw = reference_cdr(t_ns, pose, omega)
+    msg = deserialize_message(raw, Odometry)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 234_560_000)
+    assert (msg.header.frame_id, msg.child_frame_id) == ('odom', 'base_link')
+    assert (msg.pose.pose.position.x, msg.pose.pose.position.y) == (1.5, -0.25)
+    assert (msg.twist.twist.linear.x, msg.twist.twist.linear.y,
+            msg.twist.twist.angular.z) == (0.4, 0.0, -0.3)
+    t, p, w = reference_cdr_to_arrays(raw)
+    assert t == t_ns and p[:2].tolist() == [1.5, -0.25] and w.tolist() == [0.4, -0.3]
+    assert p[2] == quaternion_to_yaw(*yaw_to_quaternion(2.9))
+    with pytest.raises(InputError, match='child_frame_id'):
+        reference_cdr_to_arrays(reference_cdr(t_ns, pose, omega, child_frame_id='base'))

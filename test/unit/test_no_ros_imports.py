@@ -26,8 +26,8 @@ ROS_FACING = (
     'ppc_ros.tools.lifecycle_manager',
     'ppc_ros.conversions.diagnostics', 'ppc_ros.conversions.global_plan',
     'ppc_ros.conversions.live', 'ppc_ros.conversions.obstacles', 'ppc_ros.conversions.ros_types',
-    'ppc_ros.conversions.state', 'ppc_ros.conversions.time', 'ppc_ros.conversions.trajectory',
-    'ppc_ros.conversions.wrench',
+    'ppc_ros.conversions.reference', 'ppc_ros.conversions.state', 'ppc_ros.conversions.time',
+    'ppc_ros.conversions.trajectory', 'ppc_ros.conversions.wrench',
 )
 # ROS-facing without a static import of ROS: what they load is named at run time
 RUNTIME_ROS = {'ppc_ros.conversions.ros_types': 'imports rclpy message classes by type name'}
