@@ -108,7 +108,7 @@ class SupervisorSettings:
                               f'got {self.follow_stale_plan!r}')
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class TrackingStep:
     """One control step's result.
 

@@ -27,7 +27,7 @@ __all__ = ['ControlOutput', 'TrackingController']
 _F64 = np.float64
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class ControlOutput:
     """Result of one control period (arrays are fresh copies, safe to keep).
 
