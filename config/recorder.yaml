@@ -13,7 +13,7 @@ recorder:
       - /obstacles
       - /obstacle_markers
       - /reference_trajectory
-      - /reference_pose
+      - /controller/reference
       - /plan
       - /cmd_vel
       - /wheel_torque
