@@ -13,13 +13,15 @@ import pytest
 from ppc_ros.tools.procs import claim_domain_id
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-# The run's domain id is claimed with the same host-wide lock files ppc-graph uses, so the
-# graphs the tests start (which claim their own free id) and concurrent test runs never
-# share it. PPC_TEST_DOMAIN_ID pins it.
-_pinned = os.environ.get('PPC_TEST_DOMAIN_ID')
+# Each test process (the pytest-xdist controller and every worker) claims its own domain id
+# with the same host-wide lock files ppc-graph uses, so the graphs the tests start (which
+# claim their own free id), the workers of one run and concurrent test runs never share one.
+# PPC_TEST_DOMAIN_ID pins it in a run without workers (`-n 0`); workers ignore it, since
+# they would all share the pinned id. Nothing here is written back to PPC_TEST_DOMAIN_ID:
+# the workers inherit this process's environment.
+_pinned = None if os.environ.get('PYTEST_XDIST_WORKER') else os.environ.get('PPC_TEST_DOMAIN_ID')
 _DOMAIN = claim_domain_id(int(_pinned) if _pinned else None,
                           rng=random.Random(os.getpid()))
-os.environ['PPC_TEST_DOMAIN_ID'] = str(_DOMAIN.domain_id)
 os.environ['ROS_DOMAIN_ID'] = str(_DOMAIN.domain_id)
 _LOG_DIR = tempfile.mkdtemp(prefix='ppc_ros_test_log_')
 os.environ['ROS_LOG_DIR'] = _LOG_DIR

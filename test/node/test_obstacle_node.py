@@ -126,11 +126,7 @@ def test_sim_time_publishes_states_at_period_multiples(ros_env, probe):
         assert not probe.clouds
         probe.publish_raw_clock(-1, 0)  # malformed: negative time, logged and ignored
         # t = 3 ms lies in multiple 0: the state at exactly t = 0 is published
-        deadline = time.monotonic() + 10
-        while not probe.clouds and time.monotonic() < deadline:
-            probe.publish_clock(3_000_000)
-            time.sleep(0.1)
-        probe.wait_for(lambda: probe.clouds, 1.0, 'first /obstacles')
+        _clock_until(probe, lambda: probe.clouds, 60, 'first /obstacles', t_ns=3_000_000)
         # steps of 10 ms (the plant's Ts) up to 2 s: multiples 50 ms .. 2 s
         for k in range(1, 201):
             probe.publish_clock(k * 10_000_000)
