@@ -31,6 +31,7 @@ LAYERS = (
         'ppc_ros.errors', 'ppc_ros.geometry', 'ppc_ros.resources', 'ppc_ros.model',
         'ppc_ros.plant', 'ppc_ros.obstacles', 'ppc_ros.planning', 'ppc_ros.control',
         'ppc_ros.global_planning', 'ppc_ros.metrics', 'ppc_ros.params_yaml', 'ppc_ros.str_enum',
+        'ppc_ros.settings',
     ), ()),
     Layer('supervisors', ('ppc_ros.planning_supervisor', 'ppc_ros.tracking_supervisor'),
           ('core',)),
