@@ -13,6 +13,7 @@ planner:
     reanchor_distance: 0.1        # m: plan from the last plan at the tick while odom is this close
     reanchor_heading: 0.3         # rad: ... and this close in heading; else plan from odometry
     solver_reset_after: 5         # consecutive unconverged plans -> next plan starts cold
+    obstacle_history: 16          # /obstacles messages kept to pick the latest stamped <= t_k
     obstacle_period: 0.1          # s (sim): lockstep waits for the /obstacles of the tick
     obstacle_wait_timeout: 2.0    # s (wall): bound of that wait
     odom_poll_period: 0.0005      # s (wall): lockstep, how often the tick's /odom is looked for

@@ -18,12 +18,12 @@ Details: docs/model.md, "Code notes".
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ppc_ros.errors import ConfigError
+from ppc_ros.settings import check, setting
 
 __all__ = [
     'VehicleParams',
@@ -46,45 +46,31 @@ __all__ = [
 class VehicleParams:
     """Physical parameters of the UGV (paper §IV values as defaults; SI units).
 
-    Construction raises ``ConfigError`` naming the field for a non-number, a non-finite
-    value, d < 0 or any other value ≤ 0.
-
-    Attributes:
-        b: half track width, axle midpoint to wheel contact (m).
-        r: wheel radius (m).
-        d: distance the centre of mass lies ahead of the driven axle (m).
-        m: body mass without the wheels (kg).
-        m_w: mass of one wheel (kg).
-        J_c: body yaw inertia about its centre of mass (kg·m²).
-        J: spin inertia of one wheel about its axle (kg·m²).
-        J_m: inertia of one wheel about the vertical axis (kg·m²).
-        tau_max: per-wheel torque saturation |τ| ≤ tau_max (N·m).
-
+    Each field is declared once below (the plant node's ``vehicle.*`` and ``tau_max``
+    parameters are generated from it); construction raises ``ConfigError`` naming the field.
     """
 
-    b: float = 0.76
-    r: float = 0.29
-    d: float = 0.59
-    m: float = 49.0
-    m_w: float = 1.9
-    J_c: float = 14.0
-    J: float = 0.008
-    J_m: float = 0.0034
-    tau_max: float = 10.0
+    b: float = setting(0.76, 'half track width, axle midpoint to wheel contact', unit='m',
+                       low=0.0, high=1e6, low_open=True, runtime=False)
+    r: float = setting(0.29, 'wheel radius', unit='m', low=0.0, high=1e6, low_open=True,
+                       runtime=False)
+    d: float = setting(0.59, 'distance the body centre of mass lies ahead of the driven axle',
+                       unit='m', low=0.0, high=1e6, runtime=False)
+    m: float = setting(49.0, 'body mass without the wheels', unit='kg', low=0.0, high=1e6,
+                       low_open=True, runtime=False)
+    m_w: float = setting(1.9, 'mass of one wheel', unit='kg', low=0.0, high=1e6, low_open=True,
+                         runtime=False)
+    J_c: float = setting(14.0, 'body yaw inertia about its centre of mass', unit='kg*m^2',
+                         low=0.0, high=1e6, low_open=True, runtime=False)
+    J: float = setting(0.008, 'spin inertia of one wheel about its axle', unit='kg*m^2',
+                       low=0.0, high=1e6, low_open=True, runtime=False)
+    J_m: float = setting(0.0034, 'inertia of one wheel about the vertical axis', unit='kg*m^2',
+                         low=0.0, high=1e6, low_open=True, runtime=False)
+    tau_max: float = setting(10.0, 'per-wheel torque saturation |tau| <= tau_max', unit='N*m',
+                             low=0.0, high=1e6, low_open=True, runtime=False)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f'VehicleParams.{f.name}: expected a number, got {value!r}')
-            if not math.isfinite(value):
-                raise ConfigError(f'VehicleParams.{f.name}: must be finite, got {value!r}')
-            if f.name == 'd':
-                if value < 0.0:
-                    raise ConfigError(f'VehicleParams.d: must be >= 0 m, got {value!r}')
-            elif value <= 0.0:
-                raise ConfigError(f'VehicleParams.{f.name}: must be > 0, got {value!r}')
-            object.__setattr__(self, f.name, float(value))
+        check(self)
 
     @property
     def translating_mass(self) -> float:

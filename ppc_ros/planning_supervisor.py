@@ -22,9 +22,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.control.reference import ReferenceTrajectory
-from ppc_ros.errors import ConfigError, InputError
+from ppc_ros.errors import InputError
 from ppc_ros.geometry import ns_to_seconds, wrap_angle
 from ppc_ros.planning import PlanStatus, braking_plan
+from ppc_ros.settings import build, check, setting
 
 # Reasons (diagnostics ``fallback_reason``); '' = the NMPC plan was used.
 NO_ODOMETRY = 'no odometry'
@@ -41,59 +42,31 @@ _TURN_RATE_MAX_GAP_S = 0.5
 _TURN_RATE_MAX = 2.0
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
 @dataclass(frozen=True)
 class PlanningPolicy:
     """When the planner supervisor distrusts its inputs or the solver.
 
-    Attributes:
-        odom_timeout_s: odometry older than this at the planning time is stale (s, sim time).
-        max_violation: constraint violation of a published plan above which the decision
-            carries a warning (m for clearance / workspace, the planner's units).
-        obstacle_history: obstacle messages kept to pick "latest with stamp ≤ t_k" (count).
-        reanchor_distance: odometry position farther than this from the last published plan
-            at t_k makes the plan start from odometry instead of that plan (m; 0 = always
-            from odometry).
-        reanchor_heading: the same for the heading (rad; 0 = always from odometry).
-        solver_reset_after: consecutive unconverged plans after which the next plan starts
-            cold (count; 0 = never).
-
+    Field names are the planner node's parameter names (and the scenario's ``planning`` keys);
+    each is declared once below (docs/reference.md shows the generated table).
     """
 
-    odom_timeout_s: float = 0.2
-    max_violation: float = 0.05
-    obstacle_history: int = 16
-    reanchor_distance: float = 0.1
-    reanchor_heading: float = 0.3
-    solver_reset_after: int = 5
+    odom_timeout: float = setting(0.2, 'odometry older than this at the planning time is '
+                                  'stale: brake (sim time)', unit='s', low=1e-3, high=10.0)
+    max_violation: float = setting(0.05, 'a published plan violating its constraints by more '
+                                   'gets a warning in /diagnostics', unit='m', low=0.0,
+                                   high=10.0)
+    obstacle_history: int = setting(16, 'obstacle messages kept to pick the latest with stamp '
+                                    '<= t_k', low=1, high=1000, runtime=False)
+    reanchor_distance: float = setting(0.1, 'plan from the last plan while odometry is within '
+                                       'this of it, else from odometry (0: always odometry)',
+                                       unit='m', low=0.0, high=10.0)
+    reanchor_heading: float = setting(0.3, 'the same for the heading', unit='rad', low=0.0,
+                                      high=3.2)
+    solver_reset_after: int = setting(5, 'consecutive unconverged plans after which the next '
+                                      'plan starts cold (0: never)', low=0, high=1000)
 
     def __post_init__(self) -> None:
-        # (name, lowest value, lowest excluded): numbers become float, counts int
-        for name, low, strict in (('odom_timeout_s', 0.0, True), ('max_violation', 0.0, False),
-                                  ('reanchor_distance', 0.0, False),
-                                  ('reanchor_heading', 0.0, False)):
-            value = getattr(self, name)
-            if not (_is_number(value) and math.isfinite(value)
-                    and (value > low if strict else value >= low)):
-                raise ConfigError(f'PlanningPolicy.{name}: must be a finite number '
-                                  f'{">" if strict else ">="} {low}, got {value!r}')
-            object.__setattr__(self, name, float(value))
-        for name, low in (('solver_reset_after', 0), ('obstacle_history', 1)):
-            value = getattr(self, name)
-            if not (_is_number(value) and math.isfinite(value) and int(value) == value
-                    and value >= low):
-                raise ConfigError(f'PlanningPolicy.{name}: must be an integer >= {low}, got '
-                                  f'{value!r}')
-            object.__setattr__(self, name, int(value))
-
-    # planner node parameter name -> field (the scenario's ``planning`` section uses the same)
-    PARAMETERS = {'odom_timeout': 'odom_timeout_s', 'max_violation': 'max_violation',
-                  'reanchor_distance': 'reanchor_distance',
-                  'reanchor_heading': 'reanchor_heading',
-                  'solver_reset_after': 'solver_reset_after'}
+        check(self)
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> PlanningPolicy:
@@ -103,15 +76,7 @@ class PlanningPolicy:
             ConfigError: an unknown name (listing the known ones) or a bad value.
 
         """
-        unknown = sorted(set(values) - set(cls.PARAMETERS))
-        if unknown:
-            raise ConfigError(f'unknown planning policy key(s) {", ".join(unknown)}; known: '
-                              f'{", ".join(sorted(cls.PARAMETERS))}')
-        return cls(**{cls.PARAMETERS[key]: value for key, value in values.items()})
-
-    def parameters(self) -> dict[str, float | int]:
-        """The planner node parameters that set this policy (inverse of :meth:`from_dict`)."""
-        return {k: getattr(self, f) for k, f in self.PARAMETERS.items()}
+        return build(cls, values)
 
 
 @dataclass(frozen=True)
@@ -354,7 +319,7 @@ class PlanningSupervisor:
             return PlanDecision(t_ns, None, NO_ODOMETRY, None, obs)
         t_odom, pose, velocity = self._odom
         age = ns_to_seconds(t_ns - t_odom)
-        if age > self.policy.odom_timeout_s:
+        if age > self.policy.odom_timeout:
             return self._brake(t_ns, pose, velocity, f'odometry stale ({age:.3f} s old)', None,
                                obs)
         if self.goal is None:

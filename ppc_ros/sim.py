@@ -417,7 +417,7 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
     from ppc_ros.planning_supervisor import PlanningPolicy
     from ppc_ros.plant.disturbance import disturbance_from_spec
     from ppc_ros.plant.velocity_plant import VelocityBaseSettings
-    from ppc_ros.shipped_config import shipped_parameters, shipped_settings
+    from ppc_ros.shipped_config import shipped_settings
 
     sc, opts = apply_overrides(_load(scenario), overrides or {})
     try:
@@ -437,7 +437,7 @@ def build(scenario, overrides: Mapping[str, Any] | None = None) -> Components:
         planner_settings = PlannerSettings.from_dict(planner_dict)
     except ValueError as exc:
         raise ConfigError(f'planner: {exc}') from None
-    policy_dict = shipped_parameters('planner', PlanningPolicy.PARAMETERS)
+    policy_dict = shipped_settings('planner', PlanningPolicy)
     policy_dict.update(sc.planning)
     try:
         planning_policy = PlanningPolicy.from_dict(policy_dict)

@@ -6,7 +6,7 @@ control step, so the DDS graph and the in-process loop compute the same numbers:
 1. pose X = [x, y, θ] with θ = ``geometry.quaternion_to_yaw`` of the odometry quaternion,
    Ω = ``model.wheel_rates_to_velocity`` of the joint rates (the wheel-derived velocity);
 2. :meth:`TrackingSupervisor.step` at t_k: pick the reference (the latest plan; once it is
-   older than ``reference_timeout_s``, the contingency: the same plan to its last stage, then
+   older than ``reference_timeout``, the contingency: the same plan to its last stage, then
    a stop from that stage — or, with ``follow_stale_plan`` off, a stop at the current pose),
    sample it at t_k, call ``TrackingController.step``;
 3. when the state (odometry/joint states) is older than the node's timeout the node calls
@@ -25,8 +25,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.control.reference import ReferenceTrajectory, stage_offsets_ns, stop_reference
-from ppc_ros.errors import ConfigError
 from ppc_ros.geometry import ns_to_seconds, quaternion_to_yaw, yaw_to_quaternion
+from ppc_ros.settings import check, setting
 
 # Watchdog states (reported in diagnostics).
 TRACKING = 'tracking'
@@ -79,33 +79,24 @@ def reference_through_wire(plan: Any, t_ns: int) -> ReferenceTrajectory:
 
 @dataclass(frozen=True)
 class SupervisorSettings:
-    """Watchdog settings of the tracking supervisor.
+    """Watchdog settings of the tracking supervisor (the controller node's parameters).
 
-    Attributes:
-        reference_timeout_s: a reference older than this (s, sim time; age = t − plan time)
-            is stale: the contingency below takes over until a fresh plan arrives.
-        brake_accel_v: longitudinal deceleration limit of the stop (m/s²).
-        brake_accel_omega: yaw deceleration limit of the stop (rad/s²).
-        follow_stale_plan: the contingency follows the stale plan (obstacle-aware over its
-            horizon) to its last stage and stops from there; False stops at once from the
-            current pose (docs/system.md, "When plans stop coming").
-
+    Each field is declared once below; docs/system.md, "When plans stop coming", explains
+    the contingency.
     """
 
-    reference_timeout_s: float = 0.3
-    brake_accel_v: float = 3.0
-    brake_accel_omega: float = math.radians(45.0)
-    follow_stale_plan: bool = True
+    reference_timeout: float = setting(0.3, 'a plan older than this (sim time) is stale: the '
+                                       'contingency (follow_stale_plan) takes over', unit='s',
+                                       low=1e-3, high=60.0)
+    brake_accel_v: float = setting(3.0, 'deceleration of the stop reference', unit='m/s^2',
+                                   low=1e-3, high=100.0)
+    brake_accel_omega: float = setting(math.radians(45.0), 'yaw deceleration of the stop '
+                                       'reference', unit='rad/s^2', low=1e-3, high=100.0)
+    follow_stale_plan: bool = setting(True, 'a stale plan is followed to its last stage, then '
+                                      'a stop from there; false: a stop at the current pose')
 
     def __post_init__(self) -> None:
-        for name in ('reference_timeout_s', 'brake_accel_v', 'brake_accel_omega'):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-                raise ConfigError(f'SupervisorSettings.{name}: must be a finite number > 0, '
-                                  f'got {value!r}')
-        if not isinstance(self.follow_stale_plan, bool):
-            raise ConfigError(f'SupervisorSettings.follow_stale_plan: expected true/false, '
-                              f'got {self.follow_stale_plan!r}')
+        check(self)
 
 
 @dataclass(frozen=True)
@@ -182,7 +173,7 @@ class TrackingSupervisor:
     def step(self, t: float, pose: ArrayLike, wheel_velocity: ArrayLike) -> TrackingStep:
         """One control step at t (s) from pose [x, y, θ] and wheel-derived Ω = [v, ω].
 
-        The plan is tracked while its age ≤ ``reference_timeout_s``. Then, until a fresh plan
+        The plan is tracked while its age ≤ ``reference_timeout``. Then, until a fresh plan
         arrives: with ``follow_stale_plan`` the same plan up to its last stage, then a stop
         from that stage's pose and velocity; otherwise (or without any plan) a stop from the
         pose and Ω of the moment it went stale. Stops are ``stop_reference`` within the
@@ -196,7 +187,7 @@ class TrackingSupervisor:
         age = self.reference_age(t)
         s = self.settings
         plan = self._reference
-        if age <= s.reference_timeout_s:
+        if age <= s.reference_timeout:
             self._stop = None
             ref = plan
             watchdog = TRACKING

@@ -20,6 +20,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -44,13 +45,17 @@ from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.model import VehicleParams
 from ppc_ros.nodes.common import KeyedWarnings, ParameterError, ParamSpec, parse_help, run_node
 from ppc_ros.nodes.lifecycle import ManagedNode
-from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
+from ppc_ros.nodes.settings_params import (
+    declare_all,
+    settings_from_values,
+    settings_param_specs,
+    with_default_params_file,
+)
 from ppc_ros.plant.deadman import DEADMAN_POLICIES, deadman_torque
 from ppc_ros.plant.disturbance import (
     PROFILES,
-    SCALINGS,
     disturbance_from_spec,
-    parameter_defaults,
+    parameter_groups,
     parameters_to_spec,
 )
 from ppc_ros.plant.plant import Plant, PlantState
@@ -63,84 +68,13 @@ SUMMARY = (
 )
 _NS = 1_000_000_000
 
-_VEHICLE = {  # VehicleParams field: (description, unit)
-    'b': ('half track width, axle midpoint to wheel contact', 'm'),
-    'r': ('wheel radius', 'm'),
-    'd': ('distance the body centre of mass lies ahead of the driven axle', 'm'),
-    'm': ('body mass without the wheels', 'kg'),
-    'm_w': ('mass of one wheel', 'kg'),
-    'J_c': ('body yaw inertia about its centre of mass', 'kg*m^2'),
-    'J': ('spin inertia of one wheel about its axle', 'kg*m^2'),
-    'J_m': ('inertia of one wheel about the vertical axis', 'kg*m^2'),
-}
-_DISTURBANCE = {  # key: (description, unit, low, high)
-    'slip_amplitude': ('a in [eta1, eta2, mu] = a*[sin(w t), 1, 1]', 'm/s', -10.0, 10.0),
-    'slip_frequency': ('w in eta1 = a*sin(w t)', 'rad/s', -1e3, 1e3),
-    'torque_amplitude': ('c in tau_d = c*[cos(q t), sin(q t)]', 'N*m', -1e3, 1e3),
-    'torque_frequency': ('q in tau_d = c*[cos(q t), sin(q t)]', 'rad/s', -1e3, 1e3),
-    'times': ('knot times, strictly increasing, >= 0', 's', None, None),
-    'eta1': ('longitudinal slip velocity eta1', 'm/s', -10.0, 10.0),
-    'eta2': ('yaw-rate slip eta2', 'rad/s', -10.0, 10.0),
-    'mu': ('lateral skid velocity mu', 'm/s', -10.0, 10.0),
-    'period': ('repeat the knot table with this period; 0 = hold the last value', 's', 0.0,
-               1e7),
-    'tau_d_r': ('right-wheel torque disturbance', 'N*m', -1e3, 1e3),
-    'tau_d_l': ('left-wheel torque disturbance', 'N*m', -1e3, 1e3),
-}
-
-
-def _disturbance_specs() -> list[ParamSpec]:
-    specs = []
-    for name, default in parameter_defaults().items():
-        if name == 'disturbance.profile':
-            specs.append(ParamSpec(name, default, 'slip/skid/torque-disturbance profile '
-                                   '(ppc_ros.plant.disturbance)', choices=tuple(PROFILES),
-                                   read_only=True))
-            continue
-        if name == 'disturbance.scaling':
-            specs.append(ParamSpec(name, default, 'slip/skid scaling: motion = zero at rest, '
-                                   "full at reference_speed; constant = the paper's model",
-                                   choices=tuple(SCALINGS), read_only=True))
-            continue
-        if name == 'disturbance.reference_speed':
-            specs.append(ParamSpec(name, default, 'motion scaling: body speed at and above '
-                                   'which the full slip/skid profile acts', 'm/s', 1e-6, 100.0,
-                                   read_only=True))
-            continue
-        _, profile, key = name.split('.')
-        desc, unit, low, high = _DISTURBANCE[key]
-        if isinstance(default, list):
-            low = high = None
-            desc = f'{desc} (one value per knot)' if key != 'times' else desc
-        specs.append(ParamSpec(name, default, f'{profile} profile: {desc}', unit, low, high,
-                               read_only=True))
-    return specs
-
-
-_VELOCITY_BASE = {  # VelocityBaseSettings field: (description, unit)
-    'accel_v_max': ('velocity base: |dv/dt| limit (default: the torque-limited 2 tau_max / '
-                    '(r m_e))', 'm/s^2'),
-    'accel_omega_max': ('velocity base: |domega/dt| limit (default: the torque-limited '
-                        '2 b tau_max / (r I_e))', 'rad/s^2'),
-    'v_max': ('velocity base: |v| command limit', 'm/s'),
-    'omega_max': ('velocity base: |omega| command limit', 'rad/s'),
-    'bandwidth': ('velocity base: rate of its velocity loop for small errors', '1/s'),
-}
-
-
-def _velocity_base_specs() -> list[ParamSpec]:
-    defaults = VelocityBaseSettings()
-    return [ParamSpec(f'velocity_base.{k}', getattr(defaults, k), desc, unit, 1e-9, 1e6,
-                      read_only=True) for k, (desc, unit) in _VELOCITY_BASE.items()]
-
-
-def _vehicle_specs() -> list[ParamSpec]:
-    defaults = VehicleParams()
-    return [
-        ParamSpec(f'vehicle.{k}', getattr(defaults, k), desc, unit,
-                  0.0 if k == 'd' else 1e-9, 1e6, read_only=True)
-        for k, (desc, unit) in _VEHICLE.items()
-    ]
+_VEHICLE_KEYS = ('b', 'r', 'd', 'm', 'm_w', 'J_c', 'J', 'J_m')
+DISTURBANCE_SPECS = [
+    ParamSpec('disturbance.profile', 'paper', 'slip/skid/torque-disturbance profile '
+              '(ppc_ros.plant.disturbance)', choices=tuple(PROFILES), read_only=True),
+    *(spec for cls, prefix, keys in parameter_groups()
+      for spec in settings_param_specs(cls, prefix, keys)),
+]
 
 
 SPECS = [
@@ -178,11 +112,10 @@ SPECS = [
               read_only=True),
     ParamSpec('initial_omega', 0.0, 'initial wheel-derived yaw rate omega', 'rad/s', -100.0,
               100.0, read_only=True),
-    ParamSpec('tau_max', 10.0, 'per-wheel torque saturation |tau| <= tau_max', 'N*m', 1e-6,
-              1e6, read_only=True),
-    *_vehicle_specs(),
-    *_velocity_base_specs(),
-    *_disturbance_specs(),
+    *settings_param_specs(VehicleParams, only=('tau_max',)),
+    *settings_param_specs(VehicleParams, 'vehicle.', _VEHICLE_KEYS),
+    *settings_param_specs(VelocityBaseSettings, 'velocity_base.'),
+    *DISTURBANCE_SPECS,
     ParamSpec('odom_frame', 'odom', 'world frame of /odom', read_only=True),
     ParamSpec('base_frame', 'base_link', 'body frame: /odom child, /wheel_torque and '
               '/disturbance frame', read_only=True),
@@ -210,21 +143,18 @@ def _check_cross(values: dict[str, Any]) -> str:
 def velocity_base_from_values(values: dict[str, Any]) -> VelocityBaseSettings:
     """VelocityBaseSettings from the ``velocity_base.*`` parameters (ParameterError)."""
     try:
-        return VelocityBaseSettings(**{k: values[f'velocity_base.{k}'] for k in _VELOCITY_BASE})
+        return settings_from_values(VelocityBaseSettings, values, 'velocity_base.')
     except ConfigError as exc:
-        field = str(exc).split(':')[0].replace('VelocityBaseSettings.', '')
-        raise ParameterError(f'parameter {"velocity_base." + field!r}: {exc}') from None
+        raise ParameterError(str(exc)) from None
 
 
 def vehicle_from_values(values: dict[str, Any]) -> VehicleParams:
     """VehicleParams from the ``vehicle.*`` and ``tau_max`` parameters (ParameterError)."""
-    kwargs = {k: values[f'vehicle.{k}'] for k in _VEHICLE}
     try:
-        return VehicleParams(tau_max=values['tau_max'], **kwargs)
+        vehicle = settings_from_values(VehicleParams, values, 'vehicle.')
+        return replace(vehicle, tau_max=values['tau_max'])
     except ConfigError as exc:
-        field = str(exc).split(':')[0].replace('VehicleParams.', '')
-        name = 'tau_max' if field == 'tau_max' else f'vehicle.{field}'
-        raise ParameterError(f'parameter {name!r}: {exc}') from None
+        raise ParameterError(str(exc)) from None
 
 
 class PlantNode(ManagedNode):

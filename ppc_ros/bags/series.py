@@ -254,11 +254,11 @@ def sample_reference(
     The held plan is the newest-stamped one with stamp ≤ t (``plans`` sorted by stamp; of
     equal stamps the later received); it is sampled with ``ReferenceTrajectory.sample_many``.
     NaN before the first plan and where the held plan's age t − t_plan exceeds
-    ``timeout_s`` (default: ``SupervisorSettings().reference_timeout_s``, where the
+    ``timeout_s`` (default: ``SupervisorSettings().reference_timeout``, where the
     controller switches to a stop).
     """
     if timeout_s is None:
-        timeout_s = SupervisorSettings().reference_timeout_s
+        timeout_s = SupervisorSettings().reference_timeout
     t = np.asarray(t, dtype=float)
     pose = np.full((t.shape[0], 3), np.nan)
     omega = np.full((t.shape[0], 2), np.nan)

@@ -19,59 +19,37 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import distance_transform_edt
 
-from ppc_ros.errors import ConfigError, InputError, check_known_keys
+from ppc_ros.errors import InputError
 from ppc_ros.global_planning.grid import OCCUPIED, UNKNOWN, OccupancyMap
-
-# field -> (low, high, low is open): the closed range [low, high] unless low is open
-_RANGES = {
-    'robot_radius': (0.0, 100.0, False),
-    'margin': (0.0, 100.0, False),
-    'wall_weight': (0.0, 1.0e3, False),
-    'wall_decay': (0.0, 1.0e3, True),
-}
+from ppc_ros.settings import build, check, setting
 
 
 @dataclass(frozen=True)
 class CostLayer:
-    """Settings of :func:`layered_cost` (see the module docstring).
+    """Settings of :func:`layered_cost` (module docstring); each field declared once below."""
 
-    Attributes:
-        robot_radius: r, robot disc radius (m) in [0, 100].
-        margin: extra distance (m) in [0, 100] the disc keeps from obstacle cell centres.
-        wall_weight: peak extra cost next to a wall (cost units) in [0, 1000]; 0 = binary.
-        wall_decay: λ, decay length of the wall term (m) in (0, 1000].
-        unknown_cost: cost of an unknown cell, ≥ 1 or inf (impassable, the default).
-
-    """
-
-    robot_radius: float = 0.3
-    margin: float = 0.5
-    wall_weight: float = 9.0
-    wall_decay: float = 5.0
-    unknown_cost: float = math.inf
+    robot_radius: float = setting(0.3, "r, robot disc radius of the cost layer's inflation",
+                                  unit='m', low=0.0, high=100.0, runtime=False)
+    margin: float = setting(0.5, 'cells whose centre is within robot_radius + this of an '
+                            'occupied cell centre are impassable', unit='m', low=0.0,
+                            high=100.0, runtime=False)
+    wall_weight: float = setting(9.0, 'peak extra cost next to a wall (cost = 1 + '
+                                 'w*exp(-d/decay)); 0: a binary grid', low=0.0, high=1.0e3,
+                                 runtime=False)
+    wall_decay: float = setting(5.0, 'λ, decay length of the wall term', unit='m', low=0.0,
+                                high=1.0e3, low_open=True, runtime=False)
+    unknown_cost: float = setting(math.inf, 'cost of an unknown cell (inf: impassable)',
+                                  low=1.0, finite=False, runtime=False)
 
     def __post_init__(self) -> None:
-        for name, (low, high, low_open) in _RANGES.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or value > high \
-                    or (value <= low if low_open else value < low):
-                bracket = '(' if low_open else '['
-                raise ConfigError(f'{name}: expected a number in {bracket}{low:g}, {high:g}], '
-                                  f'got {value!r}')
-            object.__setattr__(self, name, float(value))
-        value = self.unknown_cost
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not value >= 1.0:
-            raise ConfigError(f'unknown_cost: expected a number >= 1 or inf, got {value!r}')
-        object.__setattr__(self, 'unknown_cost', float(value))
+        check(self)
 
     @property
     def inflation_radius(self) -> float:
@@ -81,8 +59,7 @@ class CostLayer:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> CostLayer:
         """Build from a mapping; unknown keys raise ConfigError naming them."""
-        check_known_keys('cost layer', values, {f.name for f in fields(cls)})
-        return cls(**dict(values))
+        return build(cls, values)
 
 
 def wall_distance(grid: OccupancyMap) -> NDArray[np.float64]:

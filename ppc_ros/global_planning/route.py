@@ -18,28 +18,18 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ppc_ros.errors import ConfigError, InputError, check_known_keys
+from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.global_planning.costmap import CostLayer
 from ppc_ros.global_planning.grid import OccupancyMap
 from ppc_ros.global_planning.path import descend, nearest_reachable, world_path
 from ppc_ros.global_planning.ppq import ppq_dijkstra
-
-# field -> (low, high): closed ranges
-RANGES = {  # RouteSettings field: (low, high), inclusive
-    'lookahead': (0.1, 100.0),
-    'corridor': (0.1, 100.0),
-    'switch_margin': (0.0, 1.0e6),
-    'heading_window': (0.0, 50.0),
-    'block_range': (0.0, 1000.0),
-    'block_clearance': (0.0, 100.0),
-    'block_speed': (0.0, 10.0),
-}
+from ppc_ros.settings import build, check, setting
 
 NO_REPLAN = ''
 LEFT_CORRIDOR = 'left_corridor'
@@ -49,41 +39,32 @@ BLOCKED = 'blocked'
 
 @dataclass(frozen=True)
 class RouteSettings:
-    """Settings of the route coupling (module docstring).
+    """Settings of the route coupling (module docstring); each field declared once below."""
 
-    Attributes:
-        lookahead: L, arc length (m, [0.1, 100]) from the progress point to the moving goal.
-        corridor: half-width (m, [0.1, 100]) of the corridor round the path; farther: re-plan.
-        switch_margin: re-plan to a destination cheaper by more than this (m·cost, [0, 1e6]).
-        heading_window: h (m, [0, 50]), half-chord of the goal heading; 0 = segment heading.
-        block_range: arc length (m, [0, 1000]) ahead checked for blocking obstacles; 0 = never.
-        block_clearance: an obstacle within its radius + this (m, [0, 100]) blocks the path.
-        block_speed: obstacles at most this fast (m/s, [0, 10]) count as static.
-
-    """
-
-    lookahead: float = 4.0
-    corridor: float = 2.5
-    switch_margin: float = 1.0
-    heading_window: float = 1.5
-    block_range: float = 15.0
-    block_clearance: float = 1.0
-    block_speed: float = 0.05
+    lookahead: float = setting(4.0, 'L, arc length from the progress point on the path to the '
+                               'moving goal', unit='m', low=0.1, high=100.0, runtime=False)
+    corridor: float = setting(2.5, 'half-width of the corridor round the path; farther: '
+                              're-plan', unit='m', low=0.1, high=100.0, runtime=False)
+    switch_margin: float = setting(1.0, 'a destination cheaper by more than this (cost-to-go) '
+                                   'is switched to', unit='m*cost', low=0.0, high=1.0e6,
+                                   runtime=False)
+    heading_window: float = setting(1.5, "half-length of the chord giving the path's heading "
+                                    "at the goal (0: the segment's)", unit='m', low=0.0,
+                                    high=50.0, runtime=False)
+    block_range: float = setting(15.0, 'arc length ahead checked for blocking obstacles (0: '
+                                 'never)', unit='m', low=0.0, high=1000.0, runtime=False)
+    block_clearance: float = setting(1.0, 'an obstacle within its radius + this of the path '
+                                     'blocks it', unit='m', low=0.0, high=100.0, runtime=False)
+    block_speed: float = setting(0.05, 'obstacles at most this fast count as static',
+                                 unit='m/s', low=0.0, high=10.0, runtime=False)
 
     def __post_init__(self) -> None:
-        for name, (low, high) in RANGES.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or not low <= value <= high:
-                raise ConfigError(f'route.{name}: expected a number in [{low:g}, {high:g}], '
-                                  f'got {value!r}')
-            object.__setattr__(self, name, float(value))
+        check(self)
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> RouteSettings:
         """Build from a mapping; unknown keys raise ConfigError naming them."""
-        check_known_keys('route', values, {f.name for f in fields(cls)})
-        return cls(**dict(values))
+        return build(cls, values)
 
 
 # --- polyline geometry ---------------------------------------------------------------------

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ppc_ros.errors import ConfigError
+from ppc_ros.settings import range_text
 
 DDS_RANGE_VAR = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 
@@ -38,7 +39,8 @@ class ParamSpec:
         default: default value; its Python type fixes the parameter type.
         description: meaning, shown in ``--help`` and the descriptor.
         unit: SI unit or '' (shown in the description).
-        low, high: inclusive numeric range enforced by rclpy (None = unbounded).
+        low, high: numeric range enforced by rclpy, inclusive (None = unbounded).
+        low_open, high_open: the settings class also excludes that bound (rclpy cannot).
         read_only: structural values (horizon length, memory sizes) cannot change at run time.
         choices: allowed values for a string parameter.
 
@@ -52,15 +54,17 @@ class ParamSpec:
     high: float | None = None
     read_only: bool = False
     choices: tuple[str, ...] = ()
+    low_open: bool = False
+    high_open: bool = False
+
+    def range_text(self) -> str:
+        """The range as ``[low, high]``, ``(low, high]``, ``{a, b}`` or '' (unbounded)."""
+        return range_text(self.low, self.high, self.low_open, self.high_open, self.choices)
 
     def help_line(self) -> str:
         """One line for ``--help``: name, type, default, unit, range, meaning."""
-        rng = ''
-        if self.low is not None or self.high is not None:
-            rng = f' [{self.low if self.low is not None else "-inf"}, '
-            rng += f'{self.high if self.high is not None else "inf"}]'
-        if self.choices:
-            rng = ' {' + ', '.join(self.choices) + '}'
+        rng = self.range_text()
+        rng = f' {rng}' if rng else ''
         unit = f' {self.unit}' if self.unit else ''
         ro = ' (read-only)' if self.read_only else ''
         return (

@@ -16,11 +16,9 @@ Details: docs/reference.md, "Code notes".
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -33,8 +31,6 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from ppc_ros.control import ControllerSettings, TrackingController
-from ppc_ros.control.settings import OUTPUTS
-from ppc_ros.control.settings import PARAMETER_RANGES as _CONTROLLER_RANGES
 from ppc_ros.conversions.diagnostics import OK, WARN, diagnostic_array
 from ppc_ros.conversions.state import (
     joint_state_cdr_to_wheel_velocity,
@@ -86,18 +82,10 @@ NODE_SPECS = [
     ParamSpec('planner_period', 0.1, 'planner period; planning ticks are stamps that are '
               'multiples of it (plan_every = planner_period / control_period)', 's', 1e-3,
               10.0, read_only=True),
-    ParamSpec('reference_timeout', 0.3, 'a plan older than this (sim time) is stale: the '
-              'contingency (follow_stale_plan) takes over', 's', 1e-3, 60.0),
-    ParamSpec('follow_stale_plan', True, 'a stale plan is followed to its last stage, then a '
-              'stop from there; false: a stop at the current pose at once'),
     ParamSpec('odom_timeout', 0.1, 'state (odom/joint_states) older than this: zero torque '
               '(output cmd_vel: a zero Twist)', 's', 1e-3, 60.0),
     ParamSpec('reference_wait_timeout', 2.0, 'lockstep: wall-time bound of the wait for the '
               'plan stamped t_k', 's', 0.0, 60.0),
-    ParamSpec('brake_accel_v', 3.0, 'deceleration of the stop reference', 'm/s^2', 1e-3,
-              100.0),
-    ParamSpec('brake_accel_omega', math.radians(45.0), 'yaw deceleration of the stop '
-              'reference', 'rad/s^2', 1e-3, 100.0),
     ParamSpec('diagnostics_period', 0.1, 'publish /diagnostics at most this often (sim '
               'time; always on a watchdog change)', 's', 0.0, 60.0),
     ParamSpec('base_frame', 'base_link', 'frame of /wheel_torque and /disturbance_estimate',
@@ -108,30 +96,10 @@ NODE_SPECS = [
               'n-th step (k mod n = 0; viewers and bags only); 1 = every step', '', 1,
               100000),
 ]
-_UNITS = {
-    'k_x': '1/s', 'k_y': 'rad/m^2', 'k_theta': 'rad/m', 'k_theta_rest': '1/s', 'k_v': '1/s',
-    'k_omega': '1/s', 'eso_bandwidth': 'rad/s', 'control_period': 's', 'tau_max': 'N*m',
-    'feedforward_time_constant': 's', 'command_observer_bandwidth': 'rad/s',
-}
-CONTROLLER_SPECS = [
-    replace(spec, choices=OUTPUTS) if spec.name == 'output' else spec
-    for spec in settings_param_specs(
-        ControllerSettings,
-        {k: (low, high) for k, (low, high, _) in _CONTROLLER_RANGES.items()},
-        read_only=('control_period', 'output'),
-        units=_UNITS,
-    )
-]
-SPECS = NODE_SPECS + CONTROLLER_SPECS
-_CONTROLLER_KEYS = tuple(s.name for s in CONTROLLER_SPECS)
+SUPERVISOR_SPECS = settings_param_specs(SupervisorSettings)
+CONTROLLER_SPECS = settings_param_specs(ControllerSettings)
+SPECS = NODE_SPECS + SUPERVISOR_SPECS + CONTROLLER_SPECS
 _NS = 1_000_000_000
-
-
-def _supervisor_settings(values: dict) -> SupervisorSettings:
-    return SupervisorSettings(reference_timeout_s=float(values['reference_timeout']),
-                              brake_accel_v=float(values['brake_accel_v']),
-                              brake_accel_omega=float(values['brake_accel_omega']),
-                              follow_stale_plan=bool(values['follow_stale_plan']))
 
 
 class ControllerNode(ManagedNode):
@@ -150,9 +118,8 @@ class ControllerNode(ManagedNode):
         self._values = declare_all(self, SPECS)
         v = self._values
         try:
-            settings = settings_from_values(ControllerSettings,
-                                            {k: v[k] for k in _CONTROLLER_KEYS})
-            sup_settings = _supervisor_settings(v)
+            settings = settings_from_values(ControllerSettings, v)
+            sup_settings = settings_from_values(SupervisorSettings, v)
         except ConfigError as exc:
             raise ParameterError(str(exc)) from None
         self._cmd_vel_output = settings.output == 'cmd_vel'
@@ -253,9 +220,8 @@ class ControllerNode(ManagedNode):
         for p in params:
             values[p.name] = p.value
         try:
-            settings = settings_from_values(ControllerSettings,
-                                            {k: values[k] for k in _CONTROLLER_KEYS})
-            sup_settings = _supervisor_settings(values)
+            settings = settings_from_values(ControllerSettings, values)
+            sup_settings = settings_from_values(SupervisorSettings, values)
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         released = self._values['hold'] and not values['hold']

@@ -17,7 +17,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import fields
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -37,11 +37,15 @@ from ppc_ros.errors import ConfigError, InputError
 from ppc_ros.global_planning.costmap import CostLayer, layered_cost
 from ppc_ros.global_planning.grid import load_map
 from ppc_ros.global_planning.path import path_headings, path_length
-from ppc_ros.global_planning.route import RANGES as ROUTE_RANGES
 from ppc_ros.global_planning.route import GlobalRoute, RouteSettings
 from ppc_ros.nodes.common import KeyedWarnings, ParameterError, ParamSpec, parse_help, run_node
 from ppc_ros.nodes.lifecycle import ManagedNode
-from ppc_ros.nodes.settings_params import declare_all, with_default_params_file
+from ppc_ros.nodes.settings_params import (
+    declare_all,
+    settings_from_values,
+    settings_param_specs,
+    with_default_params_file,
+)
 from ppc_ros.planning_supervisor import moved_obstacles
 
 NAME = 'global_planner'
@@ -50,19 +54,7 @@ SUMMARY = (
     'several destinations; /global_plan (nav_msgs/Path) from /odom, re-planned when the robot '
     'leaves its corridor, a destination becomes cheaper or an obstacle blocks it.'
 )
-_ROUTE_HELP = {
-    'lookahead': ('arc length from the progress point to the moving goal (within this of the '
-                  'end: no destination switch)', 'm'),
-    'corridor': ('half-width of the corridor round the path; farther: re-plan', 'm'),
-    'switch_margin': ('a destination cheaper by more than this (cost-to-go) is switched to',
-                      'm*cost'),
-    'heading_window': ("half-length of the chord giving the path's heading", 'm'),
-    'block_range': ('look-ahead along the path of the blocking test (0: off)', 'm'),
-    'block_clearance': ('an obstacle within its radius + this of the path blocks it', 'm'),
-    'block_speed': ('obstacles at most this fast count as static', 'm/s'),
-}
-_LAYER_RANGES = {'margin': (0.0, 100.0), 'wall_weight': (0.0, 1.0e3),
-                 'wall_decay': (1e-6, 1.0e3)}
+_LAYER_KEYS = ('margin', 'wall_weight', 'wall_decay')
 SPECS = [
     ParamSpec('map', 'demo', 'shipped map name (config/maps/<name>.yaml) or path to a map_server '
               'YAML'),
@@ -70,19 +62,9 @@ SPECS = [
               'list x1, y1, x2, y2, ... in frame_id; the route goes to the cheapest', 'm'),
     ParamSpec('destination_headings', [], 'heading of each destination (the last pose of '
               '/global_plan, where the planner parks); empty: 0 for every one', 'rad'),
-    ParamSpec('robot_radius', 0.3, 'robot disc radius of the cost layer\'s inflation', 'm',
-              0.0, 100.0, read_only=True),
-    ParamSpec('cost_layer.margin', CostLayer.margin, 'cells whose centre is within '
-              'robot_radius + this of an occupied cell centre are impassable', 'm',
-              *_LAYER_RANGES['margin'], read_only=True),
-    ParamSpec('cost_layer.wall_weight', CostLayer.wall_weight, 'extra cost next to a wall '
-              '(cost = 1 + w*exp(-d/decay)); 0: a binary grid', '',
-              *_LAYER_RANGES['wall_weight'], read_only=True),
-    ParamSpec('cost_layer.wall_decay', CostLayer.wall_decay, 'decay length of the wall term',
-              'm', *_LAYER_RANGES['wall_decay'], read_only=True),
-    *[ParamSpec(f'route.{name}', getattr(RouteSettings, name), _ROUTE_HELP[name][0],
-                _ROUTE_HELP[name][1], *ROUTE_RANGES[name], read_only=True)
-      for name in (f.name for f in fields(RouteSettings))],
+    *settings_param_specs(CostLayer, only=('robot_radius',)),
+    *settings_param_specs(CostLayer, 'cost_layer.', _LAYER_KEYS),
+    *settings_param_specs(RouteSettings, 'route.'),
     ParamSpec('route_period', 0.0, 'step the route on /odom stamps that are multiples of this '
               '(sim time); 0: every /odom', 's', 0.0, 10.0, read_only=True),
     ParamSpec('frame_id', 'map', 'frame of the map, the destinations and /global_plan',
@@ -163,10 +145,9 @@ class GlobalPlannerNode(ManagedNode):
         self._period_ns = int(round(v['route_period'] * 1e9))
         self._values = {k: v[k] for k in _DYNAMIC}
         try:
-            self._layer = CostLayer(robot_radius=v['robot_radius'],
-                                    **{k: v[f'cost_layer.{k}'] for k in _LAYER_RANGES})
-            self._settings = RouteSettings(
-                **{f.name: v[f'route.{f.name}'] for f in fields(RouteSettings)})
+            layer = settings_from_values(CostLayer, v, 'cost_layer.')
+            self._layer = replace(layer, robot_radius=v['robot_radius'])
+            self._settings = settings_from_values(RouteSettings, v, 'route.')
             self._route = build_route(v['map'], v['destinations'], v['destination_headings'],
                                       self._layer, self._settings)
         except ConfigError as exc:

@@ -40,7 +40,6 @@ from ppc_ros.conversions.trajectory import (
     plan_to_trajectory_cdr,
 )
 from ppc_ros.errors import ConfigError, InputError
-from ppc_ros.global_planning.route import RANGES as ROUTE_RANGES
 from ppc_ros.global_planning.route import RouteFollower, RouteSettings, RouteStep
 from ppc_ros.nodes.common import (
     KeyedWarnings,
@@ -80,15 +79,6 @@ NODE_SPECS = [
               read_only=True),
     ParamSpec('control_period', 0.01, 'plant step Ts; in lockstep 1/rate must be a multiple '
               '(plan_every = round(1/(rate*Ts)))', 's', 1e-4, 1.0, read_only=True),
-    ParamSpec('odom_timeout', 0.2, 'odometry older than this at plan time is stale: brake',
-              's', 1e-3, 10.0),
-    ParamSpec('max_violation', 0.05, 'a published plan violating constraints by more gets a '
-              'warning in /diagnostics', 'm', 0.0, 10.0),
-    ParamSpec('reanchor_distance', 0.1, 'plan from the last plan while odometry is within this of '
-              'it, else from odometry (0: always odometry)', 'm', 0.0, 10.0),
-    ParamSpec('reanchor_heading', 0.3, 'the same for the heading', 'rad', 0.0, 3.2),
-    ParamSpec('solver_reset_after', 5, 'consecutive unconverged plans after which the next '
-              'plan starts cold (0: never)', '', 0, 1000),
     ParamSpec('obstacle_period', 0.1, 'period of /obstacles on sim time; lockstep waits for '
               'the message of the latest multiple <= t_k (0: never wait)', 's', 0.0, 10.0),
     ParamSpec('obstacle_wait_timeout', 2.0, 'lockstep: wall-time bound of the waits for the '
@@ -105,54 +95,13 @@ NODE_SPECS = [
     ParamSpec('route_durability', 'transient_local', 'QoS durability of the route subscription: '
               'transient_local (latched) or volatile (Nav2)',
               choices=('transient_local', 'volatile'), read_only=True),
-    ParamSpec('route.lookahead', RouteSettings.lookahead, 'arc length from the robot\'s '
-              'progress point on the route to the moving goal', 'm', *ROUTE_RANGES['lookahead'],
-              read_only=True),
-    ParamSpec('route.corridor', RouteSettings.corridor, 'half-width of the corridor round the '
-              'route; farther: reported (route_replan in /diagnostics)', 'm',
-              *ROUTE_RANGES['corridor'], read_only=True),
-    ParamSpec('route.heading_window', RouteSettings.heading_window, 'half-length of the chord '
-              "giving the route's heading at the goal (0: the segment's)", 'm',
-              *ROUTE_RANGES['heading_window'], read_only=True),
 ]
 _ROUTE_KEYS = ('lookahead', 'corridor', 'heading_window')
-
-_PLANNER_RANGES = {
-    'horizon': (1, 500), 'dt': (1e-3, 2.0), 'v_max': (1e-3, 20.0),
-    'omega_max': (1e-3, 20.0), 'a_v_max': (1e-3, 100.0), 'a_omega_max': (1e-3, 100.0),
-    'robot_radius': (0.0, 10.0), 'tolerance': (1e-12, 1e3), 'max_iterations': (1, 100000),
-    'time_budget_s': (1e-4, 10.0), 'lbfgs_memory': (1, 100),
-    'constraint_tolerance': (1e-9, 1.0), 'penalty_initial': (1e-9, 1e12),
-    'penalty_cold_start': (0.0, 1e15), 'penalty_restart': (0.0, 1e15),
-    'penalty_growth': (1.0, 1e6), 'penalty_max': (1e-9, 1e15),
-    'max_outer_iterations': (1, 1000), 'goal_reset_distance': (1e-9, 100.0),
-    'multiplier_max': (1e-9, 1e15), 'clearance_margin': (0.0, 1.0),
-    'clearance_closing_time': (0.0, 2.0), 'fallback_violation': (1e-9, 1.0),
-    'fallback_speed_violation': (1e-9, 10.0),
-    'heading_weight_radius': (0.0, 10.0),
-    'park_staging_distance': (0.0, 10.0), 'park_radius': (1e-6, 100.0),
-    'park_tolerance': (1e-6, 1.0), 'park_heading_tolerance': (1e-6, 3.2),
-    'park_rest_speed': (1e-6, 10.0), 'detour_lookahead': (0.0, 10.0),
-    'prediction_spread': (0.0, 10.0), 'prediction_spread_max': (0.0, 2.0),
-}
-_PLANNER_UNITS = {
-    'dt': 's', 'v_max': 'm/s', 'omega_max': 'rad/s', 'a_v_max': 'm/s^2',
-    'a_omega_max': 'rad/s^2', 'robot_radius': 'm', 'workspace': 'm', 'time_budget_s': 's',
-    'clearance_margin': 'm', 'clearance_closing_time': 's', 'heading_weight_radius': 'm',
-    'park_staging_distance': 'm', 'park_radius': 'm', 'park_tolerance': 'm',
-    'park_heading_tolerance': 'rad', 'park_rest_speed': 'm/s, rad/s',
-    'detour_lookahead': 'm', 'prediction_spread_max': 'm',
-}
-PLANNER_SPECS = settings_param_specs(
-    PlannerSettings, _PLANNER_RANGES, read_only=('horizon', 'lbfgs_memory'), units=_PLANNER_UNITS
-)
-SPECS = NODE_SPECS + PLANNER_SPECS
-_PLANNER_KEYS = tuple(s.name for s in PLANNER_SPECS)
+ROUTE_SPECS = settings_param_specs(RouteSettings, 'route.', _ROUTE_KEYS)
+POLICY_SPECS = settings_param_specs(PlanningPolicy)
+PLANNER_SPECS = settings_param_specs(PlannerSettings)
+SPECS = NODE_SPECS + ROUTE_SPECS + POLICY_SPECS + PLANNER_SPECS
 _NS = 1_000_000_000
-
-
-def _policy(values: dict) -> PlanningPolicy:
-    return PlanningPolicy.from_dict({k: values[k] for k in PlanningPolicy.PARAMETERS})
 
 
 class PlannerNode(ManagedNode):
@@ -170,8 +119,8 @@ class PlannerNode(ManagedNode):
         self._values = declare_all(self, SPECS)
         v = self._values
         try:
-            settings = settings_from_values(PlannerSettings, {k: v[k] for k in _PLANNER_KEYS})
-            policy = _policy(v)
+            settings = settings_from_values(PlannerSettings, v)
+            policy = settings_from_values(PlanningPolicy, v)
         except ConfigError as exc:
             raise ParameterError(str(exc)) from None
         self._period_ns = int(round(_NS / v['rate']))
@@ -189,7 +138,7 @@ class PlannerNode(ManagedNode):
         self._warm_up(planner, settings)
         self._sup = PlanningSupervisor(planner, settings, policy)
         try:
-            self._route_settings = RouteSettings(**{k: v[f'route.{k}'] for k in _ROUTE_KEYS})
+            self._route_settings = settings_from_values(RouteSettings, v, 'route.')
         except ConfigError as exc:
             raise ParameterError(str(exc)) from None
         self._route: RouteFollower | None = None
@@ -266,9 +215,8 @@ class PlannerNode(ManagedNode):
         for p in params:
             values[p.name] = p.value
         try:
-            settings = settings_from_values(PlannerSettings,
-                                            {k: values[k] for k in _PLANNER_KEYS})
-            policy = _policy(values)
+            settings = settings_from_values(PlannerSettings, values)
+            policy = settings_from_values(PlanningPolicy, values)
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self._values = values
@@ -459,7 +407,7 @@ class PlannerNode(ManagedNode):
         self._last_now = now
         self._parse_latest_odom()
         t_odom = self._sup.odometry_stamp_ns
-        fresh = t_odom is not None and (now - t_odom) * 1e-9 <= self._sup.policy.odom_timeout_s
+        fresh = t_odom is not None and (now - t_odom) * 1e-9 <= self._sup.policy.odom_timeout
         if fresh and t_odom == self._last_plan_t:
             return  # no new state since the last plan (the plant is paused)
         self._plan_and_publish(t_odom if fresh else now)

@@ -1,130 +1,79 @@
-"""Declare a frozen settings dataclass as ROS parameters and rebuild it from their values.
+"""Declare a settings dataclass as ROS parameters and rebuild it from their values.
 
-The settings class stays the single source of truth: its fields give the parameter names,
-its defaults the defaults, its one-line ``Attributes:`` docstring entries the descriptions,
-and its constructor the validation (a :class:`~ppc_ros.errors.ConfigError` names the field,
-value and range). Vectors become double-array parameters; an ``Optional`` vector field (such as
-the planner's workspace) is an empty array when None.
+The settings class stays the single source of truth: every field is declared with
+:func:`ppc_ros.settings.setting` (default, range, unit, one-line meaning, run-time flag) and
+the parameter descriptors and ``--help`` lines are generated from those declarations here;
+its constructor is the validation (a :class:`~ppc_ros.errors.ConfigError` names the field,
+value and range). Vectors become double-array parameters; an optional vector (the planner's
+workspace) is an empty array when None.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import re
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from ppc_ros.errors import ConfigError
 from ppc_ros.nodes.common import ParamSpec
-
-_ATTR_LINE = re.compile(r'^\s*(\w+):\s*(.*)$')
-
-
-def docstring_attributes(cls: type) -> dict[str, str]:
-    """``name: description`` of the class docstring's ``Attributes:`` entries, one line each.
-
-    Only an entry's first line is taken: a parameter description is one line (unit and
-    range in it), never prose; test/unit/test_docstrings.py keeps the entries of the node
-    settings classes to one line, so nothing is cut.
-    """
-    lines = (cls.__doc__ or '').splitlines()
-    out: dict[str, str] = {}
-    try:
-        i = next(k for k, line in enumerate(lines) if line.strip() == 'Attributes:') + 1
-    except StopIteration:
-        return out
-    indent = None
-    for line in lines[i:]:
-        if not line.strip():
-            continue
-        ind = len(line) - len(line.lstrip())
-        if indent is None:
-            indent = ind
-        if ind < indent:
-            break
-        m = _ATTR_LINE.match(line)
-        if ind == indent and m:
-            out[m.group(1)] = ' '.join(m.group(2).split())
-    return out
+from ppc_ros.settings import coerce, declarations, kind_of
 
 
-def _param_default(value: Any) -> Any:
+def parameter_value(value: Any) -> Any:
+    """A settings value as a ROS parameter value (vectors → float lists, None → [])."""
     if value is None:
         return []
     if isinstance(value, (bool, int, float, str)):
         return value
-    try:
-        return [float(v) for v in value]
-    except TypeError:
-        raise ConfigError(f'cannot declare {value!r} as a ROS parameter') from None
+    return [float(v) for v in value]
 
 
-def settings_param_specs(
-    cls: type,
-    ranges: Mapping[str, tuple[float | None, float | None]] | None = None,
-    read_only: Iterable[str] = (),
-    units: Mapping[str, str] | None = None,
-) -> list[ParamSpec]:
-    """One :class:`ParamSpec` per field of the settings dataclass ``cls``.
+def settings_param_specs(cls: type, prefix: str = '',
+                         only: Iterable[str] | None = None) -> list[ParamSpec]:
+    """One :class:`ParamSpec` per declared field of ``cls`` (or of ``only``), named prefix+field.
 
-    Args:
-        cls: the settings class (instantiable with no arguments).
-        ranges: numeric (low, high) per field for the descriptor (rclpy enforces them).
-        read_only: fields that cannot change at run time (structure, memory sizes).
-        units: unit per field (shown in the descriptor and ``--help``).
-
+    Name, default, description, unit, range, choices and read-only (not ``runtime``) all
+    come from the field's declaration.
     """
-    ranges = ranges or {}
-    units = units or {}
-    ro = set(read_only)
-    defaults = cls()
-    docs = docstring_attributes(cls)
+    keep = None if only is None else set(only)
     specs = []
-    for f in dataclasses.fields(cls):
-        low, high = ranges.get(f.name, (None, None))
-        default = _param_default(getattr(defaults, f.name))
-        if isinstance(default, bool) or not isinstance(default, (int, float)):
-            low = high = None
-        specs.append(
-            ParamSpec(
-                name=f.name,
-                default=default,
-                description=docs.get(f.name, f'{cls.__name__}.{f.name}'),
-                unit=units.get(f.name, ''),
-                low=low,
-                high=high,
-                read_only=f.name in ro,
-            )
-        )
+    for name, default, meta in declarations(cls):
+        if keep is not None and name not in keep:
+            continue
+        numeric = kind_of(default, meta) in ('int', 'float')
+        specs.append(ParamSpec(
+            name=prefix + name,
+            default=parameter_value(default),
+            description=meta.doc,
+            unit=meta.unit,
+            low=meta.low if numeric else None,
+            high=meta.high if numeric else None,
+            read_only=not meta.runtime,
+            choices=meta.choices,
+            low_open=numeric and meta.low_open,
+            high_open=numeric and meta.high_open,
+        ))
     return specs
 
 
-def settings_from_values(cls: type, values: Mapping[str, Any]) -> Any:
-    """Build ``cls`` from parameter values (arrays → tuples, [] → None for optional fields).
+def settings_from_values(cls: type, values: Mapping[str, Any], prefix: str = '') -> Any:
+    """Build ``cls`` from parameter values keyed prefix+field; absent fields keep defaults.
+
+    Arrays become tuples and an empty array None for an optional vector; each value is
+    checked against its declaration first, so a bad one is named as its parameter.
 
     Raises:
-        ConfigError: the settings class rejected a value (message names the field).
+        ConfigError: ``parameter '<name>': ...`` or the class's cross-field rule.
 
     """
-    defaults = cls()
     kwargs = {}
-    for f in dataclasses.fields(cls):
-        if f.name not in values:
+    for name, default, meta in declarations(cls):
+        if prefix + name not in values:
             continue
-        v = values[f.name]
-        d = getattr(defaults, f.name)
-        if isinstance(v, (list, tuple)) or (hasattr(v, 'tolist') and not isinstance(v, str)):
-            v = [float(x) for x in v]
-            v = None if (len(v) == 0 and (d is None or 'None' in str(f.type))) else tuple(v)
-        elif isinstance(d, float) and isinstance(v, int) and not isinstance(v, bool):
-            v = float(v)
-        kwargs[f.name] = v
-    try:
-        return cls(**kwargs)
-    except ConfigError:
-        raise
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f'{cls.__name__}: {exc}') from None
+        v = values[prefix + name]
+        if meta.length is not None and v is not None and not isinstance(v, str) \
+                and hasattr(v, '__len__'):
+            v = None if len(v) == 0 and meta.optional else tuple(v)
+        kwargs[name] = coerce(f'parameter {prefix + name!r}', default, meta, v)
+    return cls(**kwargs)
 
 
 def with_default_params_file(argv: list[str], node_name: str) -> list[str]:

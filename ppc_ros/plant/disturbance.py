@@ -16,7 +16,6 @@ Details: docs/model.md, "Code notes".
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
@@ -26,6 +25,7 @@ from numpy.typing import NDArray
 
 from ppc_ros.errors import ConfigError
 from ppc_ros.plant import plant_kernels as _k
+from ppc_ros.settings import check, setting
 
 __all__ = [
     'Disturbance',
@@ -38,6 +38,7 @@ __all__ = [
     'disturbance_from_spec',
     'spec_to_parameters',
     'parameters_to_spec',
+    'parameter_groups',
 ]
 
 PARAM_PREFIX = 'disturbance'
@@ -48,56 +49,30 @@ SCALINGS: dict[str, int] = {'motion': _k.SCALING_MOTION, 'constant': _k.SCALING_
 COMMON_KEYS = ('scaling', 'reference_speed')
 
 
-def _number(cls_name: str, key: str, value: Any, low: float = -math.inf) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(f'disturbance.{cls_name}.{key}: expected a number, got {value!r}')
-    value = float(value)
-    if not math.isfinite(value) or value < low:
-        rng = f'>= {low}' if low > -math.inf else 'finite'
-        raise ConfigError(f'disturbance.{cls_name}.{key}: must be {rng}, got {value!r}')
-    return value
-
-
-def _vector(cls_name: str, key: str, value: Any) -> tuple[float, ...]:
-    if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
-        raise ConfigError(f'disturbance.{cls_name}.{key}: expected a list of numbers, '
-                          f'got {value!r}')
-    return tuple(_number(cls_name, f'{key}[{i}]', v) for i, v in enumerate(value))
-
-
 @dataclass(frozen=True)
 class Disturbance:
     """Base of the profiles: holds the kernel's arrays; ``eval``/``rates`` call the kernel.
 
-    Attributes:
-        scaling: ``motion`` (default: slip and skid scale with the body motion, M5) or
-            ``constant`` (the profile acts as is, at any speed: the paper's model).
-        reference_speed: v_ref (m/s, > 0) at and above which the full profile acts.
-
+    Every setting is declared once (the plant node's ``disturbance.*`` parameters are
+    generated from the declarations); errors name ``disturbance.<key>`` or
+    ``disturbance.<profile>.<key>``, the names of the scenario spec and the parameters.
     """
 
     profile: ClassVar[str] = ''
     kind: ClassVar[int] = _k.KIND_NONE
-    scaling: str = field(default='motion', kw_only=True)
-    reference_speed: float = field(default=0.45, kw_only=True)
+    scaling: str = setting('motion', 'slip/skid scaling: motion = zero at rest, full at '
+                           "reference_speed; constant = the paper's model",
+                           choices=tuple(SCALINGS), runtime=False, kw_only=True)
+    reference_speed: float = setting(0.45, 'motion scaling: body speed at and above which the '
+                                     'full slip/skid profile acts', unit='m/s', low=0.0,
+                                     high=100.0, low_open=True, runtime=False, kw_only=True)
     _coef: NDArray[np.float64] = field(init=False, repr=False, compare=False)
     _pwl_t: NDArray[np.float64] = field(init=False, repr=False, compare=False)
     _pwl_v: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.scaling, str) or self.scaling not in SCALINGS:
-            raise ConfigError(
-                f'disturbance.scaling: {self.scaling!r} is not one of {", ".join(SCALINGS)}'
-            )
-        v_ref = self.reference_speed
-        if isinstance(v_ref, bool) or not isinstance(v_ref, (int, float, np.floating,
-                                                             np.integer)):
-            raise ConfigError(f'disturbance.reference_speed: expected a number of m/s, '
-                              f'got {v_ref!r}')
-        if not (math.isfinite(v_ref) and v_ref > 0.0):
-            raise ConfigError(f'disturbance.reference_speed: must be finite and > 0 m/s, '
-                              f'got {v_ref!r}')
-        object.__setattr__(self, 'reference_speed', float(v_ref))
+        check(self, self.label)
+        self._check_profile()
         coef, pwl_t, pwl_v = self._arrays()
         coef[_k.COEF_SCALING] = SCALINGS[self.scaling]
         coef[_k.COEF_VREF] = self.reference_speed
@@ -105,6 +80,15 @@ class Disturbance:
             arr = np.ascontiguousarray(arr, dtype=np.float64)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+
+    @classmethod
+    def label(cls, key: str) -> str:
+        """The public name of a key: ``disturbance.<key>`` or ``disturbance.<profile>.<key>``."""
+        return f'{PARAM_PREFIX}.{key}' if key in COMMON_KEYS else \
+            f'{PARAM_PREFIX}.{cls.profile}.{key}'
+
+    def _check_profile(self) -> None:
+        """Rules between the fields of a profile (none here)."""
 
     def _arrays(self) -> tuple[NDArray, NDArray, NDArray]:
         return np.zeros(_k.COEF_SIZE), np.zeros(1), np.zeros((1, 3))
@@ -163,27 +147,18 @@ class NoDisturbance(Disturbance):
 
 @dataclass(frozen=True)
 class PaperDisturbance(Disturbance):
-    """Paper §IV: [η1, η2, μ] = a·[sin(w t), 1, 1], τd = c·[cos(q t), sin(q t)].
-
-    Attributes:
-        slip_amplitude: a (m/s for η1 and μ, rad/s for η2).
-        slip_frequency: w (rad/s).
-        torque_amplitude: c (N·m).
-        torque_frequency: q (rad/s).
-
-    """
+    """Paper §IV: [η1, η2, μ] = a·[sin(w t), 1, 1], τd = c·[cos(q t), sin(q t)]."""
 
     profile: ClassVar[str] = 'paper'
     kind: ClassVar[int] = _k.KIND_PAPER
-    slip_amplitude: float = 0.03
-    slip_frequency: float = 0.2
-    torque_amplitude: float = 0.02
-    torque_frequency: float = 0.4
-
-    def __post_init__(self) -> None:
-        for name in _own_keys(type(self)):
-            object.__setattr__(self, name, _number('paper', name, getattr(self, name)))
-        super().__post_init__()
+    slip_amplitude: float = setting(0.03, 'a in [eta1, eta2, mu] = a*[sin(w t), 1, 1] (rad/s for '
+                                    'eta2)', unit='m/s', low=-10.0, high=10.0, runtime=False)
+    slip_frequency: float = setting(0.2, 'w in eta1 = a*sin(w t)', unit='rad/s', low=-1e3,
+                                    high=1e3, runtime=False)
+    torque_amplitude: float = setting(0.02, 'c in tau_d = c*[cos(q t), sin(q t)]', unit='N*m',
+                                      low=-1e3, high=1e3, runtime=False)
+    torque_frequency: float = setting(0.4, 'q in tau_d = c*[cos(q t), sin(q t)]', unit='rad/s',
+                                      low=-1e3, high=1e3, runtime=False)
 
     def _arrays(self) -> tuple[NDArray, NDArray, NDArray]:
         coef = np.zeros(_k.COEF_SIZE)
@@ -196,56 +171,53 @@ class PaperDisturbance(Disturbance):
 class PwlDisturbance(Disturbance):
     """Piecewise-linear (η1, η2, μ) between knots; τd = c·[cos(q t), sin(q t)].
 
-    Attributes:
-        times: knot times (s), strictly increasing, ≥ 0, at least two.
-        eta1, eta2, mu: knot values (m/s, rad/s, m/s), one per knot.
-        period: repeat period (s); 0 holds the last knot value after ``times[-1]``.
-        torque_amplitude: c (N·m).
-        torque_frequency: q (rad/s).
-
+    The table repeats with ``period``; 0 holds the last knot value after ``times[-1]``.
     """
 
     profile: ClassVar[str] = 'pwl'
     kind: ClassVar[int] = _k.KIND_PWL
-    times: tuple[float, ...] = (0.0, 10.0, 20.0, 30.0, 40.0)
-    eta1: tuple[float, ...] = (0.0, 0.03, 0.0, -0.03, 0.0)
-    eta2: tuple[float, ...] = (0.03, 0.0, -0.03, 0.0, 0.03)
-    mu: tuple[float, ...] = (0.0, 0.03, 0.03, 0.0, 0.0)
-    period: float = 40.0
-    torque_amplitude: float = 0.02
-    torque_frequency: float = 0.4
+    times: tuple[float, ...] = setting((0.0, 10.0, 20.0, 30.0, 40.0), 'knot times, strictly '
+                                       'increasing, at least two', unit='s', low=0.0, length=0,
+                                       runtime=False)
+    eta1: tuple[float, ...] = setting((0.0, 0.03, 0.0, -0.03, 0.0), 'longitudinal slip '
+                                      'velocity eta1, one value per knot', unit='m/s',
+                                      low=-10.0, high=10.0, length=0, runtime=False)
+    eta2: tuple[float, ...] = setting((0.03, 0.0, -0.03, 0.0, 0.03), 'yaw-rate slip eta2, one '
+                                      'value per knot', unit='rad/s', low=-10.0, high=10.0,
+                                      length=0, runtime=False)
+    mu: tuple[float, ...] = setting((0.0, 0.03, 0.03, 0.0, 0.0), 'lateral skid velocity mu, '
+                                    'one value per knot', unit='m/s', low=-10.0, high=10.0,
+                                    length=0, runtime=False)
+    period: float = setting(40.0, 'repeat the knot table with this period (0 or >= the last '
+                            'knot); 0 = hold the last value', unit='s', low=0.0, high=1e7,
+                            runtime=False)
+    torque_amplitude: float = setting(0.02, 'c in tau_d = c*[cos(q t), sin(q t)]', unit='N*m',
+                                      low=-1e3, high=1e3, runtime=False)
+    torque_frequency: float = setting(0.4, 'q in tau_d = c*[cos(q t), sin(q t)]', unit='rad/s',
+                                      low=-1e3, high=1e3, runtime=False)
 
-    def __post_init__(self) -> None:
-        times = _vector('pwl', 'times', self.times)
+    def _check_profile(self) -> None:
+        times = self.times
         if len(times) < 2:
             raise ConfigError(f'disturbance.pwl.times: need at least 2 knots, got {len(times)}')
-        if times[0] < 0.0:
-            raise ConfigError(f'disturbance.pwl.times: must be >= 0 s, got {times[0]!r}')
         for i in range(1, len(times)):
             if not times[i] > times[i - 1]:
                 raise ConfigError(
                     f'disturbance.pwl.times: must be strictly increasing, got '
                     f'{times[i - 1]!r} then {times[i]!r} at index {i}'
                 )
-        object.__setattr__(self, 'times', times)
         for key in ('eta1', 'eta2', 'mu'):
-            values = _vector('pwl', key, getattr(self, key))
+            values = getattr(self, key)
             if len(values) != len(times):
                 raise ConfigError(
                     f'disturbance.pwl.{key}: expected {len(times)} values (one per knot in '
                     f'times), got {len(values)}'
                 )
-            object.__setattr__(self, key, values)
-        period = _number('pwl', 'period', self.period, low=0.0)
-        if period > 0.0 and times[-1] > period:
+        if self.period > 0.0 and times[-1] > self.period:
             raise ConfigError(
                 f'disturbance.pwl.period: must be 0 or >= times[-1] = {times[-1]!r}, '
-                f'got {period!r}'
+                f'got {self.period!r}'
             )
-        object.__setattr__(self, 'period', period)
-        for key in ('torque_amplitude', 'torque_frequency'):
-            object.__setattr__(self, key, _number('pwl', key, getattr(self, key)))
-        super().__post_init__()
 
     def _arrays(self) -> tuple[NDArray, NDArray, NDArray]:
         coef = np.zeros(_k.COEF_SIZE)
@@ -256,25 +228,20 @@ class PwlDisturbance(Disturbance):
 
 @dataclass(frozen=True)
 class ConstantDisturbance(Disturbance):
-    """Constant slip η = (eta1, eta2), skid mu and torque disturbance (tau_d_r, tau_d_l).
-
-    Attributes:
-        eta1: m/s.  eta2: rad/s.  mu: m/s.  tau_d_r, tau_d_l: N·m.
-
-    """
+    """Constant slip η = (eta1, eta2), skid mu and torque disturbance (tau_d_r, tau_d_l)."""
 
     profile: ClassVar[str] = 'constant'
     kind: ClassVar[int] = _k.KIND_CONSTANT
-    eta1: float = 0.0
-    eta2: float = 0.0
-    mu: float = 0.0
-    tau_d_r: float = 0.0
-    tau_d_l: float = 0.0
-
-    def __post_init__(self) -> None:
-        for name in _own_keys(type(self)):
-            object.__setattr__(self, name, _number('constant', name, getattr(self, name)))
-        super().__post_init__()
+    eta1: float = setting(0.0, 'longitudinal slip velocity eta1', unit='m/s', low=-10.0,
+                          high=10.0, runtime=False)
+    eta2: float = setting(0.0, 'yaw-rate slip eta2', unit='rad/s', low=-10.0, high=10.0,
+                          runtime=False)
+    mu: float = setting(0.0, 'lateral skid velocity mu', unit='m/s', low=-10.0, high=10.0,
+                        runtime=False)
+    tau_d_r: float = setting(0.0, 'right-wheel torque disturbance', unit='N*m', low=-1e3,
+                             high=1e3, runtime=False)
+    tau_d_l: float = setting(0.0, 'left-wheel torque disturbance', unit='N*m', low=-1e3,
+                             high=1e3, runtime=False)
 
     def _arrays(self) -> tuple[NDArray, NDArray, NDArray]:
         coef = np.zeros(_k.COEF_SIZE)
@@ -344,6 +311,13 @@ def spec_to_parameters(spec: Mapping[str, Any] | None) -> dict[str, Any]:
                 [float(v) for v in value] if isinstance(value, list) else float(value)
             )
     return out
+
+
+def parameter_groups() -> list[tuple[type[Disturbance], str, tuple[str, ...]]]:
+    """(class, parameter prefix, keys) of every ``disturbance.*`` parameter but ``profile``."""
+    return [(Disturbance, f'{PARAM_PREFIX}.', COMMON_KEYS),
+            *((cls, f'{PARAM_PREFIX}.{profile}.', tuple(_own_keys(cls)))
+              for profile, cls in PROFILES.items() if _own_keys(cls))]
 
 
 def parameter_defaults() -> dict[str, Any]:

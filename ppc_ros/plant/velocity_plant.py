@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -31,6 +31,7 @@ from ppc_ros.plant import plant_kernels as _pk
 from ppc_ros.plant import velocity_plant_kernels as _k
 from ppc_ros.plant.disturbance import Disturbance, PaperDisturbance
 from ppc_ros.plant.plant import PlantState, SteppedPlant, _finite_pair, _state_from_buffer
+from ppc_ros.settings import build, check, setting
 
 __all__ = ['VelocityBaseSettings', 'VelocityPlant', 'torque_limited_accelerations']
 
@@ -52,31 +53,26 @@ _A_V, _A_OMEGA = torque_limited_accelerations(VehicleParams())
 class VelocityBaseSettings:
     """Limits and loop of a velocity-controlled base (the plant node's ``velocity_base.*``).
 
-    Attributes:
-        accel_v_max: |v̇| limit (m/s²); default the paper vehicle's torque-limited 1.30.
-        accel_omega_max: |ω̇| limit (rad/s²); default the torque-limited 1.57.
-        v_max: |v| command limit (m/s); default 1.0, above the planner's 0.45 so that the
-            controller's feedback has headroom (docs/model.md).
-        omega_max: |ω| command limit (rad/s); default π/2, twice the planner's 45°/s.
-        bandwidth: k (1/s), the base velocity loop's rate for small errors (default 10,
-            the torque controller's velocity-loop gain; time constant 0.1 s).
-
+    Each field is declared once below. The defaults: the paper vehicle's torque-limited
+    accelerations, speed limits above the planner's (headroom for the controller's feedback,
+    docs/model.md) and the torque controller's velocity-loop gain (time constant 0.1 s).
     """
 
-    accel_v_max: float = _A_V
-    accel_omega_max: float = _A_OMEGA
-    v_max: float = 1.0
-    omega_max: float = 0.5 * math.pi
-    bandwidth: float = 10.0
+    accel_v_max: float = setting(_A_V, '|dv/dt| limit (default: the torque-limited 2 tau_max '
+                                 '/ (r m_e))', unit='m/s^2', low=0.0, high=1e6, low_open=True,
+                                 runtime=False)
+    accel_omega_max: float = setting(_A_OMEGA, '|domega/dt| limit (default: the torque-limited '
+                                     '2 b tau_max / (r I_e))', unit='rad/s^2', low=0.0,
+                                     high=1e6, low_open=True, runtime=False)
+    v_max: float = setting(1.0, '|v| command limit', unit='m/s', low=0.0, high=1e6,
+                           low_open=True, runtime=False)
+    omega_max: float = setting(0.5 * math.pi, '|omega| command limit', unit='rad/s', low=0.0,
+                               high=1e6, low_open=True, runtime=False)
+    bandwidth: float = setting(10.0, 'rate of the velocity loop for small errors', unit='1/s',
+                               low=0.0, high=1e6, low_open=True, runtime=False)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if (isinstance(value, bool) or not isinstance(value, (int, float))
-                    or not (math.isfinite(value) and 0.0 < value <= 1e6)):
-                raise ConfigError(f'VelocityBaseSettings.{f.name}: must be a number in '
-                                  f'(0, 1e6], got {value!r}')
-            object.__setattr__(self, f.name, float(value))
+        check(self)
 
     def to_dict(self) -> dict[str, float]:
         """Plain dict of every field."""
@@ -85,13 +81,7 @@ class VelocityBaseSettings:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None) -> VelocityBaseSettings:
         """Build from a mapping; unknown keys raise :class:`ConfigError` naming them."""
-        d = dict(d or {})
-        names = [f.name for f in fields(cls)]
-        unknown = sorted(set(d) - set(names))
-        if unknown:
-            raise ConfigError(f'VelocityBaseSettings: unknown key(s) {unknown}; '
-                              f'allowed: {names}')
-        return cls(**d)
+        return build(cls, d or {})
 
 
 class VelocityPlant(SteppedPlant):

@@ -26,7 +26,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -35,6 +35,7 @@ import numpy as np
 
 from ppc_ros.errors import BagError, ConfigError, PpcError
 from ppc_ros.nodes.common import take_waiting
+from ppc_ros.nodes.settings_params import parameter_value
 from ppc_ros.params_yaml import dump_parameters
 from ppc_ros.sim import TS_NS, StopReason, build
 from ppc_ros.tools.lifecycle_manager import LifecycleError, drive, wait_active
@@ -567,19 +568,8 @@ class Probe:
 
 def settings_values(settings: Any) -> dict[str, Any]:
     """A settings dataclass → ROS parameter values (vectors → float lists, None → [])."""
-    import dataclasses
-
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(settings):
-        value = getattr(settings, f.name)
-        if value is None:
-            value = []
-        elif isinstance(value, (bool, int, float, str)):
-            pass
-        else:
-            value = [float(v) for v in value]
-        out[f.name] = value
-    return out
+    return {f.name: parameter_value(getattr(settings, f.name))
+            for f in fields(settings)}
 
 
 def _plant_parameters(c, mode: str, rate: float,
@@ -652,10 +642,7 @@ def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None
         'state_input': 'odom' if c.options.base == 'velocity' else 'plant_state',
         'planner_period': 1.0 / c.options.planner_rate_hz,
         'reference_wait_timeout': LOCKSTEP_WAIT_S,
-        'reference_timeout': sup.reference_timeout_s,
-        'brake_accel_v': sup.brake_accel_v,
-        'brake_accel_omega': sup.brake_accel_omega,
-        'follow_stale_plan': sup.follow_stale_plan,
+        **settings_values(sup),
         'cmd_vel_divider': budget.viewer_divider,
         'disturbance_estimate_divider': budget.viewer_divider,
         **settings_values(c.controller_settings),
@@ -676,7 +663,7 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
     period = 1.0 / opts.obstacle_rate_hz
     planner = {
         'mode': mode,
-        **c.planning_policy.parameters(),
+        **settings_values(c.planning_policy),
         'rate': opts.planner_rate_hz,
         'control_period': TS_NS * 1e-9,
         'obstacle_period': period if mode == 'lockstep' else 0.0,

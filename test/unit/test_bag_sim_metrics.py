@@ -128,7 +128,7 @@ def test_sample_reference_is_the_controllers_sample_and_holds_the_newest_plan():
 def test_stale_plan_tracks_no_plan():
     from ppc_ros.bags.series import Plan
 
-    timeout = SupervisorSettings().reference_timeout_s
+    timeout = SupervisorSettings().reference_timeout
     plans = [Plan(0, _ramp_plan(0.0))]
     t = np.array([0.0, timeout, timeout + 0.01, 1.0])
     pose, _ = sample_reference(plans, t)

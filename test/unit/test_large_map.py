@@ -117,7 +117,7 @@ def test_map_that_does_not_parse_is_rejected_naming_the_file(tmp_path, scenario)
 
 
 def test_bad_route_setting_is_rejected_naming_field(scenario):
-    with pytest.raises(ConfigError, match='route.lookahead'):
+    with pytest.raises(ConfigError, match='RouteSettings.lookahead'):
         Mission.from_scenario(scenario, route={'lookahead': -1.0})
     with pytest.raises(ConfigError, match='margin'):
         Mission.from_scenario(scenario, cost_layer={'margin': math.nan})

@@ -16,11 +16,7 @@ from test_docstrings import log_reason
 from ppc_ros.control import ControllerSettings
 from ppc_ros.nodes import controller_node, global_planner_node, planner_node, recorder_node
 from ppc_ros.nodes.common import descriptor_for
-from ppc_ros.nodes.settings_params import (
-    docstring_attributes,
-    settings_from_values,
-    with_default_params_file,
-)
+from ppc_ros.nodes.settings_params import settings_from_values, with_default_params_file
 from ppc_ros.planning import PlannerSettings
 from ppc_ros.resources import config_path
 from sim_node import obstacle_node, plant_node
@@ -33,8 +29,8 @@ ALL_SPECS = {
     'obstacles': obstacle_node.SPECS, 'recorder': recorder_node.PARAMS,
 }
 NODES = [
-    ('planner', planner_node, PlannerSettings, planner_node._PLANNER_KEYS),
-    ('controller', controller_node, ControllerSettings, controller_node._CONTROLLER_KEYS),
+    ('planner', planner_node, PlannerSettings),
+    ('controller', controller_node, ControllerSettings),
 ]
 
 
@@ -53,13 +49,12 @@ def _type_ok(default, value):
 # (params file, its node, ...): the velocity-base layer is read over controller.yaml
 FILES = [
     *NODES,
-    ('controller_velocity', controller_node, ControllerSettings,
-     controller_node._CONTROLLER_KEYS),
+    ('controller_velocity', controller_node, ControllerSettings),
 ]
 
 
-@pytest.mark.parametrize('file, module, cls, keys', FILES)
-def test_params_file_keys_are_declared_typed_and_in_range(file, module, cls, keys):
+@pytest.mark.parametrize('file, module, cls', FILES)
+def test_params_file_keys_are_declared_typed_and_in_range(file, module, cls):
     name = module.NAME
     doc = yaml.safe_load((ROOT / 'config' / f'{file}.yaml').read_text())
     params = doc[name]['ros__parameters']
@@ -76,16 +71,13 @@ def test_params_file_keys_are_declared_typed_and_in_range(file, module, cls, key
             assert value in spec.choices
     values = {s.name: s.default for s in module.SPECS}
     values.update(params)
-    settings_from_values(cls, {k: values[k] for k in keys})  # raises ConfigError if invalid
+    settings_from_values(cls, values)  # raises ConfigError if invalid
 
 
-@pytest.mark.parametrize('name, module, cls, keys', NODES)
-def test_every_settings_field_is_a_described_parameter(name, module, cls, keys):
+@pytest.mark.parametrize('name, module, cls', NODES)
+def test_every_settings_field_is_a_parameter_in_range(name, module, cls):
     specs = {s.name: s for s in module.SPECS}
-    docs = docstring_attributes(cls)
-    for field in cls.__dataclass_fields__:
-        assert field in specs
-        assert specs[field].description == docs[field] and docs[field]
+    assert set(cls.__dataclass_fields__) <= set(specs)
     names = [s.name for s in module.SPECS]
     assert len(names) == len(set(names)), 'duplicate parameter'
     for spec in module.SPECS:
@@ -128,27 +120,3 @@ def test_every_descriptor_description_is_one_short_line(node):
         assert text.strip() and '\n' not in text, f'{node}.{spec.name}: {text!r}'
         assert len(text) <= MAX_DESCRIPTION, f'{node}.{spec.name}: {len(text)} chars: {text!r}'
         assert not log_reason(text), f'{node}.{spec.name}: {log_reason(text)}'
-
-
-@pytest.mark.parametrize('cls', [PlannerSettings, ControllerSettings])
-def test_settings_attribute_entries_are_one_line(cls):
-    """A continuation line would be dropped from the descriptor: there must be none."""
-    lines = cls.__doc__.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.strip() == 'Attributes:') + 1
-    entries = [line for line in lines[start:] if line.strip()]
-    indent = len(entries[0]) - len(entries[0].lstrip())
-    assert all(len(line) - len(line.lstrip()) == indent for line in entries), cls.__name__
-    assert len(entries) == len(docstring_attributes(cls)) == len(cls.__dataclass_fields__)
-
-
-def test_description_is_the_entry_first_line_only():
-    class Demo:
-        """Demo.
-
-        Attributes:
-            a: first line (m, > 0).
-                a continuation that is not part of the description.
-            b: other.
-        """
-
-    assert docstring_attributes(Demo) == {'a': 'first line (m, > 0).', 'b': 'other.'}

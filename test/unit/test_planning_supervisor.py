@@ -6,6 +6,7 @@ acceleration box) and for obstacle propagation the constant-velocity closed form
 """
 
 import math
+from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -52,7 +53,7 @@ class StubPlanner:
 
 def make(policy=None, **stub):
     planner = StubPlanner(**stub)
-    sup = PlanningSupervisor(planner, SETTINGS, policy or PlanningPolicy(odom_timeout_s=0.2,
+    sup = PlanningSupervisor(planner, SETTINGS, policy or PlanningPolicy(odom_timeout=0.2,
                                                                          max_violation=0.05))
     return sup, planner
 
@@ -190,7 +191,7 @@ def test_malformed_inputs_raise_input_error():
     with pytest.raises(InputError):
         sup.set_obstacles(0, np.zeros((2, 4)))
     with pytest.raises(ConfigError):
-        PlanningPolicy(odom_timeout_s=0.0)
+        PlanningPolicy(odom_timeout=0.0)
 
 
 # --- start state: the last published plan at t_k unless the robot drifted from it ---------
@@ -254,8 +255,8 @@ def test_after_braking_the_braking_plan_is_the_reference():
 
 def test_policy_from_node_parameters():
     p = PlanningPolicy.from_dict({'odom_timeout': 0.3, 'reanchor_distance': 0.2})
-    assert p.odom_timeout_s == 0.3 and p.reanchor_distance == 0.2
-    assert PlanningPolicy.from_dict(p.parameters()) == p
+    assert p.odom_timeout == 0.3 and p.reanchor_distance == 0.2
+    assert PlanningPolicy.from_dict(asdict(p)) == p
     with pytest.raises(ConfigError, match='reanchor_distanse'):
         PlanningPolicy.from_dict({'reanchor_distanse': 0.2})
     with pytest.raises(ConfigError, match='reanchor_heading'):

@@ -156,5 +156,6 @@ def test_bad_specs_raise_config_error_naming_the_key(spec, key):
 
 
 def test_an_unknown_scaling_is_rejected_with_the_allowed_names():
-    with pytest.raises(ConfigError, match=r"'linear' is not one of motion, constant"):
+    with pytest.raises(ConfigError,
+                       match=r"scaling: expected one of motion, constant, got 'linear'"):
         disturbance_from_spec({'scaling': 'linear'})

@@ -118,7 +118,7 @@ def test_cheapest_and_cheaper_destination_with_hysteresis():
     ('switch_margin', -1.0), ('heading_window', math.nan), ('lookahead', '3'),
 ])
 def test_settings_reject_values_naming_field_value_and_range(field, value):
-    with pytest.raises(ConfigError, match=f'route.{field}') as err:
+    with pytest.raises(ConfigError, match=f'RouteSettings.{field}') as err:
         RouteSettings(**{field: value})
     assert repr(value) in str(err.value) and '[' in str(err.value)
 

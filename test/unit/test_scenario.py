@@ -251,11 +251,12 @@ def test_route_and_cost_layer_sections(tmp_path):
     assert load_scenario('large_map').route == {}
     data['route'] = {'lookahead': 0.0}
     f.write_text(yaml.safe_dump(data))
-    with pytest.raises(ConfigError, match=r'route.lookahead: expected a number in \[0.1, 100\]'):
+    with pytest.raises(ConfigError,
+                       match=r'route: RouteSettings.lookahead: expected a number in \[0.1, 100\]'):
         load_scenario(f)
     data['route'] = {'look_ahead': 4.0}
     f.write_text(yaml.safe_dump(data))
-    with pytest.raises(ConfigError, match='route: unknown key.*look_ahead'):
+    with pytest.raises(ConfigError, match='route: RouteSettings: unknown key.*look_ahead'):
         load_scenario(f)
 
 

@@ -9,6 +9,7 @@ import json
 import math
 import subprocess
 import sys
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -195,7 +196,7 @@ def test_planning_policy_comes_from_the_planner_config_and_the_scenario():
     shipped = yaml.safe_load(config_path('planner.yaml').read_text())['planner'][
         'ros__parameters']
     c = build('paper_linear')
-    for key, value in c.planning_policy.parameters().items():
+    for key, value in asdict(c.planning_policy).items():
         assert value == shipped[key], key  # the node's base layer, also in-process
     c = build('paper_linear', {'planning.reanchor_distance': 0.0,
                                'planning.solver_reset_after': 2})

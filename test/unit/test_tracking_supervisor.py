@@ -76,7 +76,7 @@ def test_no_reference_tracks_a_stop_at_the_current_pose():
 
 def test_stale_reference_switches_to_a_stop_made_once_then_recovers():
     sup = TrackingSupervisor(TrackingController(), SupervisorSettings(
-        reference_timeout_s=0.3, follow_stale_plan=False))
+        reference_timeout=0.3, follow_stale_plan=False))
     check = TrackingController()
     plan = straight_plan(0.0)
     sup.set_reference(plan)
@@ -152,8 +152,8 @@ def test_hold_gives_zero_torque_and_resets_the_controller():
 
 
 def test_settings_validation_names_the_field():
-    with pytest.raises(ConfigError, match='reference_timeout_s'):
-        SupervisorSettings(reference_timeout_s=0.0)
+    with pytest.raises(ConfigError, match='reference_timeout'):
+        SupervisorSettings(reference_timeout=0.0)
     with pytest.raises(ConfigError, match='brake_accel_v'):
         SupervisorSettings(brake_accel_v=float('nan'))
     with pytest.raises(ConfigError, match='follow_stale_plan'):
