@@ -6,11 +6,10 @@ word of its history (measured, before, was, p90, ...), an arrow between two such
 date or a commit hash. Measurements go to ``docs/benchmarks.md`` (generated from
 ``bench/results/``) and the reasoning to the topic doc.
 
-Decision for classes with an ``Attributes:`` section (settings and result dataclasses): the
-field list does not count towards the 15 lines IF every entry is one line (as the ROS
-parameter descriptions of the node settings are: ``settings_params.docstring_attributes``);
-a list with a multi-line entry counts in full. test_node_params.py additionally requires
-one-line entries for the settings classes that become node parameters.
+Decision for classes with an ``Attributes:`` section (result dataclasses): the field list
+does not count towards the 15 lines IF every entry is one line; a list with a multi-line
+entry counts in full. Settings classes declare each field's one-line meaning with
+``ppc_ros.settings.setting`` instead (test_settings_tables.py).
 
 Run as a script to list the findings: ``./dev python test/unit/test_docstrings.py``.
 """

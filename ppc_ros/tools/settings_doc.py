@@ -1,0 +1,169 @@
+"""The settings tables of docs/reference.md, generated from the settings declarations.
+
+Each table sits between ``<!-- settings-table ID -->`` and ``<!-- end settings-table -->``
+and is rebuilt from :data:`TABLES` (the node parameters ``settings_param_specs`` declares,
+with the value the shipped ``config/<node>.yaml`` sets where it differs from the default).
+
+    ./dev python -m ppc_ros.tools.settings_doc           # rewrite docs/reference.md
+    ./dev python -m ppc_ros.tools.settings_doc --check   # exit 1 when a table is stale
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ppc_ros.control.settings import ControllerSettings
+from ppc_ros.global_planning.costmap import CostLayer
+from ppc_ros.global_planning.route import RouteSettings
+from ppc_ros.model import VehicleParams
+from ppc_ros.nodes.common import ParamSpec
+from ppc_ros.nodes.settings_params import settings_param_specs
+from ppc_ros.planning import PlannerSettings
+from ppc_ros.planning_supervisor import PlanningPolicy
+from ppc_ros.plant.disturbance import parameter_groups
+from ppc_ros.plant.velocity_plant import VelocityBaseSettings
+from ppc_ros.settings import Setting, declarations, number_text
+from ppc_ros.shipped_config import shipped_parameters
+from ppc_ros.tracking_supervisor import SupervisorSettings
+
+DOC = Path(__file__).resolve().parents[2] / 'docs' / 'reference.md'
+HEADER = ('| parameter | type | default | shipped | unit | range | read-only | meaning |\n'
+          '|---|---|---|---|---|---|---|---|\n')
+_BLOCK = re.compile(r'(<!-- settings-table (\S+) -->\n)(.*?)(<!-- end settings-table -->)',
+                    re.S)
+
+
+@dataclass(frozen=True)
+class Table:
+    """One generated table: a node's parameters from (class, prefix, fields) parts."""
+
+    node: str
+    parts: tuple[tuple[type, str, tuple[str, ...] | None], ...]
+
+    def specs(self) -> list[ParamSpec]:
+        """The node's ParamSpecs of this table, as the node declares them."""
+        return [spec for spec, _ in self.entries()]
+
+    def entries(self) -> list[tuple[ParamSpec, Setting]]:
+        """(ParamSpec, the field's declaration) per parameter of the table."""
+        out = []
+        for cls, prefix, only in self.parts:
+            decl = [meta for name, _, meta in declarations(cls) if only is None or name in only]
+            out += zip(settings_param_specs(cls, prefix, only), decl, strict=True)
+        return out
+
+
+TABLES = {
+    'plant.vehicle': Table('plant', (
+        (VehicleParams, '', ('tau_max',)),
+        (VehicleParams, 'vehicle.', ('b', 'r', 'd', 'm', 'm_w', 'J_c', 'J', 'J_m')),
+        (VelocityBaseSettings, 'velocity_base.', None))),
+    'plant.disturbance': Table('plant', tuple(parameter_groups())),
+    'planner.policy': Table('planner', (
+        (PlanningPolicy, '', None),
+        (RouteSettings, 'route.', ('lookahead', 'corridor', 'heading_window')))),
+    'planner.settings': Table('planner', ((PlannerSettings, '', None),)),
+    'controller.supervisor': Table('controller', ((SupervisorSettings, '', None),)),
+    'controller.settings': Table('controller', ((ControllerSettings, '', None),)),
+    'global_planner.route': Table('global_planner', (
+        (CostLayer, '', ('robot_radius',)),
+        (CostLayer, 'cost_layer.', ('margin', 'wall_weight', 'wall_decay')),
+        (RouteSettings, 'route.', None))),
+}
+
+
+def _type(default: Any, meta: Setting) -> str:
+    if meta.length is not None:
+        return f'double[{meta.length}]' if meta.length else 'double[]'
+    if isinstance(default, bool):
+        return 'bool'
+    if isinstance(default, int):
+        return 'int'
+    if isinstance(default, float):
+        return 'double'
+    if isinstance(default, str):
+        return 'string'
+    raise TypeError(f'no parameter type for {default!r}')
+
+
+def value_text(value: Any) -> str:
+    """A parameter value for the table: short numbers, ``[a, b]`` vectors, ``true``."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return number_text(value)
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(value_text(float(v)) for v in value) + ']'
+    return str(value)
+
+
+def row(spec: ParamSpec, meta: Setting, shipped: dict[str, Any]) -> str:
+    """One table row of a parameter; ``shipped``: the node's shipped params file.
+
+    The range is the declared one (a vector's holds for each entry; rclpy checks none).
+    """
+    ship = ''
+    if spec.name in shipped:
+        value = shipped[spec.name]
+        value = [] if value is None else list(value) if isinstance(value, tuple) else value
+        if value != spec.default:
+            ship = f'`{value_text(value)}`'
+    cells = (f'`{spec.name}`', _type(spec.default, meta), f'`{value_text(spec.default)}`', ship,
+             spec.unit, range_cell(spec, meta), 'yes' if spec.read_only else '',
+             spec.description.replace('|', '\\|'))
+    return '| ' + ' | '.join(cells) + ' |'
+
+
+def range_cell(spec: ParamSpec, meta: Setting) -> str:
+    """The range column: the descriptor's, or a vector's per-entry range ('' if none)."""
+    if meta.length is None:
+        return spec.range_text()
+    rng = meta.range_text()
+    return f'{rng} each' if rng else ''
+
+
+def render_table(table: Table) -> str:
+    """The markdown of one table (header, one row per parameter)."""
+    entries = table.entries()
+    shipped = shipped_parameters(table.node, {spec.name for spec, _ in entries})
+    return HEADER + ''.join(row(spec, meta, shipped) + '\n' for spec, meta in entries)
+
+
+def regenerate(text: str) -> str:
+    """``text`` with every settings table rebuilt; an unknown table id raises KeyError."""
+    return _BLOCK.sub(lambda m: m.group(1) + render_table(TABLES[m.group(2)]) + m.group(4),
+                      text)
+
+
+def table_ids(text: str) -> list[str]:
+    """The ids of the settings tables in ``text``, in order."""
+    return [m.group(2) for m in _BLOCK.finditer(text)]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Rewrite (or ``--check``) the settings tables of a markdown file; returns the exit code."""
+    ap = argparse.ArgumentParser(prog='settings_doc', description=__doc__.splitlines()[0])
+    ap.add_argument('--doc', type=Path, default=DOC, help='markdown file (docs/reference.md)')
+    ap.add_argument('--check', action='store_true', help='exit 1 if a table is stale')
+    args = ap.parse_args(argv)
+    text = args.doc.read_text(encoding='utf-8')
+    new = regenerate(text)
+    if args.check:
+        if new != text:
+            print(f'{args.doc}: settings tables are stale; run '
+                  f'./dev python -m ppc_ros.tools.settings_doc', file=sys.stderr)
+            return 1
+        return 0
+    if new != text:
+        args.doc.write_text(new, encoding='utf-8')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,149 @@
+"""Node descriptors, ``--help``, docs/reference.md tables and the validator agree per setting.
+
+Every settings class is declared once (``ppc_ros.settings.setting``); this holds the four
+places that show or enforce it to the declaration: the node's ParamSpecs (and so its rclpy
+descriptors and ``--help`` lines), the committed tables of docs/reference.md (rebuilt by
+``./dev python -m ppc_ros.tools.settings_doc``) and the validator (bounds accepted, just
+outside rejected naming the parameter).
+"""
+
+import math
+from pathlib import Path
+
+import pytest
+
+from ppc_ros.errors import ConfigError
+from ppc_ros.nodes import controller_node, global_planner_node, planner_node
+from ppc_ros.nodes.common import descriptor_for
+from ppc_ros.settings import coerce, declarations
+from ppc_ros.tools import settings_doc
+from sim_node import plant_node
+
+ROOT = Path(__file__).resolve().parents[2]
+DOC = ROOT / 'docs' / 'reference.md'
+NODE_SPECS = {'planner': planner_node.SPECS, 'controller': controller_node.SPECS,
+              'global_planner': global_planner_node.SPECS, 'plant': plant_node.SPECS}
+# declared fields that are no node parameter (the scenario sets them, or nothing does)
+NOT_PARAMETERS = {('CostLayer', 'unknown_cost')}
+
+
+def _doc_rows(table_id: str) -> dict[str, list[str]]:
+    text = DOC.read_text(encoding='utf-8')
+    block = text.split(f'<!-- settings-table {table_id} -->\n', 1)[1]
+    block = block.split('<!-- end settings-table -->', 1)[0]
+    rows = {}
+    for line in block.splitlines()[2:]:
+        cells = [c.strip() for c in line.strip('|').replace('\\|', '\x00').split('|')]
+        cells = [c.replace('\x00', '|') for c in cells]
+        rows[cells[0].strip('`')] = cells
+    return rows
+
+
+def test_committed_tables_equal_the_generated_ones():
+    text = DOC.read_text(encoding='utf-8')
+    assert settings_doc.regenerate(text) == text, (
+        'docs/reference.md settings tables are stale: run '
+        './dev python -m ppc_ros.tools.settings_doc')
+    assert sorted(settings_doc.table_ids(text)) == sorted(settings_doc.TABLES)
+    assert settings_doc.main(['--check']) == 0
+
+
+def test_a_stale_table_is_found(tmp_path):
+    doc = tmp_path / 'reference.md'
+    doc.write_text('x\n<!-- settings-table controller.supervisor -->\n| old |\n'
+                   '<!-- end settings-table -->\n', encoding='utf-8')
+    assert settings_doc.main(['--doc', str(doc), '--check']) == 1
+    assert settings_doc.main(['--doc', str(doc)]) == 0
+    assert '`reference_timeout`' in doc.read_text(encoding='utf-8')
+    assert settings_doc.main(['--doc', str(doc), '--check']) == 0
+
+
+@pytest.mark.parametrize('table_id', sorted(settings_doc.TABLES))
+def test_node_descriptors_help_and_doc_rows_agree(table_id):
+    table = settings_doc.TABLES[table_id]
+    declared = {s.name: s for s in NODE_SPECS[table.node]}
+    rows = _doc_rows(table_id)
+    assert list(rows) == [spec.name for spec in table.specs()]
+    for spec, meta in table.entries():
+        assert declared[spec.name] == spec, f'{table.node}.{spec.name} is not the generated spec'
+        assert spec.description == meta.doc and spec.unit == meta.unit
+        assert spec.read_only == (not meta.runtime)
+        desc = descriptor_for(spec)
+        assert desc.read_only == spec.read_only and desc.description.startswith(meta.doc)
+        rng = desc.floating_point_range or desc.integer_range
+        if meta.length is None and meta.low is not None and meta.high is not None:
+            assert (rng[0].from_value, rng[0].to_value) == (meta.low, meta.high), spec.name
+        else:
+            assert not rng, spec.name
+        name, _, default, _, unit, rng_cell, read_only, meaning = rows[spec.name]
+        assert default == f'`{settings_doc.value_text(spec.default)}`'
+        assert unit == spec.unit and meaning == spec.description
+        assert rng_cell.removesuffix(' each') == meta.range_text()
+        assert read_only == ('yes' if spec.read_only else '')
+        help_line = spec.help_line()
+        assert spec.name in help_line and meta.doc in help_line
+        assert meta.range_text() in help_line or meta.length is not None
+
+
+def _outside(meta, integer):
+    """Values just outside the declared range, and the bounds that must be accepted."""
+    step = (lambda x: 1) if integer else (lambda x: max(abs(x) * 1e-6, 1e-12))
+    bad, good = [], []
+    if meta.low is not None:
+        (bad if meta.low_open else good).append(meta.low)
+        bad.append(meta.low - step(meta.low))
+    if meta.high is not None:
+        (bad if meta.high_open else good).append(meta.high)
+        bad.append(meta.high + step(meta.high))
+    return bad, good
+
+
+CLASSES = sorted({cls for t in settings_doc.TABLES.values() for cls, _, _ in t.parts},
+                 key=lambda c: c.__name__)
+
+
+@pytest.mark.parametrize('cls', CLASSES, ids=lambda c: c.__name__)
+def test_the_validator_enforces_the_declared_ranges(cls):
+    cls()  # the defaults are valid
+    for name, default, meta in declarations(cls):
+        label = cls.label(name) if hasattr(cls, 'label') else f'{cls.__name__}.{name}'
+        label = label.replace('.', r'\.').replace('[', r'\[')
+        if isinstance(default, bool):
+            with pytest.raises(ConfigError, match=label):
+                cls(**{name: 1})
+            continue
+        if isinstance(default, str):
+            with pytest.raises(ConfigError, match=label):
+                cls(**{name: 'no such choice'})
+            continue
+        integer = isinstance(default, int)
+        bad, good = _outside(meta, integer)
+        n = 0 if meta.length is None else meta.length or len(default)  # 0: any, as the default
+
+        def arg(value, n=n):
+            return (value,) * n if n else value
+
+        for value in good:
+            assert coerce(name, default, meta, arg(value)) == arg(value)
+        for value in bad + [True, math.nan]:
+            with pytest.raises(ConfigError, match=label):
+                cls(**{name: arg(value)})
+
+
+@pytest.mark.parametrize('cls', CLASSES, ids=lambda c: c.__name__)
+def test_every_declared_field_is_a_parameter_of_a_table(cls):
+    shown = {(c.__name__, f) for t in settings_doc.TABLES.values() for c, _, only in t.parts
+             for f in (only or [n for n, _, _ in declarations(c)])}
+    for name, _, _ in declarations(cls):  # an inherited field: shown with a base class
+        assert any((c.__name__, name) in shown | NOT_PARAMETERS for c in cls.__mro__), \
+            f'{cls.__name__}.{name}'
+
+
+def test_unknown_keys_are_named_with_the_class():
+    from ppc_ros.planning import PlannerSettings
+    from ppc_ros.planning_supervisor import PlanningPolicy
+
+    with pytest.raises(ConfigError, match=r'PlannerSettings: unknown key\(s\) horizn'):
+        PlannerSettings.from_dict({'horizn': 3})
+    with pytest.raises(ConfigError, match=r'PlanningPolicy: unknown key\(s\) odom_timeout_s'):
+        PlanningPolicy.from_dict({'odom_timeout_s': 0.2})
