@@ -170,6 +170,15 @@ def coerce(label: str, default: Any, meta: Setting, value: Any) -> Any:
     return tuple(_number(f'{label}[{i}]', v, meta, False) for i, v in enumerate(value))
 
 
+def plain_value(value: Any) -> Any:
+    """A settings value as a parameter / YAML value (vectors → float lists, None → [])."""
+    if value is None:
+        return []
+    if isinstance(value, (bool, int, float, str)):
+        return value
+    return [float(v) for v in value]
+
+
 def check(obj: Any, label: Callable[[str], str] | None = None) -> None:
     """Validate and normalise every declared field of a frozen dataclass, in place.
 

@@ -14,16 +14,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from ppc_ros.nodes.common import ParamSpec
-from ppc_ros.settings import coerce, declarations, kind_of
-
-
-def parameter_value(value: Any) -> Any:
-    """A settings value as a ROS parameter value (vectors → float lists, None → [])."""
-    if value is None:
-        return []
-    if isinstance(value, (bool, int, float, str)):
-        return value
-    return [float(v) for v in value]
+from ppc_ros.settings import coerce, declarations, kind_of, plain_value
 
 
 def settings_param_specs(cls: type, prefix: str = '',
@@ -41,7 +32,7 @@ def settings_param_specs(cls: type, prefix: str = '',
         numeric = kind_of(default, meta) in ('int', 'float')
         specs.append(ParamSpec(
             name=prefix + name,
-            default=parameter_value(default),
+            default=plain_value(default),
             description=meta.doc,
             unit=meta.unit,
             low=meta.low if numeric else None,

@@ -35,8 +35,8 @@ import numpy as np
 
 from ppc_ros.errors import BagError, ConfigError, PpcError
 from ppc_ros.nodes.common import take_waiting
-from ppc_ros.nodes.settings_params import parameter_value
 from ppc_ros.params_yaml import dump_parameters
+from ppc_ros.settings import plain_value
 from ppc_ros.sim import TS_NS, StopReason, build
 from ppc_ros.tools.lifecycle_manager import LifecycleError, drive, wait_active
 from ppc_ros.tools.procs import ProcessGroup, ShmTracker, claim_domain_id, cpu_seconds
@@ -568,7 +568,7 @@ class Probe:
 
 def settings_values(settings: Any) -> dict[str, Any]:
     """A settings dataclass → ROS parameter values (vectors → float lists, None → [])."""
-    return {f.name: parameter_value(getattr(settings, f.name))
+    return {f.name: plain_value(getattr(settings, f.name))
             for f in fields(settings)}
 
 

@@ -1,8 +1,9 @@
 """The settings tables of docs/reference.md, generated from the settings declarations.
 
 Each table sits between ``<!-- settings-table ID -->`` and ``<!-- end settings-table -->``
-and is rebuilt from :data:`TABLES` (the node parameters ``settings_param_specs`` declares,
-with the value the shipped ``config/<node>.yaml`` sets where it differs from the default).
+and is rebuilt from :data:`TABLES`: per node parameter (prefix + field, as
+``ppc_ros.nodes.settings_params`` declares it) the field's declaration, and the value the
+shipped ``config/<node>.yaml`` sets where it differs from the default.
 
     ./dev python -m ppc_ros.tools.settings_doc           # rewrite docs/reference.md
     ./dev python -m ppc_ros.tools.settings_doc --check   # exit 1 when a table is stale
@@ -22,13 +23,11 @@ from ppc_ros.control.settings import ControllerSettings
 from ppc_ros.global_planning.costmap import CostLayer
 from ppc_ros.global_planning.route import RouteSettings
 from ppc_ros.model import VehicleParams
-from ppc_ros.nodes.common import ParamSpec
-from ppc_ros.nodes.settings_params import settings_param_specs
 from ppc_ros.planning import PlannerSettings
 from ppc_ros.planning_supervisor import PlanningPolicy
 from ppc_ros.plant.disturbance import parameter_groups
 from ppc_ros.plant.velocity_plant import VelocityBaseSettings
-from ppc_ros.settings import Setting, declarations, number_text
+from ppc_ros.settings import Setting, declarations, kind_of, number_text, plain_value
 from ppc_ros.shipped_config import shipped_parameters
 from ppc_ros.tracking_supervisor import SupervisorSettings
 
@@ -46,17 +45,10 @@ class Table:
     node: str
     parts: tuple[tuple[type, str, tuple[str, ...] | None], ...]
 
-    def specs(self) -> list[ParamSpec]:
-        """The node's ParamSpecs of this table, as the node declares them."""
-        return [spec for spec, _ in self.entries()]
-
-    def entries(self) -> list[tuple[ParamSpec, Setting]]:
-        """(ParamSpec, the field's declaration) per parameter of the table."""
-        out = []
-        for cls, prefix, only in self.parts:
-            decl = [meta for name, _, meta in declarations(cls) if only is None or name in only]
-            out += zip(settings_param_specs(cls, prefix, only), decl, strict=True)
-        return out
+    def entries(self) -> list[tuple[str, Any, Setting]]:
+        """(parameter name, default, declaration) per parameter of the table, in order."""
+        return [(prefix + name, default, meta) for cls, prefix, only in self.parts
+                for name, default, meta in declarations(cls) if only is None or name in only]
 
 
 TABLES = {
@@ -81,15 +73,8 @@ TABLES = {
 def _type(default: Any, meta: Setting) -> str:
     if meta.length is not None:
         return f'double[{meta.length}]' if meta.length else 'double[]'
-    if isinstance(default, bool):
-        return 'bool'
-    if isinstance(default, int):
-        return 'int'
-    if isinstance(default, float):
-        return 'double'
-    if isinstance(default, str):
-        return 'string'
-    raise TypeError(f'no parameter type for {default!r}')
+    return {'bool': 'bool', 'int': 'int', 'float': 'double', 'str': 'string'}[
+        kind_of(default, meta)]
 
 
 def value_text(value: Any) -> str:
@@ -103,36 +88,28 @@ def value_text(value: Any) -> str:
     return str(value)
 
 
-def row(spec: ParamSpec, meta: Setting, shipped: dict[str, Any]) -> str:
-    """One table row of a parameter; ``shipped``: the node's shipped params file.
-
-    The range is the declared one (a vector's holds for each entry; rclpy checks none).
-    """
-    ship = ''
-    if spec.name in shipped:
-        value = shipped[spec.name]
-        value = [] if value is None else list(value) if isinstance(value, tuple) else value
-        if value != spec.default:
-            ship = f'`{value_text(value)}`'
-    cells = (f'`{spec.name}`', _type(spec.default, meta), f'`{value_text(spec.default)}`', ship,
-             spec.unit, range_cell(spec, meta), 'yes' if spec.read_only else '',
-             spec.description.replace('|', '\\|'))
-    return '| ' + ' | '.join(cells) + ' |'
-
-
-def range_cell(spec: ParamSpec, meta: Setting) -> str:
-    """The range column: the descriptor's, or a vector's per-entry range ('' if none)."""
-    if meta.length is None:
-        return spec.range_text()
+def range_cell(meta: Setting) -> str:
+    """The declared range; a vector's holds for each entry (rclpy checks none)."""
     rng = meta.range_text()
-    return f'{rng} each' if rng else ''
+    return f'{rng} each' if rng and meta.length is not None else rng
+
+
+def row(name: str, default: Any, meta: Setting, shipped: dict[str, Any]) -> str:
+    """One table row of a parameter; ``shipped``: the node's shipped params file."""
+    value = plain_value(default)
+    ship = ''
+    if name in shipped and plain_value(shipped[name]) != value:
+        ship = f'`{value_text(plain_value(shipped[name]))}`'
+    cells = (f'`{name}`', _type(default, meta), f'`{value_text(value)}`', ship, meta.unit,
+             range_cell(meta), '' if meta.runtime else 'yes', meta.doc.replace('|', '\\|'))
+    return '| ' + ' | '.join(cells) + ' |'
 
 
 def render_table(table: Table) -> str:
     """The markdown of one table (header, one row per parameter)."""
     entries = table.entries()
-    shipped = shipped_parameters(table.node, {spec.name for spec, _ in entries})
-    return HEADER + ''.join(row(spec, meta, shipped) + '\n' for spec, meta in entries)
+    shipped = shipped_parameters(table.node, {name for name, _, _ in entries})
+    return HEADER + ''.join(row(*entry, shipped) + '\n' for entry in entries)
 
 
 def regenerate(text: str) -> str:

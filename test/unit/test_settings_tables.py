@@ -15,7 +15,7 @@ import pytest
 from ppc_ros.errors import ConfigError
 from ppc_ros.nodes import controller_node, global_planner_node, planner_node
 from ppc_ros.nodes.common import descriptor_for
-from ppc_ros.settings import coerce, declarations
+from ppc_ros.settings import coerce, declarations, plain_value
 from ppc_ros.tools import settings_doc
 from sim_node import plant_node
 
@@ -63,26 +63,34 @@ def test_node_descriptors_help_and_doc_rows_agree(table_id):
     table = settings_doc.TABLES[table_id]
     declared = {s.name: s for s in NODE_SPECS[table.node]}
     rows = _doc_rows(table_id)
-    assert list(rows) == [spec.name for spec in table.specs()]
-    for spec, meta in table.entries():
-        assert declared[spec.name] == spec, f'{table.node}.{spec.name} is not the generated spec'
-        assert spec.description == meta.doc and spec.unit == meta.unit
-        assert spec.read_only == (not meta.runtime)
+    assert list(rows) == [name for name, _, _ in table.entries()]
+    for name, default, meta in table.entries():
+        spec = declared[name]  # what the node declares
+        numeric = meta.length is None and isinstance(default, (int, float)) \
+            and not isinstance(default, bool)
+        assert spec.default == plain_value(default), name
+        assert (spec.description, spec.unit, spec.choices) == (meta.doc, meta.unit, meta.choices)
+        assert spec.read_only == (not meta.runtime), name
+        want = (meta.low, meta.high, meta.low_open, meta.high_open) if numeric else \
+            (None, None, False, False)
+        assert (spec.low, spec.high, spec.low_open, spec.high_open) == want, name
         desc = descriptor_for(spec)
         assert desc.read_only == spec.read_only and desc.description.startswith(meta.doc)
         rng = desc.floating_point_range or desc.integer_range
-        if meta.length is None and meta.low is not None and meta.high is not None:
-            assert (rng[0].from_value, rng[0].to_value) == (meta.low, meta.high), spec.name
+        if numeric and meta.low is not None and meta.high is not None:
+            assert (rng[0].from_value, rng[0].to_value) == (meta.low, meta.high), name
         else:
-            assert not rng, spec.name
-        name, _, default, _, unit, rng_cell, read_only, meaning = rows[spec.name]
-        assert default == f'`{settings_doc.value_text(spec.default)}`'
+            assert not rng, name
+        _, _, default_cell, _, unit, rng_cell, read_only, meaning = rows[name]
+        assert default_cell == f'`{settings_doc.value_text(spec.default)}`'
         assert unit == spec.unit and meaning == spec.description
         assert rng_cell.removesuffix(' each') == meta.range_text()
+        if numeric:
+            assert rng_cell == spec.range_text()
         assert read_only == ('yes' if spec.read_only else '')
         help_line = spec.help_line()
-        assert spec.name in help_line and meta.doc in help_line
-        assert meta.range_text() in help_line or meta.length is not None
+        assert f'  {name} (' in help_line and meta.doc in help_line
+        assert not numeric or spec.range_text() in help_line
 
 
 def _outside(meta, integer):
