@@ -1,11 +1,11 @@
-"""The settings tables of docs/reference.md, generated from the settings declarations.
+"""The settings tables of the docs, generated from the settings declarations.
 
 Each table sits between ``<!-- settings-table ID -->`` and ``<!-- end settings-table -->``
 and is rebuilt from :data:`TABLES`: per node parameter (prefix + field, as
 ``ppc_ros.nodes.settings_params`` declares it) the field's declaration, and the value the
 shipped ``config/<node>.yaml`` sets where it differs from the default.
 
-    ./dev python -m ppc_ros.tools.settings_doc           # rewrite docs/reference.md
+    ./dev python -m ppc_ros.tools.settings_doc           # rewrite the tables in DOCS
     ./dev python -m ppc_ros.tools.settings_doc --check   # exit 1 when a table is stale
 """
 
@@ -31,18 +31,25 @@ from ppc_ros.settings import Setting, declarations, kind_of, number_text, plain_
 from ppc_ros.shipped_config import shipped_parameters
 from ppc_ros.tracking_supervisor import SupervisorSettings
 
-DOC = Path(__file__).resolve().parents[2] / 'docs' / 'reference.md'
+_DOCS_DIR = Path(__file__).resolve().parents[2] / 'docs'
+DOCS = tuple(_DOCS_DIR / f'{name}.md' for name in ('reference', 'planner', 'global_planner',
+                                                     'model'))
 HEADER = ('| parameter | type | default | shipped | unit | range | read-only | meaning |\n'
           '|---|---|---|---|---|---|---|---|\n')
+FIELD_HEADER = ('| field | type | default | unit | range | read-only | meaning |\n'
+                '|---|---|---|---|---|---|---|\n')
 _BLOCK = re.compile(r'(<!-- settings-table (\S+) -->\n)(.*?)(<!-- end settings-table -->)',
                     re.S)
 
 
 @dataclass(frozen=True)
 class Table:
-    """One generated table: a node's parameters from (class, prefix, fields) parts."""
+    """One generated table: a node's parameters from (class, prefix, fields) parts.
 
-    node: str
+    ``node``: whose ``config/<node>.yaml`` fills the shipped column (None: no column values).
+    """
+
+    node: str | None
     parts: tuple[tuple[type, str, tuple[str, ...] | None], ...]
 
     def entries(self) -> list[tuple[str, Any, Setting]]:
@@ -67,6 +74,10 @@ TABLES = {
         (CostLayer, '', ('robot_radius',)),
         (CostLayer, 'cost_layer.', ('margin', 'wall_weight', 'wall_decay')),
         (RouteSettings, 'route.', None))),
+    # the classes' own fields, for the topic docs
+    'fields.CostLayer': Table(None, ((CostLayer, '', None),)),
+    'fields.RouteSettings': Table(None, ((RouteSettings, '', None),)),
+    'fields.VelocityBaseSettings': Table(None, ((VelocityBaseSettings, '', None),)),
 }
 
 
@@ -94,20 +105,23 @@ def range_cell(meta: Setting) -> str:
     return f'{rng} each' if rng and meta.length is not None else rng
 
 
-def row(name: str, default: Any, meta: Setting, shipped: dict[str, Any]) -> str:
-    """One table row of a parameter; ``shipped``: the node's shipped params file."""
+def row(name: str, default: Any, meta: Setting, shipped: dict[str, Any] | None) -> str:
+    """One table row; ``shipped``: the node's shipped params file (None: a field table)."""
     value = plain_value(default)
-    ship = ''
-    if name in shipped and plain_value(shipped[name]) != value:
-        ship = f'`{value_text(plain_value(shipped[name]))}`'
-    cells = (f'`{name}`', _type(default, meta), f'`{value_text(value)}`', ship, meta.unit,
-             range_cell(meta), '' if meta.runtime else 'yes', meta.doc.replace('|', '\\|'))
+    cells = [f'`{name}`', _type(default, meta), f'`{value_text(value)}`']
+    if shipped is not None:
+        ship = shipped.get(name, default)
+        cells.append('' if plain_value(ship) == value else f'`{value_text(plain_value(ship))}`')
+    cells += [meta.unit, range_cell(meta), '' if meta.runtime else 'yes',
+              meta.doc.replace('|', '\\|')]
     return '| ' + ' | '.join(cells) + ' |'
 
 
 def render_table(table: Table) -> str:
-    """The markdown of one table (header, one row per parameter)."""
+    """The markdown of one table (header, one row per parameter or field)."""
     entries = table.entries()
+    if table.node is None:
+        return FIELD_HEADER + ''.join(row(*entry, None) + '\n' for entry in entries)
     shipped = shipped_parameters(table.node, {name for name, _, _ in entries})
     return HEADER + ''.join(row(*entry, shipped) + '\n' for entry in entries)
 
@@ -124,21 +138,26 @@ def table_ids(text: str) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Rewrite (or ``--check``) the settings tables of a markdown file; returns the exit code."""
+    """Rewrite (or ``--check``) the settings tables of the docs; returns the exit code."""
     ap = argparse.ArgumentParser(prog='settings_doc', description=__doc__.splitlines()[0])
-    ap.add_argument('--doc', type=Path, default=DOC, help='markdown file (docs/reference.md)')
+    ap.add_argument('--doc', type=Path, action='append',
+                    help='markdown file (repeatable; default: docs/reference.md, planner.md, '
+                         'global_planner.md, model.md)')
     ap.add_argument('--check', action='store_true', help='exit 1 if a table is stale')
     args = ap.parse_args(argv)
-    text = args.doc.read_text(encoding='utf-8')
-    new = regenerate(text)
-    if args.check:
-        if new != text:
-            print(f'{args.doc}: settings tables are stale; run '
-                  f'./dev python -m ppc_ros.tools.settings_doc', file=sys.stderr)
-            return 1
-        return 0
-    if new != text:
-        args.doc.write_text(new, encoding='utf-8')
+    stale = []
+    for doc in args.doc or DOCS:
+        text = doc.read_text(encoding='utf-8')
+        new = regenerate(text)
+        if new == text:
+            continue
+        stale.append(doc)
+        if not args.check:
+            doc.write_text(new, encoding='utf-8')
+    if args.check and stale:
+        print(f'stale settings tables in {", ".join(map(str, stale))}; run '
+              f'./dev python -m ppc_ros.tools.settings_doc', file=sys.stderr)
+        return 1
     return 0
 
 

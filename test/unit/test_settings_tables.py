@@ -8,7 +8,6 @@ outside rejected naming the parameter).
 """
 
 import math
-from pathlib import Path
 
 import pytest
 
@@ -19,8 +18,6 @@ from ppc_ros.settings import coerce, declarations, plain_value
 from ppc_ros.tools import settings_doc
 from sim_node import plant_node
 
-ROOT = Path(__file__).resolve().parents[2]
-DOC = ROOT / 'docs' / 'reference.md'
 NODE_SPECS = {'planner': planner_node.SPECS, 'controller': controller_node.SPECS,
               'global_planner': global_planner_node.SPECS, 'plant': plant_node.SPECS}
 # declared fields that are no node parameter (the scenario sets them, or nothing does)
@@ -28,9 +25,11 @@ NOT_PARAMETERS = {('CostLayer', 'unknown_cost')}
 
 
 def _doc_rows(table_id: str) -> dict[str, list[str]]:
-    text = DOC.read_text(encoding='utf-8')
-    block = text.split(f'<!-- settings-table {table_id} -->\n', 1)[1]
-    block = block.split('<!-- end settings-table -->', 1)[0]
+    """name -> cells of the committed table ``table_id`` (in whichever doc holds it)."""
+    marker = f'<!-- settings-table {table_id} -->\n'
+    text = next(t for t in (d.read_text(encoding='utf-8') for d in settings_doc.DOCS)
+                if marker in t)
+    block = text.split(marker, 1)[1].split('<!-- end settings-table -->', 1)[0]
     rows = {}
     for line in block.splitlines()[2:]:
         cells = [c.strip() for c in line.strip('|').replace('\\|', '\x00').split('|')]
@@ -40,11 +39,14 @@ def _doc_rows(table_id: str) -> dict[str, list[str]]:
 
 
 def test_committed_tables_equal_the_generated_ones():
-    text = DOC.read_text(encoding='utf-8')
-    assert settings_doc.regenerate(text) == text, (
-        'docs/reference.md settings tables are stale: run '
-        './dev python -m ppc_ros.tools.settings_doc')
-    assert sorted(settings_doc.table_ids(text)) == sorted(settings_doc.TABLES)
+    ids = []
+    for doc in settings_doc.DOCS:
+        text = doc.read_text(encoding='utf-8')
+        assert settings_doc.regenerate(text) == text, (
+            f'{doc.name}: settings tables are stale: run '
+            './dev python -m ppc_ros.tools.settings_doc')
+        ids += settings_doc.table_ids(text)
+    assert set(ids) == set(settings_doc.TABLES)
     assert settings_doc.main(['--check']) == 0
 
 
@@ -58,7 +60,24 @@ def test_a_stale_table_is_found(tmp_path):
     assert settings_doc.main(['--doc', str(doc), '--check']) == 0
 
 
-@pytest.mark.parametrize('table_id', sorted(settings_doc.TABLES))
+NODE_TABLES = sorted(k for k, t in settings_doc.TABLES.items() if t.node is not None)
+FIELD_TABLES = sorted(k for k, t in settings_doc.TABLES.items() if t.node is None)
+
+
+@pytest.mark.parametrize('table_id', FIELD_TABLES)
+def test_field_tables_show_the_declarations(table_id):
+    table = settings_doc.TABLES[table_id]
+    rows = _doc_rows(table_id)
+    assert list(rows) == [name for name, _, _ in table.entries()]
+    for name, default, meta in table.entries():
+        _, _, default_cell, unit, rng_cell, read_only, meaning = rows[name]
+        assert default_cell == f'`{settings_doc.value_text(plain_value(default))}`'
+        assert (unit, meaning) == (meta.unit, meta.doc)
+        assert rng_cell.removesuffix(' each') == meta.range_text()
+        assert read_only == ('' if meta.runtime else 'yes')
+
+
+@pytest.mark.parametrize('table_id', NODE_TABLES)
 def test_node_descriptors_help_and_doc_rows_agree(table_id):
     table = settings_doc.TABLES[table_id]
     declared = {s.name: s for s in NODE_SPECS[table.node]}
