@@ -7,11 +7,13 @@ in-process loop's values whatever their shipped defaults (:func:`node_parameters
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ppc_ros.settings import plain_value
 from ppc_ros.sim import TS_NS
 from ppc_ros.tools.graph.budget import DeliveryBudget
 from ppc_ros.tools.graph.layout import BEFORE_PLANT, MISSION_BEFORE_PLANT, has_mission
@@ -23,19 +25,7 @@ LOCKSTEP_WAIT_S = 20.0
 
 def settings_values(settings: Any) -> dict[str, Any]:
     """A settings dataclass → ROS parameter values (vectors → float lists, None → [])."""
-    import dataclasses
-
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(settings):
-        value = getattr(settings, f.name)
-        if value is None:
-            value = []
-        elif isinstance(value, (bool, int, float, str)):
-            pass
-        else:
-            value = [float(v) for v in value]
-        out[f.name] = value
-    return out
+    return {f.name: plain_value(getattr(settings, f.name)) for f in fields(settings)}
 
 
 def _plant_parameters(c, mode: str, rate: float,
@@ -110,10 +100,7 @@ def _controller_parameters(c, mode: str, budget: DeliveryBudget | None = None
         'state_input': 'odom' if c.options.base == 'velocity' else 'plant_state',
         'planner_period': 1.0 / c.options.planner_rate_hz,
         'reference_wait_timeout': LOCKSTEP_WAIT_S,
-        'reference_timeout': sup.reference_timeout_s,
-        'brake_accel_v': sup.brake_accel_v,
-        'brake_accel_omega': sup.brake_accel_omega,
-        'follow_stale_plan': sup.follow_stale_plan,
+        **settings_values(sup),
         'cmd_vel_divider': budget.viewer_divider,
         'disturbance_estimate_divider': budget.viewer_divider,
         **settings_values(c.controller_settings),
@@ -134,7 +121,7 @@ def node_parameters(c, mode: str, rate: float, bag: Path,
     period = 1.0 / opts.obstacle_rate_hz
     planner = {
         'mode': mode,
-        **c.planning_policy.parameters(),
+        **settings_values(c.planning_policy),
         'rate': opts.planner_rate_hz,
         'control_period': TS_NS * 1e-9,
         'obstacle_period': period if mode == 'lockstep' else 0.0,
