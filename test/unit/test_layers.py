@@ -31,7 +31,7 @@ LAYERS = (
         'ppc_ros.errors', 'ppc_ros.geometry', 'ppc_ros.resources', 'ppc_ros.model',
         'ppc_ros.plant', 'ppc_ros.obstacles', 'ppc_ros.planning', 'ppc_ros.control',
         'ppc_ros.global_planning', 'ppc_ros.metrics', 'ppc_ros.params_yaml', 'ppc_ros.str_enum',
-        'ppc_ros.settings',
+        'ppc_ros.settings', 'ppc_ros.kernel_cache',
     ), ()),
     Layer('supervisors', ('ppc_ros.planning_supervisor', 'ppc_ros.tracking_supervisor'),
           ('core',)),
@@ -162,7 +162,8 @@ def test_the_table_runs_one_way():
 def test_every_module_is_in_a_layer():
     missing = sorted(m for m in modules() if m != ROOT_PACKAGE and layer_of(m) is None)
     assert not missing, f'modules in no layer (add them to LAYERS): {missing}'
-    assert [e.target for e in edges_of(ROOT_PACKAGE)] == []
+    # the package itself only checks the numba cache before any kernel loads
+    assert [e.target for e in edges_of(ROOT_PACKAGE)] == ['ppc_ros.kernel_cache']
 
 
 def test_every_entry_names_a_module():
