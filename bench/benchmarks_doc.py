@@ -190,6 +190,23 @@ def _planner_bench(d: dict) -> list[str]:
                         'goal', 'min clearance (m)', 'over budget'), rows)
 
 
+def _planner_bench_unseen(d: dict) -> list[str]:
+    """The per-scenario table, then the per-(kind, N) cells against issue #20's targets."""
+    out = _planner_bench(d)
+    cells = d.get('summary', [])
+    if not cells:
+        return out
+    rows = [(c['kind'], c['horizon'], c['solver'], c['instances'], c['median_ms'], c['p90_ms'],
+             c['ipopt_ms_median_ms'], c['ratio_median'], c['ratio_p90'],
+             'yes' if c['reached_goal'] else 'no', 'yes' if c['ipopt_ms_reached_goal'] else 'no',
+             c['min_clearance_m']) for c in cells]
+    return out + ['', 'Pooled per kind and N (targets: median ≤ 0.02 ×, p90 ≤ 0.1 × the IPOPT-MS '
+                  'median):', ''] + table(
+        ('kind', 'N', 'solver', 'instances', 'median (ms)', 'p90 (ms)', 'IPOPT-MS median (ms)',
+         'median / IPOPT-MS', 'p90 / IPOPT-MS median', 'goal (ours)', 'goal (IPOPT-MS)',
+         'min clearance (m)'), rows)
+
+
 def _ppq_bench(d: dict) -> list[str]:
     out = [f'Map {d["map"]}, grid {d["grid"]} ({fmt(d["cells"])} cells, free '
            f'{fmt(d["free_fraction"])}), {fmt(d["repeats"])} repeats; max relative difference '
@@ -243,6 +260,7 @@ FORMATTERS: dict[str, Callable[[Any], list[str]]] = {
     'parking_grid': _parking_grid,
     'planner_bench': _planner_bench,
     'planner_bench_n15_50': _planner_bench,
+    'planner_bench_unseen': _planner_bench_unseen,
     'ppq_bench': _ppq_bench,
     'scenario_sweep': _scenario_sweep,
     'torque_ripple': _torque_ripple,
