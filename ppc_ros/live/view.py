@@ -14,7 +14,6 @@ sink. The rules in full: docs/reference.md, "Live view".
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -24,6 +23,7 @@ from numpy.typing import ArrayLike
 
 from ppc_ros.errors import ConfigError
 from ppc_ros.live import scene
+from ppc_ros.settings import check, setting
 
 __all__ = ['CHANNELS', 'JSON_FIELDS', 'LiveSettings', 'LiveView']
 
@@ -81,56 +81,35 @@ class _ResendLatched:
 
 @dataclass(frozen=True)
 class LiveSettings:
-    """What the live view draws and where it serves.
+    """What the live view draws and where it serves (the ``live`` node's parameters).
 
-    Attributes:
-        host: address the WebSocket server binds (``127.0.0.1``: this host only).
-        port: its TCP port (0 = any free port; :attr:`LiveView.port` tells which).
-        robot_radius: radius of the drawn footprint (m), the planner's collision disc.
-        prediction_horizon_s: length of the obstacles' predicted tracks (s), the plan's N·dt.
-        stage_s: spacing of the track's points (s), the planner's dt.
-        divider: per-step samples are logged at stamps t_k with k mod divider = 0.
-        control_period_s: the step Ts (s) that defines k.
-        odom_frame, base_frame: world and body frames of the robot's transform.
-
+    Each field is declared once (:mod:`ppc_ros.settings`); the node's parameters of the
+    same names are generated from these declarations.
     """
 
-    host: str = '127.0.0.1'
-    port: int = 8765
-    robot_radius: float = 0.3
-    prediction_horizon_s: float = 1.9
-    stage_s: float = 0.1
-    divider: int = 5
-    control_period_s: float = 0.01
-    odom_frame: str = 'odom'
-    base_frame: str = 'base_link'
+    host: str = setting('127.0.0.1', 'address the WebSocket server binds (127.0.0.1: this host '
+                        'only; 0.0.0.0: every interface)', runtime=False)
+    port: int = setting(8765, 'TCP port of the WebSocket server (0 = any free port)', low=0,
+                        high=65535, runtime=False)
+    robot_radius: float = setting(0.3, "radius of the drawn footprint (the planner's collision "
+                                  'disc)', unit='m', low=1e-3, high=100.0, runtime=False)
+    prediction_horizon: float = setting(1.9, "length of the obstacles' predicted tracks (the "
+                                        "planner's N*dt)", unit='s', low=0.0, high=600.0,
+                                        runtime=False)
+    stage_period: float = setting(0.1, "spacing of the track points (the planner's dt)",
+                                  unit='s', low=1e-3, high=10.0, runtime=False)
+    divider: int = setting(5, 'per-step samples are shown at stamps t_k with k mod divider = 0',
+                           low=1, high=100000, runtime=False)
+    control_period: float = setting(0.01, 'the plant step Ts that numbers the stamps', unit='s',
+                                    low=1e-4, high=10.0, runtime=False)
+    odom_frame: str = setting('odom', 'world frame of the robot transform', runtime=False)
+    base_frame: str = setting('base_link', 'body frame of the robot transform', runtime=False)
 
     def __post_init__(self) -> None:
-        checks = (
-            ('port', isinstance(self.port, int) and 0 <= self.port <= 65535,
-             'an int in [0, 65535]'),
-            ('robot_radius', _finite(self.robot_radius) and self.robot_radius > 0, '> 0 m'),
-            ('prediction_horizon_s', _finite(self.prediction_horizon_s)
-             and self.prediction_horizon_s >= 0, '>= 0 s'),
-            ('stage_s', _finite(self.stage_s) and self.stage_s > 0, '> 0 s'),
-            ('divider', isinstance(self.divider, int) and not isinstance(self.divider, bool)
-             and 1 <= self.divider <= 100000, 'an int in [1, 100000]'),
-            ('control_period_s', _finite(self.control_period_s) and self.control_period_s > 0,
-             '> 0 s'),
-            ('host', isinstance(self.host, str) and bool(self.host), 'a non-empty string'),
-            ('odom_frame', isinstance(self.odom_frame, str) and bool(self.odom_frame),
-             'a non-empty string'),
-            ('base_frame', isinstance(self.base_frame, str) and bool(self.base_frame),
-             'a non-empty string'),
-        )
-        for name, ok, rule in checks:
-            if not ok:
-                raise ConfigError(f'LiveSettings.{name}: must be {rule}, got '
-                                  f'{getattr(self, name)!r}')
-
-
-def _finite(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        check(self)
+        for name in ('host', 'odom_frame', 'base_frame'):
+            if not getattr(self, name):
+                raise ConfigError(f'LiveSettings.{name}: expected a non-empty string, got \'\'')
 
 
 class LiveView:
@@ -159,7 +138,7 @@ class LiveView:
                 self.channels[topic] = typed[kind](topic, context=self.context)
         self.now_ns = -1  # newest stamp logged (the server's time)
         self._sent_ns = -1
-        self._ts_ns = int(round(self.settings.control_period_s * 1e9))
+        self._ts_ns = int(round(self.settings.control_period * 1e9))
         self._odom_seen = False
         self._torque_seen = False
         self._latched: dict[str, tuple[Any, int]] = {}
@@ -253,7 +232,7 @@ class LiveView:
         """``/obstacles``: (M, 5) [x, y, vx, vy, radius] and their ids."""
         s = self.settings
         self._log('/live/obstacles', t_ns, lambda: scene.obstacle_scene(
-            t_ns, obstacles, ids, s.prediction_horizon_s, s.stage_s, frame))
+            t_ns, obstacles, ids, s.prediction_horizon, s.stage_period, frame))
 
     def plan(self, t_ns: int, states: ArrayLike, frame: str = 'odom') -> None:
         """``/reference_trajectory``: the plan's stage poses (n, 3)."""

@@ -37,29 +37,13 @@ from ppc_ros.nodes.common import (
     run_node,
     take_waiting,
 )
+from ppc_ros.nodes.settings_params import settings_from_values, settings_param_specs
 
 NAME = 'live'
 SUMMARY = ('Live view: the run on a Foxglove WebSocket server (robot, obstacles and their '
            'predicted tracks, plan, route, map, plots); open ws://<host>:<port> in Foxglove '
            'and import config/foxglove/ppc.json.')
-_D = LiveSettings()
-SPECS = [
-    ParamSpec('host', _D.host, 'address the WebSocket server binds (0.0.0.0: every '
-              'interface)', read_only=True),
-    ParamSpec('port', _D.port, 'TCP port of the WebSocket server (0 = any free port)', '',
-              0, 65535, read_only=True),
-    ParamSpec('robot_radius', _D.robot_radius, 'radius of the drawn footprint', 'm', 1e-3,
-              100.0, read_only=True),
-    ParamSpec('prediction_horizon', _D.prediction_horizon_s, "length of the obstacles' "
-              "predicted tracks (the planner's N*dt)", 's', 0.0, 600.0, read_only=True),
-    ParamSpec('stage_period', _D.stage_s, "spacing of the track points (the planner's dt)",
-              's', 1e-3, 10.0, read_only=True),
-    ParamSpec('divider', _D.divider, 'per-step samples are shown at stamps t_k with k mod '
-              'divider = 0', '', 1, 100000, read_only=True),
-    ParamSpec('control_period', _D.control_period_s, 'the plant step Ts that numbers the '
-              'stamps', 's', 1e-4, 10.0, read_only=True),
-    ParamSpec('odom_frame', _D.odom_frame, 'world frame of the robot transform', read_only=True),
-    ParamSpec('base_frame', _D.base_frame, 'body frame of the robot transform', read_only=True),
+SPECS = settings_param_specs(LiveSettings) + [
     ParamSpec('per_step_topics', False, 'also subscribe to /odom and /wheel_torque (one more '
               'delivery per 10 ms step each); else the robot state and torques come from '
               '/diagnostics', read_only=True),
@@ -77,12 +61,7 @@ class LiveNode(Node):
         super().__init__(NAME, enable_rosout=False)
         p = declare_parameters(self, SPECS)
         try:
-            settings = LiveSettings(
-                host=p['host'], port=p['port'], robot_radius=p['robot_radius'],
-                prediction_horizon_s=p['prediction_horizon'], stage_s=p['stage_period'],
-                divider=p['divider'], control_period_s=p['control_period'],
-                odom_frame=p['odom_frame'], base_frame=p['base_frame'])
-            self.view = LiveView(settings)
+            self.view = LiveView(settings_from_values(LiveSettings, p))
         except ConfigError as exc:
             raise ParameterError(str(exc)) from None
         self._warn = KeyedWarnings(self.get_logger())
@@ -102,7 +81,7 @@ class LiveNode(Node):
             self._subs.append((topic, cls, self._taps.tap(cls, topic, qos).subscription))
         self._timer = self.create_timer(p['drain_period'], self._drain,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(f'live view on ws://{settings.host}:{self.view.port} '
+        self.get_logger().info(f'live view on ws://{self.view.settings.host}:{self.view.port} '
                                f'({len(self._subs)} topics)')
 
     def _drain(self) -> None:

@@ -22,6 +22,7 @@ from typing import Any
 from ppc_ros.control.settings import ControllerSettings
 from ppc_ros.global_planning.costmap import CostLayer
 from ppc_ros.global_planning.route import RouteSettings
+from ppc_ros.live.view import LiveSettings
 from ppc_ros.model import VehicleParams
 from ppc_ros.planning import PlannerSettings
 from ppc_ros.planning_supervisor import PlanningPolicy
@@ -78,6 +79,7 @@ TABLES = {
     'fields.CostLayer': Table(None, ((CostLayer, '', None),)),
     'fields.RouteSettings': Table(None, ((RouteSettings, '', None),)),
     'fields.VelocityBaseSettings': Table(None, ((VelocityBaseSettings, '', None),)),
+    'fields.LiveSettings': Table(None, ((LiveSettings, '', None),)),
 }
 
 

@@ -93,8 +93,8 @@ def test_solver_sample_reports_no_solve_time_when_nothing_was_solved():
 
 
 @pytest.mark.parametrize('field, value', [
-    ('port', 70000), ('robot_radius', 0.0), ('prediction_horizon_s', float('nan')),
-    ('divider', 0), ('stage_s', -0.1), ('host', ''),
+    ('port', 70000), ('robot_radius', 0.0), ('prediction_horizon', float('nan')),
+    ('divider', 0), ('stage_period', -0.1), ('host', ''), ('port', True),
 ])
 def test_bad_settings_name_the_field(field, value):
     with pytest.raises(ConfigError, match=f'LiveSettings.{field}'):

@@ -139,9 +139,9 @@ def test_the_validator_enforces_the_declared_ranges(cls):
             with pytest.raises(ConfigError, match=label):
                 cls(**{name: 1})
             continue
-        if isinstance(default, str):
+        if isinstance(default, str):  # a free string (a frame, a host) is any string
             with pytest.raises(ConfigError, match=label):
-                cls(**{name: 'no such choice'})
+                cls(**{name: 'no such choice' if meta.choices else 5})
             continue
         integer = isinstance(default, int)
         bad, good = _outside(meta, integer)
