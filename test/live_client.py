@@ -37,7 +37,8 @@ def protobuf_class(schema_name: str, schema: bytes):
 class LiveClient:
     """Connect (retrying until ``timeout_s``), read the server's info and channels."""
 
-    def __init__(self, url: str, timeout_s: float = 30.0) -> None:
+    def __init__(self, url: str, timeout_s: float = 30.0, server=None) -> None:
+        """``server``: the process that serves (a Popen); its exit ends the retries at once."""
         deadline = time.monotonic() + timeout_s
         while True:
             try:
@@ -45,6 +46,9 @@ class LiveClient:
                                   max_size=None)
                 break
             except (OSError, TimeoutError):
+                if server is not None and server.poll() is not None:
+                    raise AssertionError(f'the server exited ({server.returncode}) before '
+                                         f'{url} accepted a connection') from None
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.2)

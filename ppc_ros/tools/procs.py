@@ -171,22 +171,72 @@ class ProcessGroup:
         return codes
 
 
-def domain_in_use(domain_id: int) -> bool:
-    """True when a Fast DDS participant of ``domain_id`` has shm port files in /dev/shm.
+_PORT_PREFIXES = ('fastrtps_port', 'fastdds_port')
+
+
+def _port_number(name: str) -> int | None:
+    """P of a Fast DDS shm port file name ``fastrtps_port<P>[_el|_sl]`` (None: not one)."""
+    for prefix in _PORT_PREFIXES:
+        if name.startswith(prefix):
+            digits = ''.join(ch for ch in name[len(prefix):].split('_')[0] if ch.isdigit())
+            return int(digits) if digits else None
+    return None
+
+
+def mapped_ports() -> tuple[set[int], bool]:
+    """Ports P whose ``SHM_DIR`` port segment a process maps, and whether every process was read.
+
+    A participant maps its listening port for its whole life; a port file nobody maps was
+    left by a process that died (SIGKILL), and no participant uses it.
+    """
+    prefix = str(SHM_DIR) + '/'
+    ports: set[int] = set()
+    complete = True
+    for pid in os.listdir('/proc'):
+        if not pid.isdigit():
+            continue
+        try:
+            with open(f'/proc/{pid}/maps', encoding='utf-8', errors='replace') as fh:
+                for line in fh:
+                    at = line.find(prefix)
+                    if at >= 0:
+                        port = _port_number(line[at + len(prefix):].split()[0])
+                        if port is not None:
+                            ports.add(port)
+        except FileNotFoundError:
+            continue  # the process ended
+        except OSError:
+            complete = False  # another user's process: its mappings cannot be read
+    return ports, complete
+
+
+def domain_in_use(domain_id: int, mapped: tuple[set[int], bool] | None = None) -> bool:
+    """True when a live Fast DDS participant of ``domain_id`` has a shm port in ``SHM_DIR``.
 
     Fast DDS names its shared-memory ports ``fastrtps_port<P>`` with P in the domain's port
-    block ``7400 + 250·id … 7400 + 250·id + 249`` (default RTPS port mapping).
+    block ``7400 + 250·id … 7400 + 250·id + 249`` (default RTPS port mapping). A port file
+    counts when a process maps it (``mapped``: :func:`mapped_ports`, read when None), or when
+    it belongs to another user and not every process could be read; files left by dead
+    processes do not, so crashed runs cannot use up the domains.
     """
     lo = 7400 + 250 * domain_id
     try:
         names = os.listdir(SHM_DIR)
     except OSError:
         return False
-    for name in names:
-        if name.startswith('fastrtps_port') or name.startswith('fastdds_port'):
-            digits = ''.join(ch for ch in name[len('fastrtps_port'):] if ch.isdigit())
-            if digits and lo <= int(digits) < lo + 250:
-                return True
+    ports = [(name, p) for name in names if (p := _port_number(name)) is not None
+             and lo <= p < lo + 250]
+    if not ports:
+        return False
+    live, complete = mapped if mapped is not None else mapped_ports()
+    uid = os.getuid()
+    for name, port in ports:
+        if port in live:
+            return True
+        if not complete:
+            with contextlib.suppress(OSError):
+                if (SHM_DIR / name).stat().st_uid != uid:
+                    return True
     return False
 
 
@@ -221,8 +271,9 @@ def claim_domain_id(requested: int | None = None, rng: random.Random | None = No
         return DomainLock(int(requested), _try_lock(int(requested)))
     ids = list(DOMAIN_IDS)
     (rng or random.Random()).shuffle(ids)
+    mapped = mapped_ports()  # once: reading every process's mappings takes a few ms
     for domain_id in ids:
-        if domain_in_use(domain_id):
+        if domain_in_use(domain_id, mapped):
             continue
         handle = _try_lock(domain_id)
         if handle is not None:

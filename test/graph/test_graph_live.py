@@ -49,7 +49,7 @@ def test_live_view_serves_the_run_and_changes_none_of_its_numbers(tmp_path):
     try:
         out_plain, err_plain = plain.communicate(timeout=600)
         live = _graph(tmp_path / 'live', '--live', '--port', str(port))
-        client = LiveClient(f'ws://127.0.0.1:{port}', timeout_s=300)
+        client = LiveClient(f'ws://127.0.0.1:{port}', timeout_s=300, server=live)
         client.subscribe(CHANNELS)
         got = client.receive(lambda o: False, timeout_s=600)  # until the server closes
         client.close()

@@ -96,8 +96,15 @@ def test_domain_claims_are_exclusive(tmp_path, monkeypatch):
     monkeypatch.setattr(procs, 'SHM_DIR', tmp_path / 'shm')
     (tmp_path / 'shm').mkdir()
     monkeypatch.setattr(procs, 'DOMAIN_IDS', (5, 6, 7))
-    # domain 7 has a live participant's port file: 7400 + 250*7 + 11
-    (tmp_path / 'shm' / 'fastrtps_port9161').write_bytes(b'')
+    # domain 7 has a live participant's port file (7400 + 250*7 + 11): this process maps it;
+    # domain 6 only a dead one's (nobody maps it), which must not use the domain up
+    live = tmp_path / 'shm' / 'fastrtps_port9161'
+    live.write_bytes(b'\0' * 4096)
+    (tmp_path / 'shm' / 'fastrtps_port8911').write_bytes(b'\0' * 4096)
+    (tmp_path / 'shm' / 'fastrtps_port8911_el').write_bytes(b'')
+    fh = open(live, 'r+b')
+    segment = mmap.mmap(fh.fileno(), 4096)
+    assert 9161 in procs.mapped_ports()[0] and 8911 not in procs.mapped_ports()[0]
     assert domain_in_use(7) and not domain_in_use(6)
     a = claim_domain_id()
     b = claim_domain_id()
@@ -109,6 +116,9 @@ def test_domain_claims_are_exclusive(tmp_path, monkeypatch):
     assert c.domain_id == a.domain_id
     b.release()
     c.release()
+    segment.close()
+    fh.close()
+    assert not domain_in_use(7)  # its participant is gone
 
 
 def test_shm_cleanup_removes_only_unused_files_of_our_children(tmp_path, monkeypatch):
