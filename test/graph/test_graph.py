@@ -104,13 +104,15 @@ def test_lockstep_graph_equals_the_in_process_loop(tmp_path):
     np.testing.assert_allclose(data.torque_cmd[kt_keep], sim.arrays['torque_cmd'][kt[kt_keep]],
                                rtol=0, atol=1e-12)
     # /controller/reference: the reference the loop tracked, at the same steps, same values
+    # (the steps it is published on are checked exactly in test_controller_node; here the
+    # recorder's subscription may match the controller a few steps after the loop started)
     kr = np.rint(data.reference_t * 100).astype(int)
     in_sim = kr < sim.steps
     sim_ref = sim.arrays['ref_pose']
     tracked = np.flatnonzero(~np.isnan(sim_ref[:, 0]))
-    common = tracked[tracked <= kr.max()]
+    common = kr[in_sim]
+    assert np.isin(common, tracked).all()  # never a reference on a step the loop did not track
     assert common.shape[0] >= 0.9 * tracked.shape[0]
-    assert np.array_equal(kr[in_sim], common)
     graph_ref = data.reference_pose[in_sim]
     assert np.array_equal(graph_ref[:, :2], sim_ref[common, :2])
     assert np.abs(graph_ref[:, 2] - sim_ref[common, 2]).max() <= 1e-12
