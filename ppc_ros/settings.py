@@ -7,7 +7,8 @@ tables of docs/reference.md (``ppc_ros.tools.settings_doc``) are generated from
 :func:`declarations`, so names, defaults, ranges and units are written once.
 
 Kinds follow the default: bool, int, float, str (with ``choices``) or a vector (tuple of
-floats, ``length`` entries, each in the range; ``optional``: None allowed).
+floats, or of ints with ``integer``; ``length`` entries, each in the range; ``optional``: None
+allowed). :func:`help_lines` gives a CLI's ``--help`` lines of a class's fields.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ class Setting:
         choices: allowed values of a str field.
         length: entries of a vector field (None: not a vector; 0: any number of entries).
         optional: a vector field may be None.
+        integer: the entries of a vector field are integers.
         finite: NaN and ±inf are rejected (a float field whose range reaches inf sets False).
         runtime: the value may change at run time (else the parameter is read-only).
 
@@ -53,6 +55,7 @@ class Setting:
     optional: bool = False
     finite: bool = True
     runtime: bool = True
+    integer: bool = False
 
     def range_text(self) -> str:
         """The declared range as text (:func:`range_text`)."""
@@ -83,7 +86,8 @@ def number_text(x: float) -> str:
 def setting(default: Any, doc: str, *, unit: str = '', low: float | None = None,
             high: float | None = None, low_open: bool = False, high_open: bool = False,
             choices: tuple[str, ...] = (), length: int | None = None, optional: bool = False,
-            finite: bool = True, runtime: bool = True, kw_only: bool = False) -> Any:
+            finite: bool = True, runtime: bool = True, integer: bool = False,
+            kw_only: bool = False) -> Any:
     """A ``dataclasses.field`` carrying its :class:`Setting` (arguments as its attributes).
 
     ``kw_only`` is passed to ``dataclasses.field`` (fields of a base class before defaults).
@@ -91,7 +95,7 @@ def setting(default: Any, doc: str, *, unit: str = '', low: float | None = None,
     if '\n' in doc or not doc.strip() or len(doc) > MAX_DOC:
         raise ValueError(f'setting doc must be one line of at most {MAX_DOC} chars: {doc!r}')
     meta = Setting(doc, unit, low, high, low_open, high_open, tuple(choices), length, optional,
-                   finite, runtime)
+                   finite, runtime, integer)
     return dataclasses.field(default=default, metadata={_KEY: meta}, kw_only=kw_only)
 
 
@@ -165,9 +169,10 @@ def coerce(label: str, default: Any, meta: Setting, value: Any) -> Any:
         return None
     if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') \
             or (meta.length and len(value) != meta.length):
-        want = f'{meta.length} numbers' if meta.length else 'a list of numbers'
+        what = 'integers' if meta.integer else 'numbers'
+        want = f'{meta.length} {what}' if meta.length else f'a list of {what}'
         raise ConfigError(f'{label}: expected {want}, got {value!r}')
-    return tuple(_number(f'{label}[{i}]', v, meta, False) for i, v in enumerate(value))
+    return tuple(_number(f'{label}[{i}]', v, meta, meta.integer) for i, v in enumerate(value))
 
 
 def plain_value(value: Any) -> Any:
@@ -177,6 +182,32 @@ def plain_value(value: Any) -> Any:
     if isinstance(value, (bool, int, float, str)):
         return value
     return [float(v) for v in value]
+
+
+def help_line(name: str, type_name: str, default: Any, unit: str, rng: str, doc: str,
+              note: str = '') -> str:
+    """One ``--help`` line: ``  name (type, default V unit range)note: doc``."""
+    unit = f' {unit}' if unit else ''
+    rng = f' {rng}' if rng else ''
+    return f'  {name} ({type_name}, default {default!r}{unit}{rng}){note}: {doc}'
+
+
+def help_lines(cls: type, prefix: str = '', shipped: Mapping[str, Any] | None = None
+               ) -> list[str]:
+    """A :func:`help_line` per declared field of ``cls``, named ``prefix + field``.
+
+    ``shipped``: values a shipped config file sets; one that differs from the default is
+    shown as ``(shipped V)``.
+    """
+    lines = []
+    for name, default, meta in declarations(cls):
+        value = plain_value(default)
+        note = ''
+        if shipped is not None and name in shipped and plain_value(shipped[name]) != value:
+            note = f' (shipped {plain_value(shipped[name])!r})'
+        lines.append(help_line(prefix + name, kind_of(default, meta), value, meta.unit,
+                               meta.range_text(), meta.doc, note))
+    return lines
 
 
 def check(obj: Any, label: Callable[[str], str] | None = None) -> None:

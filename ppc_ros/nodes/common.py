@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ppc_ros.errors import ConfigError
-from ppc_ros.settings import range_text
+from ppc_ros.settings import help_line, range_text
 
 DDS_RANGE_VAR = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 
@@ -63,14 +63,9 @@ class ParamSpec:
 
     def help_line(self) -> str:
         """One line for ``--help``: name, type, default, unit, range, meaning."""
-        rng = self.range_text()
-        rng = f' {rng}' if rng else ''
-        unit = f' {self.unit}' if self.unit else ''
-        ro = ' (read-only)' if self.read_only else ''
-        return (
-            f'  {self.name} ({type(self.default).__name__}, default {self.default!r}{unit}'
-            f'{rng}){ro}: {self.description}'
-        )
+        return help_line(self.name, type(self.default).__name__, self.default, self.unit,
+                         self.range_text(), self.description,
+                         ' (read-only)' if self.read_only else '')
 
 
 def descriptor_for(spec: ParamSpec):

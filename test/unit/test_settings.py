@@ -80,3 +80,23 @@ def test_a_description_is_one_short_line():
         setting(1.0, 'two\nlines')
     with pytest.raises(ValueError, match='one line'):
         setting(1.0, 'x' * 121)
+
+
+@dataclass(frozen=True)
+class Counts:
+    sizes: tuple[int, ...] = setting((), 'any number of sizes', low=1, high=9, length=0,
+                                     integer=True)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+def test_an_integer_vector_keeps_integers_and_names_the_bad_entry():
+    c = Counts(sizes=[3, np.int64(4), 5.0])
+    assert c.sizes == (3, 4, 5) and all(type(v) is int for v in c.sizes)
+    assert Counts().sizes == ()
+    for bad in ([1, 2.5], [1, 10], [0], [True], 'ab'):
+        with pytest.raises(ConfigError, match=r'Counts\.sizes'):
+            Counts(sizes=bad)
+    with pytest.raises(ConfigError, match=r'Counts\.sizes\[1\]: expected an integer in \[1, 9\]'):
+        Counts(sizes=(1, 2.5))
