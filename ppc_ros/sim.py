@@ -36,6 +36,7 @@ from ppc_ros.model import (
     wheel_torques_to_wrench,
     wrench_to_wheel_torques,
 )
+from ppc_ros.settings import check, setting
 from ppc_ros.str_enum import PlainStrEnum
 
 __all__ = [
@@ -76,45 +77,43 @@ _SCALARS = ('time_limit_s', 'robot_radius', 'start', 'goal', 'workspace')
 
 @dataclass(frozen=True)
 class SimOptions:
-    """Options of the loop itself (override as ``sim.<name>=value``).
+    """Options of the loop itself (override as ``sim.<name>=value``; messages name them so).
 
-    Attributes:
-        planner_rate_hz: planning ticks per second of sim time; must divide 1/Ts (100 Hz).
-        obstacle_rate_hz: obstacle publications per second of sim time; must divide 100 Hz.
-        wire: pass every value through the message round trips the graph applies.
-        stop_at_goal: end the run once the goal is reached and the vehicle parked.
-        stop_on_collision: end the run at the first collision.
-        deterministic: raise the planner's budget to ``DETERMINISTIC_BUDGET_S`` (no wall-time stop).
-        base: ``torque`` (skid-slip plant, wheel torques) or ``velocity`` (unicycle with slip).
-
+    Each field is declared once (:mod:`ppc_ros.settings`); ``ppc-sim --help`` and the table
+    of docs/reference.md are generated from the declarations.
     """
 
-    planner_rate_hz: float = 10.0
-    obstacle_rate_hz: float = 10.0
-    wire: bool = True
-    stop_at_goal: bool = True
-    stop_on_collision: bool = True
-    deterministic: bool = True
-    base: str = 'torque'
+    planner_rate_hz: float = setting(10.0, 'planning ticks per second of sim time; must divide '
+                                     'the 100 Hz control rate', unit='Hz', low=0.0, high=100.0,
+                                     low_open=True)
+    obstacle_rate_hz: float = setting(10.0, 'obstacle publications per second of sim time; must '
+                                      'divide the 100 Hz control rate', unit='Hz', low=0.0,
+                                      high=100.0, low_open=True)
+    wire: bool = setting(True, 'pass every value through the message round trips the graph '
+                         'applies')
+    stop_at_goal: bool = setting(True, 'end the run once the goal is reached and the vehicle '
+                                 'parked')
+    stop_on_collision: bool = setting(True, 'end the run at the first collision')
+    deterministic: bool = setting(True, f'planner wall-time budget raised to '
+                                  f'{DETERMINISTIC_BUDGET_S:g} s, so no solve ends on wall time '
+                                  '(the only wall-clock input of a run)')
+    base: str = setting('torque', 'what the plant takes: wheel torques (skid-slip plant) or a '
+                        'velocity command (unicycle with slip)', choices=BASES)
+
+    @staticmethod
+    def label(name: str) -> str:
+        """How messages name a field: ``sim.<name>``, as ``--set`` takes it."""
+        return f'sim.{name}'
 
     def __post_init__(self) -> None:
-        if self.base not in BASES:
-            raise ConfigError(f'sim.base: expected one of {", ".join(BASES)}, got '
-                              f'{self.base!r}')
+        check(self, label=self.label)
         for name in ('planner_rate_hz', 'obstacle_rate_hz'):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f'sim.{name}: expected a number, got {value!r}')
-            steps = 1e9 / (TS_NS * float(value)) if value > 0 else 0.0
-            if not (0.0 < value <= 100.0) or abs(steps - round(steps)) > 1e-9:
+            steps = 1e9 / (TS_NS * getattr(self, name))
+            if abs(steps - round(steps)) > 1e-9:
                 raise ConfigError(
-                    f'sim.{name}: must be in (0, 100] Hz and divide the 100 Hz control rate '
-                    f'(e.g. 100, 50, 20, 10, 5), got {value!r}'
+                    f'sim.{name}: must divide the 100 Hz control rate (e.g. 100, 50, 20, 10, '
+                    f'5 Hz), got {getattr(self, name)!r}'
                 )
-            object.__setattr__(self, name, float(value))
-        for name in ('wire', 'stop_at_goal', 'stop_on_collision', 'deterministic'):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f'sim.{name}: expected true/false, got {getattr(self, name)!r}')
 
     @property
     def plan_every(self) -> int:

@@ -31,6 +31,7 @@ __all__ = [
     'summary_exit_code',
     'add_common_arguments',
     'overrides_from_args',
+    'set_keys_help',
 ]
 
 
@@ -71,8 +72,30 @@ class _ListScenarios(argparse.Action):
         parser.exit(0)
 
 
+def set_keys_help() -> str:
+    """The ``--help`` epilog: the ``sim.*`` and ``planner.*`` keys, from their declarations."""
+    from ppc_ros.planning.settings import PlannerSettings
+    from ppc_ros.settings import help_lines
+    from ppc_ros.shipped_config import shipped_settings
+    from ppc_ros.sim import DETERMINISTIC_BUDGET_S, SimOptions
+
+    return '\n'.join([
+        '--set sim.<option> (the loop itself):',
+        *help_lines(SimOptions, 'sim.'),
+        '',
+        "--set planner.<field> (over config/planner.yaml, then the scenario's planner section;",
+        '  robot_radius and workspace come from the scenario; sim.deterministic sets '
+        f'time_budget_s to {DETERMINISTIC_BUDGET_S:g} s):',
+        *help_lines(PlannerSettings, 'planner.', shipped_settings('planner', PlannerSettings)),
+        '',
+        'planning.*, controller.*, plant.*, disturbance.*, goal_tolerance.*: docs/reference.md',
+    ])
+
+
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options ``ppc-sim`` and ``ppc-graph`` share."""
+    """The options ``ppc-sim`` and ``ppc-graph`` share (and the ``--set`` keys' epilog)."""
+    parser.epilog = set_keys_help()
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.add_argument('--list', action=_ListScenarios,
                         help='print the shipped scenario names and exit')
     parser.add_argument(
@@ -91,9 +114,9 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
         action='append',
         default=[],
         metavar='KEY=VALUE',
-        help='override a setting: planner.<field>, controller.<field>, plant.<key>, '
-        'disturbance.<key>, goal_tolerance.<key>, sim.<option>, time_limit_s, start, goal, '
-        'robot_radius, workspace (repeatable)',
+        help='override a setting: planner.<field>, planning.<key>, controller.<field>, '
+        'plant.<key>, disturbance.<key>, goal_tolerance.<key>, sim.<option>, time_limit_s, '
+        'start, goal, robot_radius, workspace (repeatable; sim.* and planner.* below)',
     )
 
 

@@ -232,6 +232,45 @@ def test_out_of_range_values_are_rejected():
         SimOptions(planner_rate_hz=3.0)  # 1/3 s is not a multiple of Ts
 
 
+@pytest.mark.parametrize(('options', 'message'), [
+    ({'planner_rate_hz': 3.0}, r'sim\.planner_rate_hz: must divide the 100 Hz control rate'),
+    ({'obstacle_rate_hz': 200.0}, r'sim\.obstacle_rate_hz: expected a number in \(0, 100\]'),
+    ({'planner_rate_hz': 0.0}, r'sim\.planner_rate_hz: expected a number in \(0, 100\]'),
+    ({'wire': 1}, r'sim\.wire: expected true or false, got 1'),
+    ({'base': 'wheels'}, r"sim\.base: expected one of torque, velocity, got 'wheels'"),
+])
+def test_sim_options_messages_name_the_set_keys(options, message):
+    with pytest.raises(ConfigError, match=message):
+        SimOptions(**options)
+    with pytest.raises(ConfigError, match=r'unknown sim option\(s\) sim\.speedup'):
+        SimOptions.from_dict({'speedup': 2.0})
+    assert SimOptions(planner_rate_hz=20).planner_rate_hz == 20.0
+    assert SimOptions(planner_rate_hz=20).plan_every == 5
+
+
+def test_help_lists_the_sim_and_planner_fields_from_their_declarations(capsys):
+    from ppc_ros.planning.settings import PlannerSettings
+    from ppc_ros.settings import declarations
+    from ppc_ros.shipped_config import shipped_settings
+    from ppc_ros.tools import sim_cli
+
+    with pytest.raises(SystemExit) as exc:
+        sim_cli.main(['--help'])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    lines = text.splitlines()
+    for cls, prefix in ((SimOptions, 'sim.'), (PlannerSettings, 'planner.')):
+        for name, _, meta in declarations(cls):
+            line = next(x for x in lines if x.startswith(f'  {prefix}{name} ('))
+            assert line.endswith(f': {meta.doc}') and meta.range_text() in line
+    assert "sim.base (str, default 'torque' {torque, velocity})" in text
+    assert 'sim.planner_rate_hz (float, default 10.0 Hz (0, 100])' in text
+    shipped = shipped_settings('planner', PlannerSettings)
+    assert shipped['a_v_max'] != PlannerSettings().a_v_max  # the shipped value is shown
+    assert f'(shipped {shipped["a_v_max"]!r})' in next(
+        x for x in lines if x.startswith('  planner.a_v_max ('))
+
+
 def test_override_forms_are_equivalent():
     assert normalize_overrides({'planner.horizon': 5}) == normalize_overrides(
         {'planner': {'horizon': 5}})
