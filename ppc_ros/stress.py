@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from ppc_ros.errors import ConfigError
 from ppc_ros.geometry import wrap_angle
+from ppc_ros.settings import check, setting
 
 __all__ = [
     'GENERATOR_VERSION',
@@ -52,77 +53,56 @@ _SETTLE_S = 10.0  # s left after the witness's final turn to park
 
 @dataclass(frozen=True)
 class StressSettings:
-    """What :func:`generate_scenario` draws from (all lengths m, speeds m/s, times s).
+    """What :func:`generate_scenario` draws from (messages name the fields as they are).
 
-    Attributes:
-        area: (x_min, x_max, y_min, y_max) the start and goal positions lie in.
-        min_obstacles, max_obstacles: obstacle count range (1 ≤ min ≤ max ≤ 20).
-        horizons: planner horizons to draw from; empty = the paper's (14 static-only, 19 dynamic).
-        min_distance: least start–goal distance (> 0).
-        static_only_probability: share of scenarios with static obstacles only.
-        workspace_probability: share of scenarios with a ``workspace`` (area + workspace_pad).
-        workspace_pad: workspace margin around the area (≥ robot radius).
-        obstacle_speed_max: fastest obstacle, in (0, 0.45) (below the robot's v_max).
-        margin: clearance beyond r_robot + r_obstacle for start/goal checks and witness (> 0).
-        start_clear_s: seconds the start disc stays clear of every obstacle (≥ 0).
-        witness_speed, witness_accel, witness_yaw_rate: the witness's |v| ≤ 0.45, |a|, |ω| limits.
-
+    Each field is declared once (:mod:`ppc_ros.settings`); the table of docs/stress.md is
+    generated from the declarations.
     """
 
-    area: tuple[float, float, float, float] = (0.0, 8.0, 0.0, 8.0)
-    min_obstacles: int = 1
-    max_obstacles: int = 8
-    horizons: tuple[int, ...] = ()
-    min_distance: float = 0.5
-    static_only_probability: float = 0.2
-    workspace_probability: float = 0.25
-    workspace_pad: float = 1.0
-    obstacle_speed_max: float = 0.36
-    margin: float = 0.1
-    start_clear_s: float = 6.0
-    witness_speed: float = 0.3
-    witness_accel: float = 1.0
-    witness_yaw_rate: float = 0.6
+    area: tuple[float, float, float, float] = setting(
+        (0.0, 8.0, 0.0, 8.0), '(x_min, x_max, y_min, y_max) the start and goal positions lie in',
+        unit='m', length=4)
+    min_obstacles: int = setting(1, 'least obstacle count', low=1, high=20)
+    max_obstacles: int = setting(8, 'largest obstacle count (>= min_obstacles)', low=1, high=20)
+    horizons: tuple[int, ...] = setting((), "planner horizons to draw from; empty: the paper's "
+                                        '(14 static-only, 19 dynamic)', low=1, high=200,
+                                        length=0, integer=True)
+    min_distance: float = setting(0.5, 'least start-goal distance', unit='m', low=0.0,
+                                  low_open=True)
+    static_only_probability: float = setting(0.2, 'share of scenarios with static obstacles '
+                                             'only', low=0.0, high=1.0)
+    workspace_probability: float = setting(0.25, 'share of scenarios with a workspace (the area '
+                                           'grown by workspace_pad)', low=0.0, high=1.0)
+    workspace_pad: float = setting(1.0, 'workspace margin around the area (at least the robot '
+                                   'radius)', unit='m', low=ROBOT_RADIUS)
+    obstacle_speed_max: float = setting(0.36, "fastest obstacle's peak speed (below the robot's "
+                                        'v_max)', unit='m/s', low=0.0, high=ROBOT_V_MAX,
+                                        low_open=True, high_open=True)
+    margin: float = setting(0.1, 'clearance beyond r_robot + r_obstacle of the start/goal checks '
+                            'and the witness', unit='m', low=0.0, low_open=True)
+    start_clear_s: float = setting(6.0, 'time the start disc stays clear of every obstacle',
+                                   unit='s', low=0.0)
+    witness_speed: float = setting(0.3, "the witness's |v| limit; a multiple of witness_accel "
+                                   '* 0.1 s', unit='m/s', low=0.0, high=ROBOT_V_MAX,
+                                   low_open=True)
+    witness_accel: float = setting(1.0, "the witness's |a| limit", unit='m/s^2', low=0.0,
+                                   low_open=True)
+    witness_yaw_rate: float = setting(0.6, "the witness's |omega| limit", unit='rad/s', low=0.0,
+                                      low_open=True)
+
+    @staticmethod
+    def label(name: str) -> str:
+        """How messages name a field: by its name alone."""
+        return name
 
     def __post_init__(self) -> None:
-        area = tuple(self.area)
-        if len(area) != 4 or any(isinstance(v, bool) or not isinstance(v, (int, float))
-                                 or not math.isfinite(v) for v in area):
-            raise ConfigError(f'area: expected 4 finite numbers, got {self.area!r}')
+        check(self, label=self.label)
+        area = self.area
         if area[1] <= area[0] or area[3] <= area[2]:
             raise ConfigError(f'area: need x_max > x_min and y_max > y_min, got {area!r}')
-        object.__setattr__(self, 'area', tuple(float(v) for v in area))
-        for name in ('min_obstacles', 'max_obstacles'):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 20:
-                raise ConfigError(f'{name}: expected an integer in [1, 20], got {v!r}')
         if self.max_obstacles < self.min_obstacles:
             raise ConfigError(f'max_obstacles: must be >= min_obstacles = '
                               f'{self.min_obstacles}, got {self.max_obstacles!r}')
-        hz = tuple(self.horizons)
-        if any(isinstance(h, bool) or not isinstance(h, int) or not 1 <= h <= 200 for h in hz):
-            raise ConfigError(f'horizons: expected integers in [1, 200], got {self.horizons!r}')
-        object.__setattr__(self, 'horizons', hz)
-        limits = {
-            'min_distance': (0.0, math.inf), 'static_only_probability': (0.0, 1.0),
-            'workspace_probability': (0.0, 1.0), 'workspace_pad': (ROBOT_RADIUS, math.inf),
-            'obstacle_speed_max': (0.0, ROBOT_V_MAX), 'margin': (0.0, math.inf),
-            'start_clear_s': (0.0, math.inf), 'witness_speed': (0.0, ROBOT_V_MAX),
-            'witness_accel': (0.0, math.inf), 'witness_yaw_rate': (0.0, math.inf),
-        }
-        open_low = {'min_distance', 'obstacle_speed_max', 'margin', 'witness_speed',
-                    'witness_accel', 'witness_yaw_rate'}
-        for name, (lo, hi) in limits.items():
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ConfigError(f'{name}: expected a finite number, got {v!r}')
-            bad_lo = v <= lo if name in open_low else v < lo
-            bad_hi = v >= hi if name == 'obstacle_speed_max' else v > hi
-            if bad_lo or bad_hi:
-                raise ConfigError(f'{name}: must be in {"(" if name in open_low else "["}'
-                                  f'{lo:g}, {hi:g}{")" if name == "obstacle_speed_max" else "]"},'
-                                  f' got {v!r}')
-            object.__setattr__(self, name, float(v))
         levels = self.witness_speed / (self.witness_accel * _WITNESS_DT)
         if abs(levels - round(levels)) > 1e-9 or round(levels) < 1:
             raise ConfigError(f'witness_speed: must be a positive multiple of witness_accel·'

@@ -30,11 +30,13 @@ from ppc_ros.plant.disturbance import parameter_groups
 from ppc_ros.plant.velocity_plant import VelocityBaseSettings
 from ppc_ros.settings import Setting, declarations, kind_of, number_text, plain_value
 from ppc_ros.shipped_config import shipped_parameters
+from ppc_ros.sim import SimOptions
+from ppc_ros.stress import StressSettings
 from ppc_ros.tracking_supervisor import SupervisorSettings
 
 _DOCS_DIR = Path(__file__).resolve().parents[2] / 'docs'
 DOCS = tuple(_DOCS_DIR / f'{name}.md' for name in ('reference', 'planner', 'global_planner',
-                                                     'model'))
+                                                     'model', 'stress'))
 HEADER = ('| parameter | type | default | shipped | unit | range | read-only | meaning |\n'
           '|---|---|---|---|---|---|---|---|\n')
 FIELD_HEADER = ('| field | type | default | unit | range | read-only | meaning |\n'
@@ -80,12 +82,15 @@ TABLES = {
     'fields.RouteSettings': Table(None, ((RouteSettings, '', None),)),
     'fields.VelocityBaseSettings': Table(None, ((VelocityBaseSettings, '', None),)),
     'fields.LiveSettings': Table(None, ((LiveSettings, '', None),)),
+    'fields.SimOptions': Table(None, ((SimOptions, 'sim.', None),)),
+    'fields.StressSettings': Table(None, ((StressSettings, '', None),)),
 }
 
 
 def _type(default: Any, meta: Setting) -> str:
     if meta.length is not None:
-        return f'double[{meta.length}]' if meta.length else 'double[]'
+        entry = 'int' if meta.integer else 'double'
+        return f'{entry}[{meta.length}]' if meta.length else f'{entry}[]'
     return {'bool': 'bool', 'int': 'int', 'float': 'double', 'str': 'string'}[
         kind_of(default, meta)]
 
@@ -144,7 +149,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='settings_doc', description=__doc__.splitlines()[0])
     ap.add_argument('--doc', type=Path, action='append',
                     help='markdown file (repeatable; default: docs/reference.md, planner.md, '
-                         'global_planner.md, model.md)')
+                         'global_planner.md, model.md, stress.md)')
     ap.add_argument('--check', action='store_true', help='exit 1 if a table is stale')
     args = ap.parse_args(argv)
     stale = []

@@ -71,6 +71,14 @@ def _fraction(text: str) -> float:
     return value
 
 
+def _validated(**fields: Any) -> StressSettings:
+    """StressSettings with ``fields`` (its checks, the one place of the ranges) for argparse."""
+    try:
+        return StressSettings(**fields)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _horizons(text: str) -> tuple[int, ...]:
     if text == 'paper':
         return ()
@@ -79,9 +87,7 @@ def _horizons(text: str) -> tuple[int, ...]:
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"expected 'paper' or comma-separated integers, got {text!r}") from None
-    if not values or any(not 1 <= v <= 200 for v in values):
-        raise argparse.ArgumentTypeError(f'horizons must be in [1, 200], got {text!r}')
-    return values
+    return _validated(horizons=values).horizons
 
 
 def _area(text: str) -> tuple[float, float, float, float]:
@@ -92,11 +98,7 @@ def _area(text: str) -> tuple[float, float, float, float]:
             f'expected SIZE or X_MIN,X_MAX,Y_MIN,Y_MAX, got {text!r}') from None
     if len(values) == 1:
         values = [0.0, values[0], 0.0, values[0]]
-    if len(values) != 4 or not all(math.isfinite(v) for v in values) or (
-            values[1] <= values[0] or values[3] <= values[2]):
-        raise argparse.ArgumentTypeError(
-            f'expected SIZE > 0 or X_MIN,X_MAX,Y_MIN,Y_MAX with max > min, got {text!r}')
-    return tuple(values)  # type: ignore[return-value]
+    return _validated(area=values).area
 
 
 def _obstacle_range(text: str) -> tuple[int, int]:
@@ -104,9 +106,12 @@ def _obstacle_range(text: str) -> tuple[int, int]:
         lo, hi = (int(v) for v in text.split(','))
     except ValueError:
         raise argparse.ArgumentTypeError(f'expected MIN,MAX, got {text!r}') from None
-    if not 1 <= lo <= hi <= 20:
-        raise argparse.ArgumentTypeError(f'need 1 <= MIN <= MAX <= 20, got {text!r}')
-    return lo, hi
+    s = _validated(min_obstacles=lo, max_obstacles=hi)
+    return s.min_obstacles, s.max_obstacles
+
+
+_DEFAULT = StressSettings()
+_DEFAULT_OBSTACLES = (_DEFAULT.min_obstacles, _DEFAULT.max_obstacles)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -126,11 +131,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--horizon', type=_horizons, default=(), metavar='paper|N[,N...]',
                    help="planner horizons to draw from; 'paper' = 14 static-only, 19 "
                         'dynamic (default: paper)')
-    p.add_argument('--area', type=_area, default=StressSettings().area,
+    p.add_argument('--area', type=_area, default=_DEFAULT.area,
                    metavar='SIZE|X_MIN,X_MAX,Y_MIN,Y_MAX',
-                   help='area of the start and goal positions, m (default: 8 = 8 m x 8 m)')
-    p.add_argument('--obstacles', type=_obstacle_range, default=(1, 8), metavar='MIN,MAX',
-                   help='obstacle count range (default: 1,8)')
+                   help='area of the start and goal positions, m; SIZE = 0,SIZE,0,SIZE '
+                        f'(default: {",".join(f"{v:g}" for v in _DEFAULT.area)})')
+    p.add_argument('--obstacles', type=_obstacle_range, default=_DEFAULT_OBSTACLES,
+                   metavar='MIN,MAX',
+                   help=f'obstacle count range (default: {_DEFAULT.min_obstacles},'
+                        f'{_DEFAULT.max_obstacles})')
     p.add_argument('--goal-rate', type=_fraction, default=0.98,
                    help='least goal rate for exit code 0 (default: %(default)s)')
     p.add_argument('--generate-only', action='store_true',
@@ -149,9 +157,9 @@ def _generator_options(args) -> list[str]:
     out = []
     if tuple(args.horizon):
         out += ['--horizon', ','.join(str(h) for h in args.horizon)]
-    if tuple(args.area) != StressSettings().area:
+    if tuple(args.area) != _DEFAULT.area:
         out += ['--area', ','.join(f'{v:g}' for v in args.area)]
-    if tuple(args.obstacles) != (1, 8):
+    if tuple(args.obstacles) != _DEFAULT_OBSTACLES:
         out += ['--obstacles', f'{args.obstacles[0]},{args.obstacles[1]}']
     return out
 
@@ -189,8 +197,7 @@ def run_one(task: tuple[int, dict, str, bool]) -> dict:
     record: dict[str, Any] = {'seed': seed, 'yaml': None, 'kind': 'error', 'summary': None,
                               'solve_ms': [], 'error': None}
     try:
-        settings = StressSettings(**{**settings_dict, 'area': tuple(settings_dict['area']),
-                                     'horizons': tuple(settings_dict['horizons'])})
+        settings = StressSettings(**settings_dict)
         data = generate_scenario(seed, settings)
         path = Path(out_dir) / f'stress-{seed}.yaml'
         path.write_text(scenario_yaml(data), encoding='utf-8')

@@ -143,9 +143,10 @@ def test_the_validator_enforces_the_declared_ranges(cls):
             with pytest.raises(ConfigError, match=label):
                 cls(**{name: 'no such choice' if meta.choices else 5})
             continue
-        integer = isinstance(default, int)
+        integer = isinstance(default, int) or meta.integer
         bad, good = _outside(meta, integer)
-        n = 0 if meta.length is None else meta.length or len(default)  # 0: any, as the default
+        # entries: the declared length; any (0): as many as the default, at least one
+        n = 0 if meta.length is None else meta.length or max(len(default), 1)
 
         def arg(value, n=n):
             return (value,) * n if n else value

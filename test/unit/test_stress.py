@@ -211,6 +211,12 @@ def test_settings_reject_bad_values():
         StressSettings(area=(0.0, -1.0, 0.0, 1.0))
     with pytest.raises(ConfigError, match='witness_speed'):
         StressSettings(witness_speed=0.25)
+    with pytest.raises(ConfigError, match=r'horizons\[1\]: expected an integer in \[1, 200\]'):
+        StressSettings(horizons=(14, 201))
+    with pytest.raises(ConfigError, match=r'obstacle_speed_max: expected a number in \(0, 0\.45\)'):
+        StressSettings(obstacle_speed_max=0.45)
+    assert StressSettings(horizons=[15, 50.0], area=[0, 4, 0, 4]).to_dict()['horizons'] == [15, 50]
+    assert StressSettings(area=[0, 4, 0, 4]).area == (0.0, 4.0, 0.0, 4.0)
     with pytest.raises(ConfigError, match='seed'):
         generate_scenario(-1)
 
@@ -223,6 +229,9 @@ def test_settings_reject_bad_values():
     (['--horizon', 'long'], '--horizon'),
     (['--area', '0,1,2'], '--area'),
     (['--obstacles', '5,2'], '--obstacles'),
+    (['--obstacles', '0,2'], '--obstacles'),
+    (['--horizon', '14,300'], '--horizon'),
+    (['--area', '0,-1,0,1'], '--area'),
     (['--colour', 'red'], '--colour'),
 ])
 def test_bad_arguments_exit_2_naming_the_argument(argv, name, capsys):
