@@ -135,7 +135,9 @@ def _number(label: str, value: Any, meta: Setting, integer: bool) -> float | int
         ok = math.isfinite(float(value)) and float(value).is_integer()  # 5.0 from a YAML file
     if ok:
         x = float(value)
-        ok = not math.isnan(x) and (math.isfinite(x) or not meta.finite) and _in_range(x, meta)
+        # an integer is compared exactly: float(2**63 - 1) rounds up past a bound of 2**63 - 1
+        ok = not math.isnan(x) and (math.isfinite(x) or not meta.finite) \
+            and _in_range(int(value) if integer else x, meta)
     if not ok:
         raise ConfigError(f'{label}: expected {expected}, got {value!r}')
     return int(value) if integer else float(value)

@@ -12,7 +12,9 @@ import sys
 import warnings
 from collections.abc import Sequence
 
+from ppc_ros.bags.play_options import PlayOptions
 from ppc_ros.errors import BagError, ConfigError
+from ppc_ros.tools.options import option_help
 
 EXIT_ERROR = 1
 
@@ -26,21 +28,23 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--json', action='store_true', help='print JSON')
     p.add_argument('--no-metrics', action='store_true', help='skip the SPEC §6 metrics')
 
+    def play_help(name: str, default: str = '%(default)s') -> str:
+        return option_help(PlayOptions, name, default)
+
     p = sub.add_parser('play', help='publish the bag back onto DDS with its original timing')
     p.add_argument('bag')
-    p.add_argument('--rate', type=float, default=1.0, help='playback speed factor (> 0)')
-    p.add_argument('--loop', action='store_true', help='restart at the end until interrupted')
+    p.add_argument('--rate', type=float, default=PlayOptions.rate, help=play_help('rate'))
+    p.add_argument('--loop', action='store_true', help=play_help('loop'))
     p.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
-    p.add_argument('--start-offset', type=float, default=0.0, metavar='S',
-                   help='skip the first S seconds of the bag')
-    p.add_argument('--clock', type=float, nargs='?', const=100.0, default=None, metavar='HZ',
-                   help='publish /clock from the bag timeline at HZ (default 100)')
-    p.add_argument('--wait-subscribers', type=float, default=0.0, metavar='S',
-                   help='wait up to S seconds for a subscriber on each topic before playing')
-    p.add_argument('--live', action='store_true',
-                   help='also serve the playback to Foxglove over WebSocket (needs the live '
-                   'extra; layout config/foxglove/ppc.json)')
-    p.add_argument('--port', type=int, default=8765, help='TCP port of --live (default 8765)')
+    p.add_argument('--start-offset', type=float, default=PlayOptions.start_offset_s,
+                   metavar='S', help=play_help('start_offset_s'))
+    p.add_argument('--clock', type=float, nargs='?', const=100.0, default=PlayOptions.clock_hz,
+                   metavar='HZ', help=play_help('clock_hz') + '; --clock alone: 100 Hz')
+    p.add_argument('--wait-subscribers', type=float, default=PlayOptions.wait_subscribers_s,
+                   metavar='S', help=play_help('wait_subscribers_s'))
+    p.add_argument('--live', action='store_true', help=play_help('live'))
+    p.add_argument('--port', type=int, default=PlayOptions.live_port,
+                   help=play_help('live_port'))
 
     p = sub.add_parser('plot', help='paper-style figures as PNG')
     p.add_argument('bag')
@@ -70,13 +74,12 @@ def _run(args: argparse.Namespace) -> int:
         print(run_info(args.bag, as_json=args.json, metrics=not args.no_metrics))
         return 0
     if args.command == 'play':
-        from ppc_ros.bags.play import PlayOptions, play_main
+        from ppc_ros.bags.play import play_main
 
         opts = PlayOptions(
             rate=args.rate, loop=args.loop, topics=args.topics,
             start_offset_s=args.start_offset, clock_hz=args.clock,
-            wait_subscribers_s=args.wait_subscribers,
-            live_port=args.port if args.live else None,
+            wait_subscribers_s=args.wait_subscribers, live=args.live, live_port=args.port,
         )
         return play_main(args.bag, opts)
     if args.command == 'plot':

@@ -19,53 +19,12 @@ from __future__ import annotations
 import sys
 import time
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
+from ppc_ros.bags.play_options import PlayOptions
 from ppc_ros.bags.reader import bag_summary, read_messages
-from ppc_ros.errors import ConfigError
 
 _NS = 1_000_000_000
-
-
-@dataclass(frozen=True)
-class PlayOptions:
-    """Playback options (see the module docstring).
-
-    Attributes:
-        rate: speed factor (> 0).
-        loop: restart at the end until interrupted.
-        topics: only these topics (None = all).
-        start_offset_s: skip this much of the bag's beginning (s, ≥ 0).
-        clock_hz: publish /clock at this rate (Hz) or None.
-        wait_subscribers_s: before playing, wait up to this long (s) until every publisher
-            has a subscriber.
-        live_port: serve the playback to Foxglove on this TCP port (None = no live view).
-
-    """
-
-    rate: float = 1.0
-    loop: bool = False
-    topics: list[str] | None = None
-    start_offset_s: float = 0.0
-    clock_hz: float | None = None
-    wait_subscribers_s: float = 0.0
-    live_port: int | None = None
-
-    def __post_init__(self) -> None:
-        if not self.rate > 0:
-            raise ConfigError(f'play: --rate must be > 0, got {self.rate!r}')
-        if not self.start_offset_s >= 0:
-            raise ConfigError(f'play: --start-offset must be >= 0 s, got {self.start_offset_s!r}')
-        if self.clock_hz is not None and not self.clock_hz > 0:
-            raise ConfigError(f'play: --clock must be > 0 Hz, got {self.clock_hz!r}')
-        if not self.wait_subscribers_s >= 0:
-            raise ConfigError(
-                f'play: --wait-subscribers must be >= 0 s, got {self.wait_subscribers_s!r}'
-            )
-        if self.live_port is not None and not 0 <= self.live_port <= 65535:
-            raise ConfigError(f'play: --port must be in [0, 65535], got {self.live_port!r}')
-
 
 _REL = {'reliable': 1, 'best_effort': 2}
 _DUR = {'transient_local': 1, 'volatile': 2}
@@ -118,7 +77,7 @@ class Player:
         for name, meta in self.summary.topics.items():
             if wanted is not None and name not in wanted:
                 continue
-            if options.clock_hz is not None and name == '/clock':
+            if options.clock_hz and name == '/clock':
                 continue
             try:
                 cls = get_message(meta.msgtype)
@@ -132,7 +91,7 @@ class Player:
             warnings.warn(f'{self.path}: topics not in the bag: {", ".join(missing)}',
                           stacklevel=2)
         self.clock_pub = None
-        if options.clock_hz is not None:
+        if options.clock_hz:
             from rclpy.qos import QoSProfile
             from rosgraph_msgs.msg import Clock
 
@@ -181,7 +140,7 @@ class Player:
         wall0 = None
         t0 = start
         # bag-time ns, integers: log times near 1.7e18 ns do not fit a float exactly
-        clock_period = None if opts.clock_hz is None else max(1, round(_NS / opts.clock_hz))
+        clock_period = max(1, round(_NS / opts.clock_hz)) if opts.clock_hz else None
         next_clock = start
         for topic, data, t_ns in read_messages(self.path, topics=list(self.publishers),
                                                 raw=True, start_ns=start):
@@ -233,7 +192,7 @@ class Player:
 def play_main(path: str, options: PlayOptions) -> int:
     """``ppc-bag play``: init rclpy, play, exit 0 (also on SIGINT/SIGTERM)."""
     summary = bag_summary(path)  # bad input fails before DDS starts
-    live = _live_view(summary, options.live_port) if options.live_port is not None else None
+    live = _live_view(summary, options.live_port) if options.live else None
     from ppc_ros.nodes.common import ensure_local_dds
 
     ensure_local_dds()

@@ -21,6 +21,7 @@ from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.control.settings import ControllerSettings
 from ppc_ros.errors import ConfigError
 from ppc_ros.model import VehicleParams
+from ppc_ros.settings import check, setting
 
 __all__ = [
     'EvolutionSettings',
@@ -41,50 +42,30 @@ ProgressCallback = Callable[[int, float, int], None]
 
 @dataclass(frozen=True)
 class EvolutionSettings:
-    """Settings of :func:`evolve`.
+    """Settings of :func:`evolve` (each declared once; errors name ``EvolutionSettings.<field>``).
 
-    Attributes:
-        population: μ, parents per generation (and offspring per generation).
-        generations: maximum number of generations after the initial population.
-        tournament_size: q, opponents per individual in the selection tournaments.
-        initial_step: initial σ as a fraction of each box side.
-        min_step: floor of σ as a fraction of each box side.
-        stagnation_generations: stop after this many generations without improvement
-            (0 disables the test).
-        stagnation_tolerance: relative improvement of the best fitness that counts.
-        seed: random seed.
-
+    ``ppc-tune`` sets population, generations, tournament_size, stagnation_generations and
+    seed from its flags (with its own defaults); docs/controller.md has the table.
     """
 
-    population: int = 12
-    generations: int = 20
-    tournament_size: int = 5
-    initial_step: float = 0.2
-    min_step: float = 1e-5
-    stagnation_generations: int = 8
-    stagnation_tolerance: float = 1e-4
-    seed: int = 0
+    population: int = setting(12, 'μ: parents per generation (and offspring per generation)',
+                              low=2, high=10_000)
+    generations: int = setting(20, 'maximum number of generations after the initial population',
+                               low=0, high=1_000_000)
+    tournament_size: int = setting(5, 'q: opponents per individual in the selection tournaments',
+                                   low=1, high=10_000)
+    initial_step: float = setting(0.2, 'initial σ as a fraction of each box side', low=0.0,
+                                  high=1.0, low_open=True)
+    min_step: float = setting(1e-5, 'floor of σ as a fraction of each box side', low=0.0,
+                              high=1.0)
+    stagnation_generations: int = setting(8, 'stop after this many generations without '
+                                          'improvement (0 = never)', low=0, high=1_000_000)
+    stagnation_tolerance: float = setting(1e-4, 'relative improvement of the best fitness that '
+                                          'counts as one', low=0.0, high=1.0)
+    seed: int = setting(0, 'random seed (numpy.random.default_rng)', low=0, high=2**63 - 1)
 
     def __post_init__(self) -> None:
-        ints = {'population': (2, 10_000), 'generations': (0, 1_000_000),
-                'tournament_size': (1, 10_000), 'stagnation_generations': (0, 1_000_000),
-                'seed': (0, 2**63 - 1)}
-        for name, (low, high) in ints.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
-                    low <= value <= high):
-                raise ConfigError(f'EvolutionSettings.{name}: expected an int in [{low}, {high}],'
-                                  f' got {value!r}')
-            object.__setattr__(self, name, int(value))
-        floats = {'initial_step': (0.0, 1.0), 'min_step': (0.0, 1.0),
-                  'stagnation_tolerance': (0.0, 1.0)}
-        for name, (low, high) in floats.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                    low <= value <= high) or (name == 'initial_step' and value == 0.0):
-                raise ConfigError(f'EvolutionSettings.{name}: expected a number in '
-                                  f'[{low}, {high}] (initial_step > 0), got {value!r}')
-            object.__setattr__(self, name, float(value))
+        check(self)
 
     @property
     def max_evaluations(self) -> int:

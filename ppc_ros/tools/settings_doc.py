@@ -19,7 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ppc_ros.bags.play_options import PlayOptions
 from ppc_ros.control.settings import ControllerSettings
+from ppc_ros.control.tuning import EvolutionSettings
 from ppc_ros.global_planning.costmap import CostLayer
 from ppc_ros.global_planning.route import RouteSettings
 from ppc_ros.live.view import LiveSettings
@@ -30,11 +32,13 @@ from ppc_ros.plant.disturbance import parameter_groups
 from ppc_ros.plant.velocity_plant import VelocityBaseSettings
 from ppc_ros.settings import Setting, declarations, kind_of, number_text, plain_value
 from ppc_ros.shipped_config import shipped_parameters
+from ppc_ros.tools.graph.budget import DeliveryBudget
+from ppc_ros.tools.supervise import SupervisionPolicy
 from ppc_ros.tracking_supervisor import SupervisorSettings
 
 _DOCS_DIR = Path(__file__).resolve().parents[2] / 'docs'
 DOCS = tuple(_DOCS_DIR / f'{name}.md' for name in ('reference', 'planner', 'global_planner',
-                                                     'model'))
+                                                     'model', 'controller', 'system', 'bags'))
 HEADER = ('| parameter | type | default | shipped | unit | range | read-only | meaning |\n'
           '|---|---|---|---|---|---|---|---|\n')
 FIELD_HEADER = ('| field | type | default | unit | range | read-only | meaning |\n'
@@ -80,6 +84,11 @@ TABLES = {
     'fields.RouteSettings': Table(None, ((RouteSettings, '', None),)),
     'fields.VelocityBaseSettings': Table(None, ((VelocityBaseSettings, '', None),)),
     'fields.LiveSettings': Table(None, ((LiveSettings, '', None),)),
+    # the tools' option classes
+    'fields.EvolutionSettings': Table(None, ((EvolutionSettings, '', None),)),
+    'fields.SupervisionPolicy': Table(None, ((SupervisionPolicy, '', None),)),
+    'fields.DeliveryBudget': Table(None, ((DeliveryBudget, '', None),)),
+    'fields.PlayOptions': Table(None, ((PlayOptions, '', None),)),
 }
 
 
@@ -144,7 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='settings_doc', description=__doc__.splitlines()[0])
     ap.add_argument('--doc', type=Path, action='append',
                     help='markdown file (repeatable; default: docs/reference.md, planner.md, '
-                         'global_planner.md, model.md)')
+                         'global_planner.md, model.md, controller.md, system.md, bags.md)')
     ap.add_argument('--check', action='store_true', help='exit 1 if a table is stale')
     args = ap.parse_args(argv)
     stale = []

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ppc_ros.errors import PpcError
+from ppc_ros.settings import check, setting
 from ppc_ros.tools.procs import Child, ProcessGroup
 
 __all__ = ['NodeDiedError', 'Launch', 'SupervisionPolicy', 'Supervisor', 'process_state']
@@ -47,27 +48,22 @@ class Launch:
 
 @dataclass(frozen=True)
 class SupervisionPolicy:
-    """What the supervisor does.
+    """What the supervisor does (``ppc-graph --respawn, --max-respawns, --heartbeat-timeout``).
 
     Attributes:
-        respawn: start a dead respawnable node again.
-        max_respawns: respawns per node before a death ends the run (≥ 0).
-        stall_timeout_s: a heartbeat older than this (wall s) is a stall; 0 = heartbeats off.
-        heartbeat_nodes: nodes whose ``/diagnostics`` heartbeat is watched.
+        heartbeat_nodes: nodes whose ``/diagnostics`` heartbeat is watched (no flag).
 
     """
 
-    respawn: bool = False
-    max_respawns: int = 3
-    stall_timeout_s: float = 0.0
+    respawn: bool = setting(False, 'start a dead respawnable node (planner, controller, '
+                            'obstacles, global_planner) again')
+    max_respawns: int = setting(3, 'respawns per node before a death ends the run', low=0)
+    stall_timeout_s: float = setting(0.0, 'a heartbeat older than this (wall time) is a stall '
+                                     '(0 = heartbeats off)', unit='s', low=0.0, finite=False)
     heartbeat_nodes: frozenset[str] = frozenset({'planner', 'controller', 'plant'})
 
     def __post_init__(self) -> None:
-        if isinstance(self.max_respawns, bool) or not isinstance(self.max_respawns, int) \
-                or self.max_respawns < 0:
-            raise ValueError(f'max_respawns: expected an int >= 0, got {self.max_respawns!r}')
-        if not (self.stall_timeout_s >= 0.0):
-            raise ValueError(f'stall_timeout_s: expected >= 0 s, got {self.stall_timeout_s!r}')
+        check(self)
 
 
 def process_state(pid: int) -> str:

@@ -26,6 +26,7 @@ from ppc_ros.control.trajectories import PROFILES, reference_profile
 from ppc_ros.control.tuning import EvolutionSettings, TrackingFitness, tune_gains
 from ppc_ros.errors import ConfigError
 from ppc_ros.params_yaml import update_parameters
+from ppc_ros.tools.options import option_help
 
 DEFAULT_REFERENCES = ('straight', 'circle', 'figure_eight', 'reversing')
 DEFAULT_OUTPUT = Path('config/controller.yaml')
@@ -41,16 +42,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--scenario', action='append', default=[],
                    help='scenario name or YAML path whose disturbance (and controller '
                         'overrides) to tune under; repeatable (default: the paper profile)')
-    p.add_argument('--seed', type=int, default=0, help='random seed (default: %(default)s)')
+    p.add_argument('--seed', type=int, default=0, help=option_help(EvolutionSettings, 'seed'))
     p.add_argument('--generations', type=int, default=15,
-                   help='maximum generations (default: %(default)s)')
+                   help=option_help(EvolutionSettings, 'generations'))
     p.add_argument('--population', type=int, default=10,
-                   help='population size mu (default: %(default)s)')
+                   help=option_help(EvolutionSettings, 'population'))
     p.add_argument('--tournament', type=int, default=5,
-                   help='tournament size q (default: %(default)s)')
+                   help=option_help(EvolutionSettings, 'tournament_size'))
     p.add_argument('--stagnation', type=int, default=6,
-                   help='stop after this many generations without improvement, 0 = never '
-                        '(default: %(default)s)')
+                   help=option_help(EvolutionSettings, 'stagnation_generations'))
     p.add_argument('--weights', default='1,1,0.25',
                    help='ISE weights W1,W2,W3 of (e1, e2, e3) (default: %(default)s)')
     p.add_argument('--output', type=Path, default=DEFAULT_OUTPUT,

@@ -15,7 +15,9 @@ from ppc_ros.tools.procs import ProcessGroup
 
 @pytest.mark.parametrize('kwargs, field', [
     ({'viewer_divider': 0}, 'viewer_divider'),
-    ({'viewer_divider': 2.0}, 'viewer_divider'),
+    ({'viewer_divider': 2.5}, 'viewer_divider'),  # 2.0 is 2, as in every settings class
+    ({'viewer_divider': True}, 'viewer_divider'),
+    ({'pin_loop': 1}, 'pin_loop'),
     ({'watch': 'clock'}, 'watch'),
     ({'recorder_nice': -1}, 'recorder_nice'),
     ({'recorder_nice': 20}, 'recorder_nice'),

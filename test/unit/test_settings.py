@@ -80,3 +80,18 @@ def test_a_description_is_one_short_line():
         setting(1.0, 'two\nlines')
     with pytest.raises(ValueError, match='one line'):
         setting(1.0, 'x' * 121)
+
+
+@dataclass(frozen=True)
+class Seeded:
+    seed: int = setting(0, 'a seed', low=0, high=2**63 - 1)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+def test_an_integer_bound_is_exact_beyond_float_precision():
+    # float(2**63 - 1) == 2**63: a float comparison would reject the bound itself
+    assert Seeded(seed=2**63 - 1).seed == 2**63 - 1
+    with pytest.raises(ConfigError, match=r'Seeded\.seed'):
+        Seeded(seed=2**63)

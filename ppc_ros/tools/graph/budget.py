@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from ppc_ros.errors import ConfigError
+from ppc_ros.settings import check, setting
 
 # Topics that only viewers and bags consume; the loop's own (/odom, /joint_states,
 # /wheel_torque) always go out every step.
@@ -15,20 +15,20 @@ WATCH_SOURCES = ('diagnostics', 'odom')
 
 @dataclass(frozen=True)
 class DeliveryBudget:
-    """Which messages a run delivers per 10 ms step (docs/system.md, "delivery budget").
+    """Which messages a run delivers per 10 ms step (docs/system.md, "delivery budget")."""
 
-    Attributes:
-        viewer_divider: n: viewer-only topics go out on steps k with k mod n = 0 (1 = all).
-        watch: the watcher's progress source: ``'diagnostics'`` (the plant's) or ``'odom'``.
-        recorder_nice: nice increment of the recorder process (0 = none).
-        pin_loop: plant and controller on the last CPU, every other node on the rest.
+    viewer_divider: int = setting(5, 'viewer-only topics (/cmd_vel, /disturbance, '
+                                  '/disturbance_estimate) go out on steps k with k mod n = 0',
+                                  unit='steps', low=1, high=100_000)
+    watch: str = setting('diagnostics', "the watcher's progress source: the plant's "
+                         '/diagnostics or every /odom', choices=WATCH_SOURCES)
+    recorder_nice: int = setting(0, 'nice increment of the recorder process (0 = none)', low=0,
+                                 high=19)
+    pin_loop: bool = setting(False, 'plant and controller on the last CPU, every other node on '
+                             'the rest (needs >= 2 CPUs)')
 
-    """
-
-    viewer_divider: int = 5
-    watch: str = 'diagnostics'
-    recorder_nice: int = 0
-    pin_loop: bool = False
+    def __post_init__(self) -> None:
+        check(self)
 
     def cpus(self, node: str) -> set[int] | None:
         """CPUs ``node`` may run on (None = any)."""
@@ -36,17 +36,6 @@ class DeliveryBudget:
         if not self.pin_loop or len(allowed) < 2:
             return None
         return {allowed[-1]} if node in ('plant', 'controller') else set(allowed[:-1])
-
-    def __post_init__(self) -> None:
-        if not (isinstance(self.viewer_divider, int) and 1 <= self.viewer_divider <= 100000):
-            raise ConfigError(f'DeliveryBudget.viewer_divider: must be an int in [1, 100000], '
-                              f'got {self.viewer_divider!r}')
-        if self.watch not in WATCH_SOURCES:
-            raise ConfigError(f'DeliveryBudget.watch: must be one of '
-                              f'{", ".join(WATCH_SOURCES)}, got {self.watch!r}')
-        if not (isinstance(self.recorder_nice, int) and 0 <= self.recorder_nice <= 19):
-            raise ConfigError(f'DeliveryBudget.recorder_nice: must be an int in [0, 19], '
-                              f'got {self.recorder_nice!r}')
 
     def dividers(self, base: str = 'torque') -> dict[str, int]:
         """Topic → publish divider of the viewer-only topics.

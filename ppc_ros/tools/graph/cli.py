@@ -22,12 +22,14 @@ from ppc_ros.tools.graph.launch import EXECUTORS
 from ppc_ros.tools.graph.log import log
 from ppc_ros.tools.graph.result import GraphError, GraphInterruptedError, GraphRun
 from ppc_ros.tools.graph.run import run_graph
+from ppc_ros.tools.options import option_help, option_type
 from ppc_ros.tools.sim_cli import (
     add_common_arguments,
     overrides_from_args,
     print_summary,
     summary_exit_code,
 )
+from ppc_ros.tools.supervise import SupervisionPolicy
 
 __all__ = ['main']
 
@@ -59,19 +61,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="executor every node spins: the nodes' EventsExecutor (default) "
                         'or SingleThreadedExecutor (for comparison)')
     parser.add_argument('--viewer-divider', type=int, default=DeliveryBudget.viewer_divider,
-                        help='publish /cmd_vel, /disturbance and /disturbance_estimate (viewers '
-                        'and the bag only) on every n-th step (default 5 = 20 Hz; 1 = every '
-                        'step); /odom, /joint_states and /wheel_torque always every step')
+                        help=option_help(DeliveryBudget, 'viewer_divider') + '; /odom, '
+                        '/joint_states and /wheel_torque always go out every step')
     parser.add_argument('--startup-timeout', type=float, default=90.0,
                         help='seconds to wait for the graph to come up (default 90)')
     parser.add_argument('--respawn', action=argparse.BooleanOptionalAction, default=None,
-                        help='start a dead planner, controller or obstacle node again '
-                        '(default: on with --realtime, off with --lockstep)')
-    parser.add_argument('--max-respawns', type=int, default=3,
-                        help='respawns per node before its death ends the run (default 3)')
-    parser.add_argument('--heartbeat-timeout', type=float, default=None,
-                        help='report a node whose /diagnostics stopped for this many wall '
-                        'seconds (default: real time max(1, 1/rate) s; lockstep off)')
+                        help=option_help(SupervisionPolicy, 'respawn', 'on with --realtime, off '
+                                         'with --lockstep'))
+    parser.add_argument('--max-respawns', type=option_type(SupervisionPolicy, 'max_respawns'),
+                        default=SupervisionPolicy.max_respawns,
+                        help=option_help(SupervisionPolicy, 'max_respawns'))
+    parser.add_argument('--heartbeat-timeout', type=option_type(SupervisionPolicy,
+                                                                'stall_timeout_s'),
+                        default=None, help=option_help(SupervisionPolicy, 'stall_timeout_s',
+                                                       'real time max(1, 1/rate), lockstep 0'))
     parser.add_argument('--live', action='store_true',
                         help='serve the run to Foxglove over WebSocket (ws://127.0.0.1:PORT; '
                         'layout config/foxglove/ppc.json); needs the live extra')
@@ -86,12 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     if not (args.rate > 0.0):
         parser.error(f'--rate must be > 0, got {args.rate}')
-    if args.max_respawns < 0:
-        parser.error(f'--max-respawns must be >= 0, got {args.max_respawns}')
     if not 0 < args.port <= 65535:
         parser.error(f'--port must be in [1, 65535], got {args.port}')
-    if args.heartbeat_timeout is not None and not (args.heartbeat_timeout >= 0.0):
-        parser.error(f'--heartbeat-timeout must be >= 0 s, got {args.heartbeat_timeout}')
     # Fast DDS writes its own log lines to file descriptor 1; keep stdout for the summary
     # (so ``--json`` output parses) by pointing fd 1 at stderr while DDS runs.
     sys.stdout.flush()

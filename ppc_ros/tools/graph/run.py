@@ -75,7 +75,7 @@ def run_graph(
     settle_s: float = 1.5,
     budget: DeliveryBudget | None = None,
     respawn: bool | None = None,
-    max_respawns: int = 3,
+    max_respawns: int = SupervisionPolicy.max_respawns,
     heartbeat_timeout_s: float | None = None,
     live_port: int | None = None,
     external_lifecycle: bool = False,
