@@ -91,6 +91,14 @@ class Counts:
         check(self)
 
 
+@dataclass(frozen=True)
+class Seeded:
+    seed: int = setting(0, 'a seed', low=0, high=2**63 - 1)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
 def test_an_integer_vector_keeps_integers_and_names_the_bad_entry():
     c = Counts(sizes=[3, np.int64(4), 5.0])
     assert c.sizes == (3, 4, 5) and all(type(v) is int for v in c.sizes)
@@ -100,3 +108,10 @@ def test_an_integer_vector_keeps_integers_and_names_the_bad_entry():
             Counts(sizes=bad)
     with pytest.raises(ConfigError, match=r'Counts\.sizes\[1\]: expected an integer in \[1, 9\]'):
         Counts(sizes=(1, 2.5))
+
+
+def test_an_integer_bound_is_exact_beyond_float_precision():
+    # float(2**63 - 1) == 2**63: a float comparison would reject the bound itself
+    assert Seeded(seed=2**63 - 1).seed == 2**63 - 1
+    with pytest.raises(ConfigError, match=r'Seeded\.seed'):
+        Seeded(seed=2**63)
