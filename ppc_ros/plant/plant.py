@@ -99,16 +99,31 @@ def _finite_pair(name: str, value: Sequence[float] | NDArray) -> tuple[float, fl
 class SteppedPlant:
     """What both plants share: the state buffer, reset's input checks and the step clock.
 
-    A subclass sets ``_x`` (its integrated state, ``_x[0]`` = t) and ``max_substep``, calls
-    :meth:`_start_clock` once, and builds its steps on :meth:`_reset_values` and
-    :meth:`_step_end`.
+    A subclass sets ``disturbance``, calls :meth:`_setup` once with its step kernel, and
+    builds reset and step on :meth:`_reset_values`, :meth:`_step_end` and :meth:`_advance`.
     """
 
     _x: NDArray[np.float64]
     _state: PlantState
     max_substep: float
 
-    def _start_clock(self) -> None:
+    def _setup(self, name: str, max_substep: float, model: NDArray[np.float64], kernel) -> None:
+        """Check ``max_substep``, keep the step kernel and its arrays, zero state and clock.
+
+        ``max_substep`` (s) must be in (0, 1]; ``model`` is the kernel's parameter array.
+
+        Raises:
+            ConfigError: ``max_substep`` is out of range (named ``<name>.max_substep``).
+
+        """
+        if (isinstance(max_substep, bool) or not isinstance(max_substep, (int, float))
+                or not (0.0 < max_substep <= 1.0)):
+            raise ConfigError(f'{name}.max_substep: must be in (0, 1] s, got {max_substep!r}')
+        self.max_substep = float(max_substep)
+        self._model = model
+        self._kernel = kernel
+        self._kind, self._coef, self._pwl_t, self._pwl_v = self.disturbance.kernel_arrays()
+        self._x = np.zeros(_k.STATE_SIZE)
         self._last_dt = -1.0
         self._n_sub = 1
         self._seg_t0 = 0.0
@@ -145,6 +160,14 @@ class SteppedPlant:
         t0, _ = _finite_pair('reset t', (t, 0.0))
         self._last_dt = -1.0
         return t0, x, y, th, v, w
+
+    def _advance(self, u1: float, u2: float, t_end: float, n_sub: int) -> PlantState:
+        """Run the step kernel on inputs (u1, u2) to ``t_end`` in ``n_sub`` RK4 sub-steps."""
+        out = np.empty(_k.OUT_SIZE)
+        self._kernel(self._x, u1, u2, t_end, n_sub, self._model, self._kind, self._coef,
+                     self._pwl_t, self._pwl_v, out)
+        self._state = _state_from_buffer(out)
+        return self._state
 
     def _step_end(self, dt: float) -> float:
         """End time of the next step of ``dt`` s; sets the RK4 sub-step count.
@@ -196,22 +219,10 @@ class Plant(SteppedPlant):
         self.disturbance = PaperDisturbance() if disturbance is None else disturbance
         if not isinstance(self.disturbance, Disturbance):
             raise ConfigError(f'Plant.disturbance: expected a Disturbance, got {disturbance!r}')
-        if (
-            isinstance(max_substep, bool)
-            or not isinstance(max_substep, (int, float))
-            or not (0.0 < max_substep <= 1.0)
-        ):
-            raise ConfigError(f'Plant.max_substep: must be in (0, 1] s, got {max_substep!r}')
-        self.max_substep = float(max_substep)
         p = self.params
-        self._phys = np.array([
-            p.effective_mass, p.effective_inertia, p.translating_mass, p.first_moment,
-            p.b, p.r, p.tau_max,
-        ])
-        self._kind, self._coef, self._pwl_t, self._pwl_v = self.disturbance.kernel_arrays()
-        self._x = np.zeros(_k.STATE_SIZE)
-        self._out = np.zeros(_k.OUT_SIZE)
-        self._start_clock()
+        phys = np.array([p.effective_mass, p.effective_inertia, p.translating_mass,
+                         p.first_moment, p.b, p.r, p.tau_max])
+        self._setup('Plant', max_substep, phys, _k.plant_step)
         self._state = self.reset()
 
     def reset(
@@ -233,11 +244,7 @@ class Plant(SteppedPlant):
         n1, n2 = _k.body_velocity(t0, v, w, self.params.b, self._kind, self._coef,
                                   self._pwl_t, self._pwl_v)
         self._x[:] = (t0, x, y, th, n1, n2)
-        out = np.empty(_k.OUT_SIZE)
-        _k.plant_step(self._x, 0.0, 0.0, t0, 0, self._phys, self._kind, self._coef,
-                      self._pwl_t, self._pwl_v, out)
-        self._state = _state_from_buffer(out)
-        return self._state
+        return self._advance(0.0, 0.0, t0, 0)
 
     def step(self, tau: Sequence[float] | NDArray, dt: float) -> PlantState:
         """Apply wheel torques ``tau`` = (τR, τL) (N·m, saturated inside) for ``dt`` s.
@@ -248,9 +255,4 @@ class Plant(SteppedPlant):
 
         """
         tau_r, tau_l = _finite_pair('torque command', tau)
-        t_end = self._step_end(dt)
-        out = np.empty(_k.OUT_SIZE)
-        _k.plant_step(self._x, tau_r, tau_l, t_end, self._n_sub, self._phys, self._kind,
-                      self._coef, self._pwl_t, self._pwl_v, out)
-        self._state = _state_from_buffer(out)
-        return self._state
+        return self._advance(tau_r, tau_l, self._step_end(dt), self._n_sub)

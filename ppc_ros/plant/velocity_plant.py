@@ -27,10 +27,9 @@ from numpy.typing import NDArray
 
 from ppc_ros.errors import ConfigError
 from ppc_ros.model import VehicleParams
-from ppc_ros.plant import plant_kernels as _pk
 from ppc_ros.plant import velocity_plant_kernels as _k
 from ppc_ros.plant.disturbance import Disturbance, PaperDisturbance
-from ppc_ros.plant.plant import PlantState, SteppedPlant, _finite_pair, _state_from_buffer
+from ppc_ros.plant.plant import PlantState, SteppedPlant, _finite_pair
 from ppc_ros.settings import build, check, setting
 
 __all__ = ['VelocityBaseSettings', 'VelocityPlant', 'torque_limited_accelerations']
@@ -112,17 +111,10 @@ class VelocityPlant(SteppedPlant):
         if not isinstance(self.disturbance, Disturbance):
             raise ConfigError(f'VelocityPlant.disturbance: expected a Disturbance, got '
                               f'{disturbance!r}')
-        if (isinstance(max_substep, bool) or not isinstance(max_substep, (int, float))
-                or not (0.0 < max_substep <= 1.0)):
-            raise ConfigError(f'VelocityPlant.max_substep: must be in (0, 1] s, got '
-                              f'{max_substep!r}')
-        self.max_substep = float(max_substep)
         s = self.settings
-        self._limits = np.array([s.accel_v_max, s.accel_omega_max, s.v_max, s.omega_max,
-                                 s.bandwidth, self.params.b])
-        self._kind, self._coef, self._pwl_t, self._pwl_v = self.disturbance.kernel_arrays()
-        self._x = np.zeros(_k.STATE_SIZE)
-        self._start_clock()
+        limits = np.array([s.accel_v_max, s.accel_omega_max, s.v_max, s.omega_max,
+                           s.bandwidth, self.params.b])
+        self._setup('VelocityPlant', max_substep, limits, _k.velocity_plant_step)
         self._state = self.reset()
 
     def reset(
@@ -139,11 +131,7 @@ class VelocityPlant(SteppedPlant):
         """
         t0, x, y, th, v, w = self._reset_values(pose, velocity, t)
         self._x[:] = (t0, x, y, th, v, w)
-        out = np.empty(_pk.OUT_SIZE)
-        _k.velocity_plant_step(self._x, 0.0, 0.0, t0, 0, self._limits, self._kind, self._coef,
-                               self._pwl_t, self._pwl_v, out)
-        self._state = _state_from_buffer(out)
-        return self._state
+        return self._advance(0.0, 0.0, t0, 0)
 
     def step(self, command: Sequence[float] | NDArray, dt: float) -> PlantState:
         """Track the command (v, ω) (m/s, rad/s; clipped to the speed limits) for ``dt`` s.
@@ -154,9 +142,4 @@ class VelocityPlant(SteppedPlant):
 
         """
         cmd_v, cmd_w = _finite_pair('velocity command', command)
-        t_end = self._step_end(dt)
-        out = np.empty(_pk.OUT_SIZE)
-        _k.velocity_plant_step(self._x, cmd_v, cmd_w, t_end, self._n_sub, self._limits,
-                               self._kind, self._coef, self._pwl_t, self._pwl_v, out)
-        self._state = _state_from_buffer(out)
-        return self._state
+        return self._advance(cmd_v, cmd_w, self._step_end(dt), self._n_sub)
