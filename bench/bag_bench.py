@@ -1,9 +1,10 @@
 """Benchmark ``ppc-bag info`` and ``ppc-bag plot`` on a 10-minute full-rate recording.
 
-No graph recording exists yet, so the bag is the synthetic fixture generator's output
-(``test/bags/make_fixture.py``) stretched to ``--duration`` seconds at the graph's rates
-(100 Hz plant/controller topics, 10 Hz planner/obstacle topics). Targets (issue #6):
-info ≤ 5 s, plot ≤ 20 s. Also compares the reader (rosbags + Jazzy typestore) with
+The bag is the synthetic fixture generator's output (``test/bags/make_fixture.py``)
+stretched to ``--duration`` seconds at the graph's rates (100 Hz plant/controller topics
+with /controller/reference, as the recorder keeps them; 10 Hz planner/obstacle topics).
+Targets (issue #6): info ≤ 5 s, plot ≤ 20 s. Also timed: the metrics of a bag recorded
+before /controller/reference existed (rebuilt from the plans; same bag, that topic left out). Also compares the reader (rosbags + Jazzy typestore) with
 ``mcap`` raw records + ``rclpy.serialization.deserialize_message`` on every /odom message,
 as a ratio in the same run.
 
@@ -33,6 +34,8 @@ from make_fixture import make_bag  # noqa: E402
 from ppc_ros.bags.info import info_dict  # noqa: E402
 from ppc_ros.bags.plot import plot_bag  # noqa: E402
 from ppc_ros.bags.reader import read_messages  # noqa: E402
+from ppc_ros.bags.series import METRIC_TOPICS, load_bag_data  # noqa: E402
+from ppc_ros.metrics import compute_summary  # noqa: E402
 
 
 def _timed(fn, *args, **kwargs):
@@ -46,6 +49,11 @@ def _read_rosbags(bag: Path) -> int:
     for _, msg, _ in read_messages(bag, topics=['/odom']):
         n += msg.pose.pose.position.x is not None
     return n
+
+
+def _metrics_from_plans(bag: Path) -> dict:
+    topics = [t for t in METRIC_TOPICS if t != '/controller/reference']
+    return compute_summary(load_bag_data(bag, topics=topics).run_series())
 
 
 def _read_rclpy(bag: Path) -> int:
@@ -72,9 +80,10 @@ def main() -> int:
     try:
         gen_s = None
         if args.bag is None:
-            gen_s, _ = _timed(make_bag, bag, args.duration)
+            gen_s, _ = _timed(make_bag, bag, args.duration, tracked_reference=True)
         info_s, info = _timed(info_dict, bag)
         info_nometrics_s, _ = _timed(info_dict, bag, metrics=False)
+        from_plans_s, _ = _timed(_metrics_from_plans, bag)
         plot_s, files = _timed(plot_bag, bag, tmp / 'plots')
         rosbags_s, n1 = _timed(_read_rosbags, bag)
         try:
@@ -91,6 +100,7 @@ def main() -> int:
             'generate_s': gen_s,
             'info_s': info_s,
             'info_without_metrics_s': info_nometrics_s,
+            'metrics_from_plans_s': from_plans_s,
             'plot_s': plot_s,
             'plot_files': len(files),
             'targets': {'info_s': 5.0, 'plot_s': 20.0},

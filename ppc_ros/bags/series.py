@@ -522,7 +522,13 @@ def summary_from_bag(path: str | Path, **kwargs: Any) -> dict[str, Any]:
     from ppc_ros.metrics import compute_summary
 
     robot_radius = kwargs.pop('robot_radius', None)
-    data = load_bag_data(path, topics=METRIC_TOPICS)
+    topics = METRIC_TOPICS
+    recorded = bag_summary(path).topics.get('/controller/reference')
+    if (recorded is not None and recorded.count
+            and recorded.msgtype == TOPIC_TYPES['/controller/reference']):
+        # the tracked reference is in the bag: the plans it would be rebuilt from are not needed
+        topics = tuple(t for t in METRIC_TOPICS if t != '/reference_trajectory')
+    data = load_bag_data(path, topics=topics)
     for key, custom in (
         ('position_tolerance', 'ppc_ros.goal_position_tolerance'),
         ('heading_tolerance', 'ppc_ros.goal_heading_tolerance'),

@@ -19,7 +19,9 @@ Timeline of the default fixture (sim time, stamps from 0; log times = 1.7e9 s ep
 Rates: 100 Hz /clock, /odom, /joint_states, /wheel_torque, /cmd_vel, /disturbance,
 /disturbance_estimate; 10 Hz /reference_trajectory (16 stages, dt 0.1 s), /plan,
 /obstacles, /obstacle_markers, /diagnostics (planner: solve_time_ms, iterations, status);
-/goal_pose once.
+/goal_pose once. With ``--tracked-reference`` also /controller/reference at 100 Hz (the
+reference sample tracked at each step, as today's recorder keeps it); the default fixture
+leaves it out, so it stands for bags recorded before that topic existed.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from ppc_ros.bags.writer import BagWriter, default_qos  # noqa: E402
+from ppc_ros.conversions.tracked_reference import reference_cdr  # noqa: E402
 from ppc_ros.conversions.typestore import jazzy_typestore  # noqa: E402
 from ppc_ros.geometry import yaw_to_quaternion  # noqa: E402
 from ppc_ros.model import (  # noqa: E402
@@ -266,7 +269,8 @@ def _diagnostics(t_ns: int, k: int):
     return msg
 
 
-def make_bag(out: str | Path, duration_s: float = 6.0, overwrite: bool = True) -> Path:
+def make_bag(out: str | Path, duration_s: float = 6.0, overwrite: bool = True,
+             tracked_reference: bool = False) -> Path:
     """Write the synthetic bag to ``out`` (a rosbag2 directory) and return its path."""
     out = Path(out)
     if out.exists() and overwrite:
@@ -282,8 +286,11 @@ def make_bag(out: str | Path, duration_s: float = 6.0, overwrite: bool = True) -
     }
     ids = [1, 2]
     phi = np.zeros(2)
+    topics = dict(TOPICS)
+    if tracked_reference:
+        topics['/controller/reference'] = 'nav_msgs/msg/Odometry'
     with BagWriter(out, custom_data=custom, flush_period_s=1e9) as bag:
-        for topic, msgtype in TOPICS.items():
+        for topic, msgtype in topics.items():
             durability = 'transient_local' if topic == '/goal_pose' else 'volatile'
             bag.add_topic(topic, msgtype, [default_qos(durability=durability)])
         steps = int(round(duration_s / 0.01))
@@ -293,7 +300,7 @@ def make_bag(out: str | Path, duration_s: float = 6.0, overwrite: bool = True) -
             log = EPOCH_NS + t_ns + LATENCY_NS
 
             def put(topic, msg, log=log):
-                data = bytes(ser(msg, TOPICS[topic]))
+                data = msg if isinstance(msg, bytes) else bytes(ser(msg, topics[topic]))
                 # DDS (Fast DDS) pads serialized payloads to a multiple of 4 bytes; so do we,
                 # so the fixture holds the bytes a recording of rclpy publishers would.
                 bag.write(topic, data + b'\0' * (-len(data) % 4), log)
@@ -318,6 +325,9 @@ def make_bag(out: str | Path, duration_s: float = 6.0, overwrite: bool = True) -
             if t >= T_MOVE:
                 odom.twist.twist.linear.x = odom.twist.twist.linear.y = 0.0
             put('/odom', odom)
+            if tracked_reference:
+                ref_pose, _, _ = reference(t)
+                put('/controller/reference', reference_cdr(t_ns, ref_pose, vel))
             tau = torques(t, acc)
             rates = np.array(velocity_to_wheel_rates(p, float(vel[0]), float(vel[1])))
             js = default_msg('sensor_msgs/msg/JointState')
@@ -354,8 +364,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('out', nargs='?', default=str(Path(__file__).with_name('tiny')))
     ap.add_argument('--duration', type=float, default=6.0, help='seconds of sim time')
+    ap.add_argument('--tracked-reference', action='store_true',
+                    help='also record /controller/reference at 100 Hz')
     args = ap.parse_args(argv)
-    path = make_bag(args.out, args.duration)
+    path = make_bag(args.out, args.duration, tracked_reference=args.tracked_reference)
     print(path)
     return 0
 

@@ -196,3 +196,26 @@ def test_bag_summary_equals_summary_of_the_generators_arrays():
             direct['tracking_error_m'][key], abs=3e-3)
     assert from_bag['scenario'] == 'synthetic_fixture'
     assert from_bag['bag'] == str(FIXTURE)
+
+
+def test_bag_with_tracked_reference_takes_it_and_decodes_no_plan(tmp_path, monkeypatch):
+    """A bag holding /controller/reference: the metrics use that sample, not the plans."""
+    from ppc_ros.bags import series
+
+    gen = _fixture_generator()
+    bag = gen.make_bag(tmp_path / 'tracked', tracked_reference=True)
+    legacy = series.summary_from_bag(FIXTURE)
+
+    def no_plans(raw):
+        raise AssertionError('a /reference_trajectory message was decoded')
+
+    monkeypatch.setattr(series, 'plan_from_cdr', no_plans)
+    from_bag = series.summary_from_bag(bag)
+    t = np.arange(601) * 0.01
+    err = np.array([np.hypot(*(gen.actual_pose(x)[:2] - gen.reference(x)[0][:2])) for x in t])
+    # the recorded sample is the generator's exact reference: equal to rounding
+    assert from_bag['tracking_error_m']['max'] == pytest.approx(err.max(), abs=1e-9)
+    assert from_bag['tracking_error_m']['rms'] == pytest.approx(np.sqrt(np.mean(err**2)),
+                                                                abs=1e-9)
+    for key in ('reached_goal', 'time_to_goal_s', 'min_clearance_m', 'final_position_error_m'):
+        assert from_bag[key] == legacy[key], key
