@@ -36,8 +36,10 @@ INFO_STATUS, INFO_ITERATIONS, INFO_RESIDUAL, INFO_COST, INFO_GAMMA, INFO_DAMPING
 N_INFO = 6
 
 # Reassociation lets numba vectorise the dot products and norms (L-BFGS two-loop recursion,
-# residual norms); no flag that assumes finite values (the solver checks for NaN/inf).
-_FASTMATH = {'reassoc', 'contract'}
+# residual norms); no flag that assumes finite values (the solver checks for NaN/inf), and no
+# 'contract': fused multiply-adds across inlined callees made the numbers depend on whether
+# the callees were compiled in the process or loaded from the cache (docs/planner.md).
+_FASTMATH = {'reassoc'}
 
 _GAMMA_L = 0.95
 _MAX_BACKTRACK = 40

@@ -49,3 +49,27 @@ def test_the_package_stamp_matches_its_sources_after_import():
     # importing ppc_ros ran ensure_fresh: the stamp (where writable) is the current digest
     if kernel_cache.STAMP.exists():
         assert kernel_cache.STAMP.read_text() == sources_digest()
+
+
+def test_no_kernel_lets_llvm_fuse_multiply_adds():
+    """No kernel asks for FMA contraction (fastmath 'contract', 'fast' or True).
+
+    A contracted kernel's numbers depend on whether its callees were compiled in the same
+    process (inlined, fused) or loaded from the cache (not inlined): the lockstep graph and
+    the in-process loop then disagree (docs/planner.md, "Start-up and the numba cache").
+    """
+    import ast
+
+    from ppc_ros.planning import panoc_kernels
+
+    assert 'contract' not in panoc_kernels._FASTMATH and 'fast' not in panoc_kernels._FASTMATH
+    bad = []
+    for path in sorted(kernel_cache.PACKAGE.rglob('*.py')):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.keyword) and node.arg == 'fastmath':
+                value = node.value
+                ok = isinstance(value, ast.Name) and value.id == '_FASTMATH'
+                ok = ok or (isinstance(value, ast.Constant) and value.value is False)
+                if not ok:
+                    bad.append(f'{path.relative_to(kernel_cache.PACKAGE)}:{node.lineno}')
+    assert not bad, f'fastmath other than panoc_kernels._FASTMATH: {bad}'
