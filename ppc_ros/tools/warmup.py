@@ -5,6 +5,9 @@ numba compiles a kernel at its first call and caches the machine code next to th
 after an install (``./dev`` does), the first ``ppc-graph`` or ``ppc-sim`` then loads instead
 of compiling. The planner's kernels compile in a second process while this one compiles the
 controller, the plants and the grid planner (two cores: about the time of the planner alone).
+``--if-stale`` compiles only when no kernel of the package is cached (a fresh install, or
+the import of ``ppc_ros`` just dropped a cache its sources outdated); ``./dev`` runs it
+before the tools that start many processes.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import multiprocessing
 import sys
 import time
 
-import numpy as np
+from ppc_ros.kernel_cache import cached_kernels
 
 
 def compile_planner() -> None:
@@ -27,6 +30,8 @@ def compile_planner() -> None:
 
 def compile_loop() -> None:
     """Controller (both outputs), skid-slip and velocity plants, PPQ-Dijkstra, ppc-stress."""
+    import numpy as np
+
     from ppc_ros.control import ControllerSettings, TrackingController
     from ppc_ros.control.closed_loop import run_tracking
     from ppc_ros.control.trajectories import reference_profile
@@ -61,7 +66,12 @@ def warm_up() -> float:
 def main(argv: list[str] | None = None) -> int:
     """Compile and say how long it took."""
     parser = argparse.ArgumentParser(prog='ppc-warmup', description=__doc__.split('\n\n')[0])
-    parser.parse_args(argv)
+    parser.add_argument('--if-stale', action='store_true',
+                        help='compile only when no kernel of the package is cached')
+    args = parser.parse_args(argv)
+    if args.if_stale and cached_kernels():
+        return 0
+    print('ppc-warmup: compiling the numba kernels into the cache', file=sys.stderr)
     seconds = warm_up()
     print(f'ppc-warmup: kernels compiled and cached in {seconds:.1f} s', file=sys.stderr)
     return 0

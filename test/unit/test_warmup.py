@@ -25,3 +25,14 @@ def test_a_failing_planner_process_is_an_error(monkeypatch):
 
 def _fail() -> None:
     raise SystemExit(3)
+
+
+def test_if_stale_compiles_only_when_nothing_is_cached(monkeypatch):
+    calls = []
+    monkeypatch.setattr(warmup, 'warm_up', lambda: calls.append(1) or 0.0)
+    monkeypatch.setattr(warmup, 'cached_kernels', lambda: ['kernels.f-3.py311.nbi'])
+    assert warmup.main(['--if-stale']) == 0 and calls == []
+    monkeypatch.setattr(warmup, 'cached_kernels', lambda: [])
+    assert warmup.main(['--if-stale']) == 0 and calls == [1]
+    monkeypatch.setattr(warmup, 'cached_kernels', lambda: ['kernels.f-3.py311.nbi'])
+    assert warmup.main([]) == 0 and calls == [1, 1]  # without the flag: always
