@@ -62,8 +62,8 @@ def _plant_parameters(c, mode: str, rate: float,
         'clock_divider': math.gcd(c.options.obstacle_every, c.options.plan_every),
         'disturbance_divider': budget.viewer_divider,
         'lockstep_timeout': LOCKSTEP_WAIT_S,
-        # the t_0 state again every 0.1 s until the controller, resumed after the settle
-        # time, answers (it may have to match the plant first)
+        # the t_0 state again every 0.1 s until the controller, released once the recorder
+        # has the plant's topics, answers (it may have to match the plant first)
         'startup_republish_period': 0.1,
         'wait_for_command': mode == 'realtime',
     }

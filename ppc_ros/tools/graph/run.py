@@ -72,7 +72,6 @@ def run_graph(
     startup_timeout_s: float = 90.0,
     stall_timeout_s: float = 3 * LOCKSTEP_WAIT_S,
     executor: str = 'events',
-    settle_s: float = 1.5,
     budget: DeliveryBudget | None = None,
     respawn: bool | None = None,
     max_respawns: int = SupervisionPolicy.max_respawns,
@@ -190,23 +189,22 @@ def run_graph(
     wall0 = time.monotonic()
     try:
         log(f'run {run_id}: ROS_DOMAIN_ID={lock.domain_id}, mode {mode}, logs in {log_dir}')
-        # Start-up order (docs/system.md): everything but the plant, unconfigured (autostart
-        # false), then configured and activated through their lifecycle services, the controller
-        # holding its commands (parameter hold); the goal (acknowledged); the plant, configured
-        # and activated the same way, which on activation publishes its t_0
-        # state again every startup_republish_period until a command arrives (in real time too:
-        # wait_for_command, so no step runs before the controller answers); a settle time for every
-        # node to match the plant (the recorder above all: once the loop runs, a busy host delays
+        # Start-up order (docs/system.md): every node started at once, unconfigured (autostart
+        # false; with an external lifecycle manager the plant only after the goal, so the manager
+        # cannot activate it first); all but the plant configured and activated through their
+        # lifecycle services, the controller holding its commands (parameter hold); the goal
+        # (acknowledged); the plant configured and activated the same way, which on activation
+        # publishes its t_0 state again every startup_republish_period until a command arrives
+        # (in real time too: wait_for_command, so no step runs before the controller answers);
+        # the recorder's report of the plant's topics (once the loop runs, a busy host delays
         # discovery and the first seconds would go unrecorded); then hold := false and the
         # controller's answer to t_0 starts the loop. The planner has the goal before its first
-        # plan, and the controller (running all along, so matched with planner and plant) holds that
-        # t_0 plan, exactly as the in-process loop's step 0. (The controller used to be SIGSTOPped
-        # instead: after SIGCONT it first had to catch up with the discovery it missed, 0.2-3 s
-        # here.)
+        # plan, and the controller (running all along) holds that t_0 plan, exactly as the
+        # in-process loop's step 0.
         nodes = graph_nodes(sc, live=live_port is not None)
         mission = has_mission(sc)
         others = [n for n in nodes if n != 'plant']
-        for node in others:
+        for node in others if external_lifecycle else nodes:
             start(node)
         probe = Probe(lock.domain_id, budget.watch)
 
@@ -233,13 +231,14 @@ def run_graph(
                    startup_timeout_s)
         if not mission:  # a mission's goal is the route's (the global planner's first plan)
             probe.send_goal(sc.goal, timeout_s=10.0)
-        start('plant')
+        if external_lifecycle:
+            start('plant')
         bring_up(['plant'])  # publishes its t_0 state on activation
         wait_ready(probe, group, nodes, with_plant, startup_timeout_s)
         if mode == 'realtime' and c.options.base == 'torque':  # a Twist has no stamp
             probe.monitor_deadlines(TS_NS * 1e-9 / rate)
-        time.sleep(settle_s)
-        wait_recording(probe, group, PLANT_TOPICS + (('/global_plan',) if mission else ()),
+        recorded = PLANT_TOPICS + (('/disturbance',) if c.options.base == 'torque' else ())
+        wait_recording(probe, group, recorded + (('/global_plan',) if mission else ()),
                        startup_timeout_s)
         probe.set_parameter('controller', 'hold', False, timeout_s=20.0)
         shm.scan(ch.pid for ch in group.children)
