@@ -27,6 +27,7 @@ from ppc_ros.planning.ocp_kernels import (
     _scale_base,
     _state_terms,
     _unscale,
+    screen_obstacles,
 )
 
 
@@ -68,6 +69,7 @@ def gauss_newton_direction(z, g, r, lo, hi, gamma, damping, data, work, d):
     states = work[: 5 * (n + 1)].reshape((n + 1, 5))
     cs = work[5 * (n + 1): 7 * (n + 1)].reshape((n + 1, 2))
     _rollout_cs(u, data, states, cs)
+    screen_obstacles(states, data, penalty)
     o = ub + 2 * n
     hw = work[o: o + 25 * (n + 1)].reshape((n + 1, 5, 5))
     o += 25 * (n + 1)

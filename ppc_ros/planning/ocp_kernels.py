@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from ppc_ros.geometry import wrap_angle_jit
@@ -53,6 +54,8 @@ N_OUT = 7
 
 _DIST_EPS = 1e-12
 CLOSING_SMOOTHING = 0.05  # m/s, ε of the smoothed closing-speed margin
+SCREEN_BLOCK = 8  # stages per block of the obstacle screen (see screen_obstacles)
+_SCREEN_SLACK = 1e-9  # relative and absolute (m) slack on the screen's bound: covers rounding
 
 
 def set_goal(data, goal) -> None:
@@ -73,9 +76,11 @@ def work_size(horizon: int) -> int:
 
 def data_size(horizon: int, max_obstacles: int) -> int:
     """Length of the ``data`` vector for N stages and up to M obstacles."""
+    nb = _screen_blocks(horizon)
     return D_HEADER + max_obstacles * (horizon + 1) * 2 + 2 * max_obstacles \
         + 6 * horizon + max_obstacles * horizon + 4 * (horizon + 1) + max_obstacles \
-        + 2 * horizon
+        + 2 * horizon + 1 + nb * (1 + max_obstacles) + 3 * max_obstacles \
+        + 4 * max_obstacles * nb
 
 
 @njit(cache=True)
@@ -106,6 +111,124 @@ def _obstacle_radius(k, h, m, data):
 def _scale_base(n, m):
     """Index of the preconditioner D (2N, interleaved like u) in ``data``."""
     return _relax_base(n, m) + 4 * (n + 1) + m
+
+
+@njit(cache=True)
+def _screen_blocks(n):
+    """Blocks of SCREEN_BLOCK stages that cover the clearance stages 2..N (0 for N < 2)."""
+    return (n - 2) // SCREEN_BLOCK + 1 if n >= 2 else 0
+
+
+@njit(cache=True)
+def _screen_base(n, m):
+    """Index of the obstacle screen in ``data`` (after the preconditioner).
+
+    Layout: on/off flag; per block the count of listed obstacles, then per block M slots
+    for their indices; per obstacle (r_robot + max_k r_h(k) + m_c, max_k ‖ȯ_h‖₁, max_k y_h,k);
+    per obstacle and block the box (x_min, x_max, y_min, y_max) of its predicted centres.
+    """
+    return _scale_base(n, m) + 2 * n
+
+
+@njit(cache=True)
+def set_screening(data):
+    """Fill the plan's bounds of the obstacle screen (see screen_obstacles) and switch it on.
+
+    Depends on the predicted obstacles and the ALM multipliers: call again after either
+    changes; ``predict_obstacles`` switches the screen off.
+    """
+    n = int(data[D_N])
+    m = int(data[D_M])
+    nb = _screen_blocks(n)
+    sb = _screen_base(n, m)
+    ob = sb + 1 + nb * (1 + m)
+    bx = ob + 3 * m
+    stride = (n + 1) * 2
+    yb = _multiplier_base(n, m) + 6 * n
+    dt = data[D_DT]
+    for h in range(m):
+        data[ob + 3 * h] = data[D_RADIUS] + _obstacle_radius(n, h, m, data) + data[D_MARGIN]
+        od = 0.0
+        ym = 0.0
+        for k in range(2, n + 1):
+            j = D_HEADER + h * stride + k * 2
+            od = max(od, (abs(data[j] - data[j - 2]) + abs(data[j + 1] - data[j - 1])) / dt)
+            ym = max(ym, data[yb + h * n + k - 1])
+        data[ob + 3 * h + 1] = od
+        data[ob + 3 * h + 2] = ym
+        for b in range(nb):
+            k0 = 2 + b * SCREEN_BLOCK
+            j = D_HEADER + h * stride + k0 * 2
+            x0 = x1 = data[j]
+            y0 = y1 = data[j + 1]
+            for k in range(k0 + 1, min(n, k0 + SCREEN_BLOCK - 1) + 1):
+                j = D_HEADER + h * stride + k * 2
+                x0 = min(x0, data[j])
+                x1 = max(x1, data[j])
+                y0 = min(y0, data[j + 1])
+                y1 = max(y1, data[j + 1])
+            i = bx + 4 * (h * nb + b)
+            data[i] = x0
+            data[i + 1] = x1
+            data[i + 2] = y0
+            data[i + 3] = y1
+    data[sb] = 1.0
+
+
+@njit(cache=True)
+def screen_obstacles(states, data, penalty):
+    """List per block of stages the obstacles whose clearance term can be active (exact).
+
+    For the rollout ``states`` (N+1, 5): obstacle h is left out of a block when the gap
+    between the box of the block's stage positions and the box of h's predicted centres
+    exceeds every stage's quick-exit reach in :func:`_state_terms`, bounded by
+    r_robot + max r_h + m_c + max y_h/c + τ·s (+ s²/(2a) in the last block),
+    s = max_block |v_k| + max ‖ȯ_h‖₁: those terms are skipped there anyway, so the cost,
+    gradient and Gauss–Newton model are unchanged; O(N + M·N/SCREEN_BLOCK). No-op while
+    the screen is off (:func:`set_screening`) or without penalty.
+    """
+    n = int(data[D_N])
+    m = int(data[D_M])
+    sb = _screen_base(n, m)
+    if data[sb] <= 0.0 or penalty <= 0.0:
+        return
+    nb = _screen_blocks(n)
+    ob = sb + 1 + nb * (1 + m)
+    bx = ob + 3 * m
+    inv_c = 1.0 / penalty
+    tau = data[D_CLOSING]
+    inv_a = 1.0 / data[D_AMAX]
+    for b in range(nb):
+        k0 = 2 + b * SCREEN_BLOCK
+        k1 = min(n, k0 + SCREEN_BLOCK - 1)
+        rx0 = rx1 = states[k0, 0]
+        ry0 = ry1 = states[k0, 1]
+        vm = abs(states[k0, 3])
+        for k in range(k0 + 1, k1 + 1):
+            rx0 = min(rx0, states[k, 0])
+            rx1 = max(rx1, states[k, 0])
+            ry0 = min(ry0, states[k, 1])
+            ry1 = max(ry1, states[k, 1])
+            vm = max(vm, abs(states[k, 3]))
+        count = 0
+        for h in range(m):
+            reach = data[ob + 3 * h] + data[ob + 3 * h + 2] * inv_c
+            if tau > 0.0:
+                sp = vm + data[ob + 3 * h + 1]
+                reach += tau * sp
+                if k1 == n:
+                    reach += 0.5 * sp * sp * inv_a
+            if reach <= 0.0:
+                continue
+            i = bx + 4 * (h * nb + b)
+            gx = max(data[i] - rx1, rx0 - data[i + 1], 0.0)
+            gy = max(data[i + 2] - ry1, ry0 - data[i + 3], 0.0)
+            reach = reach * (1.0 + _SCREEN_SLACK) + _SCREEN_SLACK
+            if gx * gx + gy * gy > reach * reach:
+                continue
+            data[sb + 1 + nb + b * m + count] = h
+            count += 1
+        data[sb + 1 + b] = count
 
 
 @njit(cache=True)
@@ -171,7 +294,7 @@ def ocp_cost_z(z, data, work):
     n = int(data[D_N])
     u = work[7 * (n + 1): 7 * (n + 1) + 2 * n]
     _unscale(z, data, u)
-    return _cost(u, data, data[D_PENALTY])
+    return _cost(u, data, data[D_PENALTY], work)
 
 
 @njit(cache=True)
@@ -301,6 +424,7 @@ def predict_obstacles(obstacles, count, data, use_turn_rate):
     n = int(data[D_N])
     dt = data[D_DT]
     data[D_M] = count
+    data[_screen_base(n, count)] = 0.0
     base = D_HEADER
     rad = D_HEADER + count * (n + 1) * 2
     for h in range(count):
@@ -430,7 +554,14 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty, hess):
         eo = eb + 4 * (n + 1)
         tau = data[D_CLOSING]
         jo = 2 if k < n else -2  # neighbour centre for the obstacle velocity (see below)
-        for h in range(m if k >= 2 else 0):
+        # the obstacles screen_obstacles listed for this stage's block (all when it is off)
+        sc = _screen_base(n, m)
+        screened = data[sc] > 0.0
+        blk = (k - 2) // SCREEN_BLOCK
+        listed = sc + 1 + _screen_blocks(n) + blk * m
+        count = (int(data[sc + 1 + blk]) if screened else m) if k >= 2 else 0
+        for i in range(count):
+            h = int(data[listed + i]) if screened else i
             j = D_HEADER + h * stride + k * 2
             dx = x - data[j]
             dy = y - data[j + 1]
@@ -493,38 +624,37 @@ def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty, hess):
 
 
 @njit(cache=True)
-def _cost(u, data, penalty):
+def _cost(u, data, penalty, work):
+    """J(u) with the penalty at weight ``penalty``; the rollout goes to work[:7(N+1)]."""
     n = int(data[D_N])
-    dt = data[D_DT]
-    x, y, th, v, om = _initial_state(data)
+    states = work[: 5 * (n + 1)].reshape((n + 1, 5))
+    cs = work[5 * (n + 1): 7 * (n + 1)].reshape((n + 1, 2))
+    _rollout_cs(u, data, states, cs)
+    screen_obstacles(states, data, penalty)
     rv = data[D_R]
     rw = data[D_R + 1]
     total = 0.0
     for k in range(n):
-        cth = math.cos(th)
-        sth = math.sin(th)
-        c, _, _, _, _, _ = _state_terms(k, n, x, y, cth, sth, v, om, data, penalty,
-                                        None)
+        c, _, _, _, _, _ = _state_terms(k, n, states[k, 0], states[k, 1], cs[k, 0], cs[k, 1],
+                                        states[k, 3], states[k, 4], data, penalty, None)
         av = u[2 * k]
         aw = u[2 * k + 1]
         total += c + rv * av * av + rw * aw * aw
-        x, y, th, v, om = (x + dt * v * cth, y + dt * v * sth,
-                           th + dt * om, v + dt * av, om + dt * aw)
-    c, _, _, _, _, _ = _state_terms(n, n, x, y, math.cos(th), math.sin(th), v, om, data,
-                                    penalty, None)
+    c, _, _, _, _, _ = _state_terms(n, n, states[n, 0], states[n, 1], cs[n, 0], cs[n, 1],
+                                    states[n, 3], states[n, 4], data, penalty, None)
     return total + c
 
 
 @njit(cache=True)
 def ocp_cost_no_penalty(u, data):
     """J(u) of eq. 9 without the penalty terms."""
-    return _cost(u, data, 0.0)
+    return _cost(u, data, 0.0, np.empty(7 * (int(data[D_N]) + 1)))
 
 
 @njit(cache=True)
 def ocp_cost(u, data, work):
-    """J(u) including the penalty at weight data[D_PENALTY] (``work`` unused)."""
-    return _cost(u, data, data[D_PENALTY])
+    """J(u) including the penalty at weight data[D_PENALTY]; ``work`` ≥ 7(N+1) floats."""
+    return _cost(u, data, data[D_PENALTY], work)
 
 
 @njit(cache=True)
@@ -576,6 +706,7 @@ def ocp_cost_grad(u, data, work, grad):
     states = work[: 5 * (n + 1)].reshape((n + 1, 5))
     cs = work[5 * (n + 1): 7 * (n + 1)].reshape((n + 1, 2))
     _rollout_cs(u, data, states, cs)
+    screen_obstacles(states, data, penalty)
     c, lx, ly, lt, lv, lw = _state_terms(n, n, states[n, 0], states[n, 1], cs[n, 0], cs[n, 1],
                                          states[n, 3], states[n, 4], data, penalty, None)
     total = c

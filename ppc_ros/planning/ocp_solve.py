@@ -27,6 +27,7 @@ from ppc_ros.planning.ocp_kernels import (
     O_VIOLATION,
     _cost,
     _scale_base,
+    _screen_base,
     constraint_update,
     ocp_cost_grad_z,
     ocp_cost_z,
@@ -34,6 +35,7 @@ from ppc_ros.planning.ocp_kernels import (
     rollout,
     set_relaxation,
     set_scaling,
+    set_screening,
 )
 from ppc_ros.planning.panoc_kernels import (
     CONVERGED,
@@ -85,6 +87,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
     predict_obstacles(obstacles, obstacle_count, data, use_turn_rate)
     set_relaxation(data)
     set_scaling(data)
+    set_screening(data)
     n = int(data[D_N])
     sb = _scale_base(n, obstacle_count)
     nu = 2 * n
@@ -141,6 +144,7 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         speed, position, criterion = constraint_update(u, data, states, c, multiplier_max,
                                                        True)
         violation = max(speed, position)
+        set_screening(data)  # the multipliers changed
         if inner == CONVERGED and final and criterion <= violation_tol:
             status = CONVERGED
             break
@@ -158,10 +162,11 @@ def solve_ocp(u, lo, hi, data, work, vec, mem_s, mem_y, mem_rho, mem_alpha, obst
         previous = criterion
         inner_tol *= INNER_TOL_DECAY
     rollout(u, data, states)
+    data[_screen_base(n, obstacle_count)] = 0.0  # the screen holds for this solve only
     out[O_STATUS] = status
     out[O_ITERATIONS] = iterations
     out[O_RESIDUAL] = residual
-    out[O_COST] = _cost(u, data, 0.0)
+    out[O_COST] = _cost(u, data, 0.0, work)
     out[O_VIOLATION] = violation if status != NOT_FINITE else math.inf
     out[O_PENALTY] = c
     out[O_OUTER] = outer

@@ -299,3 +299,63 @@ def test_next_penalty_grows_only_when_the_criterion_stalls_above_tolerance(
 
 def test_next_penalty_is_bounded():
     assert next_penalty(5e7, 1.0, 1.0, 1e-3, 10.0, 1e8) == 1e8
+
+
+def screened_problem(n, seed):
+    """A planner data vector with 12 moving obstacles, some beside the rollout, most far."""
+    rng = np.random.default_rng(seed)
+    s = PlannerSettings(horizon=n, clearance_closing_time=1.0, a_v_max=1.0)
+    planner = NmpcPlanner(s)
+    data = planner._data.copy()
+    data[ok.D_X0:ok.D_X0 + 5] = [0.0, 0.0, 0.6, 0.4, 0.2]
+    ok.set_goal(data, np.array([4.0, 3.0, 0.0]))
+    m = 12
+    buf = np.zeros((20, 6))
+    buf[:m, 0:2] = rng.uniform(-4.0, 6.0, (m, 2))
+    buf[:3, 0:2] = [[0.5, 0.5], [1.2, 0.6], [0.3, 1.0]]  # where the rollout goes
+    buf[:m, 2:4] = rng.uniform(-0.3, 0.3, (m, 2))
+    buf[:m, 4] = 0.2
+    ok.predict_obstacles(buf, m, data, False)
+    ok.set_relaxation(data)
+    ok.set_scaling(data)
+    base = ok._multiplier_base(n, m)
+    data[base + 6 * n:base + 6 * n + m * n] = rng.uniform(0.0, 50.0, m * n)
+    data[ok.D_PENALTY] = 1e4
+    u = rng.uniform(-0.5, 0.5, 2 * n)
+    return data, u, m
+
+
+@pytest.mark.parametrize('n, seed', [(19, 0), (50, 1), (9, 2), (2, 3)])
+def test_obstacle_screen_leaves_cost_gradient_and_gauss_newton_step_unchanged(n, seed):
+    from ppc_ros.planning.gauss_newton import gauss_newton_direction
+    data, u, m = screened_problem(n, seed)
+    work = np.zeros(ok.work_size(n))
+
+    def evaluate(d):
+        grad = np.zeros(2 * n)
+        f = ok.ocp_cost_grad(u, d, work, grad)
+        fc = ok.ocp_cost(u, d, work)
+        z = u / d[ok._scale_base(n, m):ok._scale_base(n, m) + 2 * n]
+        gz = np.zeros(2 * n)
+        ok.ocp_cost_grad_z(z, d, work, gz)
+        step = np.zeros(2 * n)
+        big = np.full(2 * n, 1e9)
+        gauss_newton_direction(z, gz, np.zeros(2 * n), -big, big, 1e-6, 1e-3, d, work, step)
+        return f, fc, grad, step
+
+    plain = evaluate(data.copy())
+    screened = data.copy()
+    ok.set_screening(screened)
+    result = evaluate(screened)
+    assert result[0] == plain[0] and result[1] == plain[1]  # bit for bit
+    np.testing.assert_array_equal(result[2], plain[2])
+    np.testing.assert_array_equal(result[3], plain[3])
+    # the instance exercises the screen: near obstacles listed, far ones left out
+    sb = ok._screen_base(n, m)
+    counts = screened[sb + 1:sb + 1 + ok._screen_blocks(n)]
+    assert counts.min() < m and counts.max() > 0
+    # the penalised terms are active somewhere, or the comparison would be vacuous
+    assert ok.max_violation(u, data, np.zeros((n + 1, 5))) > 0.0
+    # predict_obstacles switches the screen off again
+    ok.predict_obstacles(np.zeros((20, 6)), m, screened, False)
+    assert screened[sb] == 0.0
