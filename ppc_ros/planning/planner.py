@@ -23,6 +23,7 @@ from ppc_ros.planning import panoc_kernels as pk
 from ppc_ros.planning.braking import braking_plan
 from ppc_ros.planning.detour import detour_waypoint, segment_clear, static_discs
 from ppc_ros.planning.ocp_solve import solve_ocp
+from ppc_ros.planning.packing import copy_obstacles, set_start
 from ppc_ros.planning.plan import Plan, PlanStatus
 from ppc_ros.planning.settings import PlannerSettings
 
@@ -132,6 +133,8 @@ class NmpcPlanner:
         ok.rollout(self._u, self._data, states)
         ok.shift_multipliers(self._data, 0)
         ok.pursuit_guess(self._data, self._u)
+        copy_obstacles(np.zeros((0, 5)), self._obstacles)
+        set_start(np.zeros_like(self._data), np.zeros(3), np.zeros(2), np.zeros(3))
         if self.settings.detour_lookahead > 0.0:
             # the grid route's PPQ-Dijkstra kernel, whose first call is slow
             detour_waypoint((0.0, 0.0), (0.5, 0.0), np.zeros((0, 3)), 0.1, 0.2)
@@ -342,9 +345,7 @@ class NmpcPlanner:
         s = self.settings
         count = self._load_obstacles(obstacles)
         d = self._data
-        d[ok.D_X0:ok.D_X0 + 3] = pose
-        d[ok.D_X0 + 3:ok.D_X0 + 5] = velocity
-        ok.set_goal(d, goal)
+        set_start(d, pose, velocity, goal)
         if seed is None:
             self._initial_guess(t, goal)
         else:
@@ -604,17 +605,14 @@ class NmpcPlanner:
     def _load_obstacles(self, obstacles: ArrayLike | None) -> int:
         if obstacles is None:
             return 0
-        arr = np.asarray(obstacles, dtype=np.float64)
+        arr = np.ascontiguousarray(obstacles, dtype=np.float64)
         if arr.size == 0:
             return 0
-        if arr.ndim != 2 or arr.shape[1] not in (5, 6) or not ok.all_finite(arr) \
-                or np.any(arr[:, 4] < 0.0):
+        valid = arr.ndim == 2 and arr.shape[1] in (5, 6)
+        m = arr.shape[0]
+        if valid and m > self._obstacle_capacity:
+            self._allocate_obstacles(max(m, 2 * self._obstacle_capacity))
+        if not valid or not copy_obstacles(arr, self._obstacles):
             raise InputError(f'obstacles: expected a finite (M, 5) or (M, 6) array with radius '
                              f'>= 0, got shape {arr.shape}')
-        m = arr.shape[0]
-        if m > self._obstacle_capacity:
-            self._allocate_obstacles(max(m, 2 * self._obstacle_capacity))
-        self._obstacles[:m, :arr.shape[1]] = arr
-        if arr.shape[1] == 5:
-            self._obstacles[:m, 5] = 0.0
         return m

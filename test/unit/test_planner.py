@@ -345,12 +345,13 @@ def test_constructor_loads_the_kernels_only_some_plans_call():
             'import numpy as np\n'
             'from ppc_ros.planning import NmpcPlanner\n'
             'from ppc_ros.planning import ocp_kernels as ok\n'
-            'from ppc_ros.planning import ocp_solve\n'
+            'from ppc_ros.planning import ocp_solve, packing\n'
             'names = ["violations", "max_violation", "ocp_cost_no_penalty", "rollout",\n'
             '         "shift_multipliers", "pursuit_guess"]\n'
             'def count():\n'
             '    return [len(getattr(ok, n).signatures) for n in names]'
-            ' + [len(ocp_solve.solve_ocp.signatures)]\n'
+            ' + [len(ocp_solve.solve_ocp.signatures), len(packing.copy_obstacles.signatures),'
+            ' len(packing.set_start.signatures)]\n'
             'before = count()\n'
             'p = NmpcPlanner()\n'
             'built = count()\n'
@@ -360,7 +361,7 @@ def test_constructor_loads_the_kernels_only_some_plans_call():
     run = subprocess.run([sys.executable, '-c', code], cwd=root, capture_output=True,
                          text=True, timeout=600, check=True)
     before, built, planned = json.loads(run.stdout.strip().splitlines()[-1])
-    assert before == [0] * 7
+    assert before == [0] * 9
     assert all(count >= 1 for count in built)
     # the first plan compiles nothing: a cold numba cache cannot change its outcome
     assert planned == built
@@ -392,3 +393,27 @@ def test_plan_pauses_the_garbage_collector_and_restores_its_state(monkeypatch):
     with pytest.raises(InputError):
         planner.plan(0.2, [0, 0], [0, 0], [1, 1, 0], None)
     assert gc.isenabled()  # restored on errors too
+
+
+def test_obstacle_packing_validates_and_fills_the_turn_rate_column():
+    from ppc_ros.planning.packing import copy_obstacles
+    dst = np.full((4, 6), 7.0)
+    assert copy_obstacles(np.array([[1.0, 2.0, 0.1, 0.2, 0.3]]), dst)
+    np.testing.assert_array_equal(dst[0], [1.0, 2.0, 0.1, 0.2, 0.3, 0.0])
+    assert dst[1, 0] == 7.0  # rows past M untouched
+    assert copy_obstacles(np.array([[1.0, 2.0, 0.1, 0.2, 0.3, -0.5]]), dst)
+    assert dst[0, 5] == -0.5
+    assert not copy_obstacles(np.array([[1.0, np.inf, 0.0, 0.0, 0.3]]), dst)
+    assert not copy_obstacles(np.array([[1.0, 2.0, 0.0, 0.0, -0.1]]), dst)
+    planner = NmpcPlanner(PlannerSettings(horizon=10))
+    for bad in ([[1.0, 2.0, 0.0, 0.0, -0.1]], [[1.0, np.nan, 0.0, 0.0, 0.2]]):
+        with pytest.raises(InputError, match='obstacles'):
+            planner.plan(0.0, [0, 0, 0], [0, 0], [1, 1, 0], np.array(bad))
+    # a non-contiguous view plans like its copy
+    wide = np.zeros((2, 10))
+    wide[:, ::2] = [[0.6, 0.5, 0.0, 0.0, 0.2], [2.0, 1.0, 0.0, 0.1, 0.2]]
+    a = NmpcPlanner(PlannerSettings(horizon=10)).plan(0.0, [0, 0, 0], [0, 0], [1, 1, 0],
+                                                      wide[:, ::2])
+    b = NmpcPlanner(PlannerSettings(horizon=10)).plan(0.0, [0, 0, 0], [0, 0], [1, 1, 0],
+                                                      wide[:, ::2].copy())
+    np.testing.assert_array_equal(a.accelerations, b.accelerations)

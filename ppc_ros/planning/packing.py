@@ -1,0 +1,47 @@
+"""Compiled packing of one plan's inputs into the planner's preallocated arrays.
+
+One call each instead of a dozen NumPy slice operations and checks per plan: the planner's
+Python work around the solve was most of a short-horizon plan's time (N = 15: ≈ 35 µs of
+≈ 55 µs for a plan that needs no PANOC iteration).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ppc_ros.planning.ocp_kernels import D_GCS, D_GOAL, D_X0
+
+
+@njit(cache=True)
+def copy_obstacles(src, dst):
+    """Copy (M, 5|6) rows x, y, vx, vy, radius[, turn rate] into ``dst`` (≥ M rows, 6 columns).
+
+    A missing sixth column becomes 0. Returns False (``dst`` partly written) when a value is
+    not finite or a radius is negative, else True.
+    """
+    cols = src.shape[1]
+    for h in range(src.shape[0]):
+        for i in range(cols):
+            value = src[h, i]
+            if not math.isfinite(value):
+                return False
+            dst[h, i] = value
+        if src[h, 4] < 0.0:
+            return False
+        if cols == 5:
+            dst[h, 5] = 0.0
+    return True
+
+
+@njit(cache=True)
+def set_start(data, pose, velocity, goal):
+    """Write the start (pose x, y, θ; velocity v, ω), the goal and cos/sin θ_g into ``data``."""
+    for i in range(3):
+        data[D_X0 + i] = pose[i]
+        data[D_GOAL + i] = goal[i]
+    data[D_X0 + 3] = velocity[0]
+    data[D_X0 + 4] = velocity[1]
+    data[D_GCS] = math.cos(goal[2])
+    data[D_GCS + 1] = math.sin(goal[2])
