@@ -776,14 +776,44 @@ def constraint_update(u, data, states, penalty, multiplier_max, update):
     position = 0.0
     crit = 0.0
     has_ws = data[D_HAS_WS] > 0.0
+    stride = (n + 1) * 2
+    yo = _multiplier_base(n, m) + 6 * n
+    tau = data[D_CLOSING]
     for k in range(1, n + 1):
         x = states[k, 0]
         y = states[k, 1]
         v = states[k, 3]
         om = states[k, 4]
+        jo = 2 if k < n else -2
         for j in range(6 + m if k >= 2 else 2):
             if 2 <= j < 6 and not has_ws:
                 continue
+            if j >= 6:
+                # far obstacle: g < −y/c ≤ 0 without the sqrt and the closing margin, when
+                # the distance exceeds r + r_h + m_c + τ·s (+ s²/(2a) at N) + y/c with
+                # s = |v| + ‖ȯ‖₁ (as in _state_terms): criterion y/c, multiplier → 0
+                h = j - 6
+                iy = yo + h * n + k - 1
+                ym = data[iy]
+                i = D_HEADER + h * stride + k * 2
+                reach = data[D_RADIUS] + _obstacle_radius(k, h, m, data) + data[D_MARGIN]
+                if tau > 0.0:
+                    sp = abs(v) + (abs(data[i + jo] - data[i])
+                                   + abs(data[i + jo + 1] - data[i + 1])) / data[D_DT]
+                    reach += tau * sp
+                    if k == n:
+                        reach += 0.5 * sp * sp / data[D_AMAX]
+                if penalty > 0.0:
+                    reach += ym / penalty
+                reach = reach * (1.0 + _SCREEN_SLACK) + _SCREEN_SLACK
+                dx = x - data[i]
+                dy = y - data[i + 1]
+                if reach > 0.0 and dx * dx + dy * dy > reach * reach:
+                    if penalty > 0.0:
+                        crit = max(crit, abs(-ym / penalty))
+                    if update:
+                        data[iy] = min(multiplier_max, max(0.0, ym if penalty <= 0.0 else 0.0))
+                    continue
             g, iy = _constraint(k, n, m, j, x, y, states[k, 2], v, om, data)
             if j < 2:
                 speed = max(speed, g)

@@ -359,3 +359,33 @@ def test_obstacle_screen_leaves_cost_gradient_and_gauss_newton_step_unchanged(n,
     # predict_obstacles switches the screen off again
     ok.predict_obstacles(np.zeros((20, 6)), m, screened, False)
     assert screened[sb] == 0.0
+
+
+@pytest.mark.parametrize('penalty, update', [(1e4, True), (1e4, False), (0.0, False)])
+def test_constraint_update_skips_far_obstacles_exactly(penalty, update):
+    """Every constraint evaluated one by one (``_constraint``) gives the same result."""
+    n = 19
+    data, u, m = screened_problem(n, 4)
+    states = np.zeros((n + 1, 5))
+    ok.rollout(u, data, states)
+    expected = data.copy()
+    speed = position = crit = 0.0
+    far = 0
+    for k in range(1, n + 1):
+        for j in range(6 + m if k >= 2 else 2):
+            if 2 <= j < 6:
+                continue  # no workspace
+            g, iy = ok._constraint(k, n, m, j, *states[k], data)
+            far += j >= 6 and g < -0.5
+            if j < 2:
+                speed = max(speed, g)
+            else:
+                position = max(position, g)
+            ym = expected[iy]
+            crit = max(crit, abs(max(g, -ym / penalty)) if penalty > 0.0 else max(g, 0.0))
+            if update:
+                expected[iy] = min(1e8, max(0.0, ym + penalty * g))
+    assert far > 50  # most obstacle terms are far from the rollout
+    got = ok.constraint_update(u, data, states, penalty, 1e8, update)
+    assert got == (speed, position, crit)
+    np.testing.assert_array_equal(data, expected)
