@@ -185,12 +185,12 @@ def screen_obstacles(states, data, penalty):
     r_robot + max r_h + m_c + max y_h/c + τ·s (+ s²/(2a) in the last block),
     s = max_block |v_k| + max ‖ȯ_h‖₁: those terms are skipped there anyway, so the cost,
     gradient and Gauss–Newton model are unchanged; O(N + M·N/SCREEN_BLOCK). No-op while
-    the screen is off (:func:`set_screening`) or without penalty.
+    the screen is off (:func:`set_screening`), without penalty or without obstacles.
     """
     n = int(data[D_N])
     m = int(data[D_M])
     sb = _screen_base(n, m)
-    if data[sb] <= 0.0 or penalty <= 0.0:
+    if data[sb] <= 0.0 or penalty <= 0.0 or m == 0:
         return
     nb = _screen_blocks(n)
     ob = sb + 1 + nb * (1 + m)
