@@ -58,9 +58,11 @@ SCREEN_BLOCK = 8  # stages per block of the obstacle screen (see screen_obstacle
 _SCREEN_SLACK = 1e-9  # relative and absolute (m) slack on the screen's bound: covers rounding
 
 
-def set_goal(data, goal) -> None:
+@njit(cache=True)
+def set_goal(data, goal):
     """Write the goal (x_g, y_g, θ_g) and cos θ_g, sin θ_g into ``data``."""
-    data[D_GOAL:D_GOAL + 3] = goal
+    for i in range(3):
+        data[D_GOAL + i] = goal[i]
     data[D_GCS] = math.cos(goal[2])
     data[D_GCS + 1] = math.sin(goal[2])
 

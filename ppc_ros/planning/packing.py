@@ -11,7 +11,7 @@ import math
 
 from numba import njit
 
-from ppc_ros.planning.ocp_kernels import D_GCS, D_GOAL, D_X0
+from ppc_ros.planning.ocp_kernels import D_X0, set_goal
 
 
 @njit(cache=True)
@@ -37,11 +37,9 @@ def copy_obstacles(src, dst):
 
 @njit(cache=True)
 def set_start(data, pose, velocity, goal):
-    """Write the start (pose x, y, θ; velocity v, ω), the goal and cos/sin θ_g into ``data``."""
+    """Write the start (pose x, y, θ; velocity v, ω) and the goal (``set_goal``) into ``data``."""
     for i in range(3):
         data[D_X0 + i] = pose[i]
-        data[D_GOAL + i] = goal[i]
     data[D_X0 + 3] = velocity[0]
     data[D_X0 + 4] = velocity[1]
-    data[D_GCS] = math.cos(goal[2])
-    data[D_GCS + 1] = math.sin(goal[2])
+    set_goal(data, goal)
