@@ -1,8 +1,7 @@
 """Compiled packing of one plan's inputs into the planner's preallocated arrays.
 
-One call each instead of a dozen NumPy slice operations and checks per plan: the planner's
-Python work around the solve was most of a short-horizon plan's time (N = 15: ≈ 35 µs of
-≈ 55 µs for a plan that needs no PANOC iteration).
+One call each instead of a dozen NumPy slice operations and checks per plan, which were
+most of a short-horizon plan's time (docs/planner.md, "Code notes").
 """
 
 from __future__ import annotations
