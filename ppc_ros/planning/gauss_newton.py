@@ -26,6 +26,7 @@ from ppc_ros.planning.ocp_kernels import (
     _rollout_cs,
     _scale_base,
     _state_terms,
+    _torque_terms,
     _unscale,
 )
 
@@ -51,8 +52,9 @@ def gauss_newton_direction(z, g, r, lo, hi, gamma, damping, data, work, d):
     d minimises the model ½ dzᵀ(D H D + damping·I) dz + ∇_z f ᵀ dz with the components that
     the projection clips (z_i − γ g_i outside [lo_i, hi_i]) fixed at dz_i = −r_i (semismooth
     Newton on the fixed-point residual). H = 2R + Σ_k S_kᵀ W_k S_k: W_k the Gauss–Newton
-    Hessian of the stage terms w.r.t. s_k (:func:`_state_terms`), S_k = ∂s_k/∂u through the
-    Euler dynamics linearised along the rollout, s_{k+1} = A_k s_k + B a_k with
+    Hessian of the stage terms w.r.t. s_k (:func:`_state_terms`; the wheel-torque terms of
+    :func:`_torque_terms` in (v_k, ω_k, a_k) add to W_k, Q_ux and Q_uu), S_k = ∂s_k/∂u
+    through the Euler dynamics linearised along the rollout, s_{k+1} = A_k s_k + B a_k with
     A_k = I + dt·(∂/∂θ, ∂/∂v of (v cos θ, v sin θ), ∂θ⁺/∂ω) and B = dt on (v, ω). The LQ
     problem is solved backwards (value V_k, v_k; policy du_k = kff_k + K_k dx_k) and rolled
     forwards from dx_0 = 0; ``damping`` on z is damping/D_i² on u.
@@ -95,6 +97,7 @@ def gauss_newton_direction(z, g, r, lo, hi, gamma, damping, data, work, d):
     vv = np.empty(5)
     qx = np.empty(5)
     qux = np.empty((2, 5))
+    tq = np.empty((4, 4))  # torque terms' Gauss–Newton Hessian in (v_k, ω_k, a_v,k, a_ω,k)
     for i in range(5):
         vv[i] = qs[n, i]
         for j in range(5):
@@ -125,6 +128,24 @@ def gauss_newton_direction(z, g, r, lo, hi, gamma, damping, data, work, d):
         h11 = r2w + damping / (d1 * d1) + dt * dt * vm[4, 4]
         qu0 = r2v * u[2 * k] + dt * vv[3]
         qu1 = r2w * u[2 * k + 1] + dt * vv[4]
+        tq[:, :] = 0.0
+        _, tv, tw, ta, tb = _torque_terms(k, n, vk, states[k, 4], u[2 * k], u[2 * k + 1],
+                                          data, penalty, tq)
+        if tq[2, 2] > 0.0:  # a wheel's term is active (∂τ̃/∂a_v = 1)
+            h00 += tq[2, 2]
+            h01 += tq[2, 3]
+            h11 += tq[3, 3]
+            qu0 += ta
+            qu1 += tb
+            for i in range(2):
+                qux[i, 3] += tq[2 + i, 0]
+                qux[i, 4] += tq[2 + i, 1]
+            if k > 0:  # stage k's state terms enter V_k below (s_0 is fixed)
+                qs[k, 3] += tv
+                qs[k, 4] += tw
+                for i in range(2):
+                    for j in range(2):
+                        hw[k, 3 + i, 3 + j] += tq[i, j]
         i0 = 2 * k
         i1 = i0 + 1
         t0 = z[i0] - gamma * g[i0]

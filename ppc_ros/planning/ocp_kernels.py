@@ -9,6 +9,8 @@ Cost over the decision u = (a_0, …, a_{N−1}) ∈ R^{2N} (a_k interleaved as 
     J(u) = Σ_{k=0}^{N−1} [ℓ(s_k; Q, Q̄) + a_kᵀ R a_k] + ℓ(s_N; Q_N, Q̄_N) + P_c(u),
     ℓ(s; Q, Q̄) = q_x (x − x_g)² + q_y (y − y_g)² + q_θ·2(1 − cos(θ − θ_g)) + q_v v² + q_ω ω²,
 
+P_c the ALM terms of the constraints: |v|, |ω| limits, obstacle clearance (with the closing
+margin), workspace walls and the wheel torques (:func:`_torque_terms`).
 Details: docs/planner.md, "Code notes".
 """
 
@@ -43,9 +45,10 @@ D_CLOSING = 37  # closing-speed time τ (s): margin τ·max(0, closing speed)
 D_HEADING_RADIUS = 38  # σ (m): heading weight × σ²/(σ² + d²), d the distance to the goal
 D_SPREAD = 39  # κ: prediction spread factor (see _obstacle_radius)
 D_SPREAD_MAX = 40  # cap of the prediction spread (m)
-D_HEADER = 41
+D_TORQUE = 41  # a_τ = 2τ_lim/(r·m_e) (m/s², 0 = off), then c1, c2, c3 of _wheel_accels (3)
+D_HEADER = 45
 # then M·(N+1)·2 predicted obstacle centres [(h·(N+1) + k)·2 + {0, 1}], then M radii,
-# then M spread coefficients c_h (m/s²).
+# then M spread coefficients c_h (m/s²), then the ALM multipliers (see _multiplier_base).
 
 # ``out`` entries of solve_ocp.
 O_STATUS, O_ITERATIONS, O_RESIDUAL, O_COST, O_VIOLATION, O_PENALTY, O_OUTER = range(7)
@@ -74,20 +77,44 @@ def work_size(horizon: int) -> int:
 def data_size(horizon: int, max_obstacles: int) -> int:
     """Length of the ``data`` vector for N stages and up to M obstacles."""
     return D_HEADER + max_obstacles * (horizon + 1) * 2 + 2 * max_obstacles \
-        + 6 * horizon + max_obstacles * horizon + 4 * (horizon + 1) + max_obstacles \
+        + 8 * horizon + max_obstacles * horizon + 4 * (horizon + 1) + max_obstacles \
         + 2 * horizon
+
+
+def set_torque_limit(data, limit: float, params) -> None:
+    """Write the wheel-torque constraint of :func:`_wheel_accels` into ``data``.
+
+    ``limit`` τ_lim (N·m, 0 = off) on each wheel of the vehicle ``params``
+    (:class:`ppc_ros.model.VehicleParams`): a_τ = 2τ_lim/(r·m_e), c1 = m·d/m_e (m),
+    c2 = I_e/(b·m_e) (m), c3 = m·d/(b·m_e).
+    """
+    me = params.effective_mass
+    data[D_TORQUE] = 2.0 * limit / (params.r * me)
+    data[D_TORQUE + 1] = params.first_moment / me
+    data[D_TORQUE + 2] = params.effective_inertia / (params.b * me)
+    data[D_TORQUE + 3] = params.first_moment / (params.b * me)
 
 
 @njit(cache=True)
 def _multiplier_base(n, m):
-    """Index of the first ALM multiplier in ``data`` (layout in the module docstring)."""
+    """Index of the first ALM multiplier in ``data``.
+
+    |v| and |ω| limits (N each), the four walls per stage (4N, stage-major), N per obstacle,
+    then the wheel torques (N right, N left; see _torque_base).
+    """
     return D_HEADER + m * (n + 1) * 2 + 2 * m
+
+
+@njit(cache=True)
+def _torque_base(n, m):
+    """Index of the right wheel's torque multiplier of stage 0 (stage k: + k, left: + N + k)."""
+    return _multiplier_base(n, m) + 6 * n + m * n
 
 
 @njit(cache=True)
 def _relax_base(n, m):
     """Index of the first relaxation in ``data``: 4 per stage (walls), then 1 per obstacle."""
-    return _multiplier_base(n, m) + 6 * n + m * n
+    return _torque_base(n, m) + 2 * n
 
 
 @njit(cache=True)
@@ -358,6 +385,60 @@ def _add_outer(hess, c, a0, a1, a2, a3):
 
 
 @njit(cache=True)
+def _wheel_accels(v, om, av, aw, data):
+    """Wheel torques of stage k in acceleration units, 2τ/(r·m_e) = (τ̃_R, τ̃_L) (m/s²).
+
+    From the plant's dynamics (docs/model.md, M2) without disturbances, F = m_e a_v − m d ω²,
+    T = I_e a_ω + m d ω v, τ_R,L = (r/2)(F ± T/b):
+    τ̃_R,L = a_v − c1 ω² ± (c2 a_ω + c3 ω v) (c1..c3 from set_torque_limit).
+    """
+    common = av - data[D_TORQUE + 1] * om * om
+    diff = data[D_TORQUE + 2] * aw + data[D_TORQUE + 3] * om * v
+    return common + diff, common - diff
+
+
+@njit(cache=True)
+def _torque_terms(k, n, v, om, av, aw, data, penalty, hess):
+    """ALM terms of |τ̃_R,L| ≤ a_τ at stage k < N and their gradient (v, ω, a_v, a_ω).
+
+    g = |τ̃| − a_τ per wheel (:func:`_wheel_accels`), off when a_τ = 0 or without penalty.
+    With a (4, 4) ``hess`` (None: none) also adds c·∇τ̃ ∇τ̃ᵀ of every active wheel to it.
+    """
+    lim = data[D_TORQUE]
+    if lim <= 0.0 or penalty <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    inv_c = 1.0 / penalty
+    tb = _torque_base(n, int(data[D_M])) + k
+    c1 = data[D_TORQUE + 1]
+    c2 = data[D_TORQUE + 2]
+    c3 = data[D_TORQUE + 3]
+    tr, tl = _wheel_accels(v, om, av, aw, data)
+    total = 0.0
+    gv = 0.0
+    gw = 0.0
+    ga = 0.0
+    gb = 0.0
+    for w in range(2):
+        side = 1.0 if w == 0 else -1.0
+        tw = tr if w == 0 else tl
+        p, dp = _alm_term(abs(tw) - lim, data[tb + w * n], penalty, inv_c)
+        if dp > 0.0:
+            total += p
+            # ∇τ̃ w.r.t. (v, ω, a_v, a_ω)
+            d0 = side * c3 * om
+            d1 = -2.0 * c1 * om + side * c3 * v
+            d3 = side * c2
+            f = dp if tw > 0.0 else -dp
+            gv += f * d0
+            gw += f * d1
+            ga += f
+            gb += f * d3
+            if hess is not None:
+                _add_outer(hess, penalty, d0, d1, 1.0, d3)
+    return total, gv, gw, ga, gb
+
+
+@njit(cache=True)
 def _state_terms(k, n, x, y, cth, sth, v, om, data, penalty, hess):
     """ℓ(s_k) + ALM terms at s_k and the gradient (x, y, θ, v, ω); terminal ℓ when k = n.
 
@@ -507,7 +588,8 @@ def _cost(u, data, penalty):
                                         None)
         av = u[2 * k]
         aw = u[2 * k + 1]
-        total += c + rv * av * av + rw * aw * aw
+        ct, _, _, _, _ = _torque_terms(k, n, v, om, av, aw, data, penalty, None)
+        total += c + ct + rv * av * av + rw * aw * aw
         x, y, th, v, om = (x + dt * v * cth, y + dt * v * sth,
                            th + dt * om, v + dt * av, om + dt * aw)
     c, _, _, _, _, _ = _state_terms(n, n, x, y, math.cos(th), math.sin(th), v, om, data,
@@ -582,14 +664,18 @@ def ocp_cost_grad(u, data, work, grad):
     for k in range(n - 1, -1, -1):
         av = u[2 * k]
         aw = u[2 * k + 1]
-        grad[2 * k] = 2.0 * rv * av + dt * lv
-        grad[2 * k + 1] = 2.0 * rw * aw + dt * lw
+        v = states[k, 3]
+        om = states[k, 4]
+        cq, qv, qw, qa, qb = _torque_terms(k, n, v, om, av, aw, data, penalty, None)
+        grad[2 * k] = 2.0 * rv * av + dt * lv + qa
+        grad[2 * k + 1] = 2.0 * rw * aw + dt * lw + qb
         ct = cs[k, 0]
         st = cs[k, 1]
-        v = states[k, 3]
         c, gx, gy, gt, gv, gw = _state_terms(k, n, states[k, 0], states[k, 1], ct, st, v,
-                                             states[k, 4], data, penalty, None)
-        total += c + rv * av * av + rw * aw * aw
+                                             om, data, penalty, None)
+        gv += qv
+        gw += qw
+        total += c + cq + rv * av * av + rw * aw * aw
         lx, ly, lt, lv, lw = (gx + lx, gy + ly, gt + lt + dt * v * (ly * ct - lx * st),
                               gv + lv + dt * (lx * ct + ly * st), gw + lw + dt * lt)
     return total
@@ -629,11 +715,25 @@ def _constraint(k, n, m, j, x, y, th, v, om, data):
 
 
 @njit(cache=True)
+def _alm_update(g, iy, data, penalty, multiplier_max, update):
+    """|max(g, −y/c)| of multiplier y = data[iy] (max(g, 0) at c = 0).
+
+    With ``update`` also y ← min(y_max, max(0, y + c·g)).
+    """
+    ym = data[iy]
+    r = abs(max(g, -ym / penalty)) if penalty > 0.0 else max(g, 0.0)
+    if update:
+        data[iy] = min(multiplier_max, max(0.0, ym + penalty * g))
+    return r
+
+
+@njit(cache=True)
 def constraint_update(u, data, states, penalty, multiplier_max, update):
     """Roll out u; return (speed violation, position violation, ALM criterion).
 
     Updates the multipliers if ``update``. Violations = max_{k,j} max(0, g_j(s_k)) over the
-    |v|, |ω| limits (m/s, rad/s) and over the clearance and workspace constraints (m). ALM
+    |v|, |ω| limits (m/s, rad/s) and the wheel torques (m/s², :func:`_torque_terms`; stages
+    0..N−1), and over the clearance and workspace constraints (m). ALM
     criterion = max_{k,j} |max(g_j, −y_j/c)|
     (= ‖y⁺ − y‖∞/c: primal feasibility and complementarity). Multiplier update
     y⁺ = min(y_max, max(0, y + c·g)).
@@ -658,12 +758,17 @@ def constraint_update(u, data, states, penalty, multiplier_max, update):
                 speed = max(speed, g)
             else:
                 position = max(position, g)
-            ym = data[iy]
-            r = abs(max(g, -ym / penalty)) if penalty > 0.0 else max(g, 0.0)
-            if r > crit:
-                crit = r
-            if update:
-                data[iy] = min(multiplier_max, max(0.0, ym + penalty * g))
+            crit = max(crit, _alm_update(g, iy, data, penalty, multiplier_max, update))
+    lim = data[D_TORQUE]
+    if lim > 0.0:
+        tb = _torque_base(n, m)
+        for k in range(n):
+            tr, tl = _wheel_accels(states[k, 3], states[k, 4], u[2 * k], u[2 * k + 1], data)
+            for w in range(2):
+                g = abs(tr if w == 0 else tl) - lim
+                speed = max(speed, g)
+                crit = max(crit, _alm_update(g, tb + w * n + k, data, penalty, multiplier_max,
+                                             update))
     return speed, position, crit
 
 
@@ -705,8 +810,8 @@ def shift_multipliers(data, shift):
     """Shift every per-stage ALM multiplier series in ``data`` by ``shift`` stages (in place).
 
     The layout is the one of the last solve (N = data[D_N], M = data[D_M]): |v| and |ω|
-    limits (N each), the four walls per stage (4N, stage-major), then N per obstacle; the
-    freed tail repeats the last stage, as the warm-started inputs do.
+    limits (N each), the four walls per stage (4N, stage-major), N per obstacle, then N per
+    wheel torque; the freed tail repeats the last stage, as the warm-started inputs do.
     """
     n = int(data[D_N])
     m = int(data[D_M])
@@ -721,6 +826,9 @@ def shift_multipliers(data, shift):
             data[yb + 2 * n + 4 * k + w] = data[yb + 2 * n + 4 * (n - 1) + w]
     for h in range(m):
         _shift_series(data, yb + 6 * n + h * n, n, shift)
+    tb = _torque_base(n, m)
+    _shift_series(data, tb, n, shift)
+    _shift_series(data, tb + n, n, shift)
 
 
 @njit(cache=True)

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.errors import InputError
 from ppc_ros.geometry import wrap_angle
+from ppc_ros.model import VehicleParams
 from ppc_ros.planning import ocp_kernels as ok
 from ppc_ros.planning import panoc_kernels as pk
 from ppc_ros.planning.braking import braking_plan
@@ -159,6 +160,7 @@ class NmpcPlanner:
         d[ok.D_HEADING_RADIUS] = s.heading_weight_radius
         d[ok.D_SPREAD] = s.prediction_spread
         d[ok.D_SPREAD_MAX] = s.prediction_spread_max
+        ok.set_torque_limit(d, s.torque_limit, VehicleParams())
         if s.workspace is not None:
             d[ok.D_HAS_WS] = 1.0
             d[ok.D_WS:ok.D_WS + 4] = s.workspace
@@ -224,7 +226,7 @@ class NmpcPlanner:
         """Keep the warm multipliers in ``data`` if they belong to ``count`` obstacles, else 0."""
         if self._multiplier_count != count:
             base = ok._multiplier_base(self._n, count)
-            self._data[base:base + 6 * self._n + count * self._n] = 0.0
+            self._data[base:base + 8 * self._n + count * self._n] = 0.0
 
     def _save_multipliers(self, count: int) -> None:
         """Mark the multipliers the solve left in ``data`` as the next warm start."""

@@ -48,6 +48,9 @@ class PlannerSettings:
                              low=1e-3, high=100.0)
     a_omega_max: float = setting(math.radians(45.0), '|a_ω| limit, enforced exactly by '
                                  'projection', unit='rad/s^2', low=1e-3, high=100.0)
+    torque_limit: float = setting(0.0, 'per-wheel torque a plan may demand of the nominal '
+                                  'vehicle (a_v, a_ω and v, ω together, ALM); 0 = off',
+                                  unit='N*m', low=0.0, high=1e6)
     robot_radius: float = setting(0.3, 'robot disc radius for clearance and workspace',
                                   unit='m', low=0.0, high=10.0)
     clearance_margin: float = setting(0.03, 'extra distance the stage positions keep from '

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from test_ocp_kernels import make_problem
 
+from ppc_ros.model import VehicleParams
 from ppc_ros.planning import PlannerSettings
 from ppc_ros.planning import ocp_kernels as ok
 from ppc_ros.planning.gauss_newton import gauss_newton_direction
@@ -24,6 +25,12 @@ def stage_hessian(k, state, data, penalty):
     hess = np.zeros((5, 5))
     x, y, th, v, w = state
     ok._state_terms(k, N, x, y, math.cos(th), math.sin(th), v, w, data, penalty, hess)
+    return hess
+
+
+def torque_hessian(k, state, u, data, penalty):
+    hess = np.zeros((4, 4))
+    ok._torque_terms(k, N, state[3], state[4], u[2 * k], u[2 * k + 1], data, penalty, hess)
     return hess
 
 
@@ -44,14 +51,19 @@ def dense_model(u, data):
     hess = np.diag(np.tile(2.0 * data[ok.D_R:ok.D_R + 2], N))
     for k in range(1, N + 1):
         hess += sens[k].T @ stage_hessian(k, states[k], data, data[ok.D_PENALTY]) @ sens[k]
+    for k in range(N):  # wheel torques: Gauss–Newton Hessian in (v_k, ω_k, a_k)
+        jac = np.zeros((4, n2))
+        jac[0:2] = sens[k, 3:5]
+        jac[2, 2 * k] = jac[3, 2 * k + 1] = 1.0
+        hess += jac.T @ torque_hessian(k, states[k], u, data, data[ok.D_PENALTY]) @ jac
     dsc = data[ok._scale_base(N, 2):ok._scale_base(N, 2) + n2]
     grad = np.empty(n2)
     ok.ocp_cost_grad(u, data, np.zeros(ok.work_size(N)), grad)
     return dsc[:, None] * hess * dsc[None, :], dsc * grad, dsc
 
 
-def active_instance(seed):
-    data, _, u = make_problem(n=N, seed=seed, penalty=300.0)
+def active_instance(seed, torque=0.0):
+    data, _, u = make_problem(n=N, seed=seed, penalty=300.0, torque=torque)
     u[0:6:2] = 2.0  # over v_max early: speed penalties active, obstacles close
     ok.set_scaling(data)
     states = np.empty((N + 1, 5))
@@ -59,10 +71,10 @@ def active_instance(seed):
     return data, u
 
 
-@pytest.mark.parametrize('seed', [0, 3])
+@pytest.mark.parametrize('seed, torque', [(0, 0.0), (3, 0.0), (0, 6.0), (3, 9.0)])
 @pytest.mark.parametrize('damping', [0.0, 5.0])
-def test_direction_solves_the_dense_gauss_newton_system(seed, damping):
-    data, u = active_instance(seed)
+def test_direction_solves_the_dense_gauss_newton_system(seed, torque, damping):
+    data, u = active_instance(seed, torque)
     hz, gz, dsc = dense_model(u, data)
     z = u / dsc
     lo = np.tile([-3.0, -math.pi / 4], N) / dsc
@@ -75,6 +87,13 @@ def test_direction_solves_the_dense_gauss_newton_system(seed, damping):
     expected = -np.linalg.solve(hz + damping * np.eye(z.size), gz)
     np.testing.assert_allclose(d, expected, rtol=1e-5, atol=1e-7 * np.abs(expected).max())
     assert d @ gz < 0.0  # a descent direction
+    if torque:  # the torque terms are active and change the direction
+        off = data.copy()
+        ok.set_torque_limit(off, 0.0, VehicleParams())
+        d_off = np.empty_like(z)
+        gauss_newton_direction(z, gz, r, lo, hi, gamma, damping, off,
+                               np.zeros(ok.work_size(N)), d_off)
+        assert np.abs(d - d_off).max() > 0.1 * np.abs(d).max()
 
 
 def test_clipped_components_go_to_the_bound_and_the_rest_solve_the_reduced_system():
@@ -188,3 +207,40 @@ def test_stage_hessian_is_exact_for_the_cost_and_gauss_newton_for_each_active_te
     assert terms >= 4  # |v|, |ω|, the wall and the obstacle
     np.testing.assert_allclose(stage_hessian(k, state, data, c), expected, rtol=1e-6,
                                atol=1e-6 * c)
+
+
+def test_torque_hessian_is_gauss_newton_of_each_active_wheel():
+    """The torque terms' Hessian is c·∇τ̃ ∇τ̃ᵀ per active wheel, their gradient the ALM's.
+
+    ∇τ̃ by central differences of the wheel torque itself.
+    """
+    data, _, _ = make_problem(n=N, seed=1, torque=5.0)
+    c = 250.0
+    lim = data[ok.D_TORQUE]
+    counts = []
+    for point in ([0.4, 0.7, 1.2, 0.6], [0.3, 0.4, -0.9, 0.1], [0.2, 0.1, 0.1, -0.05]):
+        k = 3
+        hess = np.zeros((4, 4))
+        p, *grad = ok._torque_terms(k, N, *point, data, c, hess)
+        expected = np.zeros((4, 4))
+        fd_grad = np.zeros(4)
+        active = 0
+        for side in (0, 1):
+            def wheel(q, side=side):
+                return ok._wheel_accels(*q, data)[side]
+            jac = np.empty(4)
+            for i in range(4):
+                e = np.eye(4)[i] * 1e-7
+                jac[i] = (wheel(np.add(point, e)) - wheel(np.subtract(point, e))) / 2e-7
+            y = data[ok._torque_base(N, 2) + side * N + k]
+            excess = abs(wheel(point)) - lim + y / c
+            if excess > 0.0:
+                active += 1
+                expected += c * np.outer(jac, jac)
+                fd_grad += c * excess * np.sign(wheel(point)) * jac
+        np.testing.assert_allclose(hess, expected, rtol=1e-6, atol=1e-6 * c)
+        np.testing.assert_allclose(grad, fd_grad, rtol=1e-6, atol=1e-6)
+        assert (p > 0.0) == (active > 0)
+        counts.append(active)
+    # one wheel over the limit, both (braking), none: no term, no curvature
+    assert counts == [1, 2, 0]

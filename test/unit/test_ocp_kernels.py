@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from ppc_ros.model import VehicleParams
 from ppc_ros.planning import PlannerSettings
 from ppc_ros.planning import ocp_kernels as ok
 from ppc_ros.planning.ocp_solve import next_penalty
@@ -114,6 +115,25 @@ def reference_cost_grad(u, prob):
             gx = gx + sign * d
         else:
             gy = gy + sign * d
+    # wheel torques in acceleration units 2τ/(r m_e), stages 0..N−1, from M ν̇ + H1 ν = B τ:
+    # F = m_e a_v − m d ω², T = I_e a_ω + m d ω v, τ_R,L = (r/2)(F ± T/b)
+    ga = np.zeros((n, 2))
+    if s.torque_limit > 0.0:
+        p_ = VehicleParams()
+        me, md, ie, b, r = p_.effective_mass, p_.m * p_.d, p_.effective_inertia, p_.b, p_.r
+        force = me * a[:, 0] - md * w[:-1] ** 2
+        torque = ie * a[:, 1] + md * w[:-1] * v[:-1]
+        scale = 2.0 / (r * me)
+        lim = scale * s.torque_limit
+        for side, yt in ((1.0, ymul['tau'][0]), (-1.0, ymul['tau'][1])):
+            tw = scale * 0.5 * r * (force + side * torque / b)
+            p, d = alm(np.abs(tw) - lim, yt, first=0)
+            J += p.sum()
+            d = d * np.sign(tw) * scale * 0.5 * r
+            ga[:, 0] += d * me
+            ga[:, 1] += d * side * ie / b
+            gv = gv + np.r_[d * side * md * w[:-1] / b, 0.0]
+            gw = gw + np.r_[d * (-2.0 * md * w[:-1] + side * md * v[:-1] / b), 0.0]
     # adjoint, stage by stage as reverse cumulative sums (λ_k for k = 1..N)
     lx = np.cumsum(gx[::-1])[::-1]
     ly = np.cumsum(gy[::-1])[::-1]
@@ -123,15 +143,16 @@ def reference_cost_grad(u, prob):
     lt_next = np.r_[lt[1:], 0.0]
     lw = np.cumsum((gw + dt * lt_next)[::-1])[::-1]
     grad = np.empty((n, 2))
-    grad[:, 0] = 2 * s.r_accel[0] * a[:, 0] + dt * lv[1:]
-    grad[:, 1] = 2 * s.r_accel[1] * a[:, 1] + dt * lw[1:]
+    grad[:, 0] = 2 * s.r_accel[0] * a[:, 0] + dt * lv[1:] + ga[:, 0]
+    grad[:, 1] = 2 * s.r_accel[1] * a[:, 1] + dt * lw[1:] + ga[:, 1]
     return J, grad.ravel()
 
 
-def make_problem(n=15, seed=0, penalty=50.0, spread=0.0):
+def make_problem(n=15, seed=0, penalty=50.0, spread=0.0, torque=0.0):
+    """Two obstacles, a workspace and random multipliers; torque: τ_lim (N·m), 0 = off."""
     rng = np.random.default_rng(seed)
     s = PlannerSettings(horizon=n, workspace=(-0.5, 2.0, -0.5, 3.0), prediction_spread=spread,
-                        prediction_spread_max=0.12)
+                        prediction_spread_max=0.12, torque_limit=torque)
     planner = NmpcPlanner(s)
     x0 = np.array([0.3, 0.2, 0.4, 0.44, 0.75])
     goal = np.array([3.0, 4.0, 2.5])
@@ -164,13 +185,17 @@ def make_problem(n=15, seed=0, penalty=50.0, spread=0.0):
             'y': {'v': np.r_[z, yv], 'w': np.r_[z, yw],
                   'obs': np.hstack([np.zeros((m, 1)), yo])}}
     u = rng.uniform(-1, 1, 2 * n) * np.tile([s.a_v_max, s.a_omega_max], n)
+    yt = rng.uniform(0, 2, (2, n))  # right, left wheel torques (drawn last: same u as before)
+    data[ok._torque_base(n, m):ok._torque_base(n, m) + 2 * n] = yt.ravel()
+    prob['y']['tau'] = yt
     return data, prob, u
 
 
-@pytest.mark.parametrize('seed, fast, spread', [(0, False, 0.0), (1, False, 0.0),
-                                               (2, True, 0.0), (4, False, 3.0)])
-def test_kernel_matches_numpy_reference(seed, fast, spread):
-    data, prob, u = make_problem(seed=seed, spread=spread)
+@pytest.mark.parametrize('seed, fast, spread, torque', [
+    (0, False, 0.0, 0.0), (1, False, 0.0, 0.0), (2, True, 0.0, 0.0), (4, False, 3.0, 0.0),
+    (5, False, 0.0, 6.0), (6, True, 0.0, 3.0), (2, True, 3.0, 8.0)])
+def test_kernel_matches_numpy_reference(seed, fast, spread, torque):
+    data, prob, u = make_problem(seed=seed, spread=spread, torque=torque)
     if spread:  # the spread is on and reaches its cap within the horizon
         assert np.ptp(prob['r'], axis=1).max() == pytest.approx(0.12)
     if fast:  # starting above the velocity limits: the braking envelope is active
@@ -198,9 +223,9 @@ def test_kernel_matches_numpy_reference(seed, fast, spread):
     assert ok.ocp_cost_z(u / dsc, data, work) == pytest.approx(f, rel=1e-12)
 
 
-@pytest.mark.parametrize('seed', [0, 3])
-def test_gradient_matches_central_differences(seed):
-    data, prob, u = make_problem(seed=seed, penalty=200.0)
+@pytest.mark.parametrize('seed, torque', [(0, 0.0), (3, 0.0), (0, 5.0), (3, 8.0)])
+def test_gradient_matches_central_differences(seed, torque):
+    data, prob, u = make_problem(seed=seed, penalty=200.0, torque=torque)
     u[0:6:2] = 2.0  # push v over v_max in the first stages
     work = np.zeros(ok.work_size(15))
     grad = np.zeros_like(u)
@@ -208,6 +233,12 @@ def test_gradient_matches_central_differences(seed):
     # the instance must exercise the penalties it claims to test
     states = np.zeros((16, 5))
     assert ok.max_violation(u, data, states) > 0.05
+    if torque:  # both wheels over the limit somewhere, and within it elsewhere
+        tr, tl = np.array([ok._wheel_accels(*states[k, 3:5], *u[2 * k:2 * k + 2], data)
+                           for k in range(15)]).T
+        lim = data[ok.D_TORQUE]
+        assert np.any(np.abs(tr) > lim) and np.any(np.abs(tl) > lim)
+        assert np.any(np.abs(np.r_[tr, tl]) < lim - 0.05)
     x, y, _, v, w = reference_rollout(prob['x0'], u, 0.1)
     assert np.any(np.abs(v[1:]) > 0.45) and np.any(np.abs(w[1:]) > math.radians(45))
     clear = np.hypot(x[1:, None] - prob['pred'][:, 1:, 0].T, y[1:, None] - prob['pred'][:, 1:, 1].T)
@@ -239,9 +270,9 @@ def test_constant_turn_rate_prediction_is_a_circle():
     np.testing.assert_allclose(pred[:, 1], 2.0, atol=1e-12)
 
 
-@pytest.mark.parametrize('seed', [0, 1, 2])
-def test_violations_split_speed_and_position(seed):
-    data, prob, u = make_problem(n=15, seed=seed)
+@pytest.mark.parametrize('seed, torque', [(0, 0.0), (1, 0.0), (2, 0.0), (0, 9.0)])
+def test_violations_split_speed_and_position(seed, torque):
+    data, prob, u = make_problem(n=15, seed=seed, torque=torque)
     s = prob['s']
     states = np.empty((s.horizon + 1, 5))
     u = u * 3.0  # large accelerations: speed limits and clearance both violated
@@ -252,7 +283,30 @@ def test_violations_split_speed_and_position(seed):
     w_lim = np.maximum(s.omega_max, abs(prob['x0'][4]) - np.arange(16) * s.dt * s.a_omega_max)
     expected = max(0.0, float(np.max(np.abs(v[1:]) - v_lim[1:])),
                    float(np.max(np.abs(w[1:]) - w_lim[1:])))
+    if torque:  # the wheel torques (m/s², stages 0..N−1) count as a speed-type limit
+        a = u.reshape(-1, 2)
+        p = VehicleParams()
+        force = p.effective_mass * a[:, 0] - p.m * p.d * w[:-1] ** 2
+        moment = p.effective_inertia * a[:, 1] + p.m * p.d * w[:-1] * v[:-1]
+        tau = 0.5 * p.r * np.abs(np.r_[force + moment / p.b, force - moment / p.b])
+        excess = float(np.max(tau) - torque) * 2.0 / (p.r * p.effective_mass)
+        assert excess > expected  # the torque is the largest violation of this instance
+        expected = excess
     assert speed == pytest.approx(expected, abs=1e-12)
+
+
+def test_torque_limit_zero_leaves_the_cost_and_violations_unchanged():
+    data, _, u = make_problem(seed=3)
+    on = data.copy()
+    ok.set_torque_limit(on, 4.0, VehicleParams())
+    work = np.zeros(ok.work_size(15))
+    g_off, g_on = np.zeros_like(u), np.zeros_like(u)
+    f_off = ok.ocp_cost_grad(u, data, work, g_off)
+    f_on = ok.ocp_cost_grad(u, on, work, g_on)
+    assert f_on > f_off and np.abs(g_on - g_off).max() > 1.0
+    ok.set_torque_limit(on, 0.0, VehicleParams())
+    assert ok.ocp_cost_grad(u, on, work, g_on) == f_off
+    np.testing.assert_array_equal(g_on, g_off)
 
 
 @pytest.mark.parametrize('shift', [1, 3, 15])
@@ -260,19 +314,24 @@ def test_shift_multipliers_shifts_every_series_and_repeats_the_last_stage(shift)
     n, m = 15, 2
     data, _, _ = make_problem(n=n)
     base = ok._multiplier_base(n, m)
-    data[base:base + 6 * n + m * n] = np.random.default_rng(shift).uniform(0, 5, 6 * n + m * n)
-    block = data[base:base + 6 * n + m * n].copy()
-    # per-stage series: |v|, |ω| (N each), walls (N × 4, stage-major), obstacles (M × N)
+    size = 8 * n + m * n
+    data[base:base + size] = np.random.default_rng(shift).uniform(0, 5, size)
+    block = data[base:base + size].copy()
+    # per-stage series: |v|, |ω| (N each), walls (N × 4, stage-major), obstacles (M × N),
+    # wheel torques (2 × N)
+    t0 = 6 * n + m * n
     series = [block[:n, None], block[n:2 * n, None], block[2 * n:6 * n].reshape(n, 4)] \
-        + [block[6 * n + h * n:6 * n + (h + 1) * n, None] for h in range(m)]
+        + [block[6 * n + h * n:6 * n + (h + 1) * n, None] for h in range(m)] \
+        + [block[t0:t0 + n, None], block[t0 + n:t0 + 2 * n, None]]
     expected = []
     for a in series:
         keep = a[min(shift, n - 1):]
         expected.append(np.vstack([keep, np.repeat(a[-1:], n - keep.shape[0], axis=0)]))
     ok.shift_multipliers(data, shift)
-    out = data[base:base + 6 * n + m * n]
+    out = data[base:base + size]
     got = [out[:n, None], out[n:2 * n, None], out[2 * n:6 * n].reshape(n, 4)] \
-        + [out[6 * n + h * n:6 * n + (h + 1) * n, None] for h in range(m)]
+        + [out[6 * n + h * n:6 * n + (h + 1) * n, None] for h in range(m)] \
+        + [out[t0:t0 + n, None], out[t0 + n:t0 + 2 * n, None]]
     for g, e in zip(got, expected, strict=True):
         np.testing.assert_array_equal(g, e)
 
@@ -299,3 +358,4 @@ def test_next_penalty_grows_only_when_the_criterion_stalls_above_tolerance(
 
 def test_next_penalty_is_bounded():
     assert next_penalty(5e7, 1.0, 1.0, 1e-3, 10.0, 1e8) == 1e8
+
