@@ -263,7 +263,8 @@ def test_plan_after_a_published_fallback_restarts_from_it(monkeypatch):
     def spy(u, lo, hi, data, *args):
         count = args[7]
         base = ok._multiplier_base(s.horizon, count)
-        calls.append((u.copy(), args[12], data[base:base + 6 * s.horizon
+        # every multiplier series: speeds, walls, obstacles, wheel torques
+        calls.append((u.copy(), args[12], data[base:base + 8 * s.horizon
                                               + count * s.horizon].copy()))
         return solve(u, lo, hi, data, *args)
 
