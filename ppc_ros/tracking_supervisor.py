@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ppc_ros.control.controller import ControlOutput
+from ppc_ros.control.kernels import OUT_SIZE
 from ppc_ros.control.reference import ReferenceTrajectory, stop_reference
 from ppc_ros.geometry import ns_to_seconds, quaternion_to_yaw, seconds_to_ns, yaw_to_quaternion
 from ppc_ros.settings import check, setting
@@ -86,11 +88,9 @@ class TrackingStep:
 
     Attributes:
         t: time of the step (s).
-        torque: (2,) saturated wheel torques (τR, τL) (N·m).
-        cmd_velocity: (2,) EPKC command û_c (m/s, rad/s).
-        disturbance_estimate: (2,) ESO estimate as a body wrench (N, N·m).
-        velocity_error: (2,) Ω − û_c (m/s, rad/s).
-        saturated: a wheel torque hit its limit.
+        control: the controller's output (a ``ControlOutput``; zeros in a hold); the
+            properties ``torque``, ``cmd_velocity``, ``disturbance_estimate``,
+            ``velocity_error`` and ``saturated`` are its values.
         watchdog: TRACKING / FOLLOWING_STALE / NO_REFERENCE / REFERENCE_STALE /
             STATE_STALE.
         reference_age_s: t − plan time of the tracked plan (s; inf without one).
@@ -101,15 +101,36 @@ class TrackingStep:
     """
 
     t: float
-    torque: NDArray[np.float64]
-    cmd_velocity: NDArray[np.float64]
-    disturbance_estimate: NDArray[np.float64]
-    velocity_error: NDArray[np.float64]
-    saturated: bool
+    control: ControlOutput
     watchdog: str
     reference_age_s: float
     ref_pose: NDArray[np.float64] | None = None
     ref_velocity: NDArray[np.float64] | None = None
+
+    @property
+    def torque(self) -> NDArray[np.float64]:
+        """(2,) saturated wheel torques (τR, τL) (N·m)."""
+        return self.control.torque
+
+    @property
+    def cmd_velocity(self) -> NDArray[np.float64]:
+        """(2,) EPKC command û_c (m/s, rad/s)."""
+        return self.control.cmd_velocity
+
+    @property
+    def disturbance_estimate(self) -> NDArray[np.float64]:
+        """(2,) ESO estimate as a body wrench (N, N·m)."""
+        return self.control.disturbance_estimate
+
+    @property
+    def velocity_error(self) -> NDArray[np.float64]:
+        """(2,) Ω − û_c (m/s, rad/s)."""
+        return self.control.velocity_error
+
+    @property
+    def saturated(self) -> bool:
+        """A wheel torque hit its limit."""
+        return self.control.saturated
 
 
 class TrackingSupervisor:
@@ -117,7 +138,7 @@ class TrackingSupervisor:
 
     Args:
         controller: a ``ppc_ros.control.TrackingController`` (or anything with its
-            ``step``/``reset``).
+            ``step``/``reset``, whose step returns a ``ControlOutput``).
         settings: watchdog settings.
 
     """
@@ -193,23 +214,11 @@ class TrackingSupervisor:
             watchdog = NO_REFERENCE if plan is None else REFERENCE_STALE
         ref_pose, ref_vel, ref_acc = ref.sample(t)
         out = self.controller.step(pose, omega, ref_pose, ref_vel, ref_acc)
-        return TrackingStep(
-            t=t,
-            torque=np.asarray(out.torque, dtype=np.float64),
-            cmd_velocity=np.asarray(out.cmd_velocity, dtype=np.float64),
-            disturbance_estimate=np.asarray(out.disturbance_estimate, dtype=np.float64),
-            velocity_error=np.asarray(out.velocity_error, dtype=np.float64),
-            saturated=bool(out.saturated),
-            watchdog=watchdog,
-            reference_age_s=age,
-            ref_pose=ref_pose,
-            ref_velocity=ref_vel,
-        )
+        return TrackingStep(t, out, watchdog, age, ref_pose, ref_vel)
 
     def hold(self, t: float) -> TrackingStep:
         """State stale at t (s): zero torque; the controller is reset before its next step."""
         self._needs_reset = True
         self._stop = None
-        z = np.zeros(2)
-        return TrackingStep(t, z, z.copy(), z.copy(), z.copy(), False, STATE_STALE,
+        return TrackingStep(t, ControlOutput(np.zeros(OUT_SIZE)), STATE_STALE,
                             self.reference_age(t))

@@ -29,32 +29,66 @@ _F64 = np.float64
 
 @dataclass(frozen=True, slots=True)
 class ControlOutput:
-    """Result of one control period (arrays are fresh copies, safe to keep).
+    """Result of one control period: views of one fresh copy of the kernel's output.
 
     Attributes:
-        torque: saturated wheel torques (τR, τL) (N·m) to apply over the next period.
-        cmd_velocity: EPKC command û_c = (v_c, ω_c) (m/s, rad/s).
-        disturbance_estimate: M0·ẑ, the ESO's lumped disturbance as a body wrench (N, N·m),
-            comparable with ``PlantState.lumped_disturbance``.
-        velocity_error: δ = Ω − û_c (m/s, rad/s).
-        saturated: True when at least one wheel torque was clipped at ±tau_max.
-        cmd_accel: dû_c/dt, the feed-forward (m/s², rad/s²).
-        pose_error: body-frame pose error e = R(θ)(Xr − X) of eq. 18 (m, m, rad).
-        skid_estimate: μ̂, the lateral skid velocity estimated from the pose (m/s).
-        skid_offset: (e1*, e3*), the equilibrium the EPKC regulates e to against the skid
-            (m, rad); e2* = 0.
+        values: (OUT_SIZE,) copy of ``kernels.controller_step``'s output, safe to keep; the
+            properties are views of it made at each access.
 
     """
 
-    torque: NDArray[np.float64]
-    cmd_velocity: NDArray[np.float64]
-    disturbance_estimate: NDArray[np.float64]
-    velocity_error: NDArray[np.float64]
-    saturated: bool
-    cmd_accel: NDArray[np.float64]
-    pose_error: NDArray[np.float64]
-    skid_estimate: float
-    skid_offset: NDArray[np.float64]
+    values: NDArray[np.float64]
+
+    @property
+    def torque(self) -> NDArray[np.float64]:
+        """Saturated wheel torques (τR, τL) (N·m) to apply over the next period."""
+        return self.values[0:2]
+
+    @property
+    def cmd_velocity(self) -> NDArray[np.float64]:
+        """EPKC command û_c = (v_c, ω_c) (m/s, rad/s)."""
+        return self.values[2:4]
+
+    @property
+    def disturbance_estimate(self) -> NDArray[np.float64]:
+        """M0·ẑ, the ESO's lumped disturbance as a body wrench (N, N·m).
+
+        Comparable with ``PlantState.lumped_disturbance``.
+        """
+        return self.values[4:6]
+
+    @property
+    def velocity_error(self) -> NDArray[np.float64]:
+        """δ = Ω − û_c (m/s, rad/s)."""
+        return self.values[6:8]
+
+    @property
+    def saturated(self) -> bool:
+        """True when at least one wheel torque was clipped at ±tau_max."""
+        return bool(self.values[8])
+
+    @property
+    def cmd_accel(self) -> NDArray[np.float64]:
+        """dû_c/dt, the feed-forward (m/s², rad/s²)."""
+        return self.values[9:11]
+
+    @property
+    def pose_error(self) -> NDArray[np.float64]:
+        """Body-frame pose error e = R(θ)(Xr − X) of eq. 18 (m, m, rad)."""
+        return self.values[11:14]
+
+    @property
+    def skid_estimate(self) -> float:
+        """μ̂, the lateral skid velocity estimated from the pose (m/s)."""
+        return float(self.values[14])
+
+    @property
+    def skid_offset(self) -> NDArray[np.float64]:
+        """(e1*, e3*), the equilibrium the EPKC regulates e to against the skid (m, rad).
+
+        e2* = 0.
+        """
+        return self.values[15:17]
 
 
 def _vector(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
@@ -137,6 +171,4 @@ class TrackingController:
                              f'pose={pose!r} wheel_velocity={wheel_velocity!r} '
                              f'ref_pose={ref_pose!r} ref_velocity={ref_velocity!r} '
                              f'ref_accel={ref_accel!r}')
-        out = self._out.copy()
-        return ControlOutput(out[0:2], out[2:4], out[4:6], out[6:8], bool(out[8]), out[9:11],
-                             out[11:14], float(out[14]), out[15:17])
+        return ControlOutput(self._out.copy())

@@ -35,50 +35,65 @@ NO_DISTURBANCE = NoDisturbance()
 
 @dataclass(frozen=True, slots=True)
 class PlantState:
-    """The plant's output at time ``t`` (arrays are read-only views of one buffer).
+    """The plant's output at one instant: read-only views of one (OUT_SIZE,) buffer.
 
     Attributes:
-        t: sim time (s).
-        pose: (3,) x, y (m), θ (rad, wrapped to [−π, π)) in ``odom``.
-        wheel_velocity: (2,) Ω = (v, ω) (m/s, rad/s) as the wheel encoders report it.
-        body_twist: (3,) true body motion (v − η1, μ, ω − η2) (m/s, m/s, rad/s) in base_link.
-        applied_torque: (2,) saturated (τR, τL) (N·m) of the step that ended at ``t``.
-        disturbance_torque: (2,) τd = (τdR, τdL) (N·m) at ``t``.
-        lumped_disturbance: (2,) M·Ω̇ − B·sat(τ) (N, N·m) at ``t``, the plant's true M.
-        slip: (3,) applied (η1, η2, μ) (m/s, rad/s, m/s) at ``t``, scaled per ``scaling``.
-        saturated: a commanded wheel torque of the step exceeded ``tau_max``.
+        values: the read-only buffer, in ``plant_kernels.OUT_*`` order. The properties are
+            views of it made at each access, so a step builds one object, not nine.
 
     """
 
-    t: float
-    pose: NDArray[np.float64]
-    wheel_velocity: NDArray[np.float64]
-    body_twist: NDArray[np.float64]
-    applied_torque: NDArray[np.float64]
-    disturbance_torque: NDArray[np.float64]
-    lumped_disturbance: NDArray[np.float64]
-    slip: NDArray[np.float64]
-    saturated: bool
+    values: NDArray[np.float64]
 
     @property
-    def values(self) -> NDArray[np.float64]:
-        """The read-only buffer every array views: (OUT_SIZE,) in ``plant_kernels.OUT_*`` order."""
-        return self.pose.base
+    def t(self) -> float:
+        """Sim time (s)."""
+        return float(self.values[_k.OUT_T])
+
+    @property
+    def pose(self) -> NDArray[np.float64]:
+        """(3,) x, y (m), θ (rad, wrapped to [−π, π)) in ``odom``."""
+        return self.values[_k.OUT_POSE:_k.OUT_POSE + 3]
+
+    @property
+    def wheel_velocity(self) -> NDArray[np.float64]:
+        """(2,) Ω = (v, ω) (m/s, rad/s) as the wheel encoders report it."""
+        return self.values[_k.OUT_OMEGA:_k.OUT_OMEGA + 2]
+
+    @property
+    def body_twist(self) -> NDArray[np.float64]:
+        """(3,) true body motion (v − η1, μ, ω − η2) (m/s, m/s, rad/s) in base_link."""
+        return self.values[_k.OUT_TWIST:_k.OUT_TWIST + 3]
+
+    @property
+    def applied_torque(self) -> NDArray[np.float64]:
+        """(2,) saturated (τR, τL) (N·m) of the step that ended at ``t``."""
+        return self.values[_k.OUT_TAU:_k.OUT_TAU + 2]
+
+    @property
+    def disturbance_torque(self) -> NDArray[np.float64]:
+        """(2,) τd = (τdR, τdL) (N·m) at ``t``."""
+        return self.values[_k.OUT_TAU_D:_k.OUT_TAU_D + 2]
+
+    @property
+    def lumped_disturbance(self) -> NDArray[np.float64]:
+        """(2,) M·Ω̇ − B·sat(τ) (N, N·m) at ``t``, the plant's true M."""
+        return self.values[_k.OUT_LUMPED:_k.OUT_LUMPED + 2]
+
+    @property
+    def slip(self) -> NDArray[np.float64]:
+        """(3,) applied (η1, η2, μ) (m/s, rad/s, m/s) at ``t``, scaled per ``scaling``."""
+        return self.values[_k.OUT_SLIP:_k.OUT_SLIP + 3]
+
+    @property
+    def saturated(self) -> bool:
+        """A commanded wheel torque of the step exceeded ``tau_max``."""
+        return bool(self.values[_k.OUT_SATURATED] != 0.0)
 
 
 def _state_from_buffer(buf: NDArray[np.float64]) -> PlantState:
     buf.setflags(write=False)
-    return PlantState(
-        float(buf[_k.OUT_T]),
-        buf[_k.OUT_POSE:_k.OUT_POSE + 3],
-        buf[_k.OUT_OMEGA:_k.OUT_OMEGA + 2],
-        buf[_k.OUT_TWIST:_k.OUT_TWIST + 3],
-        buf[_k.OUT_TAU:_k.OUT_TAU + 2],
-        buf[_k.OUT_TAU_D:_k.OUT_TAU_D + 2],
-        buf[_k.OUT_LUMPED:_k.OUT_LUMPED + 2],
-        buf[_k.OUT_SLIP:_k.OUT_SLIP + 3],
-        bool(buf[_k.OUT_SATURATED] != 0.0),
-    )
+    return PlantState(buf)
 
 
 def _finite_pair(name: str, value: Sequence[float] | NDArray) -> tuple[float, float]:
