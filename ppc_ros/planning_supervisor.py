@@ -24,8 +24,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ppc_ros import planning_supervisor_kernels as _kernels
 from ppc_ros.control.reference import ReferenceTrajectory
 from ppc_ros.errors import InputError
+from ppc_ros.finite import all_finite
 from ppc_ros.geometry import ns_to_seconds, seconds_to_ns, wrap_angle
 from ppc_ros.planning import PlanStatus, braking_plan
 from ppc_ros.settings import build, check, setting
@@ -160,7 +162,7 @@ class PlanningSupervisor:
         than keep driving to a goal the user replaced.
         """
         g = np.asarray(goal, dtype=np.float64).reshape(-1)
-        if g.shape != (3,) or not np.all(np.isfinite(g)):
+        if g.shape != (3,) or not all_finite(g):
             reason = f'goal rejected: expected 3 finite values, got {g.tolist()}'
         elif not goal_in_workspace(g, self.settings.workspace, self.settings.robot_radius):
             reason = (f'goal rejected: ({g[0]:.3f}, {g[1]:.3f}) outside workspace '
@@ -179,7 +181,7 @@ class PlanningSupervisor:
         """Latest state: pose [x, y, θ] (odom) and velocity [v, ω] (m/s, rad/s) at t (s)."""
         pose = np.asarray(pose, dtype=np.float64).reshape(3)
         velocity = np.asarray(velocity, dtype=np.float64).reshape(2)
-        if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(velocity))):
+        if not (all_finite(pose) and all_finite(velocity)):
             raise InputError(f'odometry: non-finite pose {pose} or velocity {velocity}')
         self._odom = (seconds_to_ns(t), pose, velocity)
 
@@ -193,7 +195,7 @@ class PlanningSupervisor:
         arr = np.array(obstacles, dtype=np.float64)  # a copy: callers reuse their buffers
         if arr.size == 0:
             arr = np.zeros((0, 5))
-        if arr.ndim != 2 or arr.shape[1] != 5 or not np.all(np.isfinite(arr)):
+        if arr.ndim != 2 or arr.shape[1] != 5 or not all_finite(arr):
             raise InputError(f'obstacles: expected a finite (M, 5) array, got shape {arr.shape}')
         t_ns = seconds_to_ns(t)
         while self._obstacles and self._obstacles[-1][0] >= t_ns:
@@ -229,15 +231,8 @@ class PlanningSupervisor:
             t_a, a = newer
             out = np.zeros(a.shape[0])
             gap = ns_to_seconds(t_a - stamp)
-            if (arr.shape != a.shape or a.shape[0] == 0 or not 0.0 < gap <= _TURN_RATE_MAX_GAP_S
-                    or not np.array_equal(arr[:, 4], a[:, 4])):
-                return out
-            speed_a = np.hypot(a[:, 2], a[:, 3])
-            speed_b = np.hypot(arr[:, 2], arr[:, 3])
-            turn = np.arctan2(arr[:, 2] * a[:, 3] - arr[:, 3] * a[:, 2],
-                              arr[:, 2] * a[:, 2] + arr[:, 3] * a[:, 3]) / gap
-            moving = (speed_a > _TURN_RATE_MIN_SPEED) & (speed_b > _TURN_RATE_MIN_SPEED)
-            out[moving] = np.clip(turn[moving], -_TURN_RATE_MAX, _TURN_RATE_MAX)
+            if arr.shape == a.shape and a.shape[0] and 0.0 < gap <= _TURN_RATE_MAX_GAP_S:
+                _kernels.turn_rates(a, arr, gap, _TURN_RATE_MIN_SPEED, _TURN_RATE_MAX, out)
             return out
         return np.zeros(0 if newer is None else newer[1].shape[0])
 
@@ -329,10 +324,8 @@ class PlanningSupervisor:
         except InputError as exc:
             return self._brake(t, pose, velocity, f'planner input rejected: {exc}', None, obs)
         status = str(plan.status)
-        finite = all(
-            np.all(np.isfinite(np.asarray(a)))
-            for a in (plan.states, plan.velocities, plan.accelerations)
-        )
+        finite = all(all_finite(np.asarray(a, dtype=np.float64))
+                     for a in (plan.states, plan.velocities, plan.accelerations))
         if not finite:
             return self._brake(t, pose, velocity, 'plan has non-finite values', plan, obs)
         # An infeasible or violating plan is still published: the planner already returned

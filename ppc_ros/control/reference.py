@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.errors import InputError
+from ppc_ros.finite import all_finite
 
 __all__ = ['ReferenceTrajectory', 'stop_reference']
 
@@ -27,7 +28,7 @@ def _array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.fl
     a = np.array(value, dtype=np.float64)
     if a.shape != shape:
         raise InputError(f'ReferenceTrajectory.{name}: expected shape {shape}, got {a.shape}')
-    if not np.all(np.isfinite(a)):
+    if not all_finite(a):
         raise InputError(f'ReferenceTrajectory.{name}: contains NaN/inf')
     return a
 
@@ -60,7 +61,8 @@ class ReferenceTrajectory:
         if n1 < 1:
             raise InputError('ReferenceTrajectory.times: needs at least one stage')
         self.times = _array('times', times_a, (n1,))
-        if n1 > 1 and not np.all(np.diff(self.times) > 0.0):
+        times_list = self.times.tolist()
+        if n1 > 1 and not all(a < b for a, b in zip(times_list[:-1], times_list[1:], strict=True)):
             raise InputError('ReferenceTrajectory.times: must be strictly increasing')
         self.states = _array('states', states, (n1, 3))
         self.velocities = _array('velocities', velocities, (n1, 2))
@@ -71,12 +73,11 @@ class ReferenceTrajectory:
         if not math.isfinite(float(t0)):
             raise InputError(f'ReferenceTrajectory.t0: must be finite, got {t0!r}')
         self.t0 = float(t0)
-        self._times_list = self.times.tolist()
         # rows as Python floats for sample(): the same IEEE operations, without NumPy scalars
-        self._rows = [tuple(st) + tuple(ve) for st, ve in zip(self.states.tolist(),
-                                                              self.velocities.tolist(),
-                                                              strict=True)]
-        self._acc_rows = [tuple(a) for a in self.accelerations.tolist()]
+        self._times_list = times_list
+        self._states_list = self.states.tolist()
+        self._velocities_list = self.velocities.tolist()
+        self._acc_list = self.accelerations.tolist()
         for a in (self.times, self.states, self.velocities, self.accelerations):
             a.setflags(write=False)
 
@@ -107,10 +108,12 @@ class ReferenceTrajectory:
         if k >= len(times) - 1:
             return self.states[-1].copy(), self.velocities[-1].copy(), np.zeros(2)
         h = t - times[k]
-        x, y, th, v, w = self._rows[k]
-        av, aw = self._acc_rows[k]
-        pose = np.array([x + h * v * math.cos(th), y + h * v * math.sin(th), th + h * w])
-        return pose, np.array([v + h * av, w + h * aw]), np.array([av, aw])
+        x, y, th = self._states_list[k]
+        v, w = self._velocities_list[k]
+        av, aw = self._acc_list[k]
+        out = np.array([x + h * v * math.cos(th), y + h * v * math.sin(th), th + h * w,
+                        v + h * av, w + h * aw, av, aw])
+        return out[0:3], out[3:5], out[5:7]
 
     def sample_many(
         self, t: ArrayLike

@@ -331,3 +331,33 @@ def test_turn_rate_column_reaches_the_planner_only_when_a_setting_uses_it():
         assert obs.shape == (1, columns) and d.obstacles.shape == (1, 5)
         if columns == 6:
             assert obs[0, 5] == pytest.approx(0.4, abs=1e-12)
+
+
+def _turn_rates_numpy(a, b, gap, min_speed, max_rate):
+    """The turn-rate estimate written with NumPy array operations (the kernel's reference)."""
+    out = np.zeros(a.shape[0])
+    if not np.array_equal(a[:, 4], b[:, 4]):
+        return out
+    turn = np.arctan2(b[:, 2] * a[:, 3] - b[:, 3] * a[:, 2],
+                      b[:, 2] * a[:, 2] + b[:, 3] * a[:, 3]) / gap
+    moving = (np.hypot(a[:, 2], a[:, 3]) > min_speed) & (np.hypot(b[:, 2], b[:, 3]) > min_speed)
+    out[moving] = np.clip(turn[moving], -max_rate, max_rate)
+    return out
+
+
+def test_turn_rate_kernel_is_bit_equal_to_the_numpy_transcription():
+    from ppc_ros.planning_supervisor_kernels import turn_rates
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        m = int(rng.integers(1, 8))
+        a = rng.normal(size=(m, 5))
+        b = a + 0.05 * rng.normal(size=(m, 5))
+        b[:, 4] = a[:, 4]
+        a[rng.random(m) < 0.2, 2:4] *= 1e-3  # some slow obstacles
+        if rng.random() < 0.1:
+            b[0, 4] += 0.1  # a changed row set
+        gap = float(rng.uniform(0.01, 0.5))
+        out = np.zeros(m)
+        turn_rates(a, b, gap, 0.02, 1.5, out)
+        np.testing.assert_array_equal(out, _turn_rates_numpy(a, b, gap, 0.02, 1.5))
