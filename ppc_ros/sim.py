@@ -268,15 +268,24 @@ _PARKED_SPEED = 0.05  # m/s, |v_x| (above the slip η1 ≤ 0.03 m/s; ppc_ros.met
 _PARKED_YAW_RATE = 0.05  # rad/s, |ω_z|
 
 
-def _at_goal_parked(pose, twist, gx, gy, gth, tol_p, tol_h, parked_v, parked_w) -> bool:
+def _at_goal_parked(x, y, th, vx, wz, gx, gy, gth, tol_p, tol_h, parked_v, parked_w) -> bool:
     """Scalar form of ``metrics.goal_time``'s test at one sample (true pose, body twist)."""
-    dx = float(pose[0]) - gx
-    dy = float(pose[1]) - gy
+    dx = x - gx
+    dy = y - gy
     if dx * dx + dy * dy > tol_p * tol_p:
         return False
-    dth = wrap_angle(float(pose[2]) - gth)
-    return (abs(dth) <= tol_h and abs(float(twist[0])) <= parked_v
-            and abs(float(twist[2])) <= parked_w)
+    dth = wrap_angle(th - gth)
+    return abs(dth) <= tol_h and abs(vx) <= parked_v and abs(wz) <= parked_w
+
+
+def _collides(rows, x: float, y: float, radii2: list[float]) -> bool:
+    """Whether the robot at (x, y) overlaps an obstacle row (x, y, ...): d² − (r + R)² < 0."""
+    for row, r2 in zip(rows, radii2, strict=True):
+        dx = row[0] - x
+        dy = row[1] - y
+        if dx * dx + dy * dy - r2 < 0.0:
+            return True
+    return False
 
 
 def to_run_series(sc, series: Mapping[str, NDArray], plans: list, tau_max: float,
@@ -472,7 +481,6 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     """
     from ppc_ros.control import TrackingController
     from ppc_ros.control.plant_loop import PlantLoop
-    from ppc_ros.obstacles import obstacle_array
     from ppc_ros.planning import NmpcPlanner
     from ppc_ros.planning_supervisor import PlanningSupervisor
     from ppc_ros.plant.plant import Plant
@@ -509,46 +517,42 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     loop = PlantLoop(plant, TS_NS * 1e-9, n_max, velocity_command=velocity_base,
                      torque_wire=(partial(wire_torque, p_nom, p_true)
                                   if wire and not velocity_base else None))
-    ob_a = np.zeros((n_max, m, 5))
+    obstacle_log: list[list] = []  # per step the M obstacle states (x, y, vx, vy, r)
     plan_every, obs_every = opts.plan_every, opts.obstacle_every
     tol_p = float(sc.goal_tolerance['position_m'])
     tol_h = float(sc.goal_tolerance['heading_rad'])
-    radii2 = (np.array([ob.radius for ob in obstacles]) + float(sc.robot_radius)) ** 2
+    radii2 = ((np.array([ob.radius for ob in obstacles]) + float(sc.robot_radius)) ** 2).tolist()
     gx, gy, gth = float(goal[0]), float(goal[1]), float(goal[2])
     parked_v, parked_w = _PARKED_SPEED, _PARKED_YAW_RATE
+    stop_on_collision = bool(m) and opts.stop_on_collision
     plans: list = []
     k = 0
     stop_reason = StopReason.TIME_LIMIT
     while True:
         t = k * TS_NS * 1e-9  # (integer ns) * 1e-9, as a stamp converts
         state = loop.observe()
-        pose = state.pose
-        wv = state.wheel_velocity
-        tw = state.body_twist
-        obs_now = ob_a[k]
-        obstacle_array(obstacles, t, obs_now)
+        _, px, py, pth, v, w, vx, _, wz = state.values[:9].tolist()
+        rows = [ob.state(t) for ob in obstacles]  # what /obstacles stamped t_k carries
+        obstacle_log.append(rows)
         # Stop checks at t_k on the true state (the graph's watcher sees the same).
-        if m and opts.stop_on_collision:
-            dx = obs_now[:, 0] - pose[0]
-            dy = obs_now[:, 1] - pose[1]
-            if (dx * dx + dy * dy - radii2).min() < 0.0:
-                stop_reason = StopReason.COLLISION
-                break
-        if opts.stop_at_goal and _at_goal_parked(pose, tw, gx, gy, gth, tol_p, tol_h,
-                                                 parked_v, parked_w):
+        if stop_on_collision and _collides(rows, px, py, radii2):
+            stop_reason = StopReason.COLLISION
+            break
+        if opts.stop_at_goal and _at_goal_parked(px, py, pth, vx, wz, gx, gy, gth, tol_p,
+                                                 tol_h, parked_v, parked_w):
             stop_reason = StopReason.GOAL
             break
         if k == n_max - 1:
             break
         if wire:
-            pose_in = (float(pose[0]), float(pose[1]), wire_yaw(float(pose[2])))  # /odom
-            wv_in = wire_wheel_velocity(p_true, p_nom, float(wv[0]), float(wv[1]))
+            pose_in = (px, py, wire_yaw(pth))  # /odom
+            wv_in = wire_wheel_velocity(p_true, p_nom, v, w)
         else:
-            pose_in, wv_in = pose, wv
+            pose_in, wv_in = state.pose, state.wheel_velocity
         if k % obs_every == 0:
-            planning.set_obstacles(t, obs_now)  # the supervisor copies it
+            planning.set_obstacles(t, rows)  # the supervisor copies it
         if k % plan_every == 0:
-            planning.set_odometry(t, pose_in, (float(tw[0]), float(tw[2])))
+            planning.set_odometry(t, pose_in, (vx, wz))
             if mission is not None:  # the route's moving goal; the stop test's destination
                 g = mission.goal(t, pose_in, planning.obstacles_at(t))
                 planning.set_goal((g[0], g[1], wire_yaw(g[2])) if wire else g)
@@ -558,15 +562,16 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
             if decision.plan is not None:
                 tracking.set_reference(reference_through_wire(decision.plan, t))
         if velocity_base:  # /odom: pose (heading through the quaternion) and (vx, ωz)
-            out = tracking.step(t, pose_in, (float(tw[0]), float(tw[2])))
+            out = tracking.step(t, pose_in, (vx, wz))
         else:
-            out = tracking.step(t, pose, wv_in)  # /plant_state: pose as is
+            out = tracking.step(t, state.pose, wv_in)  # /plant_state: pose as is
         if out.watchdog == TRACKING:  # the reference of a fresh plan (/controller/reference)
             loop.actuate(out, out.ref_pose, out.ref_velocity)
         else:
             loop.actuate(out)
         k += 1
     n = k + 1
+    ob_a = np.array(obstacle_log, dtype=np.float64).reshape(n, m, 5)
     arrays = _arrays(loop.log, np.arange(n, dtype=np.int64) * TS_NS * 1e-9, ob_a, n)
     wall = time.perf_counter() - wall0
     if mission is not None:  # judged against the destination the route went to

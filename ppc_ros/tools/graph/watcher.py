@@ -30,7 +30,8 @@ class Watcher:
         from ppc_ros.sim import _at_goal_parked
 
         for goal in self.goals:
-            if _at_goal_parked(pose, twist, *goal, *self.tol, *self.parked):
+            if _at_goal_parked(float(pose[0]), float(pose[1]), float(pose[2]), float(twist[0]),
+                               float(twist[2]), *goal, *self.tol, *self.parked):
                 return goal
         return None
 
