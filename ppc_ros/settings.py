@@ -131,9 +131,6 @@ def _in_range(value: float, meta: Setting) -> bool:
 
 
 def _number(label: str, value: Any, meta: Setting, integer: bool) -> float | int:
-    what = 'an integer' if integer else 'a number'
-    rng = meta.range_text()
-    expected = f'{what} in {rng}' if rng else what
     ok = _is_number(value, 'iuf')
     if ok and integer and not _is_number(value, 'iu'):
         ok = math.isfinite(float(value)) and float(value).is_integer()  # 5.0 from a YAML file
@@ -143,6 +140,9 @@ def _number(label: str, value: Any, meta: Setting, integer: bool) -> float | int
         ok = not math.isnan(x) and (math.isfinite(x) or not meta.finite) \
             and _in_range(int(value) if integer else x, meta)
     if not ok:
+        what = 'an integer' if integer else 'a number'
+        rng = meta.range_text()  # only here: its text costs more than the checks
+        expected = f'{what} in {rng}' if rng else what
         raise ConfigError(f'{label}: expected {expected}, got {value!r}')
     return int(value) if integer else float(value)
 
