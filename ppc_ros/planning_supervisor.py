@@ -318,7 +318,9 @@ class PlanningSupervisor:
         obs_in = obs
         if obs.shape[0] and (getattr(self.settings, 'obstacle_model', '') == 'constant_turn_rate'
                              or getattr(self.settings, 'prediction_spread', 0.0) > 0.0):
-            obs_in = np.column_stack([obs, self.turn_rates(t)])
+            obs_in = np.empty((obs.shape[0], 6))  # [x, y, vx, vy, r, ω]
+            obs_in[:, :5] = obs
+            obs_in[:, 5] = self.turn_rates(t)
         try:
             plan = self.planner.plan(t, start_pose, start_velocity, self.goal, obs_in)
         except InputError as exc:

@@ -25,6 +25,8 @@ from ppc_ros.model import VehicleParams
 __all__ = ['ControlOutput', 'TrackingController']
 
 _F64 = np.float64
+# shapes of step's inputs: pose, Ω, reference pose, Ω_r, reference acceleration
+_SHAPES = ((3,), (2,), (3,), (2,), (2,))
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,13 +93,6 @@ class ControlOutput:
         return self.values[15:17]
 
 
-def _vector(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
-    a = np.asarray(value, dtype=_F64)
-    if a.shape != (n,):
-        raise InputError(f'TrackingController.step: {name} must have shape ({n},), got {a.shape}')
-    return a
-
-
 class TrackingController:
     """EPKC + dynamic controller + ESO (paper §III-C, III-D), or the EPKC alone (``cmd_vel``).
 
@@ -162,10 +157,19 @@ class TrackingController:
             InputError: wrong shape or a NaN/inf entry (the state is left unchanged).
 
         """
-        status = self._kernel(
-            _vector('pose', pose, 3), _vector('wheel_velocity', wheel_velocity, 2),
-            _vector('ref_pose', ref_pose, 3), _vector('ref_velocity', ref_velocity, 2),
-            _vector('ref_accel', ref_accel, 2), self._params, self._state, self._out)
+        x = np.asarray(pose, dtype=_F64)
+        omega = np.asarray(wheel_velocity, dtype=_F64)
+        xr = np.asarray(ref_pose, dtype=_F64)
+        omega_r = np.asarray(ref_velocity, dtype=_F64)
+        acc_r = np.asarray(ref_accel, dtype=_F64)
+        if (x.shape, omega.shape, xr.shape, omega_r.shape, acc_r.shape) != _SHAPES:
+            for name, a, n in (('pose', x, 3), ('wheel_velocity', omega, 2),
+                               ('ref_pose', xr, 3), ('ref_velocity', omega_r, 2),
+                               ('ref_accel', acc_r, 2)):
+                if a.shape != (n,):
+                    raise InputError(f'TrackingController.step: {name} must have shape ({n},), '
+                                     f'got {a.shape}')
+        status = self._kernel(x, omega, xr, omega_r, acc_r, self._params, self._state, self._out)
         if status != kernels.STATUS_OK:
             raise InputError('TrackingController.step: non-finite input '
                              f'pose={pose!r} wheel_velocity={wheel_velocity!r} '
