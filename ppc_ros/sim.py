@@ -22,6 +22,7 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from functools import partial
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -517,7 +518,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
     loop = PlantLoop(plant, TS_NS * 1e-9, n_max, velocity_command=velocity_base,
                      torque_wire=(partial(wire_torque, p_nom, p_true)
                                   if wire and not velocity_base else None))
-    obstacle_log: list[list] = []  # per step the M obstacle states (x, y, vx, vy, r)
+    obstacle_log: list[tuple] = []  # per step M rows (x, y, vx, vy, r), one after another
     plan_every, obs_every = opts.plan_every, opts.obstacle_every
     tol_p = float(sc.goal_tolerance['position_m'])
     tol_h = float(sc.goal_tolerance['heading_rad'])
@@ -533,7 +534,7 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
         state = loop.observe()
         _, px, py, pth, v, w, vx, _, wz = state.values[:9].tolist()
         rows = [ob.state(t) for ob in obstacles]  # what /obstacles stamped t_k carries
-        obstacle_log.append(rows)
+        obstacle_log.extend(rows)
         # Stop checks at t_k on the true state (the graph's watcher sees the same).
         if stop_on_collision and _collides(rows, px, py, radii2):
             stop_reason = StopReason.COLLISION
@@ -566,12 +567,13 @@ def simulate(scenario, overrides: Mapping[str, Any] | None = None) -> SimResult:
         else:
             out = tracking.step(t, state.pose, wv_in)  # /plant_state: pose as is
         if out.watchdog == TRACKING:  # the reference of a fresh plan (/controller/reference)
-            loop.actuate(out, out.ref_pose, out.ref_velocity)
+            loop.actuate(out.control, out.ref_pose, out.ref_velocity)
         else:
-            loop.actuate(out)
+            loop.actuate(out.control)
         k += 1
     n = k + 1
-    ob_a = np.array(obstacle_log, dtype=np.float64).reshape(n, m, 5)
+    ob_a = np.fromiter(chain.from_iterable(obstacle_log), dtype=np.float64,
+                       count=n * m * 5).reshape(n, m, 5)
     arrays = _arrays(loop.log, np.arange(n, dtype=np.int64) * TS_NS * 1e-9, ob_a, n)
     wall = time.perf_counter() - wall0
     if mission is not None:  # judged against the destination the route went to

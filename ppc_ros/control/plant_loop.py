@@ -12,7 +12,8 @@ run the same step k at t_k = k·Ts (docs/lockstep.md order):
 Rows of the log (:data:`STATE_ROWS`, :data:`COMMAND_ROWS`) are preallocated for the run's
 longest length; reference rows stay NaN where the caller tracked none. The state rows are
 column views of one (steps, OUT_SIZE) array that takes the plant's output buffer in one
-copy per step.
+copy per step; the command rows likewise of one (steps, 6) array that takes the first six
+values of the controller's ``ControlOutput`` (τ, û_c, M0·ẑ) in one copy.
 """
 
 from __future__ import annotations
@@ -57,8 +58,8 @@ class PlantLoop:
 
     """
 
-    __slots__ = ('plant', 'period_s', 'log', 'state', 'k', '_command', '_wire', '_rows',
-                 '_states')
+    __slots__ = ('plant', 'period_s', 'log', 'state', 'k', '_command', '_wire', '_states',
+                 '_commands', '_references', '_saturated')
 
     def __init__(self, plant, period_s: float, steps: int, velocity_command: bool = False,
                  torque_wire: Callable[[float, float], tuple[float, float]] | None = None
@@ -66,18 +67,21 @@ class PlantLoop:
         self.plant = plant
         self.period_s = float(period_s)
         self._states = np.zeros((steps, _pk.OUT_SIZE))
+        # τ, û_c, M0·ẑ: the first 6 entries of ControlOutput.values, copied in one go
+        self._commands = np.zeros((steps, 6))
+        self._references = np.full((steps, 5), np.nan)  # Xr, Ω_r
+        self._saturated = np.zeros(steps, dtype=bool)
         log: dict[str, NDArray] = {name: self._states[:, i:i + cols]
                                    for name, (i, cols) in STATE_ROWS.items()}
-        for name, cols in COMMAND_ROWS.items():
-            log[name] = np.full((steps, cols), np.nan) if name.startswith('ref_') else \
-                np.zeros((steps, cols))
-        log['saturated'] = np.zeros(steps, dtype=bool)
+        log.update(torque_cmd=self._commands[:, 0:2], cmd_velocity=self._commands[:, 2:4],
+                   disturbance_estimate=self._commands[:, 4:6],
+                   ref_pose=self._references[:, 0:3], ref_velocity=self._references[:, 3:5],
+                   saturated=self._saturated)
         self.log = log
         self.state = plant.state
         self.k = 0
         self._command = 'cmd_velocity' if velocity_command else 'torque'
         self._wire = torque_wire
-        self._rows = tuple(log[name] for name in (*COMMAND_ROWS, 'saturated'))
 
     def observe(self):
         """Log the plant state at t_k in row k and return it (a ``PlantState``)."""
@@ -85,14 +89,13 @@ class PlantLoop:
         self._states[self.k] = s.values
         return s
 
-    def actuate(self, out, ref_pose: NDArray | None = None,
+    def actuate(self, control, ref_pose: NDArray | None = None,
                 ref_velocity: NDArray | None = None):
-        """Log the command ``out`` of row k's state, step the plant over [t_k, t_{k+1}).
+        """Log the command ``control`` of row k's state, step the plant over [t_k, t_{k+1}).
 
         Args:
-            out: the controller's output (``torque``, ``cmd_velocity``,
-                ``disturbance_estimate``, ``saturated``: a ``ControlOutput`` or a
-                ``TrackingStep``).
+            control: the controller's output, a ``ppc_ros.control.ControlOutput`` (a
+                ``TrackingStep``'s ``control``).
             ref_pose, ref_velocity: the reference sample tracked (None: the rows stay NaN).
 
         Returns:
@@ -100,21 +103,19 @@ class PlantLoop:
 
         """
         k = self.k
-        torque, cmd, est, rp, rv, sat = self._rows
-        tau = out.torque
-        torque[k] = tau
-        cmd[k] = out.cmd_velocity
-        est[k] = out.disturbance_estimate
+        values = control.values
+        self._commands[k] = values[:6]
         if ref_pose is not None:
-            rp[k] = ref_pose
-            rv[k] = ref_velocity
-        sat[k] = out.saturated
+            refs = self._references[k]
+            refs[:3] = ref_pose
+            refs[3:] = ref_velocity
+        self._saturated[k] = control.saturated
         if self._command == 'cmd_velocity':
-            command = out.cmd_velocity
+            command = control.cmd_velocity
         elif self._wire is not None:
-            command = self._wire(float(tau[0]), float(tau[1]))
+            command = self._wire(float(values[0]), float(values[1]))
         else:
-            command = tau
+            command = control.torque
         self.state = self.plant.step(command, self.period_s)
         self.k = k + 1
         return self.state

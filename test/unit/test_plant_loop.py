@@ -6,13 +6,12 @@ value, and ``run_tracking`` (the tuner's loop) against that transcription.
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
-from ppc_ros.control import TrackingController
+from ppc_ros.control import ControlOutput, TrackingController
 from ppc_ros.control.closed_loop import run_tracking
+from ppc_ros.control.kernels import OUT_SIZE
 from ppc_ros.control.plant_loop import COMMAND_ROWS, STATE_ROWS, PlantLoop
 from ppc_ros.control.trajectories import reference_profile
 from ppc_ros.plant.disturbance import PaperDisturbance
@@ -23,10 +22,9 @@ TS = 0.01
 
 
 def _command(tau, cmd=(0.3, 0.1), est=(1.0, -2.0), saturated=False):
-    return SimpleNamespace(torque=np.asarray(tau, dtype=float),
-                           cmd_velocity=np.asarray(cmd, dtype=float),
-                           disturbance_estimate=np.asarray(est, dtype=float),
-                           saturated=saturated)
+    values = np.zeros(OUT_SIZE)
+    values[0:2], values[2:4], values[4:6], values[8] = tau, cmd, est, float(saturated)
+    return ControlOutput(values)
 
 
 def test_observe_logs_the_state_and_actuate_steps_the_plant_with_the_command():
@@ -97,3 +95,24 @@ def test_run_tracking_is_the_transcribed_loop(profile):
     assert np.array_equal(run.pose, np.array(pose))
     assert np.array_equal(run.torque, np.array(torque))
     assert np.array_equal(run.ref_pose, rp)
+
+
+def test_command_rows_are_the_control_output_fields_it_logged():
+    controller, plant = TrackingController(), Plant(disturbance=PaperDisturbance())
+    plant.reset(pose=(0.0, 0.0, 0.1), velocity=(0.2, 0.0))
+    loop = PlantLoop(plant, TS, 4)
+    outs = []
+    for k in range(4):
+        s = loop.observe()
+        ref_pose = np.array([0.05 + 0.003 * k, 0.01, 0.1])
+        out = controller.step(s.pose, s.wheel_velocity, ref_pose, np.array([0.3, 0.1]),
+                              np.array([0.5, 0.0]))
+        loop.actuate(out, ref_pose, np.array([0.3, 0.1]))
+        outs.append(out)
+    log = loop.log
+    for name in ('torque', 'cmd_velocity', 'disturbance_estimate'):
+        row = 'torque_cmd' if name == 'torque' else name
+        assert np.array_equal(log[row], [getattr(o, name) for o in outs]), name
+    assert np.any(log['disturbance_estimate'][1:] != 0.0)  # the ESO moved: not all zeros
+    assert log['saturated'].tolist() == [o.saturated for o in outs]
+    assert np.array_equal(log['ref_velocity'], np.tile([0.3, 0.1], (4, 1)))
