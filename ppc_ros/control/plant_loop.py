@@ -10,10 +10,9 @@ run the same step k at t_k = k·Ts (docs/lockstep.md order):
    integrate the plant over [t_k, t_{k+1}) with it (slip, skid and τd inside the plant).
 
 Rows of the log (:data:`STATE_ROWS`, :data:`COMMAND_ROWS`) are preallocated for the run's
-longest length; reference rows stay NaN where the caller tracked none. The state rows are
-column views of one (steps, OUT_SIZE) array that takes the plant's output buffer in one
-copy per step; the command rows likewise of one (steps, 6) array that takes the first six
-values of the controller's ``ControlOutput`` (τ, û_c, M0·ẑ) in one copy.
+longest length; reference rows stay NaN where the caller tracked none. State and command
+rows are column views of one array each, filled per step by one copy of the plant's output
+buffer and of the first six values of the ``ControlOutput`` (τ, û_c, M0·ẑ).
 """
 
 from __future__ import annotations
