@@ -2,7 +2,8 @@
 
 ``np.all(np.isfinite(a))`` takes a few µs on the small arrays of a control or planning step
 (a ufunc, a temporary and a reduction); :func:`all_finite` is one compiled loop over the
-entries that stops at the first bad one.
+entries that stops at the first bad one, :func:`all_finite_flat` the loop itself, which the
+controller's kernels call on their inputs.
 """
 
 from __future__ import annotations
@@ -13,11 +14,12 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ['all_finite']
+__all__ = ['all_finite', 'all_finite_flat']
 
 
 @njit(cache=True)
-def _all_finite(flat) -> bool:
+def all_finite_flat(flat) -> bool:
+    """True when every entry of the 1-D array ``flat`` is finite (compiled; kernels call it)."""
     for i in range(flat.shape[0]):
         if not math.isfinite(flat[i]):
             return False
@@ -26,4 +28,4 @@ def _all_finite(flat) -> bool:
 
 def all_finite(a: NDArray[np.float64]) -> bool:
     """True when every entry of the float64 array ``a`` (any shape, may be empty) is finite."""
-    return _all_finite(np.ascontiguousarray(a).reshape(-1))
+    return all_finite_flat(np.ascontiguousarray(a).reshape(-1))

@@ -15,6 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ppc_ros.finite import all_finite_flat
 from ppc_ros.geometry import wrap_angle_jit
 
 PARAM_SIZE = 23
@@ -233,14 +234,6 @@ def skid_update(pose, e2, e3, vr, wr, params, state):
 
 
 @njit(cache=True)
-def _all_finite(a) -> bool:
-    for i in range(a.shape[0]):
-        if not math.isfinite(a[i]):
-            return False
-    return True
-
-
-@njit(cache=True)
 def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out) -> int:
     """One control period: skid offsets → EPKC → ESO updates → torque law; fills ``out``.
 
@@ -256,8 +249,8 @@ def controller_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state, out)
 
     Details: docs/controller.md, "Code notes".
     """
-    if not (_all_finite(pose) and _all_finite(omega) and _all_finite(ref_pose)
-            and _all_finite(ref_vel) and _all_finite(ref_acc)):
+    if not (all_finite_flat(pose) and all_finite_flat(omega) and all_finite_flat(ref_pose)
+            and all_finite_flat(ref_vel) and all_finite_flat(ref_acc)):
         return STATUS_NON_FINITE
     v = omega[0]
     w = omega[1]
@@ -345,8 +338,8 @@ def velocity_command_step(pose, omega, ref_pose, ref_vel, ref_acc, params, state
     τ = 0, M0·ẑ = 0, not saturated, and the analytic dû_c/dt in slots 9, 10. Returns
     STATUS_OK, or STATUS_NON_FINITE (touching neither ``state`` nor ``out``).
     """
-    if not (_all_finite(pose) and _all_finite(omega) and _all_finite(ref_pose)
-            and _all_finite(ref_vel) and _all_finite(ref_acc)):
+    if not (all_finite_flat(pose) and all_finite_flat(omega) and all_finite_flat(ref_pose)
+            and all_finite_flat(ref_vel) and all_finite_flat(ref_acc)):
         return STATUS_NON_FINITE
     e1, e2, e3 = body_error(pose[0], pose[1], pose[2], ref_pose[0], ref_pose[1], ref_pose[2])
     vr = ref_vel[0]
