@@ -4,9 +4,10 @@ The bag is the synthetic fixture generator's output (``test/bags/make_fixture.py
 stretched to ``--duration`` seconds at the graph's rates (100 Hz plant/controller topics
 with /controller/reference, as the recorder keeps them; 10 Hz planner/obstacle topics).
 Targets (issue #6): info ≤ 5 s, plot ≤ 20 s. Also timed: the metrics of a bag recorded
-before /controller/reference existed (rebuilt from the plans; same bag, that topic left out). Also compares the reader (rosbags + Jazzy typestore) with
-``mcap`` raw records + ``rclpy.serialization.deserialize_message`` on every /odom message,
-as a ratio in the same run.
+before /controller/reference existed (rebuilt from the plans; same bag, that topic left
+out). Also compares the reader (rosbags + Jazzy typestore) with ``mcap`` raw records +
+``rclpy.serialization.deserialize_message`` on every /odom message, as a ratio in the same
+run.
 
 Run: ``.venv/bin/python bench/bag_bench.py [--duration 600] [--keep DIR | --bag DIR]``;
 writes ``bench/results/bag_bench.json``. ``--bag`` times an existing bag (one written with
