@@ -241,6 +241,33 @@ def parse_help(argv: Sequence[str], name: str, summary: str, specs: Iterable[Par
     raise SystemExit(0)
 
 
+def guard_sim_clock() -> None:
+    """Make rclpy's sim-time source ignore a ``/clock`` it cannot hold, instead of dying.
+
+    rclpy's ``TimeSource`` turns every ``/clock`` into a ``Time``, which raises on a negative
+    value; raised in the executor, that ends the node. The guarded callback logs the message
+    (throttled, 5 s) and keeps the clock where it was. Idempotent; patches the class once.
+    """
+    from rclpy.time_source import TimeSource
+
+    original = TimeSource.clock_callback
+    if getattr(original, 'ppc_guarded', False):
+        return
+
+    def clock_callback(self, msg) -> None:
+        try:
+            original(self, msg)
+        except ValueError as exc:
+            node = self._get_node()
+            if node is not None:
+                node.get_logger().warning(
+                    f'/clock ignored: {exc} (sec={msg.clock.sec}, '
+                    f'nanosec={msg.clock.nanosec})', throttle_duration_sec=5.0)
+
+    clock_callback.ppc_guarded = True
+    TimeSource.clock_callback = clock_callback
+
+
 def run_node(
     make_node: Callable[[], Any],
     argv: Sequence[str] | None = None,
@@ -263,6 +290,7 @@ def run_node(
 
     argv = list(sys.argv if argv is None else argv)
     rclpy.init(args=argv)
+    guard_sim_clock()  # before the node subscribes /clock (use_sim_time)
     node = None
     code = 0
     try:

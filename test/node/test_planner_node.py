@@ -10,6 +10,7 @@ import signal
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from harness import NodeProcess, RosTestNode
@@ -164,6 +165,8 @@ def test_malformed_inputs_are_logged_and_survived(realtime):
     tn.publish('/goal_pose', bad_goal)
     wrong_frame = goal_msg(0, (1.0, 1.0, 0.0), frame_id='map')
     tn.publish('/goal_pose', wrong_frame)
+    # a negative /clock: rclpy's sim-time source cannot hold it (it used to end the node)
+    tn.publish('/clock', Clock(clock=TimeMsg(sec=-1, nanosec=0)))
     tn.spin_for(0.3)
     traj = tn.received['/reference_trajectory']
     n0 = len(traj)
@@ -175,6 +178,7 @@ def test_malformed_inputs_are_logged_and_survived(realtime):
     assert 'odom ignored' in log
     assert "obstacles ignored" in log and "'radius' missing" in log
     assert log.count('goal ignored') >= 2
+    assert '/clock ignored' in log and 'sec=-1' in log
     assert diag_values(tn)[-1]['fallback_reason'] == '', 'the good goal is kept'
 
 
