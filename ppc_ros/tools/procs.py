@@ -103,12 +103,16 @@ class ProcessGroup:
         """Start ``argv`` in its own session with ``env``; output goes to ``log_path``.
 
         ``nice`` > 0 lowers the child's scheduling priority and ``cpus`` restricts it to
-        those CPUs (both set between fork and exec, so every thread it starts inherits them).
+        those CPUs (both set between fork and exec, so every thread it starts inherits them);
+        SIGINT is reset to its default there, so :meth:`stop`'s SIGINT reaches the child even
+        when this process runs with SIGINT ignored (a background job of a shell script).
         """
         cpu_set = set(cpus) if cpus is not None else None
 
         def _setup() -> None:  # between fork and exec
             _die_with_parent()
+            # stop() starts with SIGINT: a child of a background job would inherit it ignored
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
             if nice:
                 os.nice(nice)
             if cpu_set:

@@ -177,15 +177,21 @@ def test_two_runs_at_once_do_not_interfere(tmp_path):
     assert sa['sim_time_s'] == sb['sim_time_s']
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start_graph_until_up(tmp_path, *args: str) -> tuple[subprocess.Popen, str]:
     """Start a paper_linear ppc-graph; return it and its stderr up to 'graph up'.
 
     Real time at rate 1: the run lasts ~15 s of wall time on any machine, so a signal or a
     kill sent after 'graph up' always lands in a running loop (lockstep may end in ~1 s).
     """
+    # SIGINT as at a terminal, also when the test run itself ignores it (a background job)
     proc = subprocess.Popen(_graph_cmd('--bag-dir', str(tmp_path), '--scenario', 'paper_linear',
                                        '--realtime', '--rate', '1', *args),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)  # noqa: PLW1509 - no threads here
     lines = []
     deadline = time.monotonic() + 180
     while time.monotonic() < deadline:
