@@ -951,15 +951,6 @@ def violations(u, data, states):
 
 
 @njit(cache=True)
-def all_finite(a):
-    """True when every entry of the array ``a`` is finite."""
-    for x in a.flat:
-        if not math.isfinite(x):
-            return False
-    return True
-
-
-@njit(cache=True)
 def _shift_series(data, start, length, shift):
     """Shift data[start:start + length] down by ``shift``, repeating the last entry."""
     for k in range(length - shift):

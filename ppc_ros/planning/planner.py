@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ppc_ros.errors import InputError
+from ppc_ros.finite import all_finite
 from ppc_ros.geometry import wrap_angle
 from ppc_ros.model import VehicleParams
 from ppc_ros.planning import ocp_kernels as ok
@@ -65,7 +66,7 @@ def _shift_rows(a: NDArray[np.float64], shift: int) -> None:
 
 def _as_vector(name: str, value: ArrayLike, length: int) -> NDArray[np.float64]:
     arr = np.asarray(value, dtype=np.float64).reshape(-1)
-    if arr.shape != (length,) or not ok.all_finite(arr):
+    if arr.shape != (length,) or not all_finite(arr):
         raise InputError(f'{name}: expected {length} finite numbers, got {value!r}')
     return arr
 
@@ -194,7 +195,7 @@ class NmpcPlanner:
         n = self._n
         moved = not self._has_warm or _goal_moved(goal, self._goal_prev, s.goal_reset_distance)
         shift = round((t - self._t_prev) / s.dt) if not moved else 0
-        if moved or shift < 0 or shift >= n or not ok.all_finite(self._u):
+        if moved or shift < 0 or shift >= n or not all_finite(self._u):
             if s.cold_start == 'pursuit':
                 ok.pursuit_guess(self._data, self._u)
             else:
@@ -369,7 +370,7 @@ class NmpcPlanner:
         code = int(out[ok.O_STATUS])
         self._goal_prev = goal
         self._t_prev = t
-        if code == pk.NOT_FINITE or not ok.all_finite(self._states):
+        if code == pk.NOT_FINITE or not all_finite(self._states):
             self.reset()
             fallback = braking_plan(t, pose, velocity, s)
             return Plan(times=fallback.times, states=fallback.states,

@@ -336,15 +336,6 @@ def test_shift_multipliers_shifts_every_series_and_repeats_the_last_stage(shift)
         np.testing.assert_array_equal(g, e)
 
 
-def test_all_finite():
-    assert ok.all_finite(np.zeros((3, 4)))
-    a = np.zeros(5)
-    a[3] = np.nan
-    assert not ok.all_finite(a)
-    a[3] = -np.inf
-    assert not ok.all_finite(a)
-
-
 @pytest.mark.parametrize(('criterion', 'previous', 'expected'), [
     (0.5, 1.0, 1000.0),      # fell by less than 4x and above the tolerance: grow
     (0.2, 1.0, 100.0),       # fell by more than 4x: keep
